@@ -1,0 +1,51 @@
+//! `dlguard`: a thin command-line front end over the workspace crates.
+//! Each subcommand lives in its own module under `cmd/` and owns its arguments.
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "dlguard",
+    version,
+    about = "Provably safe neural highway control (dL models, proofs, monitors, NN verification, simulation)",
+    long_about = None
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse, expand and check a .kyx archive (or an NCubeV specification) and list its entries.
+    Check(cmd::check::Args),
+    /// Parse a .kyx archive and print it normalised (or as a JSON AST).
+    Parse(cmd::parse::Args),
+    /// Evaluate a formula of an archive entry at a point (f64, exact rationals, or intervals).
+    Eval(cmd::eval::Args),
+    /// The highway simulator: traces and benchmarks.
+    #[command(subcommand)]
+    Sim(cmd::sim::SimCommand),
+    /// Verify a ReLU network against a VNN-LIB or NCubeV specification.
+    Verify(cmd::verify::Args),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Check(a) => cmd::check::run(a),
+        Command::Parse(a) => cmd::parse::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Sim(a) => cmd::sim::run(a),
+        Command::Verify(a) => cmd::verify::run(a),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(failure) => {
+            eprintln!("{}", failure.message.trim_end());
+            std::process::exit(failure.code);
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! highway-env port (see issue 3).

@@ -1,0 +1,1 @@
+//! Network verification (see issue 4).
