@@ -1,0 +1,502 @@
+//! A checked NCubeV specification: formula with `fixed` substituted, inputs and outputs.
+
+use super::{parse_fixed, parse_formula, parse_mapping, FixedEntry, MappingEntry, Role};
+use crate::ast::{Formula, Rational, Term};
+use crate::diag::{line_col, Diagnostic};
+use crate::eval::eval_term_exact;
+use crate::poly::{PolyError, RatFn};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fmt;
+use std::ops::Range;
+
+/// Substituted terms larger than this (in nodes) are rejected: chained `fixed` definitions can
+/// grow exponentially.
+const MAX_TERM_NODES: u64 = 1_000_000;
+
+/// A located warning (the specification is still usable).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Warning {
+    pub file: String,
+    pub line: usize,
+    pub column: usize,
+    pub message: String,
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}:{}:{}: warning: {}",
+            self.file, self.line, self.column, self.message
+        )
+    }
+}
+
+/// An NCubeV specification after substitution of `fixed` and checking of `mapping`.
+#[derive(Clone, Debug)]
+pub struct Spec {
+    /// The formula with every fixed name replaced (transitively) by its value.
+    pub formula: Formula,
+    /// The formula as written.
+    pub parsed: Formula,
+    /// NN inputs, by position (index 0 is `(Input, 1)`).
+    pub inputs: Vec<String>,
+    /// NN outputs, by position.
+    pub outputs: Vec<String>,
+    /// Fixed names whose value is a constant, in file order, with their exact value.
+    pub constants: Vec<(String, Rational)>,
+    /// Fixed names defined by an expression over other variables, fully substituted.
+    pub definitions: Vec<(String, Term)>,
+    pub warnings: Vec<Warning>,
+}
+
+/// A file name and its contents.
+#[derive(Clone, Copy, Debug)]
+pub struct Source<'a> {
+    pub name: &'a str,
+    pub text: &'a str,
+}
+
+impl Spec {
+    /// Parses and checks the three files.
+    pub fn load(formula: Source, fixed: Source, mapping: Source) -> Result<Spec, Diagnostic> {
+        let parsed = parse_formula(formula.name, formula.text)?;
+        let fixed_entries = parse_fixed(fixed.name, fixed.text)?;
+        let mapping_entries = parse_mapping(mapping.name, mapping.text)?;
+        let fdiag = |span: Range<usize>, msg: String| Diagnostic::new(fixed.name, fixed.text, span, msg);
+        let mdiag =
+            |span: Range<usize>, msg: String| Diagnostic::new(mapping.name, mapping.text, span, msg);
+
+        let resolved = resolve_fixed(&fixed_entries, fixed.text, &fdiag)?;
+        let mut warnings = Vec::new();
+        let mut constants = Vec::new();
+        let mut definitions = Vec::new();
+        for (e, value) in fixed_entries.iter().zip(&resolved) {
+            if term_vars(value).is_empty() {
+                let none = |_: &str| -> Option<Rational> { None };
+                let v = eval_term_exact(value, &none).map_err(|err| {
+                    fdiag(e.value_span.clone(), format!("the value of `{}`: {err}", e.name))
+                })?;
+                constants.push((e.name.clone(), v));
+            } else {
+                definitions.push((e.name.clone(), value.clone()));
+            }
+        }
+        let by_name: HashMap<&str, &Term> = fixed_entries
+            .iter()
+            .zip(&resolved)
+            .map(|(e, t)| (e.name.as_str(), t))
+            .collect();
+        check_size(&parsed.formula, &by_name).map_err(|n| {
+            Diagnostic::new(
+                formula.name,
+                formula.text,
+                0..0,
+                format!("the formula grows beyond {n} nodes after substituting `fixed`"),
+            )
+        })?;
+        let substituted = substitute_formula(&parsed.formula, &by_name);
+
+        // Fixed names that nothing refers to.
+        let used: BTreeSet<&str> = parsed
+            .occurrences
+            .iter()
+            .chain(fixed_entries.iter().flat_map(|e| e.occurrences.iter()))
+            .map(|(n, _)| n.as_str())
+            .collect();
+        for e in &fixed_entries {
+            if !used.contains(e.name.as_str()) {
+                warnings.push(warning(
+                    fixed.name,
+                    fixed.text,
+                    e.name_span.start,
+                    format!("fixed `{}` does not occur in the formula", e.name),
+                ));
+            }
+        }
+
+        let (inputs, outputs) = check_mapping(&mapping_entries, &mdiag)?;
+
+        // Every variable left after substitution must be mapped.
+        let free = term_vars_formula(&substituted);
+        let mapped: HashMap<&str, &MappingEntry> = mapping_entries
+            .iter()
+            .map(|m| (m.name.as_str(), m))
+            .collect();
+        for v in &free {
+            if mapped.contains_key(v.as_str()) {
+                continue;
+            }
+            let msg = format!("`{v}` is neither fixed nor mapped to an NN input or output");
+            let in_formula = parsed.occurrences.iter().find(|(n, _)| n == v);
+            if let Some((_, span)) = in_formula {
+                return Err(Diagnostic::new(formula.name, formula.text, span.clone(), msg)
+                    .with_label("not in the mapping file"));
+            }
+            let in_fixed = fixed_entries
+                .iter()
+                .flat_map(|e| e.occurrences.iter())
+                .find(|(n, _)| n == v);
+            let span = in_fixed.map(|(_, s)| s.clone()).unwrap_or(0..0);
+            return Err(fdiag(span, msg).with_label("not in the mapping file"));
+        }
+        for m in &mapping_entries {
+            if !free.contains(&m.name) {
+                let why = if by_name.contains_key(m.name.as_str()) {
+                    " (it is fixed, so it is substituted away)"
+                } else {
+                    ""
+                };
+                warnings.push(warning(
+                    mapping.name,
+                    mapping.text,
+                    m.span.start,
+                    format!(
+                        "mapped variable `{}` does not occur in the formula after substitution{why}",
+                        m.name
+                    ),
+                ));
+            }
+        }
+
+        Ok(Spec {
+            formula: substituted,
+            parsed: parsed.formula,
+            inputs,
+            outputs,
+            constants,
+            definitions,
+            warnings,
+        })
+    }
+
+    /// The role and 1-based position of a mapped variable.
+    pub fn position(&self, name: &str) -> Option<(Role, usize)> {
+        if let Some(i) = self.inputs.iter().position(|n| n == name) {
+            return Some((Role::Input, i + 1));
+        }
+        self.outputs
+            .iter()
+            .position(|n| n == name)
+            .map(|j| (Role::Output, j + 1))
+    }
+
+    /// The number of comparison atoms in the substituted formula.
+    pub fn atom_count(&self) -> usize {
+        let mut n = 0;
+        for_each_atom(&self.formula, &mut |_, _, _| n += 1);
+        n
+    }
+
+    /// Every atom `l ~ r` as the rational function `l - r` (with its comparison).
+    pub fn atom_polynomials(&self) -> Result<Vec<(crate::ast::CmpOp, RatFn)>, PolyError> {
+        let mut out = Vec::new();
+        let mut err = None;
+        for_each_atom(&self.formula, &mut |op, l, r| {
+            if err.is_some() {
+                return;
+            }
+            match RatFn::from_term(l).and_then(|a| Ok(a.sub(RatFn::from_term(r)?))) {
+                Ok(f) => out.push((op, f)),
+                Err(e) => err = Some(e),
+            }
+        });
+        match err {
+            Some(e) => Err(e),
+            None => Ok(out),
+        }
+    }
+
+    /// The largest total degree of an atom's numerator or denominator.
+    pub fn max_degree(&self) -> Result<u32, PolyError> {
+        Ok(self
+            .atom_polynomials()?
+            .iter()
+            .map(|(_, f)| f.num.degree().max(f.den.degree()))
+            .max()
+            .unwrap_or(0))
+    }
+}
+
+fn warning(file: &str, src: &str, pos: usize, message: String) -> Warning {
+    let (line, column) = line_col(src, pos);
+    Warning {
+        file: file.to_string(),
+        line,
+        column,
+        message,
+    }
+}
+
+/// Resolves every fixed entry to a term without fixed names, in file order. Detects duplicate
+/// names and cycles (Kahn's algorithm, so no recursion on long chains).
+fn resolve_fixed(
+    entries: &[FixedEntry],
+    src: &str,
+    diag: &dyn Fn(Range<usize>, String) -> Diagnostic,
+) -> Result<Vec<Term>, Diagnostic> {
+    let mut index: HashMap<&str, usize> = HashMap::new();
+    for (i, e) in entries.iter().enumerate() {
+        if let Some(&first) = index.get(e.name.as_str()) {
+            let (line, _) = line_col(src, entries[first].name_span.start);
+            return Err(diag(
+                e.name_span.clone(),
+                format!("`{}` is fixed twice (first on line {line})", e.name),
+            ));
+        }
+        index.insert(&e.name, i);
+    }
+    // deps[i]: the fixed entries entry i refers to.
+    let deps: Vec<BTreeSet<usize>> = entries
+        .iter()
+        .map(|e| {
+            e.occurrences
+                .iter()
+                .filter_map(|(n, _)| index.get(n.as_str()).copied())
+                .collect()
+        })
+        .collect();
+    let mut remaining: Vec<usize> = deps.iter().map(BTreeSet::len).collect();
+    let mut users: Vec<Vec<usize>> = vec![Vec::new(); entries.len()];
+    for (i, d) in deps.iter().enumerate() {
+        for &j in d {
+            users[j].push(i);
+        }
+    }
+    let mut ready: Vec<usize> = (0..entries.len()).filter(|&i| remaining[i] == 0).collect();
+    let mut order = Vec::new();
+    while let Some(i) = ready.pop() {
+        order.push(i);
+        for &u in &users[i] {
+            remaining[u] -= 1;
+            if remaining[u] == 0 {
+                ready.push(u);
+            }
+        }
+    }
+    if order.len() < entries.len() {
+        // Every unresolved entry depends on another unresolved one: walk until a repeat.
+        let start = (0..entries.len()).find(|&i| remaining[i] > 0).unwrap_or(0);
+        let mut path = vec![start];
+        let mut cur = start;
+        loop {
+            let next = deps[cur]
+                .iter()
+                .copied()
+                .find(|&j| remaining[j] > 0)
+                .unwrap_or(cur);
+            if let Some(k) = path.iter().position(|&p| p == next) {
+                let cycle: Vec<&str> = path[k..]
+                    .iter()
+                    .chain(std::iter::once(&next))
+                    .map(|&i| entries[i].name.as_str())
+                    .collect();
+                let first = &entries[path[k]];
+                let succ = path.get(k + 1).copied().unwrap_or(next);
+                let span = first
+                    .occurrences
+                    .iter()
+                    .find(|(n, _)| *n == entries[succ].name)
+                    .map(|(_, s)| s.clone())
+                    .unwrap_or_else(|| first.value_span.clone());
+                return Err(diag(
+                    span,
+                    format!("cyclic definitions in `fixed`: {}", cycle.join(" -> ")),
+                ));
+            }
+            path.push(next);
+            cur = next;
+        }
+    }
+    let mut resolved: Vec<Option<Term>> = vec![None; entries.len()];
+    let mut sizes: Vec<u64> = vec![0; entries.len()];
+    for &i in &order {
+        let map: HashMap<&str, &Term> = deps[i]
+            .iter()
+            .filter_map(|&j| resolved[j].as_ref().map(|t| (entries[j].name.as_str(), t)))
+            .collect();
+        let size_map: HashMap<&str, u64> = deps[i]
+            .iter()
+            .map(|&j| (entries[j].name.as_str(), sizes[j]))
+            .collect();
+        let size = term_size_after(&entries[i].value, &size_map);
+        if size > MAX_TERM_NODES {
+            return Err(diag(
+                entries[i].value_span.clone(),
+                format!(
+                    "`{}` grows beyond {MAX_TERM_NODES} nodes after substitution",
+                    entries[i].name
+                ),
+            ));
+        }
+        sizes[i] = size;
+        resolved[i] = Some(substitute_term(&entries[i].value, &map));
+    }
+    Ok(resolved.into_iter().map(|t| t.unwrap_or(Term::int(0))).collect())
+}
+
+/// Checks indices (unique, contiguous from 1) and names (unique); returns inputs and outputs
+/// ordered by position.
+fn check_mapping(
+    entries: &[MappingEntry],
+    diag: &dyn Fn(Range<usize>, String) -> Diagnostic,
+) -> Result<(Vec<String>, Vec<String>), Diagnostic> {
+    let mut names: HashMap<&str, &MappingEntry> = HashMap::new();
+    let mut slots: BTreeMap<(Role, usize), &MappingEntry> = BTreeMap::new();
+    for m in entries {
+        if names.insert(&m.name, m).is_some() {
+            return Err(diag(m.span.clone(), format!("`{}` is mapped twice", m.name)));
+        }
+        if let Some(other) = slots.insert((m.role, m.index), m) {
+            return Err(diag(
+                m.span.clone(),
+                format!(
+                    "{:?} {} is mapped to both `{}` and `{}`",
+                    m.role, m.index, other.name, m.name
+                ),
+            ));
+        }
+    }
+    let mut lists = (Vec::new(), Vec::new());
+    for role in [Role::Input, Role::Output] {
+        let list = if role == Role::Input {
+            &mut lists.0
+        } else {
+            &mut lists.1
+        };
+        for ((r, i), m) in slots.range((role, 0)..=(role, usize::MAX)) {
+            debug_assert_eq!(*r, role);
+            if *i != list.len() + 1 {
+                return Err(diag(
+                    m.span.clone(),
+                    format!(
+                        "{role:?} positions must be 1, 2, ... without gaps: {role:?} {} is missing",
+                        list.len() + 1
+                    ),
+                ));
+            }
+            list.push(m.name.clone());
+        }
+    }
+    Ok(lists)
+}
+
+/// Variables (names of `Var` and nullary `FuncApp`) in first-occurrence order.
+fn term_vars(t: &Term) -> Vec<String> {
+    let mut out = Vec::new();
+    collect_term_vars(t, &mut out);
+    out
+}
+
+fn collect_term_vars(t: &Term, out: &mut Vec<String>) {
+    match t {
+        Term::Var(x) => {
+            if !out.contains(x) {
+                out.push(x.clone());
+            }
+        }
+        Term::FuncApp(f, args) => {
+            if args.is_empty() && !out.contains(f) {
+                out.push(f.clone());
+            }
+            for a in args {
+                collect_term_vars(a, out);
+            }
+        }
+        Term::Neg(a) | Term::Differential(a) => collect_term_vars(a, out),
+        Term::Add(a, b)
+        | Term::Sub(a, b)
+        | Term::Mul(a, b)
+        | Term::Div(a, b)
+        | Term::Pow(a, b)
+        | Term::Pair(a, b) => {
+            collect_term_vars(a, out);
+            collect_term_vars(b, out);
+        }
+        Term::Number(_) | Term::DiffSymbol(_) | Term::Dot(_) => {}
+    }
+}
+
+fn term_vars_formula(f: &Formula) -> Vec<String> {
+    let mut out = Vec::new();
+    for_each_atom(f, &mut |_, l, r| {
+        collect_term_vars(l, &mut out);
+        collect_term_vars(r, &mut out);
+    });
+    out
+}
+
+/// Visits the comparison atoms of a propositional formula (the only kind NCubeV files have).
+fn for_each_atom(f: &Formula, visit: &mut dyn FnMut(crate::ast::CmpOp, &Term, &Term)) {
+    match f {
+        Formula::Cmp(op, l, r) => visit(*op, l, r),
+        Formula::Not(a) | Formula::Forall(_, a) | Formula::Exists(_, a) => for_each_atom(a, visit),
+        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
+            for_each_atom(a, visit);
+            for_each_atom(b, visit);
+        }
+        _ => {}
+    }
+}
+
+fn substitute_term(t: &Term, map: &HashMap<&str, &Term>) -> Term {
+    let b = |x: &Term| Box::new(substitute_term(x, map));
+    match t {
+        Term::Var(x) => match map.get(x.as_str()) {
+            Some(v) => (*v).clone(),
+            None => t.clone(),
+        },
+        Term::Neg(a) => Term::Neg(b(a)),
+        Term::Add(x, y) => Term::Add(b(x), b(y)),
+        Term::Sub(x, y) => Term::Sub(b(x), b(y)),
+        Term::Mul(x, y) => Term::Mul(b(x), b(y)),
+        Term::Div(x, y) => Term::Div(b(x), b(y)),
+        Term::Pow(x, y) => Term::Pow(b(x), b(y)),
+        _ => t.clone(),
+    }
+}
+
+fn substitute_formula(f: &Formula, map: &HashMap<&str, &Term>) -> Formula {
+    let b = |g: &Formula| Box::new(substitute_formula(g, map));
+    match f {
+        Formula::Cmp(op, l, r) => Formula::Cmp(*op, substitute_term(l, map), substitute_term(r, map)),
+        Formula::Not(a) => Formula::Not(b(a)),
+        Formula::And(x, y) => Formula::And(b(x), b(y)),
+        Formula::Or(x, y) => Formula::Or(b(x), b(y)),
+        Formula::Imply(x, y) => Formula::Imply(b(x), b(y)),
+        Formula::Equiv(x, y) => Formula::Equiv(b(x), b(y)),
+        _ => f.clone(),
+    }
+}
+
+/// The node count of `t` after replacing each name in `sizes` by a term of that many nodes.
+fn term_size_after(t: &Term, sizes: &HashMap<&str, u64>) -> u64 {
+    match t {
+        Term::Var(x) => sizes.get(x.as_str()).copied().unwrap_or(1),
+        Term::Neg(a) => 1u64.saturating_add(term_size_after(a, sizes)),
+        Term::Add(x, y) | Term::Sub(x, y) | Term::Mul(x, y) | Term::Div(x, y) | Term::Pow(x, y) => {
+            1u64.saturating_add(term_size_after(x, sizes))
+                .saturating_add(term_size_after(y, sizes))
+        }
+        _ => 1,
+    }
+}
+
+/// Fails with the limit if substituting into the formula would exceed [`MAX_TERM_NODES`].
+fn check_size(f: &Formula, map: &HashMap<&str, &Term>) -> Result<(), u64> {
+    let sizes: HashMap<&str, u64> = map
+        .iter()
+        .map(|(k, t)| (*k, term_size_after(t, &HashMap::new())))
+        .collect();
+    let mut total: u64 = 0;
+    for_each_atom(f, &mut |_, l, r| {
+        total = total
+            .saturating_add(term_size_after(l, &sizes))
+            .saturating_add(term_size_after(r, &sizes));
+    });
+    if total > MAX_TERM_NODES.saturating_mul(10) {
+        Err(MAX_TERM_NODES * 10)
+    } else {
+        Ok(())
+    }
+}
