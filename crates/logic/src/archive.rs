@@ -1,0 +1,583 @@
+//! The `.kyx` archive level: entries, metadata, declarations, definitions, problems, tactics.
+//!
+//! Grammar (KeYmaera X `DLArchiveParser`, restated in the research notes A1):
+//! `archive ::= shareddefs? entry+`, `entry ::= kind (label ":")? STRING meta* decls* problem
+//! tactic* meta* "End" label? "."`. A file holding only declarations and a `Problem`, or only a
+//! bare formula, is read as one unnamed `ArchiveEntry`.
+//!
+//! Byte spans are kept for entries, definitions, declarations, problems and tactics so that later
+//! checks can point into the source. [`Span`] never takes part in equality, so trees parsed from
+//! differently formatted sources compare equal.
+
+use crate::ast::{Formula, Program, Term};
+use crate::diag::Diagnostic;
+use crate::lexer::Tok;
+use crate::parser::{PResult, Parser};
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+use std::sync::Arc;
+
+/// A byte range into the source. Equality ignores it (any two spans are equal).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Span(pub Range<usize>);
+
+impl PartialEq for Span {
+    fn eq(&self, _: &Span) -> bool {
+        true
+    }
+}
+impl Eq for Span {}
+
+/// The file name and full text an archive was parsed from (for diagnostics after parsing).
+/// Equality ignores it, like [`Span`].
+#[derive(Clone, Debug, Default)]
+pub struct SourceRef(pub Arc<(String, String)>);
+
+impl SourceRef {
+    pub fn new(file: &str, text: &str) -> Self {
+        SourceRef(Arc::new((file.to_string(), text.to_string())))
+    }
+    pub fn file(&self) -> &str {
+        &self.0 .0
+    }
+    pub fn text(&self) -> &str {
+        &self.0 .1
+    }
+    /// A diagnostic pointing at `span` of this source.
+    pub fn diag(&self, span: Range<usize>, msg: impl Into<String>) -> Diagnostic {
+        Diagnostic::new(self.file(), self.text(), span, msg)
+    }
+}
+
+impl PartialEq for SourceRef {
+    fn eq(&self, _: &SourceRef) -> bool {
+        true
+    }
+}
+impl Eq for SourceRef {}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EntryKind {
+    ArchiveEntry,
+    Lemma,
+    Theorem,
+    Exercise,
+}
+
+impl EntryKind {
+    pub fn keyword(self) -> &'static str {
+        match self {
+            EntryKind::ArchiveEntry => "ArchiveEntry",
+            EntryKind::Lemma => "Lemma",
+            EntryKind::Theorem => "Theorem",
+            EntryKind::Exercise => "Exercise",
+        }
+    }
+}
+
+/// Sorts of declared symbols. `HG` (hybrid games) is read as `HP`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Sort {
+    Real,
+    Bool,
+    Program,
+}
+
+impl Sort {
+    pub fn keyword(self) -> &'static str {
+        match self {
+            Sort::Real => "Real",
+            Sort::Bool => "Bool",
+            Sort::Program => "HP",
+        }
+    }
+}
+
+/// A metadata item such as `Description "...".` (the value is the raw string content).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Meta {
+    pub key: String,
+    pub value: String,
+}
+
+pub const META_KEYS: [&str; 7] = [
+    "Description",
+    "Title",
+    "Link",
+    "Author",
+    "See",
+    "Illustration",
+    "Citation",
+];
+
+/// A `ProgramVariables` declaration `Real x;`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct VarDecl {
+    pub sort: Sort,
+    pub name: String,
+    pub span: Span,
+}
+
+/// A parameter `Real x` (or an unnamed `Real`, referred to by the dot terms `.` / `._i`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Param {
+    pub sort: Sort,
+    pub name: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DefBody {
+    /// `Real f(Real x) = e;`
+    Term(Term),
+    /// `Bool p(Real x) <-> F;`
+    Formula(Formula),
+    /// `HP a ::= { ... };`
+    Program(Program),
+    /// `implicit Real f(Real t) = {program};`: a function characterised by an ODE (kept, not expanded).
+    Implicit(Program),
+}
+
+/// One symbol of a `Definitions` block (declaration or definition).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Definition {
+    pub sort: Sort,
+    pub name: String,
+    /// `None` without parentheses (`Real A;`), `Some(vec![])` for `Real A();`.
+    pub params: Option<Vec<Param>>,
+    /// The interpretation `<<F>>` of an interpreted symbol.
+    pub interpretation: Option<Formula>,
+    pub body: Option<DefBody>,
+    /// The whole definition in the source.
+    pub span: Span,
+}
+
+impl Definition {
+    pub fn arity(&self) -> usize {
+        self.params.as_ref().map_or(0, |p| p.len())
+    }
+}
+
+/// A `Tactic "name" ... End.` block, kept as opaque (trimmed) text.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Tactic {
+    pub name: Option<String>,
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Entry {
+    pub kind: EntryKind,
+    pub name: String,
+    /// The `id` of `ArchiveEntry id: "name"`.
+    pub label: Option<String>,
+    pub meta: Vec<Meta>,
+    pub program_vars: Vec<VarDecl>,
+    /// The entry's own definitions (the archive's shared ones are in `shared_definitions`).
+    pub definitions: Vec<Definition>,
+    /// A copy of the archive's top-level `Definitions`, visible in this entry.
+    #[serde(skip)]
+    pub shared_definitions: Vec<Definition>,
+    pub problem: Formula,
+    pub problem_span: Span,
+    pub tactics: Vec<Tactic>,
+    pub span: Span,
+    #[serde(skip)]
+    pub source: SourceRef,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Archive {
+    pub shared_definitions: Vec<Definition>,
+    pub entries: Vec<Entry>,
+    #[serde(skip)]
+    pub source: SourceRef,
+}
+
+impl Entry {
+    /// All definitions visible in the entry: shared ones first, then the entry's own.
+    pub fn all_definitions(&self) -> impl Iterator<Item = &Definition> {
+        self.shared_definitions.iter().chain(self.definitions.iter())
+    }
+
+    /// Looks up a definition (shared or local) by name.
+    pub fn definition(&self, name: &str) -> Option<&Definition> {
+        self.all_definitions().find(|d| d.name == name)
+    }
+
+    /// Looks up a predicate definition `Bool name(...) <-> F;`.
+    pub fn predicate(&self, name: &str) -> Option<&Definition> {
+        self.definition(name)
+            .filter(|d| d.sort == Sort::Bool && matches!(d.body, Some(DefBody::Formula(_))))
+    }
+
+    /// Does the entry declare `name` in `ProgramVariables`?
+    pub fn is_program_var(&self, name: &str) -> bool {
+        self.program_vars.iter().any(|v| v.name == name)
+    }
+}
+
+// ----- parsing -------------------------------------------------------------------------------
+
+/// Parses a `.kyx` archive.
+pub fn parse_archive(file_name: &str, src: &str) -> Result<Archive, Diagnostic> {
+    crate::parser::on_big_stack(move || {
+        let mut p = Parser::new(file_name, src)?;
+        let source = SourceRef::new(file_name, src);
+        let r = archive(&mut p, &source);
+        r.map_err(|e| p.into_diag(e))
+    })
+}
+
+fn entry_kind(t: Tok) -> Option<EntryKind> {
+    match t {
+        Tok::ArchiveEntry => Some(EntryKind::ArchiveEntry),
+        Tok::Lemma => Some(EntryKind::Lemma),
+        Tok::Theorem => Some(EntryKind::Theorem),
+        Tok::Exercise => Some(EntryKind::Exercise),
+        _ => None,
+    }
+}
+
+struct Decls {
+    vars: Vec<VarDecl>,
+    defs: Vec<Definition>,
+}
+
+fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
+    let start = p.toks[p.pos].span.start;
+    let mut decls = Decls {
+        vars: Vec::new(),
+        defs: Vec::new(),
+    };
+    blocks(p, &mut decls)?;
+    // A lone problem (with optional declarations) or a bare formula: one unnamed entry.
+    if entry_kind(p.peek()).is_none() {
+        let (problem, problem_span) = if p.peek() == Tok::Problem {
+            problem_block(p)?
+        } else if decls.vars.is_empty() && decls.defs.is_empty() {
+            let s = p.toks[p.pos].span.start;
+            let f = p.formula()?;
+            let e = p.toks[p.pos.saturating_sub(1)].span.end;
+            (f, Span(s..e))
+        } else {
+            return p.fail("`Problem`");
+        };
+        let tactics = tactics(p)?;
+        p.finish()?;
+        let entry = Entry {
+            kind: EntryKind::ArchiveEntry,
+            name: String::new(),
+            label: None,
+            meta: Vec::new(),
+            program_vars: decls.vars,
+            definitions: decls.defs,
+            shared_definitions: Vec::new(),
+            problem,
+            problem_span,
+            tactics,
+            span: Span(start..p.src.len()),
+            source: source.clone(),
+        };
+        check_unique(p, &entry)?;
+        return Ok(Archive {
+            shared_definitions: Vec::new(),
+            entries: vec![entry],
+            source: source.clone(),
+        });
+    }
+    if !decls.vars.is_empty() {
+        let span = decls.vars[0].span.0.clone();
+        return p.fatal(
+            span,
+            "top-level ProgramVariables are not allowed before archive entries (only shared Definitions)",
+        );
+    }
+    let shared = decls.defs;
+    let mut entries = Vec::new();
+    while entry_kind(p.peek()).is_some() {
+        let mut e = entry(p, source)?;
+        e.shared_definitions = shared.clone();
+        check_unique(p, &e)?;
+        entries.push(e);
+    }
+    p.finish()?;
+    Ok(Archive {
+        shared_definitions: shared,
+        entries,
+        source: source.clone(),
+    })
+}
+
+/// Names must be unique across ProgramVariables and Definitions (shared ones included).
+fn check_unique(p: &Parser, e: &Entry) -> PResult<()> {
+    let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    let names = e
+        .all_definitions()
+        .map(|d| (d.name.as_str(), d.span.0.clone()))
+        .chain(e.program_vars.iter().map(|v| (v.name.as_str(), v.span.0.clone())));
+    for (n, span) in names {
+        if !seen.insert(n) {
+            return p.fatal(span, format!("`{n}` is declared more than once"));
+        }
+    }
+    Ok(())
+}
+
+fn entry(p: &mut Parser, source: &SourceRef) -> PResult<Entry> {
+    let start = p.toks[p.pos].span.start;
+    let kind = entry_kind(p.peek()).expect("checked by caller");
+    p.bump();
+    let label = if p.peek() == Tok::Ident && p.peek_at(1) == Tok::Colon {
+        let l = p.ident()?;
+        p.bump();
+        Some(l)
+    } else {
+        None
+    };
+    let name = string(p)?;
+    let mut meta = metas(p)?;
+    let mut decls = Decls {
+        vars: Vec::new(),
+        defs: Vec::new(),
+    };
+    blocks(p, &mut decls)?;
+    let (problem, problem_span) = problem_block(p)?;
+    let tactics = tactics(p)?;
+    meta.extend(metas(p)?);
+    let end_tok = p.expect(Tok::End)?;
+    if p.peek() == Tok::Ident {
+        let i = p.bump();
+        let closing = p.text(i);
+        if label.as_deref() != Some(closing) {
+            let span = p.toks[i].span.clone();
+            return p.fatal(
+                span,
+                match &label {
+                    Some(l) => format!("entry label `{l}` closed by `End {closing}.`"),
+                    None => format!("`End {closing}.` but the entry has no label"),
+                },
+            );
+        }
+    }
+    let _ = end_tok;
+    let dot = p.expect(Tok::Dot)?;
+    Ok(Entry {
+        kind,
+        name,
+        label,
+        meta,
+        program_vars: decls.vars,
+        definitions: decls.defs,
+        shared_definitions: Vec::new(),
+        problem,
+        problem_span,
+        tactics,
+        span: Span(start..p.toks[dot].span.end),
+        source: source.clone(),
+    })
+}
+
+/// The raw content of a string token (without the quotes).
+fn string(p: &mut Parser) -> PResult<String> {
+    let i = p.expect(Tok::Str)?;
+    let t = p.text(i);
+    Ok(t[1..t.len() - 1].to_string())
+}
+
+fn metas(p: &mut Parser) -> PResult<Vec<Meta>> {
+    let mut out = Vec::new();
+    while p.peek() == Tok::Ident && META_KEYS.contains(&p.cur_text()) {
+        let key = p.ident()?;
+        let value = string(p)?;
+        p.expect(Tok::Dot)?;
+        out.push(Meta { key, value });
+    }
+    Ok(out)
+}
+
+fn end_dot(p: &mut Parser) -> PResult<usize> {
+    p.expect(Tok::End)?;
+    let d = p.expect(Tok::Dot)?;
+    Ok(p.toks[d].span.end)
+}
+
+fn blocks(p: &mut Parser, d: &mut Decls) -> PResult<()> {
+    loop {
+        match p.peek() {
+            Tok::ProgramVariables => {
+                p.bump();
+                while p.peek() != Tok::End {
+                    program_vars_line(p, &mut d.vars)?;
+                }
+                end_dot(p)?;
+            }
+            Tok::Definitions => {
+                p.bump();
+                while p.peek() != Tok::End {
+                    definition(p, &mut d.defs)?;
+                }
+                end_dot(p)?;
+            }
+            _ => return Ok(()),
+        }
+    }
+}
+
+fn sort(p: &mut Parser) -> PResult<Sort> {
+    match p.peek() {
+        Tok::Real => {
+            p.bump();
+            Ok(Sort::Real)
+        }
+        Tok::Bool => {
+            p.bump();
+            Ok(Sort::Bool)
+        }
+        Tok::Hp => {
+            p.bump();
+            Ok(Sort::Program)
+        }
+        _ => p.fail("a sort (`Real`, `Bool` or `HP`)"),
+    }
+}
+
+fn program_vars_line(p: &mut Parser, out: &mut Vec<VarDecl>) -> PResult<()> {
+    let s = sort(p)?;
+    loop {
+        let i = p.pos;
+        let name = p.ident()?;
+        out.push(VarDecl {
+            sort: s,
+            name,
+            span: Span(p.toks[i].span.clone()),
+        });
+        if !p.eat(Tok::Comma) {
+            break;
+        }
+    }
+    p.expect(Tok::Semi)?;
+    Ok(())
+}
+
+/// `ident ("<<" formula ">>")? ("(" params ")")?`
+fn declpart(p: &mut Parser) -> PResult<(String, Option<Formula>, Option<Vec<Param>>)> {
+    let name = p.ident()?;
+    let interp = if p.eat(Tok::InterpOpen) {
+        let f = p.formula()?;
+        p.expect(Tok::InterpClose)?;
+        Some(f)
+    } else {
+        None
+    };
+    let params = if p.eat(Tok::LParen) {
+        let mut ps = Vec::new();
+        if !p.eat(Tok::RParen) {
+            loop {
+                let s = sort(p)?;
+                let n = if p.peek() == Tok::Ident {
+                    Some(p.ident()?)
+                } else {
+                    None
+                };
+                ps.push(Param { sort: s, name: n });
+                if !p.eat(Tok::Comma) {
+                    break;
+                }
+            }
+            p.expect(Tok::RParen)?;
+        }
+        Some(ps)
+    } else {
+        None
+    };
+    Ok((name, interp, params))
+}
+
+fn definition(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
+    let start = p.toks[p.pos].span.start;
+    let implicit = p.eat(Tok::Implicit);
+    let s = sort(p)?;
+    if s == Sort::Program && !implicit {
+        let name = p.ident()?;
+        let body = if p.eat(Tok::Defines) {
+            p.expect(Tok::LBrace)?;
+            let prog = p.program()?;
+            p.expect(Tok::RBrace)?;
+            Some(DefBody::Program(prog))
+        } else {
+            None
+        };
+        let semi = p.expect(Tok::Semi)?;
+        out.push(Definition {
+            sort: s,
+            name,
+            params: None,
+            interpretation: None,
+            body,
+            span: Span(start..p.toks[semi].span.end),
+        });
+        return Ok(());
+    }
+    let mut parts = vec![declpart(p)?];
+    while p.eat(Tok::Comma) {
+        parts.push(declpart(p)?);
+    }
+    let body = if implicit {
+        p.expect(Tok::Eq)?;
+        p.expect(Tok::LBrace)?;
+        let prog = p.program()?;
+        p.expect(Tok::RBrace)?;
+        Some(DefBody::Implicit(prog))
+    } else if parts.len() == 1 && s == Sort::Real && p.eat(Tok::Eq) {
+        Some(DefBody::Term(p.term()?))
+    } else if parts.len() == 1 && s == Sort::Bool && p.eat(Tok::Equiv) {
+        Some(DefBody::Formula(p.formula()?))
+    } else {
+        None
+    };
+    let semi = p.expect(Tok::Semi)?;
+    let span = Span(start..p.toks[semi].span.end);
+    for (name, interpretation, params) in parts {
+        out.push(Definition {
+            sort: s,
+            name,
+            params,
+            interpretation,
+            body: body.clone(),
+            span: span.clone(),
+        });
+    }
+    Ok(())
+}
+
+fn problem_block(p: &mut Parser) -> PResult<(Formula, Span)> {
+    p.expect(Tok::Problem)?;
+    let s = p.toks[p.pos].span.start;
+    let f = p.formula()?;
+    let e = p.toks[p.pos - 1].span.end;
+    end_dot(p)?;
+    Ok((f, Span(s..e)))
+}
+
+fn tactics(p: &mut Parser) -> PResult<Vec<Tactic>> {
+    let mut out = Vec::new();
+    while p.peek() == Tok::Tactic {
+        let kw = p.bump();
+        let start = p.toks[kw].span.start;
+        let name = if p.peek() == Tok::Str {
+            Some(string(p)?)
+        } else {
+            None
+        };
+        let i = p.expect(Tok::TacticText)?;
+        let text = p.text(i).to_string();
+        let end = end_dot(p)?;
+        out.push(Tactic {
+            name,
+            text,
+            span: Span(start..end),
+        });
+    }
+    Ok(out)
+}
