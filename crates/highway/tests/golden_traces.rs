@@ -1,0 +1,203 @@
+//! Golden traces made with the real highway-env 1.12.1 by `tools/highway_env_traces.py`
+//! (committed in `tests/data`, so this runs on a fresh clone without Python).
+//!
+//! Each case is replayed from its seed and actions and must agree bit for bit, and the CSV
+//! line we print must equal the one Python wrote (floats as `repr`). The edge cases each
+//! case was chosen for (crashes, pending impacts, negative speeds, overshoot, perception
+//! limits, ...) are checked to really occur, so a regenerated data set cannot silently
+//! lose coverage.
+
+mod common;
+
+use common::{cell_f64, crate_dir, read_csv, DiffTracker};
+use highway::config::{ActionConfig, EnvConfig, RewardConfig, DEFAULT_TARGET_SPEEDS};
+use highway::trace::{csv_header, csv_line, run_trace};
+use highway::HighwayEnv;
+use serde_json::Value;
+use std::collections::BTreeSet;
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+/// The manifest's highway-env config dict as an [`EnvConfig`].
+fn config_from(case: &Value) -> EnvConfig {
+    let env_id = case["env_id"].as_str().unwrap();
+    let mut cfg = EnvConfig::preset(env_id).unwrap_or_else(|| panic!("unknown env {env_id}"));
+    let k = &case["config"];
+    if let Some(v) = k.get("lanes_count") {
+        cfg.lanes_count = v.as_u64().unwrap() as usize;
+    }
+    if let Some(v) = k.get("vehicles_count") {
+        cfg.vehicles_count = v.as_u64().unwrap() as usize;
+    }
+    if let Some(v) = k.get("vehicles_density") {
+        cfg.vehicles_density = num(v);
+    }
+    if let Some(v) = k.get("ego_spacing") {
+        cfg.ego_spacing = num(v);
+    }
+    if let Some(v) = k.get("duration") {
+        cfg.duration = num(v);
+    }
+    if let Some(v) = k.get("simulation_frequency") {
+        cfg.simulation_frequency = v.as_u64().unwrap() as u32;
+    }
+    if let Some(v) = k.get("policy_frequency") {
+        cfg.policy_frequency = v.as_u64().unwrap() as u32;
+    }
+    let a = &k["action"];
+    cfg.action = match a["type"].as_str().unwrap() {
+        "DiscreteAction" => {
+            assert_eq!(a["lateral"], Value::Bool(false), "only longitudinal DiscreteAction is ported");
+            let r = a["acceleration_range"].as_array().unwrap();
+            ActionConfig::Discrete {
+                acceleration_range: (num(&r[0]), num(&r[1])),
+            }
+        }
+        "DiscreteMetaAction" => ActionConfig::Meta {
+            target_speeds: a
+                .get("target_speeds")
+                .map(|t| t.as_array().unwrap().iter().map(num).collect())
+                .unwrap_or_else(|| DEFAULT_TARGET_SPEEDS.to_vec()),
+            lateral: a.get("lateral").and_then(Value::as_bool).unwrap_or(true),
+        },
+        other => panic!("action type {other} not ported"),
+    };
+    let range = k["reward_speed_range"].as_array().unwrap();
+    cfg.reward = RewardConfig {
+        collision_reward: num(&k["collision_reward"]),
+        right_lane_reward: num(&k["right_lane_reward"]),
+        high_speed_reward: num(&k["high_speed_reward"]),
+        reward_speed_range: (num(&range[0]), num(&range[1])),
+        normalize_reward: k["normalize_reward"].as_bool().unwrap(),
+    };
+    cfg
+}
+
+fn steps(case: &Value, key: &str) -> Vec<usize> {
+    case["observed"][key].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect()
+}
+
+#[test]
+fn golden_traces_match_highway_env() {
+    let data = crate_dir().join("tests/data");
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("golden_manifest.json")).unwrap()).unwrap();
+    let cases = manifest["cases"].as_array().unwrap();
+    assert!(cases.len() >= 20, "expected the full golden set, found {} cases", cases.len());
+    let mut diffs = DiffTracker::default();
+    let mut covered: BTreeSet<&str> = BTreeSet::new();
+    let columns: Vec<String> = csv_header().split(',').map(str::to_string).collect();
+    for case in cases {
+        let name = case["name"].as_str().unwrap();
+        let cfg = config_from(case);
+        let actions: Vec<usize> = case["actions"].as_array().unwrap().iter().map(|a| a.as_u64().unwrap() as usize).collect();
+        let seed = case["seed"].as_u64().unwrap();
+        let file = data.join(case["file"].as_str().unwrap());
+        let expected = read_csv(&file);
+        let raw = std::fs::read_to_string(&file).unwrap();
+        let mut lines = raw.lines();
+        assert_eq!(lines.next().unwrap(), csv_header(), "{name}: header");
+        let mut env = HighwayEnv::new(cfg.clone()).unwrap();
+        let rows = run_trace(&mut env, seed, &actions).unwrap();
+        assert_eq!(rows.len(), expected.len(), "{name}: row count");
+        for (r, (ours, theirs)) in rows.iter().zip(&expected).enumerate() {
+            let ours_line = csv_line(ours);
+            let ours_cells: Vec<&str> = ours_line.split(',').collect();
+            for (c, col) in columns.iter().enumerate() {
+                let t = &theirs[col];
+                if t.is_empty() {
+                    assert_eq!(ours_cells[c], "", "{name} row {r} {col}");
+                } else {
+                    let ctx = format!("{name} row {r}");
+                    diffs.check(col, cell_f64(theirs, col), ours_cells[c].parse().unwrap(), &ctx);
+                }
+            }
+            let line = lines.next().unwrap();
+            if diffs.max() == 0.0 {
+                assert_eq!(ours_line, line, "{name} row {r}: printed form differs from Python repr");
+            }
+        }
+        // Edge-case coverage, re-derived from our own run of the case.
+        for row in &expected {
+            let v = cell_f64(row, "ego_v");
+            if v < 0.0 {
+                covered.insert("negative speed");
+            }
+            if v > 40.0 {
+                covered.insert("speed above 40");
+            }
+            if row["ego_crashed"] == "1" {
+                covered.insert("crash");
+            }
+            let gap = cell_f64(row, "v1_x") - cell_f64(row, "ego_x") - 5.0;
+            if gap < 0.0 {
+                covered.insert("visible overlap");
+            }
+        }
+        if cfg.simulation_frequency == 5 {
+            covered.insert("5 Hz");
+        }
+        if matches!(cfg.action, ActionConfig::Meta { lateral: true, .. }) {
+            covered.insert("5-action meta");
+        }
+        if cfg.vehicles_count == 20 && cfg.vehicles_density == 0.5 && !cfg.others_check_collisions {
+            covered.insert("highway-fast-v0 20 cars density 0.5");
+        }
+        let mut env = HighwayEnv::new(cfg).unwrap();
+        env.reset(seed);
+        let pending = steps(case, "pending_impact");
+        let hidden = steps(case, "hidden_behind");
+        let visible = steps(case, "visible_behind");
+        let beyond = steps(case, "beyond_200");
+        let sideways = steps(case, "y_displaced");
+        for (k, &a) in actions.iter().enumerate() {
+            let res = env.step(a).unwrap();
+            let step = k + 1;
+            let ego = env.cars()[0];
+            let ours_pending = ego.impact.is_some() && !ego.crashed;
+            assert_eq!(ours_pending, pending.contains(&step), "{name} step {step}: pending impact");
+            if ours_pending {
+                assert!(!res.terminated, "{name}: a pending impact is not yet a crash");
+                covered.insert("pending impact on the last sub-step");
+            }
+            let dxs: Vec<f64> = env.cars()[1..].iter().map(|c| c.x - ego.x).collect();
+            assert_eq!(dxs.iter().any(|&d| d <= -10.0), hidden.contains(&step), "{name} step {step}: hidden car");
+            assert_eq!(dxs.iter().any(|&d| -10.0 < d && d < 0.0), visible.contains(&step), "{name} step {step}");
+            assert_eq!(dxs.iter().any(|&d| d >= 200.0), beyond.contains(&step), "{name} step {step}: 200 m");
+            let displaced = env.cars().iter().any(|c| c.y != 0.0);
+            assert_eq!(displaced, sideways.contains(&step), "{name} step {step}: sideways impact");
+            if displaced {
+                covered.insert("sideways impact (5 Hz deep overlap)");
+            }
+            if hidden.contains(&step) {
+                covered.insert("car more than 10 m behind");
+            }
+            if visible.contains(&step) {
+                covered.insert("car less than 10 m behind");
+            }
+            if beyond.contains(&step) {
+                covered.insert("car beyond 200 m");
+            }
+        }
+    }
+    eprintln!("compared {} values over {} cases, max |diff| = {:e}", diffs.compared, cases.len(), diffs.max());
+    assert!(diffs.max() == 0.0, "golden traces differ:\n{}", diffs.report());
+    for needed in [
+        "negative speed",
+        "speed above 40",
+        "crash",
+        "visible overlap",
+        "5 Hz",
+        "5-action meta",
+        "highway-fast-v0 20 cars density 0.5",
+        "pending impact on the last sub-step",
+        "car more than 10 m behind",
+        "car less than 10 m behind",
+        "car beyond 200 m",
+        "sideways impact (5 Hz deep overlap)",
+    ] {
+        assert!(covered.contains(needed), "golden data no longer covers: {needed}");
+    }
+}
