@@ -56,19 +56,23 @@ pub enum Tri {
     Unknown,
 }
 
+impl std::ops::Not for Tri {
+    type Output = Tri;
+    fn not(self) -> Tri {
+        match self {
+            Tri::True => Tri::False,
+            Tri::False => Tri::True,
+            Tri::Unknown => Tri::Unknown,
+        }
+    }
+}
+
 impl Tri {
     pub fn from_bool(b: bool) -> Tri {
         if b {
             Tri::True
         } else {
             Tri::False
-        }
-    }
-    pub fn not(self) -> Tri {
-        match self {
-            Tri::True => Tri::False,
-            Tri::False => Tri::True,
-            Tri::Unknown => Tri::Unknown,
         }
     }
     pub fn and(self, o: Tri) -> Tri {
@@ -79,10 +83,10 @@ impl Tri {
         }
     }
     pub fn or(self, o: Tri) -> Tri {
-        self.not().and(o.not()).not()
+        !(!self).and(!o)
     }
     pub fn imply(self, o: Tri) -> Tri {
-        self.not().or(o)
+        (!self).or(o)
     }
     pub fn equiv(self, o: Tri) -> Tri {
         self.imply(o).and(o.imply(self))
@@ -303,7 +307,7 @@ impl Domain for Interval {
                     Tri::Unknown
                 }
             }
-            CmpOp::Ne => Self::compare(CmpOp::Eq, a, b).not(),
+            CmpOp::Ne => !Self::compare(CmpOp::Eq, a, b),
         }
     }
 }
@@ -359,7 +363,7 @@ pub fn eval_formula<D: Domain, V: Valuation<D> + ?Sized>(
         Formula::True => Tri::True,
         Formula::False => Tri::False,
         Formula::Cmp(op, a, b) => D::compare(*op, &eval_term(a, env)?, &eval_term(b, env)?),
-        Formula::Not(a) => eval_formula(a, env)?.not(),
+        Formula::Not(a) => !eval_formula(a, env)?,
         Formula::And(a, b) => eval_formula(a, env)?.and(eval_formula(b, env)?),
         Formula::Or(a, b) => eval_formula(a, env)?.or(eval_formula(b, env)?),
         Formula::Imply(a, b) => eval_formula(a, env)?.imply(eval_formula(b, env)?),
@@ -451,7 +455,10 @@ pub fn eval_formula_exact<V: Valuation<Rational> + ?Sized>(
 }
 
 /// `f64` evaluation of a formula (approximate; not for safety decisions).
-pub fn eval_formula_f64<V: Valuation<f64> + ?Sized>(f: &Formula, env: &V) -> Result<bool, EvalError> {
+pub fn eval_formula_f64<V: Valuation<f64> + ?Sized>(
+    f: &Formula,
+    env: &V,
+) -> Result<bool, EvalError> {
     Ok(eval_formula::<f64, V>(f, env)? == Tri::True)
 }
 
@@ -483,12 +490,18 @@ mod tests {
     fn exact_division_by_zero_is_an_error() {
         let t = Term::Div(Box::new(Term::int(1)), Box::new(Term::var("x")));
         let env = BTreeMap::from([("x".to_string(), q(0, 1))]);
-        assert!(matches!(eval_term_exact(&t, &env), Err(EvalError::DivisionByZero(_))));
+        assert!(matches!(
+            eval_term_exact(&t, &env),
+            Err(EvalError::DivisionByZero(_))
+        ));
     }
 
     #[test]
     fn negative_exponent_divides() {
-        let t = Term::Pow(Box::new(Term::var("x")), Box::new(Term::Neg(Box::new(Term::int(2)))));
+        let t = Term::Pow(
+            Box::new(Term::var("x")),
+            Box::new(Term::Neg(Box::new(Term::int(2)))),
+        );
         let env = BTreeMap::from([("x".to_string(), q(2, 1))]);
         assert_eq!(eval_term_exact(&t, &env).unwrap(), q(1, 4));
     }
@@ -498,7 +511,10 @@ mod tests {
         let half = Term::Div(Box::new(Term::int(1)), Box::new(Term::int(2)));
         let t = Term::Pow(Box::new(Term::var("x")), Box::new(half));
         let env = BTreeMap::from([("x".to_string(), q(4, 1))]);
-        assert!(matches!(eval_term_exact(&t, &env), Err(EvalError::NonIntegerExponent(_))));
+        assert!(matches!(
+            eval_term_exact(&t, &env),
+            Err(EvalError::NonIntegerExponent(_))
+        ));
         let ienv = point_box(&env);
         let i = eval_term_interval(&t, &ienv).unwrap();
         assert!(i.contains(&q(2, 1)));
@@ -511,7 +527,10 @@ mod tests {
         let env = BTreeMap::from([("y".to_string(), q(1, 1))]);
         assert!(eval_formula_exact(&f, &env).unwrap());
         let g = Formula::Forall(vec!["y".into()], Box::new(body));
-        assert!(matches!(eval_formula_exact(&g, &env), Err(EvalError::NotEvaluable(_))));
+        assert!(matches!(
+            eval_formula_exact(&g, &env),
+            Err(EvalError::NotEvaluable(_))
+        ));
     }
 
     #[test]

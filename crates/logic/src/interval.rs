@@ -94,7 +94,9 @@ fn recip_bounds(b: f64) -> (f64, f64) {
     }
     // rho = 1 - q*b exactly; 1/b = q + rho/b, so the correction has the sign of rho*b.
     let rho = -q.mul_add(b, -1.0);
-    let sign = rho.partial_cmp(&0.0).map(|o| if b < 0.0 { o.reverse() } else { o });
+    let sign = rho
+        .partial_cmp(&0.0)
+        .map(|o| if b < 0.0 { o.reverse() } else { o });
     from_residual(q, sign)
 }
 
@@ -146,8 +148,7 @@ impl Interval {
     /// `[lo, hi]`, or `None` if the bounds violate the invariant (NaN, `lo > hi`, `lo = +inf`,
     /// `hi = -inf`).
     pub fn new(lo: f64, hi: f64) -> Option<Interval> {
-        if lo.is_nan() || hi.is_nan() || lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY
-        {
+        if lo.is_nan() || hi.is_nan() || lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
             return None;
         }
         Some(Interval { lo, hi })
@@ -263,7 +264,7 @@ impl Interval {
             return Interval { lo: 1.0, hi: 1.0 };
         }
         let (lo, hi) = (self.lo, self.hi);
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             if lo >= 0.0 {
                 Interval {
                     lo: pow_down(lo, n),

@@ -179,7 +179,10 @@ pub fn parse_mapping(file: &str, src: &str) -> Result<Vec<MappingEntry>, Diagnos
             _ => return Err(p.expected("a position (1, 2, ...)")),
         }
         .ok_or_else(|| {
-            p.error(index_span.clone(), "positions are whole numbers starting at 1")
+            p.error(
+                index_span.clone(),
+                "positions are whole numbers starting at 1",
+            )
         })?;
         p.bump();
         let close = p.expect(Tok::RParen, "`)`")?;
@@ -199,17 +202,26 @@ mod tests {
 
     #[test]
     fn implication_is_right_nested_and_lowest() {
-        let f = parse_formula("f", "a > 0 -> b > 0 | c > 0 -> d > 0").unwrap().formula;
-        let Formula::Imply(lhs, rhs) = f else { panic!() };
+        let f = parse_formula("f", "a > 0 -> b > 0 | c > 0 -> d > 0")
+            .unwrap()
+            .formula;
+        let Formula::Imply(lhs, rhs) = f else {
+            panic!()
+        };
         assert!(matches!(*lhs, Formula::Cmp(CmpOp::Gt, ..)));
-        let Formula::Imply(mid, _) = *rhs else { panic!() };
+        let Formula::Imply(mid, _) = *rhs else {
+            panic!()
+        };
         assert!(matches!(*mid, Formula::Or(..)));
     }
 
     #[test]
     fn parenthesised_term_before_comparison() {
         let f = parse_formula("f", "(a + b) * 2 <= c").unwrap().formula;
-        assert!(matches!(f, Formula::Cmp(CmpOp::Le, Term::Mul(..), Term::Var(_))));
+        assert!(matches!(
+            f,
+            Formula::Cmp(CmpOp::Le, Term::Mul(..), Term::Var(_))
+        ));
         let f = parse_formula("f", "(a = 0 | a = 1)").unwrap().formula;
         assert!(matches!(f, Formula::Or(..)));
     }
@@ -230,7 +242,10 @@ mod tests {
         let src = "\"Bmin\"=>3.0,\n\"xf\" => \"5*40*xfNet\",\n\"c\" => -2.5";
         let entries = parse_fixed("fixed", src).unwrap();
         assert_eq!(entries.len(), 3);
-        assert_eq!(entries[0].value, Term::Number(crate::ast::Rational::from_integer(3.into())));
+        assert_eq!(
+            entries[0].value,
+            Term::Number(crate::ast::Rational::from_integer(3.into()))
+        );
         assert_eq!(entries[1].occurrences[0].0, "xfNet");
         let span = entries[1].occurrences[0].1.clone();
         assert_eq!(&src[span], "xfNet");

@@ -73,6 +73,16 @@ impl Monomial {
     pub fn symbol(s: Symbol) -> Monomial {
         Monomial(BTreeMap::from([(s, 1)]))
     }
+    /// The product of `s^e` over the pairs (repeated symbols multiply; `e = 0` is dropped).
+    pub fn from_factors(factors: impl IntoIterator<Item = (Symbol, u32)>) -> Monomial {
+        let mut m = BTreeMap::new();
+        for (s, e) in factors {
+            if e > 0 {
+                *m.entry(s).or_insert(0) += e;
+            }
+        }
+        Monomial(m)
+    }
     /// Total degree.
     pub fn degree(&self) -> u32 {
         self.0.values().sum()
@@ -118,7 +128,13 @@ impl fmt::Display for Monomial {
         let parts: Vec<String> = self
             .0
             .iter()
-            .map(|(s, &e)| if e == 1 { s.to_string() } else { format!("{s}^{e}") })
+            .map(|(s, &e)| {
+                if e == 1 {
+                    s.to_string()
+                } else {
+                    format!("{s}^{e}")
+                }
+            })
             .collect();
         write!(f, "{}", parts.join("*"))
     }
@@ -129,19 +145,19 @@ impl fmt::Display for Monomial {
 pub enum PolyError {
     /// `term` divides by `divisor`, which is not a constant; its sign is unknown.
     #[error("division by the non-constant term `{}` in `{}` (its sign is unknown; clear the denominator with a sign case split)", show_term(.divisor), show_term(.term))]
-    NonConstantDivisor { divisor: Term, term: Term },
+    NonConstantDivisor { divisor: Box<Term>, term: Box<Term> },
     /// A division by a term that is the constant 0.
     #[error("division by zero in `{}`", show_term(.0))]
-    DivisionByZero(Term),
+    DivisionByZero(Box<Term>),
     /// An exponent that is not a natural number (after evaluating it as a constant).
     #[error("exponent in `{}` is not a natural number", show_term(.0))]
-    NonNaturalExponent(Term),
+    NonNaturalExponent(Box<Term>),
     /// An exponent larger than [`MAX_EXPONENT`].
     #[error("exponent in `{}` is larger than {MAX_EXPONENT}", show_term(.0))]
-    ExponentTooLarge(Term),
+    ExponentTooLarge(Box<Term>),
     /// A construct that is not polynomial arithmetic (function application, differential, dot).
     #[error("`{}` is not a polynomial term", show_term(.0))]
-    NotPolynomial(Term),
+    NotPolynomial(Box<Term>),
     /// A formula construct that has no arithmetic normal form (modality, predicate, ...).
     #[error("{0} cannot be normalised to polynomial atoms")]
     NotArithmetic(String),
@@ -239,11 +255,7 @@ impl Poly {
             return Poly::zero();
         }
         Poly {
-            terms: self
-                .terms
-                .iter()
-                .map(|(m, k)| (m.clone(), k * c))
-                .collect(),
+            terms: self.terms.iter().map(|(m, k)| (m.clone(), k * c)).collect(),
         }
     }
 
@@ -316,12 +328,12 @@ impl Poly {
                 let divisor = Poly::from_term(b)?;
                 let Some(c) = divisor.as_constant() else {
                     return Err(PolyError::NonConstantDivisor {
-                        divisor: (**b).clone(),
-                        term: t.clone(),
+                        divisor: b.clone(),
+                        term: Box::new(t.clone()),
                     });
                 };
                 if c.is_zero() {
-                    return Err(PolyError::DivisionByZero(t.clone()));
+                    return Err(PolyError::DivisionByZero(Box::new(t.clone())));
                 }
                 Poly::from_term(a)?.scale(&c.recip())
             }
@@ -333,12 +345,12 @@ impl Poly {
                         // A negative exponent divides: only a non-zero constant base is allowed.
                         let Some(c) = base.as_constant() else {
                             return Err(PolyError::NonConstantDivisor {
-                                divisor: (**a).clone(),
-                                term: t.clone(),
+                                divisor: a.clone(),
+                                term: Box::new(t.clone()),
                             });
                         };
                         if c.is_zero() {
-                            return Err(PolyError::DivisionByZero(t.clone()));
+                            return Err(PolyError::DivisionByZero(Box::new(t.clone())));
                         }
                         Poly::constant(pow_rational(&c.recip(), n.unsigned_abs() as u32))
                     }
@@ -348,7 +360,7 @@ impl Poly {
             | Term::DiffSymbol(_)
             | Term::Dot(_)
             | Term::Differential(_)
-            | Term::Pair(..) => return Err(PolyError::NotPolynomial(t.clone())),
+            | Term::Pair(..) => return Err(PolyError::NotPolynomial(Box::new(t.clone()))),
         })
     }
 
@@ -421,18 +433,19 @@ pub fn pow_rational(r: &Rational, n: u32) -> Rational {
 
 /// Evaluates an exponent term to an integer in `[-MAX_EXPONENT, MAX_EXPONENT]`.
 fn integer_exponent(e: &Term, whole: &Term) -> Result<i64, PolyError> {
-    let p = Poly::from_term(e).map_err(|_| PolyError::NonNaturalExponent(whole.clone()))?;
+    let p =
+        Poly::from_term(e).map_err(|_| PolyError::NonNaturalExponent(Box::new(whole.clone())))?;
     let c = p
         .as_constant()
-        .ok_or_else(|| PolyError::NonNaturalExponent(whole.clone()))?;
+        .ok_or_else(|| PolyError::NonNaturalExponent(Box::new(whole.clone())))?;
     if !c.is_integer() {
-        return Err(PolyError::NonNaturalExponent(whole.clone()));
+        return Err(PolyError::NonNaturalExponent(Box::new(whole.clone())));
     }
     let n = c
         .to_integer()
         .to_i64()
         .filter(|n| n.unsigned_abs() <= u64::from(MAX_EXPONENT))
-        .ok_or_else(|| PolyError::ExponentTooLarge(whole.clone()))?;
+        .ok_or_else(|| PolyError::ExponentTooLarge(Box::new(whole.clone())))?;
     Ok(n)
 }
 
@@ -565,14 +578,22 @@ mod tests {
         );
         let t = Term::Div(Box::new(Term::int(1)), Box::new(Term::var("x")));
         match Poly::from_term(&t) {
-            Err(PolyError::NonConstantDivisor { divisor, .. }) => assert_eq!(divisor, Term::var("x")),
+            Err(PolyError::NonConstantDivisor { divisor, .. }) => {
+                assert_eq!(*divisor, Term::var("x"))
+            }
             other => panic!("expected NonConstantDivisor, got {other:?}"),
         }
         let t = Term::Div(
             Box::new(Term::int(1)),
-            Box::new(Term::Sub(Box::new(Term::var("x")), Box::new(Term::var("x")))),
+            Box::new(Term::Sub(
+                Box::new(Term::var("x")),
+                Box::new(Term::var("x")),
+            )),
         );
-        assert!(matches!(Poly::from_term(&t), Err(PolyError::DivisionByZero(_))));
+        assert!(matches!(
+            Poly::from_term(&t),
+            Err(PolyError::DivisionByZero(_))
+        ));
     }
 
     #[test]
@@ -580,7 +601,10 @@ mod tests {
         let p = Poly::integer(3) * x() - y() + Poly::integer(7);
         let a = p.as_affine().unwrap();
         assert_eq!(a.constant, Rational::from_integer(7.into()));
-        assert_eq!(a.coefficients[&Symbol::Var("y".into())], Rational::from_integer((-1).into()));
+        assert_eq!(
+            a.coefficients[&Symbol::Var("y".into())],
+            Rational::from_integer((-1).into())
+        );
         assert!(x().pow(2).as_affine().is_none());
     }
 

@@ -25,7 +25,7 @@ pub struct Parser<'a> {
 }
 
 /// Nesting deeper than this is rejected instead of overflowing the stack.
-const MAX_DEPTH: usize = 256;
+const MAX_DEPTH: usize = 100;
 
 type PResult<T> = Result<T, Diagnostic>;
 
@@ -100,7 +100,10 @@ impl<'a> Parser<'a> {
 
     fn enter(&mut self) -> PResult<()> {
         if self.depth >= MAX_DEPTH {
-            return Err(self.error(self.span(), format!("nesting deeper than {MAX_DEPTH} levels")));
+            return Err(self.error(
+                self.span(),
+                format!("nesting deeper than {MAX_DEPTH} levels"),
+            ));
         }
         self.depth += 1;
         Ok(())
@@ -321,7 +324,9 @@ impl<'a> Parser<'a> {
                 if *self.peek() == Tok::LParen {
                     return Err(self.error(
                         tok.span.start..self.span().end,
-                        format!("unknown function `{name}` (only `isMax` is supported, as a formula)"),
+                        format!(
+                            "unknown function `{name}` (only `isMax` is supported, as a formula)"
+                        ),
                     ));
                 }
                 self.occurrences.push((name.clone(), tok.span));

@@ -122,9 +122,10 @@ pub fn lex(file: &str, src: &str, range: Range<usize>) -> Result<Vec<Token>, Dia
                 b'>' => (Tok::Gt, 1),
                 b'=' => (Tok::Eq, 1),
                 b'"' => {
-                    let close = src[i + 1..end].find('"').map(|k| i + 1 + k).ok_or_else(|| {
-                        err(i..end, "unterminated string literal".into())
-                    })?;
+                    let close = src[i + 1..end]
+                        .find('"')
+                        .map(|k| i + 1 + k)
+                        .ok_or_else(|| err(i..end, "unterminated string literal".into()))?;
                     out.push(Token {
                         tok: Tok::Str(src[i + 1..close].to_string()),
                         span: i..close + 1,
@@ -231,8 +232,14 @@ mod tests {
         let (r, n) = number("0.1 ").unwrap();
         assert_eq!(r, Rational::new(1.into(), 10.into()));
         assert_eq!(n, 3);
-        assert_eq!(number("1e-3").unwrap().0, Rational::new(1.into(), 1000.into()));
-        assert_eq!(number("2.5E2").unwrap().0, Rational::from_integer(250.into()));
+        assert_eq!(
+            number("1e-3").unwrap().0,
+            Rational::new(1.into(), 1000.into())
+        );
+        assert_eq!(
+            number("2.5E2").unwrap().0,
+            Rational::from_integer(250.into())
+        );
         assert!(number("1x").is_none());
         assert!(number(".").is_none());
     }
@@ -240,7 +247,11 @@ mod tests {
     #[test]
     fn two_character_operators() {
         let src = "a<=b->c!=d";
-        let toks: Vec<Tok> = lex("f", src, 0..src.len()).unwrap().into_iter().map(|t| t.tok).collect();
+        let toks: Vec<Tok> = lex("f", src, 0..src.len())
+            .unwrap()
+            .into_iter()
+            .map(|t| t.tok)
+            .collect();
         assert_eq!(toks[1], Tok::Le);
         assert_eq!(toks[3], Tok::Imply);
         assert_eq!(toks[5], Tok::Ne);

@@ -63,9 +63,11 @@ impl Spec {
         let parsed = parse_formula(formula.name, formula.text)?;
         let fixed_entries = parse_fixed(fixed.name, fixed.text)?;
         let mapping_entries = parse_mapping(mapping.name, mapping.text)?;
-        let fdiag = |span: Range<usize>, msg: String| Diagnostic::new(fixed.name, fixed.text, span, msg);
-        let mdiag =
-            |span: Range<usize>, msg: String| Diagnostic::new(mapping.name, mapping.text, span, msg);
+        let fdiag =
+            |span: Range<usize>, msg: String| Diagnostic::new(fixed.name, fixed.text, span, msg);
+        let mdiag = |span: Range<usize>, msg: String| {
+            Diagnostic::new(mapping.name, mapping.text, span, msg)
+        };
 
         let resolved = resolve_fixed(&fixed_entries, fixed.text, &fdiag)?;
         let mut warnings = Vec::new();
@@ -75,7 +77,10 @@ impl Spec {
             if term_vars(value).is_empty() {
                 let none = |_: &str| -> Option<Rational> { None };
                 let v = eval_term_exact(value, &none).map_err(|err| {
-                    fdiag(e.value_span.clone(), format!("the value of `{}`: {err}", e.name))
+                    fdiag(
+                        e.value_span.clone(),
+                        format!("the value of `{}`: {err}", e.name),
+                    )
                 })?;
                 constants.push((e.name.clone(), v));
             } else {
@@ -130,8 +135,10 @@ impl Spec {
             let msg = format!("`{v}` is neither fixed nor mapped to an NN input or output");
             let in_formula = parsed.occurrences.iter().find(|(n, _)| n == v);
             if let Some((_, span)) = in_formula {
-                return Err(Diagnostic::new(formula.name, formula.text, span.clone(), msg)
-                    .with_label("not in the mapping file"));
+                return Err(
+                    Diagnostic::new(formula.name, formula.text, span.clone(), msg)
+                        .with_label("not in the mapping file"),
+                );
             }
             let in_fixed = fixed_entries
                 .iter()
@@ -196,7 +203,7 @@ impl Spec {
             if err.is_some() {
                 return;
             }
-            match RatFn::from_term(l).and_then(|a| Ok(a.sub(RatFn::from_term(r)?))) {
+            match RatFn::from_term(l).and_then(|a| Ok(a - RatFn::from_term(r)?)) {
                 Ok(f) => out.push((op, f)),
                 Err(e) => err = Some(e),
             }
@@ -332,7 +339,10 @@ fn resolve_fixed(
         sizes[i] = size;
         resolved[i] = Some(substitute_term(&entries[i].value, &map));
     }
-    Ok(resolved.into_iter().map(|t| t.unwrap_or(Term::int(0))).collect())
+    Ok(resolved
+        .into_iter()
+        .map(|t| t.unwrap_or(Term::int(0)))
+        .collect())
 }
 
 /// Checks indices (unique, contiguous from 1) and names (unique); returns inputs and outputs
@@ -345,7 +355,10 @@ fn check_mapping(
     let mut slots: BTreeMap<(Role, usize), &MappingEntry> = BTreeMap::new();
     for m in entries {
         if names.insert(&m.name, m).is_some() {
-            return Err(diag(m.span.clone(), format!("`{}` is mapped twice", m.name)));
+            return Err(diag(
+                m.span.clone(),
+                format!("`{}` is mapped twice", m.name),
+            ));
         }
         if let Some(other) = slots.insert((m.role, m.index), m) {
             return Err(diag(
@@ -459,7 +472,9 @@ fn substitute_term(t: &Term, map: &HashMap<&str, &Term>) -> Term {
 fn substitute_formula(f: &Formula, map: &HashMap<&str, &Term>) -> Formula {
     let b = |g: &Formula| Box::new(substitute_formula(g, map));
     match f {
-        Formula::Cmp(op, l, r) => Formula::Cmp(*op, substitute_term(l, map), substitute_term(r, map)),
+        Formula::Cmp(op, l, r) => {
+            Formula::Cmp(*op, substitute_term(l, map), substitute_term(r, map))
+        }
         Formula::Not(a) => Formula::Not(b(a)),
         Formula::And(x, y) => Formula::And(b(x), b(y)),
         Formula::Or(x, y) => Formula::Or(b(x), b(y)),

@@ -54,7 +54,10 @@ pub fn flip(op: CmpOp) -> CmpOp {
 }
 
 fn atom(op: CmpOp, p: &Poly) -> Formula {
-    let c = Constraint { poly: p.clone(), op };
+    let c = Constraint {
+        poly: p.clone(),
+        op,
+    };
     match c.decide() {
         Some(true) => Formula::True,
         Some(false) => Formula::False,
@@ -86,7 +89,7 @@ fn or(a: Formula, b: Formula) -> Formula {
 /// all divisors are non-zero, and false where one vanishes (where the atom is undefined).
 /// Constant atoms are decided to `true`/`false`.
 pub fn clear_atom(op: CmpOp, lhs: &Term, rhs: &Term) -> Result<Formula, PolyError> {
-    let r = RatFn::from_term(lhs)?.sub(RatFn::from_term(rhs)?);
+    let r = RatFn::from_term(lhs)? - RatFn::from_term(rhs)?;
     let mut guard = Formula::True;
     for d in &r.nonzero {
         if *d != r.den {

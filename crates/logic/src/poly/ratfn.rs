@@ -51,14 +51,14 @@ impl RatFn {
         self
     }
 
-    pub fn neg(self) -> RatFn {
+    fn negate(self) -> RatFn {
         RatFn {
             num: -self.num,
             ..self
         }
     }
 
-    pub fn add(self, o: RatFn) -> RatFn {
+    fn plus(self, o: RatFn) -> RatFn {
         let nonzero = Self::merge_conditions(&self.nonzero, &o.nonzero);
         if self.den == o.den {
             return RatFn {
@@ -75,11 +75,7 @@ impl RatFn {
         .normalised()
     }
 
-    pub fn sub(self, o: RatFn) -> RatFn {
-        self.add(o.neg())
-    }
-
-    pub fn mul(self, o: RatFn) -> RatFn {
+    fn times(self, o: RatFn) -> RatFn {
         RatFn {
             num: &self.num * &o.num,
             den: &self.den * &o.den,
@@ -92,7 +88,9 @@ impl RatFn {
     pub fn div(self, o: RatFn, whole: &Term) -> Result<RatFn, PolyError> {
         let mut nonzero = Self::merge_conditions(&self.nonzero, &o.nonzero);
         match o.num.as_constant() {
-            Some(c) if c.is_zero() => return Err(PolyError::DivisionByZero(whole.clone())),
+            Some(c) if c.is_zero() => {
+                return Err(PolyError::DivisionByZero(Box::new(whole.clone())))
+            }
             Some(_) => {}
             None => {
                 if !nonzero.contains(&o.num) {
@@ -130,13 +128,41 @@ impl RatFn {
             Term::FuncApp(f, args) if args.is_empty() => {
                 RatFn::poly(Poly::symbol(Symbol::Const(f.clone())))
             }
-            Term::Neg(a) => RatFn::from_term(a)?.neg(),
-            Term::Add(a, b) => RatFn::from_term(a)?.add(RatFn::from_term(b)?),
-            Term::Sub(a, b) => RatFn::from_term(a)?.sub(RatFn::from_term(b)?),
-            Term::Mul(a, b) => RatFn::from_term(a)?.mul(RatFn::from_term(b)?),
+            Term::Neg(a) => -RatFn::from_term(a)?,
+            Term::Add(a, b) => RatFn::from_term(a)? + RatFn::from_term(b)?,
+            Term::Sub(a, b) => RatFn::from_term(a)? - RatFn::from_term(b)?,
+            Term::Mul(a, b) => RatFn::from_term(a)? * RatFn::from_term(b)?,
             Term::Div(a, b) => RatFn::from_term(a)?.div(RatFn::from_term(b)?, t)?,
             Term::Pow(a, e) => RatFn::from_term(a)?.pow(integer_exponent(e, t)?, t)?,
-            _ => return Err(PolyError::NotPolynomial(t.clone())),
+            _ => return Err(PolyError::NotPolynomial(Box::new(t.clone()))),
         })
+    }
+}
+
+impl std::ops::Neg for RatFn {
+    type Output = RatFn;
+    fn neg(self) -> RatFn {
+        self.negate()
+    }
+}
+
+impl std::ops::Add for RatFn {
+    type Output = RatFn;
+    fn add(self, o: RatFn) -> RatFn {
+        self.plus(o)
+    }
+}
+
+impl std::ops::Sub for RatFn {
+    type Output = RatFn;
+    fn sub(self, o: RatFn) -> RatFn {
+        self.plus(o.negate())
+    }
+}
+
+impl std::ops::Mul for RatFn {
+    type Output = RatFn;
+    fn mul(self, o: RatFn) -> RatFn {
+        self.times(o)
     }
 }

@@ -40,7 +40,11 @@ fn finite_decimal(r: &Rational) -> Option<String> {
     }
     let digits = twos.max(fives);
     let scaled = (r.abs() * Rational::from_integer(BigInt::from(10).pow(digits))).to_integer();
-    let s = format!("{:0>width$}", scaled.to_string(), width = digits as usize + 1);
+    let s = format!(
+        "{:0>width$}",
+        scaled.to_string(),
+        width = digits as usize + 1
+    );
     let (int, frac) = s.split_at(s.len() - digits as usize);
     let sign = if r.is_negative() { "-" } else { "" };
     Some(format!("{sign}{int}.{frac}"))
