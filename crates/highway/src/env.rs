@@ -214,7 +214,9 @@ impl HighwayEnv {
             self.cars[1].braking = true;
         }
         let n = self.cars.len();
+        self.near.clear();
         self.near.reserve(n);
+        self.segments.clear();
         self.segments.reserve(n);
         self.time = 0.0;
         self.steps = 0;
