@@ -197,7 +197,9 @@ pub struct Archive {
 impl Entry {
     /// All definitions visible in the entry: shared ones first, then the entry's own.
     pub fn all_definitions(&self) -> impl Iterator<Item = &Definition> {
-        self.shared_definitions.iter().chain(self.definitions.iter())
+        self.shared_definitions
+            .iter()
+            .chain(self.definitions.iter())
     }
 
     /// Looks up a definition (shared or local) by name.
@@ -225,7 +227,7 @@ pub fn parse_archive(file_name: &str, src: &str) -> Result<Archive, Diagnostic> 
         let mut p = Parser::new(file_name, src)?;
         let source = SourceRef::new(file_name, src);
         let r = archive(&mut p, &source);
-        r.map_err(|e| p.into_diag(e))
+        r.map_err(|e| p.to_diag(e))
     })
 }
 
@@ -315,7 +317,11 @@ fn check_unique(p: &Parser, e: &Entry) -> PResult<()> {
     let names = e
         .all_definitions()
         .map(|d| (d.name.as_str(), d.span.0.clone()))
-        .chain(e.program_vars.iter().map(|v| (v.name.as_str(), v.span.0.clone())));
+        .chain(
+            e.program_vars
+                .iter()
+                .map(|v| (v.name.as_str(), v.span.0.clone())),
+        );
     for (n, span) in names {
         if !seen.insert(n) {
             return p.fatal(span, format!("`{n}` is declared more than once"));

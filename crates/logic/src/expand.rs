@@ -150,14 +150,9 @@ impl<'e> Expander<'e> {
                 let mut parts = Vec::new();
                 let mut cur = f;
                 let is_and = matches!(f, Formula::And(..));
-                loop {
-                    match (cur, is_and) {
-                        (Formula::And(l, r), true) | (Formula::Or(l, r), false) => {
-                            parts.push(self.formula(l)?);
-                            cur = r;
-                        }
-                        _ => break,
-                    }
+                while let (Formula::And(l, r), true) | (Formula::Or(l, r), false) = (cur, is_and) {
+                    parts.push(self.formula(l)?);
+                    cur = r;
                 }
                 let mut acc = self.formula(cur)?;
                 while let Some(l) = parts.pop() {
@@ -211,12 +206,12 @@ impl<'e> Expander<'e> {
         ann.iter()
             .map(|a| {
                 Ok(match a {
-                    Annotation::Invariant(fs) => Annotation::Invariant(
-                        fs.iter().map(|f| self.formula(f)).collect::<R<_>>()?,
-                    ),
-                    Annotation::Variant(fs) => Annotation::Variant(
-                        fs.iter().map(|f| self.formula(f)).collect::<R<_>>()?,
-                    ),
+                    Annotation::Invariant(fs) => {
+                        Annotation::Invariant(fs.iter().map(|f| self.formula(f)).collect::<R<_>>()?)
+                    }
+                    Annotation::Variant(fs) => {
+                        Annotation::Variant(fs.iter().map(|f| self.formula(f)).collect::<R<_>>()?)
+                    }
                 })
             })
             .collect()
@@ -286,5 +281,65 @@ impl Entry {
             Some(_) => Formula::Pred(name.to_string(), Some(args.to_vec())),
         };
         self.expand_formula(&call)
+    }
+}
+
+/// The `@invariant(...)` formulas on the loops and ODEs of a formula, in source order.
+pub fn collect_invariants(f: &Formula) -> Vec<Formula> {
+    let mut out = Vec::new();
+    inv_formula(f, &mut out);
+    out
+}
+
+fn inv_formula(f: &Formula, out: &mut Vec<Formula>) {
+    match f {
+        Formula::True | Formula::False | Formula::Cmp(..) | Formula::Pred(..) => {}
+        Formula::Not(g)
+        | Formula::Differential(g)
+        | Formula::Forall(_, g)
+        | Formula::Exists(_, g) => inv_formula(g, out),
+        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
+            inv_formula(a, out);
+            inv_formula(b, out);
+        }
+        Formula::Box(p, g) | Formula::Diamond(p, g) => {
+            inv_program(p, out);
+            inv_formula(g, out);
+        }
+        Formula::Refines(a, b) | Formula::ProgEq(a, b) => {
+            inv_program(a, out);
+            inv_program(b, out);
+        }
+    }
+}
+
+fn inv_annotations(ann: &[Annotation], out: &mut Vec<Formula>) {
+    for a in ann {
+        if let Annotation::Invariant(fs) = a {
+            out.extend(fs.iter().cloned());
+        }
+    }
+}
+
+fn inv_program(p: &Program, out: &mut Vec<Formula>) {
+    match p {
+        Program::Assign(..) | Program::AssignAny(_) | Program::Const(_) => {}
+        Program::Test(q) => inv_formula(q, out),
+        Program::Ode(ode) => inv_annotations(&ode.annotations, out),
+        Program::Choice(a, b) | Program::Seq(a, b) => {
+            inv_program(a, out);
+            inv_program(b, out);
+        }
+        Program::Loop(a, ann) => {
+            inv_program(a, out);
+            inv_annotations(ann, out);
+        }
+        Program::If(q, a, b) => {
+            inv_formula(q, out);
+            inv_program(a, out);
+            if let Some(b) = b {
+                inv_program(b, out);
+            }
+        }
     }
 }

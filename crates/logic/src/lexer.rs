@@ -240,10 +240,7 @@ pub fn valid_identifier(s: &str) -> bool {
     if bytes.is_empty() || !bytes[0].is_ascii_alphabetic() {
         return false;
     }
-    let base_end = bytes
-        .iter()
-        .position(|b| *b == b'_')
-        .unwrap_or(bytes.len());
+    let base_end = bytes.iter().position(|b| *b == b'_').unwrap_or(bytes.len());
     if !bytes[..base_end].iter().all(|b| b.is_ascii_alphanumeric()) {
         return false;
     }
@@ -374,7 +371,12 @@ fn scan_tactic(
     let mut name = None;
     if pos < b.len() && b[pos] == b'"' {
         let end = scan_string(src, pos).ok_or_else(|| {
-            Diagnostic::new(file, src, pos..pos + 1, "unterminated string in tactic name")
+            Diagnostic::new(
+                file,
+                src,
+                pos..pos + 1,
+                "unterminated string in tactic name",
+            )
         })?;
         name = Some(pos..end);
         pos = end;
@@ -442,7 +444,11 @@ mod tests {
     use super::*;
 
     fn kinds(s: &str) -> Vec<Tok> {
-        tokenize("t", s).unwrap().into_iter().map(|t| t.tok).collect()
+        tokenize("t", s)
+            .unwrap()
+            .into_iter()
+            .map(|t| t.tok)
+            .collect()
     }
 
     #[test]
@@ -452,7 +458,10 @@ mod tests {
         assert_eq!(kinds("x < -1"), vec![Ident, Lt, Minus, Number, Eof]);
         assert_eq!(kinds("a->b"), vec![Ident, Imply, Ident, Eof]);
         assert_eq!(kinds("a<->b"), vec![Ident, Equiv, Ident, Eof]);
-        assert_eq!(kinds("a ∧ b → ¬c"), vec![Ident, And, Ident, Imply, Not, Ident, Eof]);
+        assert_eq!(
+            kinds("a ∧ b → ¬c"),
+            vec![Ident, And, Ident, Imply, Not, Ident, Eof]
+        );
         assert_eq!(kinds("x/*c*/'"), vec![Ident, Prime, Eof]);
     }
 

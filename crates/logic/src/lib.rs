@@ -5,12 +5,22 @@
 //!
 //! Everything above this crate (prover, ModelPlex, NN verification) consumes these types.
 
+pub mod archive;
 pub mod ast;
 pub mod diag;
 pub mod eval;
+pub mod expand;
 pub mod interval;
+pub mod lexer;
 pub mod ncubev;
+pub mod parser;
 pub mod poly;
+pub mod printer;
+pub mod sorts;
+pub mod subst;
+pub mod vars;
 
+pub use archive::{parse_archive, Archive, Entry, EntryKind};
 pub use ast::{CmpOp, Formula, Program, Rational, Term};
 pub use diag::Diagnostic;
+pub use parser::{parse_formula, parse_program, parse_term};

@@ -182,7 +182,7 @@ impl<'a> Parser<'a> {
         .with_label(format!("expected {list}"))
     }
 
-    pub fn into_diag(&self, e: PErr) -> Diagnostic {
+    pub fn to_diag(&self, e: PErr) -> Diagnostic {
         match e {
             PErr::Backtrack => self.error_at_furthest(),
             PErr::Fatal(d) => *d,
@@ -397,7 +397,9 @@ impl<'a> Parser<'a> {
         while self.eat(Tok::Imply) {
             parts.push(self.disj()?);
         }
-        Ok(fold_right(parts, |a, b| Formula::Imply(Box::new(a), Box::new(b))))
+        Ok(fold_right(parts, |a, b| {
+            Formula::Imply(Box::new(a), Box::new(b))
+        }))
     }
 
     fn disj(&mut self) -> PResult<Formula> {
@@ -405,7 +407,9 @@ impl<'a> Parser<'a> {
         while self.eat(Tok::Or) {
             parts.push(self.conj()?);
         }
-        Ok(fold_right(parts, |a, b| Formula::Or(Box::new(a), Box::new(b))))
+        Ok(fold_right(parts, |a, b| {
+            Formula::Or(Box::new(a), Box::new(b))
+        }))
     }
 
     fn conj(&mut self) -> PResult<Formula> {
@@ -413,7 +417,9 @@ impl<'a> Parser<'a> {
         while self.eat(Tok::And) {
             parts.push(self.basef()?);
         }
-        Ok(fold_right(parts, |a, b| Formula::And(Box::new(a), Box::new(b))))
+        Ok(fold_right(parts, |a, b| {
+            Formula::And(Box::new(a), Box::new(b))
+        }))
     }
 
     fn basef(&mut self) -> PResult<Formula> {
@@ -571,7 +577,9 @@ impl<'a> Parser<'a> {
             parts.push(self.atomic()?);
             self.eat(Tok::Semi);
         }
-        Ok(fold_right(parts, |a, b| Program::Seq(Box::new(a), Box::new(b))))
+        Ok(fold_right(parts, |a, b| {
+            Program::Seq(Box::new(a), Box::new(b))
+        }))
     }
 
     fn starts_atomic(&mut self) -> bool {
@@ -773,7 +781,7 @@ fn parse_whole<T: Send>(
     on_big_stack(move || {
         let mut p = Parser::new(file, src)?;
         let r = f(&mut p).and_then(|v| p.finish().map(|_| v));
-        r.map_err(|e| p.into_diag(e))
+        r.map_err(|e| p.to_diag(e))
     })
 }
 

@@ -167,6 +167,15 @@ fn term(s: &mut String, t: &Term, ctx: TermCtx) {
         }
         Term::Differential(inner) => {
             s.push('(');
+            if let Term::Neg(n) = &**inner {
+                if matches!(**n, Term::Number(_)) {
+                    // `(-5)'` would be the differential of the literal -5.
+                    s.push_str("-(");
+                    term(s, n, TermCtx::Top);
+                    s.push_str("))'");
+                    return;
+                }
+            }
             term(s, inner, TermCtx::Top);
             s.push_str(")'");
         }
@@ -238,13 +247,10 @@ fn formula(s: &mut String, f: &Formula, min: FPrec) {
                 _ => (FPrec::Imply, " -> "),
             };
             let mut cur = f;
-            loop {
-                let (l, r) = match (cur, prec) {
-                    (Formula::And(l, r), FPrec::And)
-                    | (Formula::Or(l, r), FPrec::Or)
-                    | (Formula::Imply(l, r), FPrec::Imply) => (l, r),
-                    _ => break,
-                };
+            while let (Formula::And(l, r), FPrec::And)
+            | (Formula::Or(l, r), FPrec::Or)
+            | (Formula::Imply(l, r), FPrec::Imply) = (cur, prec)
+            {
                 // Left operands bind one level tighter (right associativity).
                 formula(s, l, next_level(prec));
                 s.push_str(op);
@@ -368,7 +374,14 @@ fn program(s: &mut String, p: &Program, min: PPrec) {
         }
         Program::Test(q) => {
             s.push('?');
-            formula(s, q, FPrec::Equiv);
+            if ends_with_program(q) {
+                // In `?{a} <= {b};` the `;` would be read as the optional `;` after `{b}`.
+                s.push('(');
+                formula(s, q, FPrec::Equiv);
+                s.push(')');
+            } else {
+                formula(s, q, FPrec::Equiv);
+            }
             s.push(';');
         }
         Program::Ode(ode) => print_ode(s, ode),
@@ -411,6 +424,26 @@ fn program(s: &mut String, p: &Program, min: PPrec) {
         Program::Const(a) => {
             s.push_str(a);
             s.push(';');
+        }
+    }
+}
+
+/// Does the printed formula end with a program (the right operand of a program comparison)?
+fn ends_with_program(f: &Formula) -> bool {
+    let mut cur = f;
+    loop {
+        match cur {
+            Formula::Refines(..) | Formula::ProgEq(..) => return true,
+            Formula::And(_, g)
+            | Formula::Or(_, g)
+            | Formula::Imply(_, g)
+            | Formula::Equiv(_, g)
+            | Formula::Not(g)
+            | Formula::Forall(_, g)
+            | Formula::Exists(_, g)
+            | Formula::Box(_, g)
+            | Formula::Diamond(_, g) => cur = g,
+            _ => return false,
         }
     }
 }

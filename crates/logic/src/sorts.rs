@@ -112,7 +112,9 @@ impl<'e> Ctx<'e> {
                     return Err(self.err(
                         x,
                         Occ::Any,
-                        format!("`{x}'`: `{x}` is a constant symbol, it has no differential symbol"),
+                        format!(
+                            "`{x}'`: `{x}` is a constant symbol, it has no differential symbol"
+                        ),
                     ));
                 }
                 self.variable(x, Occ::Any)
@@ -152,7 +154,9 @@ impl<'e> Ctx<'e> {
                         Occ::Applied,
                         format!("predicate `{f}` used as a term (it is declared Bool)"),
                     )),
-                    Some(_) => Err(self.err(f, Occ::Applied, format!("program `{f}` used as a term"))),
+                    Some(_) => {
+                        Err(self.err(f, Occ::Applied, format!("program `{f}` used as a term")))
+                    }
                     None if self.entry.is_program_var(f) || self.in_scope(f) => Err(self.err(
                         f,
                         Occ::Applied,
@@ -357,7 +361,10 @@ impl<'e> Ctx<'e> {
 impl Entry {
     /// Sort/arity check of the problem and of every definition body.
     pub fn check(&self) -> Result<(), Diagnostic> {
-        let defs = self.all_definitions().map(|d| (d.name.as_str(), d)).collect();
+        let defs = self
+            .all_definitions()
+            .map(|d| (d.name.as_str(), d))
+            .collect();
         let mut ctx = Ctx {
             entry: self,
             defs,

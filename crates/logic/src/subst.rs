@@ -150,7 +150,10 @@ pub fn subst_formula(f: &Formula, s: &Subst) -> Result<Formula, Clash> {
         Formula::Refines(a, b) | Formula::ProgEq(a, b) => {
             check_program_binding(a, s)?;
             check_program_binding(b, s)?;
-            let (a2, b2) = (Box::new(subst_program(a, s)?), Box::new(subst_program(b, s)?));
+            let (a2, b2) = (
+                Box::new(subst_program(a, s)?),
+                Box::new(subst_program(b, s)?),
+            );
             if matches!(f, Formula::Refines(..)) {
                 Formula::Refines(a2, b2)
             } else {
@@ -197,7 +200,11 @@ pub fn subst_program(p: &Program, s: &Subst) -> Result<Program, Clash> {
                 .iter()
                 .map(|(x, e)| (x.clone(), subst_term(e, s)))
                 .collect(),
-            domain: ode.domain.as_ref().map(|q| subst_formula(q, s)).transpose()?,
+            domain: ode
+                .domain
+                .as_ref()
+                .map(|q| subst_formula(q, s))
+                .transpose()?,
             annotations: subst_annotations(&ode.annotations, s)?,
         }),
         Program::Choice(a, b) => Program::Choice(bx(a)?, bx(b)?),
@@ -216,10 +223,14 @@ fn subst_annotations(ann: &[Annotation], s: &Subst) -> Result<Vec<Annotation>, C
         .map(|a| {
             Ok(match a {
                 Annotation::Invariant(fs) => Annotation::Invariant(
-                    fs.iter().map(|f| subst_formula(f, s)).collect::<Result<_, _>>()?,
+                    fs.iter()
+                        .map(|f| subst_formula(f, s))
+                        .collect::<Result<_, _>>()?,
                 ),
                 Annotation::Variant(fs) => Annotation::Variant(
-                    fs.iter().map(|f| subst_formula(f, s)).collect::<Result<_, _>>()?,
+                    fs.iter()
+                        .map(|f| subst_formula(f, s))
+                        .collect::<Result<_, _>>()?,
                 ),
             })
         })

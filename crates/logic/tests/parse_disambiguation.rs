@@ -84,7 +84,10 @@ fn negative_literal_vs_negation() {
 #[test]
 fn arithmetic_associativity() {
     assert_eq!(t("a-b-c"), sub(sub(v("a"), v("b")), v("c")));
-    assert_eq!(t("a/b/c"), T::Div(b(T::Div(b(v("a")), b(v("b")))), b(v("c"))));
+    assert_eq!(
+        t("a/b/c"),
+        T::Div(b(T::Div(b(v("a")), b(v("b")))), b(v("c")))
+    );
     assert_eq!(t("a^b^c"), pow(v("a"), pow(v("b"), v("c"))));
     assert_eq!(t("a+b*c^2"), add(v("a"), mul(v("b"), pow(v("c"), n(2)))));
 }
@@ -113,12 +116,21 @@ fn back_implication_vs_less_than_minus() {
     // `x<-1` is not `x < -1`: `<-` is the backward implication, and `1` is no formula.
     assert!(parse_formula("x<-1").is_err());
     assert_eq!(f("x < -1"), cmp(CmpOp::Lt, v("x"), neg(n(1))));
-    assert_eq!(f("p() <- q()"), imp(F::Pred("q".into(), Some(vec![])), F::Pred("p".into(), Some(vec![]))));
+    assert_eq!(
+        f("p() <- q()"),
+        imp(
+            F::Pred("q".into(), Some(vec![])),
+            F::Pred("p".into(), Some(vec![]))
+        )
+    );
 }
 
 #[test]
 fn implication_vs_minus() {
-    assert_eq!(f("x>0->y>0"), imp(cmp(CmpOp::Gt, v("x"), n(0)), cmp(CmpOp::Gt, v("y"), n(0))));
+    assert_eq!(
+        f("x>0->y>0"),
+        imp(cmp(CmpOp::Gt, v("x"), n(0)), cmp(CmpOp::Gt, v("y"), n(0)))
+    );
 }
 
 #[test]
@@ -129,7 +141,10 @@ fn connective_precedence_and_associativity() {
     assert_eq!(f("a | b | c"), or(p("a"), or(p("b"), p("c"))));
     // `<-` is left-associative: (a <- b) <- c == c -> (b -> a).
     assert_eq!(f("a <- b <- c"), imp(p("c"), imp(p("b"), p("a"))));
-    assert_eq!(f("a -> b <-> c | d"), F::Equiv(b(imp(p("a"), p("b"))), b(or(p("c"), p("d")))));
+    assert_eq!(
+        f("a -> b <-> c | d"),
+        F::Equiv(b(imp(p("a"), p("b"))), b(or(p("c"), p("d"))))
+    );
     assert_eq!(f("!a & b"), and(F::Not(b(p("a"))), p("b")));
 }
 
@@ -138,27 +153,60 @@ fn equivalence_is_not_associative() {
     let e = parse_formula("a <-> b <-> c").unwrap_err();
     assert!(e.message.contains("not associative"), "{}", e.message);
     assert_eq!(e.span, 8..11);
-    assert_eq!(f("(a <-> b) <-> c"), F::Equiv(b(F::Equiv(b(p("a")), b(p("b")))), b(p("c"))));
+    assert_eq!(
+        f("(a <-> b) <-> c"),
+        F::Equiv(b(F::Equiv(b(p("a")), b(p("b")))), b(p("c")))
+    );
 }
 
 #[test]
 fn comparison_tried_before_parenthesised_formula() {
-    assert_eq!(f("(x+1)*2 > 0"), cmp(CmpOp::Gt, mul(add(v("x"), n(1)), n(2)), n(0)));
+    assert_eq!(
+        f("(x+1)*2 > 0"),
+        cmp(CmpOp::Gt, mul(add(v("x"), n(1)), n(2)), n(0))
+    );
     assert_eq!(f("(x > 0)"), cmp(CmpOp::Gt, v("x"), n(0)));
-    assert_eq!(f("(x>0 & y>0)"), and(cmp(CmpOp::Gt, v("x"), n(0)), cmp(CmpOp::Gt, v("y"), n(0))));
+    assert_eq!(
+        f("(x>0 & y>0)"),
+        and(cmp(CmpOp::Gt, v("x"), n(0)), cmp(CmpOp::Gt, v("y"), n(0)))
+    );
     assert_eq!(f("((x)) >= ((y))"), cmp(CmpOp::Ge, v("x"), v("y")));
     assert_eq!(f("(p(x))"), F::Pred("p".into(), Some(vec![v("x")])));
-    assert_eq!(f("(x>0)'"), F::Differential(b(cmp(CmpOp::Gt, v("x"), n(0)))));
+    assert_eq!(
+        f("(x>0)'"),
+        F::Differential(b(cmp(CmpOp::Gt, v("x"), n(0))))
+    );
 }
 
 #[test]
 fn quantifier_and_modality_bodies_are_atoms() {
     let xg0 = cmp(CmpOp::Gt, v("x"), n(0));
-    assert_eq!(f("\\forall x x>0 & y>0"), and(F::Forall(vec!["x".into()], b(xg0.clone())), cmp(CmpOp::Gt, v("y"), n(0))));
-    assert_eq!(f("\\exists x,y (x>0)"), F::Exists(vec!["x".into(), "y".into()], b(xg0.clone())));
-    assert_eq!(f("[x:=1;]x>0 & p"), and(F::Box(b(asg("x", n(1))), b(xg0.clone())), p("p")));
+    assert_eq!(
+        f("\\forall x x>0 & y>0"),
+        and(
+            F::Forall(vec!["x".into()], b(xg0.clone())),
+            cmp(CmpOp::Gt, v("y"), n(0))
+        )
+    );
+    assert_eq!(
+        f("\\exists x,y (x>0)"),
+        F::Exists(vec!["x".into(), "y".into()], b(xg0.clone()))
+    );
+    assert_eq!(
+        f("[x:=1;]x>0 & p"),
+        and(F::Box(b(asg("x", n(1))), b(xg0.clone())), p("p"))
+    );
     assert_eq!(f("<x:=1;>x>0"), F::Diamond(b(asg("x", n(1))), b(xg0)));
-    assert_eq!(f("∀x (x ≥ 0 → x ≠ 1)"), F::Forall(vec!["x".into()], b(imp(cmp(CmpOp::Ge, v("x"), n(0)), cmp(CmpOp::Ne, v("x"), n(1))))));
+    assert_eq!(
+        f("∀x (x ≥ 0 → x ≠ 1)"),
+        F::Forall(
+            vec!["x".into()],
+            b(imp(
+                cmp(CmpOp::Ge, v("x"), n(0)),
+                cmp(CmpOp::Ne, v("x"), n(1))
+            ))
+        )
+    );
 }
 
 #[test]
@@ -172,16 +220,31 @@ fn unicode_operators() {
 
 #[test]
 fn programs_sequence_choice_loop() {
-    assert_eq!(prog("x:=1; ++ x:=2;"), P::Choice(b(asg("x", n(1))), b(asg("x", n(2)))));
-    assert_eq!(prog("x:=1; y:=2; z:=3;"), seq(asg("x", n(1)), seq(asg("y", n(2)), asg("z", n(3)))));
-    assert_eq!(prog("a; b; ++ c;"), P::Choice(b(seq(P::Const("a".into()), P::Const("b".into()))), b(P::Const("c".into()))));
+    assert_eq!(
+        prog("x:=1; ++ x:=2;"),
+        P::Choice(b(asg("x", n(1))), b(asg("x", n(2))))
+    );
+    assert_eq!(
+        prog("x:=1; y:=2; z:=3;"),
+        seq(asg("x", n(1)), seq(asg("y", n(2)), asg("z", n(3))))
+    );
+    assert_eq!(
+        prog("a; b; ++ c;"),
+        P::Choice(
+            b(seq(P::Const("a".into()), P::Const("b".into()))),
+            b(P::Const("c".into()))
+        )
+    );
     assert_eq!(prog("{x:=1;};"), asg("x", n(1)));
     assert_eq!(prog("x:=*;"), P::AssignAny("x".into()));
     assert_eq!(prog("?x>0;"), P::Test(cmp(CmpOp::Gt, v("x"), n(0))));
     let inv = cmp(CmpOp::Ge, v("v"), n(0));
     assert_eq!(
         prog("{x:=x+1;}*@invariant(v>=0)"),
-        P::Loop(b(asg("x", add(v("x"), n(1)))), vec![Annotation::Invariant(vec![inv])])
+        P::Loop(
+            b(asg("x", add(v("x"), n(1)))),
+            vec![Annotation::Invariant(vec![inv])]
+        )
     );
 }
 
@@ -207,28 +270,50 @@ fn ode_with_domain_and_annotation() {
 fn if_then_else() {
     assert_eq!(
         prog("if (x>0) {y:=1;} else {y:=2;}"),
-        P::If(cmp(CmpOp::Gt, v("x"), n(0)), b(asg("y", n(1))), Some(b(asg("y", n(2)))))
+        P::If(
+            cmp(CmpOp::Gt, v("x"), n(0)),
+            b(asg("y", n(1))),
+            Some(b(asg("y", n(2))))
+        )
     );
-    assert_eq!(prog("if (p) {y:=1;}"), P::If(p("p"), b(asg("y", n(1))), None));
+    assert_eq!(
+        prog("if (p) {y:=1;}"),
+        P::If(p("p"), b(asg("y", n(1))), None)
+    );
 }
 
 #[test]
 fn refinement_and_program_equivalence() {
-    assert_eq!(f("a; <= b;"), F::Refines(b(P::Const("a".into())), b(P::Const("b".into()))));
-    assert_eq!(f("{x:=1;} <= {x:=*;}"), F::Refines(b(asg("x", n(1))), b(P::AssignAny("x".into()))));
-    assert_eq!(f("x:=1; ++ x:=2; == x:=2; ++ x:=1;"), F::ProgEq(
-        b(P::Choice(b(asg("x", n(1))), b(asg("x", n(2))))),
-        b(P::Choice(b(asg("x", n(2))), b(asg("x", n(1)))))
-    ));
+    assert_eq!(
+        f("a; <= b;"),
+        F::Refines(b(P::Const("a".into())), b(P::Const("b".into())))
+    );
+    assert_eq!(
+        f("{x:=1;} <= {x:=*;}"),
+        F::Refines(b(asg("x", n(1))), b(P::AssignAny("x".into())))
+    );
+    assert_eq!(
+        f("x:=1; ++ x:=2; == x:=2; ++ x:=1;"),
+        F::ProgEq(
+            b(P::Choice(b(asg("x", n(1))), b(asg("x", n(2))))),
+            b(P::Choice(b(asg("x", n(2))), b(asg("x", n(1)))))
+        )
+    );
     // Without `;` these are plain comparisons of variables.
     assert_eq!(f("a <= b"), cmp(CmpOp::Le, v("a"), v("b")));
     // A refinement is an atom: it binds tighter than `&`.
     let xg = |k| cmp(CmpOp::Gt, v("x"), n(k));
-    assert_eq!(f("?x>1; <= ?x>0; & r"), and(F::Refines(b(P::Test(xg(1))), b(P::Test(xg(0)))), p("r")));
+    assert_eq!(
+        f("?x>1; <= ?x>0; & r"),
+        and(F::Refines(b(P::Test(xg(1))), b(P::Test(xg(0)))), p("r"))
+    );
     // PEG consequence (as in KeYmaera X): inside a test, a bare `p;` followed by `<=` starts a
     // refinement, so `?p; <= ?q;` fails; parenthesise the test formula.
     assert!(parse_formula("?p; <= ?q;").is_err());
-    assert_eq!(f("?(p); <= ?(q);"), F::Refines(b(P::Test(p("p"))), b(P::Test(p("q")))));
+    assert_eq!(
+        f("?(p); <= ?(q);"),
+        F::Refines(b(P::Test(p("p"))), b(P::Test(p("q"))))
+    );
 }
 
 #[test]
@@ -275,7 +360,10 @@ fn long_conjunction_parses() {
 }
 
 fn long_conjunction_body() {
-    let src = (0..5000).map(|i| format!("x{i} >= {i}")).collect::<Vec<_>>().join(" & ");
+    let src = (0..5000)
+        .map(|i| format!("x{i} >= {i}"))
+        .collect::<Vec<_>>()
+        .join(" & ");
     let g = f(&src);
     let mut depth = 0;
     let mut cur = &g;
@@ -300,7 +388,9 @@ fn deep_nesting_is_an_error_not_a_crash() {
         let src = format!("{}x>0{}", open.repeat(k), close.repeat(k));
         let e = parse_formula(&src).unwrap_err();
         assert!(
-            e.message.contains("too deep") || e.message.contains("too many") || e.message.contains("expected"),
+            e.message.contains("too deep")
+                || e.message.contains("too many")
+                || e.message.contains("expected"),
             "{open}: {}",
             e.message
         );

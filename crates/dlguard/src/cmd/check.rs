@@ -4,7 +4,9 @@ use super::CmdResult;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  dlguard check models/highway/abz25.kyx\n  dlguard check models/highway/abz25.kyx --json\n  dlguard check --spec formula --fixed fixed --mapping mapping --json")]
+#[command(
+    after_help = "Examples:\n  dlguard check models/highway/abz25.kyx\n  dlguard check models/highway/abz25.kyx --json\n  dlguard check --spec formula --fixed fixed --mapping mapping --json"
+)]
 pub struct Args {
     /// The .kyx archive to check.
     #[arg(required_unless_present = "spec")]
@@ -27,5 +29,91 @@ pub fn run(args: Args) -> CmdResult {
     if args.spec.is_some() {
         return super::spec::check_spec(&args);
     }
-    Err(super::Failure::input("dlguard check: not implemented yet"))
+    let path = args
+        .file
+        .as_ref()
+        .ok_or_else(|| super::Failure::input("error: dlguard check needs a FILE.kyx or --spec"))?;
+    let src = super::read_file(path)?;
+    let file = path.display().to_string();
+    let archive = logic::parse_archive(&file, &src)?;
+    let mut entries = Vec::new();
+    for e in &archive.entries {
+        // Sort/arity check and full expansion (errors exit 2 with the located diagnostic).
+        e.expanded_problem()?;
+        // Invariants as written: on loops/ODEs of the problem and of the HP definitions.
+        let mut invs = logic::expand::collect_invariants(&e.problem);
+        for d in e.all_definitions() {
+            if let Some(logic::archive::DefBody::Program(p)) = &d.body {
+                let wrapped =
+                    logic::Formula::Box(Box::new(p.clone()), Box::new(logic::Formula::True));
+                invs.extend(logic::expand::collect_invariants(&wrapped));
+            }
+        }
+        let invariants: Vec<String> = invs.iter().map(logic::printer::print_formula).collect();
+        entries.push(EntryReport {
+            name: e.name.clone(),
+            label: e.label.clone(),
+            kind: e.kind.keyword(),
+            variables: e.program_vars.iter().map(|v| v.name.clone()).collect(),
+            definitions: e.all_definitions().count(),
+            has_tactic: !e.tactics.is_empty(),
+            invariants,
+        });
+    }
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    if args.json {
+        let json = serde_json::json!({ "entries": entries });
+        out = serde_json::to_string_pretty(&json).expect("JSON of plain data");
+        out.push('\n');
+    } else {
+        let _ = writeln!(
+            out,
+            "{file}: {} entries, all parsed, expanded and checked",
+            entries.len()
+        );
+        for e in &entries {
+            let label = e
+                .label
+                .as_ref()
+                .map(|l| format!(" ({l})"))
+                .unwrap_or_default();
+            let _ = writeln!(out, "{} \"{}\"{label}", e.kind, e.name);
+            let _ = writeln!(out, "  variables:   {}", e.variables.join(", "));
+            let _ = writeln!(out, "  definitions: {}", e.definitions);
+            let _ = writeln!(
+                out,
+                "  tactic:      {}",
+                if e.has_tactic { "yes" } else { "no" }
+            );
+            if e.invariants.is_empty() {
+                let _ = writeln!(out, "  invariants:  none");
+            } else {
+                let _ = writeln!(out, "  invariants:");
+                for i in &e.invariants {
+                    let _ = writeln!(out, "    {i}");
+                }
+            }
+        }
+    }
+    write_stdout(&out);
+    Ok(0)
+}
+
+#[derive(serde::Serialize)]
+struct EntryReport {
+    name: String,
+    label: Option<String>,
+    kind: &'static str,
+    variables: Vec<String>,
+    definitions: usize,
+    has_tactic: bool,
+    invariants: Vec<String>,
+}
+
+/// Writes to stdout; a closed pipe (e.g. `| head`) is not an error worth a panic.
+pub(crate) fn write_stdout(s: &str) {
+    use std::io::Write;
+    let mut lock = std::io::stdout().lock();
+    let _ = lock.write_all(s.as_bytes()).and_then(|_| lock.flush());
 }

@@ -4,7 +4,9 @@ use super::CmdResult;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
-#[command(after_help = "Examples:\n  dlguard parse models/highway/abz25.kyx\n  dlguard parse models/highway/abz25.kyx --json")]
+#[command(
+    after_help = "Examples:\n  dlguard parse models/highway/abz25.kyx\n  dlguard parse models/highway/abz25.kyx --json"
+)]
 pub struct Args {
     /// The .kyx archive to parse.
     pub file: PathBuf,
@@ -13,6 +15,16 @@ pub struct Args {
     pub json: bool,
 }
 
-pub fn run(_args: Args) -> CmdResult {
-    Err(super::Failure::input("dlguard parse: not implemented yet"))
+pub fn run(args: Args) -> CmdResult {
+    let src = super::read_file(&args.file)?;
+    let file = args.file.display().to_string();
+    let archive = logic::parse_archive(&file, &src)?;
+    if args.json {
+        let json = serde_json::to_string_pretty(&archive)
+            .map_err(|e| super::Failure::input(format!("error: cannot encode JSON: {e}")))?;
+        super::check::write_stdout(&format!("{json}\n"));
+    } else {
+        super::check::write_stdout(&logic::printer::print_archive(&archive));
+    }
+    Ok(0)
 }
