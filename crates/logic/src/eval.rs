@@ -394,6 +394,56 @@ pub fn eval_formula<D: Domain, V: Valuation<D> + ?Sized>(
     })
 }
 
+/// The names a valuation must assign to evaluate the arithmetic part of a formula: variables
+/// and nullary function symbols in its comparison atoms (quantified names included).
+pub fn names_in_formula(f: &Formula) -> std::collections::BTreeSet<String> {
+    fn term(t: &Term, out: &mut std::collections::BTreeSet<String>) {
+        match t {
+            Term::Var(x) => {
+                out.insert(x.clone());
+            }
+            Term::FuncApp(g, args) => {
+                if args.is_empty() {
+                    out.insert(g.clone());
+                }
+                args.iter().for_each(|a| term(a, out));
+            }
+            Term::Neg(a) | Term::Differential(a) => term(a, out),
+            Term::Add(a, b)
+            | Term::Sub(a, b)
+            | Term::Mul(a, b)
+            | Term::Div(a, b)
+            | Term::Pow(a, b)
+            | Term::Pair(a, b) => {
+                term(a, out);
+                term(b, out);
+            }
+            Term::Number(_) | Term::DiffSymbol(_) | Term::Dot(_) => {}
+        }
+    }
+    fn formula(f: &Formula, out: &mut std::collections::BTreeSet<String>) {
+        match f {
+            Formula::Cmp(_, a, b) => {
+                term(a, out);
+                term(b, out);
+            }
+            Formula::Not(a) | Formula::Forall(_, a) | Formula::Exists(_, a) => formula(a, out),
+            Formula::And(a, b)
+            | Formula::Or(a, b)
+            | Formula::Imply(a, b)
+            | Formula::Equiv(a, b) => {
+                formula(a, out);
+                formula(b, out);
+            }
+            Formula::Box(_, a) | Formula::Diamond(_, a) => formula(a, out),
+            _ => {}
+        }
+    }
+    let mut out = std::collections::BTreeSet::new();
+    formula(f, &mut out);
+    out
+}
+
 /// Whether the name occurs anywhere in the formula (conservative: any construct the evaluator
 /// cannot see into counts as an occurrence).
 fn occurs_in_formula(x: &str, f: &Formula) -> bool {

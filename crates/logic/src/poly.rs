@@ -15,7 +15,7 @@ mod show;
 
 pub use clear::{clear_atom, normalize_formula, Constraint};
 pub use ratfn::RatFn;
-pub use show::show_term;
+pub use show::{show_rational, show_term};
 
 use crate::ast::{Rational, Term};
 use num_bigint::BigInt;

@@ -1,7 +1,129 @@
 //! `dlguard check --spec ... --fixed ... --mapping ...`: NCubeV-format specifications.
+//!
+//! Parses the three files, substitutes `fixed`, checks the mapping, and reports the inputs,
+//! outputs and constants, the number of comparison atoms and the largest polynomial degree.
 
-use super::CmdResult;
+use super::{read_file, CmdResult, Failure};
+use logic::ncubev::{Source, Spec};
+use logic::poly::show_term;
+use std::fmt::Write as _;
+use std::path::Path;
 
-pub fn check_spec(_args: &super::check::Args) -> CmdResult {
-    Err(super::Failure::input("dlguard check --spec: not implemented yet"))
+fn path_arg<'a>(p: &'a Option<std::path::PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
+    p.as_deref()
+        .ok_or_else(|| Failure::input(format!("error: dlguard check --spec needs {flag}")))
+}
+
+/// An exact rational as text: `5`, `0.3`, `1/3`.
+fn exact(r: &logic::Rational) -> String {
+    let s = logic::poly::show_rational(r);
+    s.trim_start_matches('(').trim_end_matches(')').to_string()
+}
+
+pub fn check_spec(args: &super::check::Args) -> CmdResult {
+    let formula_path = path_arg(&args.spec, "--spec")?;
+    let fixed_path = path_arg(&args.fixed, "--fixed")?;
+    let mapping_path = path_arg(&args.mapping, "--mapping")?;
+    let (formula_src, fixed_src, mapping_src) = (
+        read_file(formula_path)?,
+        read_file(fixed_path)?,
+        read_file(mapping_path)?,
+    );
+    let (fname, xname, mname) = (
+        formula_path.display().to_string(),
+        fixed_path.display().to_string(),
+        mapping_path.display().to_string(),
+    );
+    let spec = Spec::load(
+        Source {
+            name: &fname,
+            text: &formula_src,
+        },
+        Source {
+            name: &xname,
+            text: &fixed_src,
+        },
+        Source {
+            name: &mname,
+            text: &mapping_src,
+        },
+    )?;
+    let atoms = spec.atom_count();
+    // A fractional power such as `^(1/2)` is valid NCubeV syntax but not a polynomial.
+    let degree = spec.max_degree();
+
+    let mut out = String::new();
+    if args.json {
+        let constants: Vec<_> = spec
+            .constants
+            .iter()
+            .map(|(n, v)| serde_json::json!({ "name": n, "value": exact(v) }))
+            .collect();
+        let definitions: Vec<_> = spec
+            .definitions
+            .iter()
+            .map(|(n, t)| serde_json::json!({ "name": n, "value": show_term(t) }))
+            .collect();
+        let json = serde_json::json!({
+            "formula": fname,
+            "inputs": spec.inputs,
+            "outputs": spec.outputs,
+            "constants": constants,
+            "definitions": definitions,
+            "atoms": atoms,
+            "max_degree": degree.as_ref().ok(),
+            "not_polynomial": degree.as_ref().err().map(|e| e.to_string()),
+            "warnings": spec.warnings.iter().map(|w| w.to_string()).collect::<Vec<_>>(),
+        });
+        out = serde_json::to_string_pretty(&json).expect("JSON of plain data");
+        out.push('\n');
+    } else {
+        let _ = writeln!(out, "{fname}: NCubeV specification, parsed and checked");
+        let numbered = |names: &[String]| -> String {
+            names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| format!("{} {n}", i + 1))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let _ = writeln!(
+            out,
+            "  inputs ({}):  {}",
+            spec.inputs.len(),
+            numbered(&spec.inputs)
+        );
+        let _ = writeln!(
+            out,
+            "  outputs ({}): {}",
+            spec.outputs.len(),
+            numbered(&spec.outputs)
+        );
+        let constants: Vec<String> = spec
+            .constants
+            .iter()
+            .map(|(n, v)| format!("{n} = {}", exact(v)))
+            .collect();
+        let _ = writeln!(out, "  constants:   {}", constants.join(", "));
+        if !spec.definitions.is_empty() {
+            let _ = writeln!(out, "  definitions:");
+            for (n, t) in &spec.definitions {
+                let _ = writeln!(out, "    {n} = {}", show_term(t));
+            }
+        }
+        let _ = writeln!(out, "  atoms:       {atoms}");
+        match &degree {
+            Ok(d) => {
+                let _ = writeln!(out, "  max degree:  {d}");
+            }
+            Err(e) => {
+                let _ = writeln!(out, "  max degree:  n/a ({e})");
+            }
+        }
+    }
+    print!("{out}");
+    for w in &spec.warnings {
+        eprintln!("{w}");
+    }
+    Ok(0)
 }
