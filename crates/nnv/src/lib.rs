@@ -1,1 +1,159 @@
-//! Network verification (see issue 4).
+//! Network verification against specifications by exact star-set enumeration.
+//!
+//! * [`spec`]: the specification type (unsafe set over inputs/outputs, linear atoms).
+//! * [`vnnlib`]: VNN-LIB 1.0 reader.
+//! * [`engine`]: the star-set search (see its module comment for where floats enter).
+//! * [`lp`]: the LP trait and the `good_lp`/`microlp` backend.
+//! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
+
+pub mod engine;
+pub mod lp;
+pub mod query;
+pub mod region;
+pub mod settings;
+pub mod spec;
+pub mod vnnlib;
+
+pub use engine::{Found, Mode, Progress};
+pub use region::{Region, RegionStatus};
+pub use settings::Settings;
+pub use spec::Spec;
+
+/// Exact rationals (same type as `logic::ast::Rational`).
+pub type Rational = num_rational::BigRational;
+
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Run options (not optimisations: those are in [`Settings`]).
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub mode: Mode,
+    /// Worker threads (0: one per core).
+    pub threads: usize,
+    pub timeout: Option<Duration>,
+    pub settings: Settings,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            mode: Mode::FirstCounterexample,
+            threads: 0,
+            timeout: None,
+            settings: Settings::default(),
+        }
+    }
+}
+
+/// The answer.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// A counterexample exists (exactly checked).
+    Sat,
+    /// No input satisfies the unsafe set.
+    Unsat,
+    /// Timeout, or feasible regions without an exactly checked witness.
+    Unknown(String),
+}
+
+impl Verdict {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Verdict::Sat => "sat",
+            Verdict::Unsat => "unsat",
+            Verdict::Unknown(_) => "unknown",
+        }
+    }
+}
+
+/// Result of [`verify`].
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub verdict: Verdict,
+    pub counterexample: Option<Found>,
+    pub branches: u64,
+    pub lps: u64,
+    pub regions_certain: u64,
+    pub regions_uncertain: u64,
+    pub time_s: f64,
+}
+
+/// Errors that are the user's input's fault.
+#[derive(Debug, thiserror::Error)]
+pub enum VerifyError {
+    #[error(transparent)]
+    Query(#[from] query::QueryError),
+    #[error("cannot start worker threads: {0}")]
+    Threads(String),
+}
+
+/// Verifies `net` against `spec`: searches for an input in the unsafe set.
+/// Regions (in [`Mode::AllRegions`], and certain/uncertain leaves in either mode) are passed
+/// to `on_region` as they are found, from worker threads.
+pub fn verify(
+    net: &nn::Network,
+    spec: &Spec,
+    options: &Options,
+    lp: &dyn lp::LpSolver,
+    progress: &Progress,
+    on_region: &(dyn Fn(Region) + Sync),
+) -> Result<Outcome, VerifyError> {
+    let start = Instant::now();
+    let groups = query::groups(net, spec, options.settings.dnf_limit)?;
+    let deadline = options.timeout.map(|t| start + t);
+    let stop = AtomicBool::new(false);
+    let timed_out = AtomicBool::new(false);
+    let found = Mutex::new(None);
+    let mut builder = rayon::ThreadPoolBuilder::new().stack_size(64 << 20);
+    if options.threads > 0 {
+        builder = builder.num_threads(options.threads);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| VerifyError::Threads(e.to_string()))?;
+    pool.install(|| {
+        for g in &groups {
+            if stop.load(Relaxed) {
+                break;
+            }
+            engine::Search {
+                net,
+                group: g,
+                settings: &options.settings,
+                lp,
+                mode: options.mode,
+                deadline,
+                progress,
+                stop: &stop,
+                timed_out: &timed_out,
+                found: &found,
+                on_region,
+            }
+            .run();
+        }
+    });
+    let counterexample = found.into_inner().expect("lock");
+    let uncertain = progress.regions_uncertain.load(Relaxed);
+    let verdict = if counterexample.is_some() {
+        Verdict::Sat
+    } else if timed_out.load(Relaxed) {
+        Verdict::Unknown("timeout".into())
+    } else if uncertain > 0 {
+        Verdict::Unknown(format!(
+            "{uncertain} feasible region(s) without an exactly checked witness"
+        ))
+    } else {
+        Verdict::Unsat
+    };
+    Ok(Outcome {
+        verdict,
+        counterexample,
+        branches: progress.branches.load(Relaxed),
+        lps: progress.lps.load(Relaxed),
+        regions_certain: progress.regions_certain.load(Relaxed),
+        regions_uncertain: uncertain,
+        time_s: start.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,65 @@
+//! Leaf regions as streamed to the user (one JSON object per line with `--regions`).
+
+use crate::Rational;
+use num_traits::ToPrimitive;
+use serde::Serialize;
+
+/// Whether a region's witness passed the exact re-check.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RegionStatus {
+    /// The exact rational witness satisfies the unsafe formula on the exact network.
+    Certain,
+    /// The float search found the region feasible but no witness passed the exact check.
+    Uncertain,
+}
+
+/// A leaf star intersecting an unsafe disjunct: on `A x <= b` the network is `y = M x + c`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Region {
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<f64>,
+    #[serde(rename = "M")]
+    pub m: Vec<Vec<f64>>,
+    pub c: Vec<f64>,
+    pub witness_input: Vec<f64>,
+    /// Exact witness as `"p/q"` strings (integers without `/`).
+    pub witness_input_exact: Vec<String>,
+    /// Exact network output at the exact witness, rounded to `f64`.
+    pub witness_output: Vec<f64>,
+    /// Index of the unsafe disjunct (conjunction of the unsafe set's DNF) it violates.
+    pub disjunct: usize,
+    pub status: RegionStatus,
+}
+
+impl Region {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        polytope: (Vec<Vec<f64>>, Vec<f64>),
+        m: &[f64],
+        c: &[f64],
+        n_in: usize,
+        x: &[Rational],
+        y: &[Rational],
+        disjunct: usize,
+        status: RegionStatus,
+    ) -> Region {
+        Region {
+            a: polytope.0,
+            b: polytope.1,
+            m: m.chunks(n_in.max(1)).map(|r| r.to_vec()).collect(),
+            c: c.to_vec(),
+            witness_input: x.iter().map(to_f64).collect(),
+            witness_input_exact: x.iter().map(|r| r.to_string()).collect(),
+            witness_output: y.iter().map(to_f64).collect(),
+            disjunct,
+            status,
+        }
+    }
+}
+
+/// Nearest `f64` of a rational (0 for zero, which `to_f64` handles too).
+pub fn to_f64(r: &Rational) -> f64 {
+    r.to_f64().unwrap_or(f64::NAN)
+}

@@ -1,0 +1,96 @@
+//! Search settings. Each optimisation is one named switch (as nnenum's `Settings`), so an
+//! ablation is one flag; none of them affects soundness, only speed.
+
+/// Optimisation switches and numeric tolerances of the star-set search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Decide a neuron's phase from the exact range of its pre-activation over the star's
+    /// input box before resorting to LPs.
+    pub interval_fix: bool,
+    /// Keep one concrete point (witness) per star: a neuron whose witness value is positive only
+    /// needs the LP for its lower bound, and vice versa (halves the LPs).
+    pub witness_one_sided: bool,
+    /// Before and during the splitting of a layer, bound the remaining layers with symbolic
+    /// intervals (linear lower/upper functions of the input) and prune the subtree when no
+    /// unsafe disjunct is reachable.
+    pub overapprox: bool,
+    /// Run the over-approximation after every split, not only at layer starts.
+    pub overapprox_every_split: bool,
+    /// When the box test on the over-approximation is inconclusive, solve one LP over the star
+    /// with the relaxed output constraints.
+    pub overapprox_lp: bool,
+    /// Shrink the star's input box by LPs after a split (tighter interval bounds, more LPs).
+    pub contract_box: bool,
+    /// Simulate this many random inputs (plus the box centre) before the search and check them
+    /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
+    pub sample_first: usize,
+    /// When a leaf witness fails the exact re-check, look for a maximally interior point of the
+    /// unsafe part (one more LP) and re-check that.
+    pub interior_witness: bool,
+    /// Relative margin for floating-point decisions: a neuron is fixed or a set pruned only when
+    /// the float computation clears this margin.
+    pub tolerance: f64,
+    /// Largest number of DNF conjunctions of the unsafe set that is accepted.
+    pub dnf_limit: usize,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            interval_fix: true,
+            witness_one_sided: true,
+            overapprox: true,
+            overapprox_every_split: true,
+            overapprox_lp: true,
+            contract_box: false,
+            sample_first: 64,
+            interior_witness: true,
+            tolerance: 1e-7,
+            dnf_limit: 100_000,
+        }
+    }
+}
+
+impl Settings {
+    /// Parses a comma-separated list of `name=value` overrides, e.g.
+    /// `overapprox=false,sample_first=0` (the `--setting` CLI option).
+    pub fn apply_overrides(&mut self, text: &str) -> Result<(), String> {
+        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let (k, v) = item
+                .split_once('=')
+                .ok_or_else(|| format!("setting `{item}` is not of the form name=value"))?;
+            let b = || {
+                v.parse::<bool>()
+                    .map_err(|_| format!("setting `{k}` needs true or false, got `{v}`"))
+            };
+            match k {
+                "interval_fix" => self.interval_fix = b()?,
+                "witness_one_sided" => self.witness_one_sided = b()?,
+                "overapprox" => self.overapprox = b()?,
+                "overapprox_every_split" => self.overapprox_every_split = b()?,
+                "overapprox_lp" => self.overapprox_lp = b()?,
+                "contract_box" => self.contract_box = b()?,
+                "interior_witness" => self.interior_witness = b()?,
+                "sample_first" => {
+                    self.sample_first = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "tolerance" => {
+                    self.tolerance = v
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|t| t.is_finite() && *t >= 0.0)
+                        .ok_or_else(|| format!("setting `{k}` needs a non-negative number, got `{v}`"))?
+                }
+                "dnf_limit" => {
+                    self.dnf_limit = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                _ => return Err(format!("unknown setting `{k}`")),
+            }
+        }
+        Ok(())
+    }
+}

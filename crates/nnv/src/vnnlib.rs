@@ -1,0 +1,306 @@
+//! VNN-LIB 1.0 reader: `(declare-const X_i Real)`, `(declare-const Y_j Real)` and `(assert F)`
+//! where `F` is built from `and`, `or`, `not` and comparisons `<= >= < > =` of linear terms
+//! (`+`, `-`, `*` by a constant, `/` by a constant, numbers, declared names). All assertions are
+//! conjoined; the result is the unsafe set. Numbers are read exactly (decimals and exponents).
+
+use crate::spec::{Atom, Formula, LinearAtom, LinearExpr, Rel, Spec, Var};
+use crate::Rational;
+use logic::Diagnostic;
+use num_bigint::BigInt;
+use num_traits::{One, Pow, Zero};
+use std::collections::HashMap;
+use std::ops::Range;
+
+#[derive(Debug)]
+enum Sexp {
+    Atom(String, Range<usize>),
+    List(Vec<Sexp>, Range<usize>),
+}
+
+impl Sexp {
+    fn span(&self) -> Range<usize> {
+        match self {
+            Sexp::Atom(_, s) | Sexp::List(_, s) => s.clone(),
+        }
+    }
+}
+
+struct Reader<'a> {
+    file: &'a str,
+    src: &'a str,
+}
+
+impl Reader<'_> {
+    fn err(&self, span: Range<usize>, msg: impl Into<String>) -> Diagnostic {
+        Diagnostic::new(self.file, self.src, span, msg)
+    }
+
+    fn tokens(&self) -> Result<Vec<Sexp>, Diagnostic> {
+        let bytes = self.src.as_bytes();
+        let mut stack: Vec<(Vec<Sexp>, usize)> = vec![(Vec::new(), 0)];
+        let mut i = 0;
+        while i < bytes.len() {
+            let c = bytes[i];
+            match c {
+                b';' => {
+                    while i < bytes.len() && bytes[i] != b'\n' {
+                        i += 1;
+                    }
+                }
+                b'(' => {
+                    stack.push((Vec::new(), i));
+                    i += 1;
+                }
+                b')' => {
+                    if stack.len() == 1 {
+                        return Err(self.err(i..i + 1, "unbalanced `)`"));
+                    }
+                    let (items, start) = stack.pop().expect("non-empty");
+                    stack
+                        .last_mut()
+                        .expect("root")
+                        .0
+                        .push(Sexp::List(items, start..i + 1));
+                    i += 1;
+                }
+                c if c.is_ascii_whitespace() => i += 1,
+                _ => {
+                    let start = i;
+                    while i < bytes.len()
+                        && !bytes[i].is_ascii_whitespace()
+                        && !matches!(bytes[i], b'(' | b')' | b';')
+                    {
+                        i += 1;
+                    }
+                    stack
+                        .last_mut()
+                        .expect("root")
+                        .0
+                        .push(Sexp::Atom(self.src[start..i].to_string(), start..i));
+                }
+            }
+        }
+        if stack.len() > 1 {
+            let start = stack.last().expect("open").1;
+            return Err(self.err(start..start + 1, "unclosed `(`"));
+        }
+        Ok(stack.pop().expect("root").0)
+    }
+}
+
+/// Parses an exact decimal number such as `-0.25`, `3`, `1.5e-3`, `+2E4`.
+pub fn parse_number(s: &str) -> Option<Rational> {
+    let (neg, body) = match s.as_bytes().first()? {
+        b'-' => (true, &s[1..]),
+        b'+' => (false, &s[1..]),
+        _ => (false, s),
+    };
+    let (mantissa, exp) = match body.find(['e', 'E']) {
+        Some(k) => (&body[..k], body[k + 1..].parse::<i32>().ok()?),
+        None => (body, 0),
+    };
+    let (int_part, frac_part) = match mantissa.find('.') {
+        Some(k) => (&mantissa[..k], &mantissa[k + 1..]),
+        None => (mantissa, ""),
+    };
+    if int_part.is_empty() && frac_part.is_empty() {
+        return None;
+    }
+    if !int_part.bytes().chain(frac_part.bytes()).all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let digits = format!("{int_part}{frac_part}");
+    let num: BigInt = digits.parse().ok()?;
+    let scale = exp - frac_part.len() as i32;
+    let ten = BigInt::from(10);
+    let mut r = if scale >= 0 {
+        Rational::from_integer(num * Pow::pow(&ten, scale as u32))
+    } else {
+        Rational::new(num, Pow::pow(&ten, (-scale) as u32))
+    };
+    if neg {
+        r = -r;
+    }
+    Some(r)
+}
+
+/// Parses a VNN-LIB file's text. `n_inputs`/`n_outputs`, when given, must match the declared
+/// variables (the network's dimensions).
+pub fn parse(file: &str, src: &str) -> Result<Spec, Diagnostic> {
+    let rd = Reader { file, src };
+    let top = rd.tokens()?;
+    let mut vars: HashMap<String, Var> = HashMap::new();
+    let mut n_in = 0usize;
+    let mut n_out = 0usize;
+    let mut asserts = Vec::new();
+    for s in &top {
+        let Sexp::List(items, span) = s else {
+            return Err(rd.err(s.span(), "expected a command `( ... )`"));
+        };
+        let head = match items.first() {
+            Some(Sexp::Atom(h, _)) => h.as_str(),
+            _ => return Err(rd.err(span.clone(), "expected a command name")),
+        };
+        match head {
+            "declare-const" => {
+                let (name, nspan) = match items.get(1) {
+                    Some(Sexp::Atom(n, sp)) => (n.clone(), sp.clone()),
+                    _ => return Err(rd.err(span.clone(), "expected a variable name")),
+                };
+                match items.get(2) {
+                    Some(Sexp::Atom(t, _)) if t == "Real" => {}
+                    _ => return Err(rd.err(span.clone(), "only `Real` constants are supported")),
+                }
+                if items.len() != 3 {
+                    return Err(rd.err(span.clone(), "`declare-const` takes a name and a sort"));
+                }
+                let var = name
+                    .strip_prefix("X_")
+                    .and_then(|i| i.parse().ok())
+                    .map(Var::Input)
+                    .or_else(|| name.strip_prefix("Y_").and_then(|j| j.parse().ok()).map(Var::Output))
+                    .ok_or_else(|| {
+                        rd.err(nspan.clone(), format!("variable `{name}` is not of the form X_i or Y_j"))
+                    })?;
+                if vars.insert(name.clone(), var).is_some() {
+                    return Err(rd.err(nspan, format!("`{name}` is declared twice")));
+                }
+                match var {
+                    Var::Input(i) => n_in = n_in.max(i + 1),
+                    Var::Output(j) => n_out = n_out.max(j + 1),
+                }
+            }
+            "assert" => {
+                if items.len() != 2 {
+                    return Err(rd.err(span.clone(), "`assert` takes one formula"));
+                }
+                asserts.push(formula(&rd, &vars, &items[1])?);
+            }
+            "vnnlib-version" | "set-info" | "set-logic" => {}
+            other => {
+                return Err(rd.err(
+                    items[0].span(),
+                    format!("unsupported command `{other}` (VNN-LIB 1.0: declare-const, assert)"),
+                ))
+            }
+        }
+    }
+    // Every index below the maximum must be declared (VNN-LIB numbers them densely).
+    for i in 0..n_in {
+        if !vars.values().any(|v| *v == Var::Input(i)) {
+            return Err(rd.err(0..0, format!("X_{i} is not declared although X_{} is", n_in - 1)));
+        }
+    }
+    for j in 0..n_out {
+        if !vars.values().any(|v| *v == Var::Output(j)) {
+            return Err(rd.err(0..0, format!("Y_{j} is not declared although Y_{} is", n_out - 1)));
+        }
+    }
+    Ok(Spec {
+        n_inputs: n_in,
+        n_outputs: n_out,
+        unsafe_set: Formula::And(asserts),
+    })
+}
+
+fn formula(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<Formula, Diagnostic> {
+    let Sexp::List(items, span) = s else {
+        return match s {
+            Sexp::Atom(a, _) if a == "true" => Ok(Formula::True),
+            Sexp::Atom(a, _) if a == "false" => Ok(Formula::False),
+            _ => Err(rd.err(s.span(), "expected a formula")),
+        };
+    };
+    let head = match items.first() {
+        Some(Sexp::Atom(h, _)) => h.as_str(),
+        _ => return Err(rd.err(span.clone(), "expected an operator")),
+    };
+    let args = &items[1..];
+    let sub = |v: &[Sexp]| -> Result<Vec<Formula>, Diagnostic> {
+        v.iter().map(|a| formula(rd, vars, a)).collect()
+    };
+    match head {
+        "and" => Ok(Formula::And(sub(args)?)),
+        "or" => Ok(Formula::Or(sub(args)?)),
+        "not" if args.len() == 1 => Ok(Formula::Not(Box::new(formula(rd, vars, &args[0])?))),
+        "<=" | ">=" | "<" | ">" | "=" => {
+            if args.len() < 2 {
+                return Err(rd.err(span.clone(), format!("`{head}` needs at least two arguments")));
+            }
+            let terms: Vec<LinearExpr> =
+                args.iter().map(|a| term(rd, vars, a)).collect::<Result<_, _>>()?;
+            // Chains `(<= a b c)` mean a <= b and b <= c.
+            let mut atoms = Vec::new();
+            for pair in terms.windows(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                let a_minus_b = a.clone().add(&b.clone().neg());
+                let b_minus_a = a_minus_b.clone().neg();
+                let mk = |expr, rel| Formula::Atom(Atom::Linear(LinearAtom { expr, rel }));
+                match head {
+                    "<=" => atoms.push(mk(a_minus_b, Rel::Le)),
+                    "<" => atoms.push(mk(a_minus_b, Rel::Lt)),
+                    ">=" => atoms.push(mk(b_minus_a, Rel::Le)),
+                    ">" => atoms.push(mk(b_minus_a, Rel::Lt)),
+                    _ => {
+                        atoms.push(mk(a_minus_b, Rel::Le));
+                        atoms.push(mk(b_minus_a, Rel::Le));
+                    }
+                }
+            }
+            Ok(if atoms.len() == 1 {
+                atoms.pop().expect("one")
+            } else {
+                Formula::And(atoms)
+            })
+        }
+        _ => Err(rd.err(items[0].span(), format!("unsupported formula operator `{head}`"))),
+    }
+}
+
+fn term(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<LinearExpr, Diagnostic> {
+    match s {
+        Sexp::Atom(a, span) => {
+            if let Some(v) = vars.get(a) {
+                return Ok(LinearExpr::var(*v));
+            }
+            parse_number(a)
+                .map(LinearExpr::constant)
+                .ok_or_else(|| rd.err(span.clone(), format!("unknown name or malformed number `{a}`")))
+        }
+        Sexp::List(items, span) => {
+            let head = match items.first() {
+                Some(Sexp::Atom(h, _)) => h.as_str(),
+                _ => return Err(rd.err(span.clone(), "expected an arithmetic operator")),
+            };
+            let args: Vec<LinearExpr> =
+                items[1..].iter().map(|a| term(rd, vars, a)).collect::<Result<_, _>>()?;
+            match head {
+                "+" => Ok(args.iter().fold(LinearExpr::default(), |acc, t| acc.add(t))),
+                "-" if args.len() == 1 => Ok(args[0].clone().neg()),
+                "-" if !args.is_empty() => Ok(args[1..]
+                    .iter()
+                    .fold(args[0].clone(), |acc, t| acc.add(&t.clone().neg()))),
+                "*" => {
+                    let mut acc = LinearExpr::constant(Rational::one());
+                    for t in &args {
+                        acc = if let Some(k) = t.as_constant() {
+                            acc.scale(k)
+                        } else if let Some(k) = acc.as_constant().cloned() {
+                            t.clone().scale(&k)
+                        } else {
+                            return Err(rd.err(span.clone(), "product of two variables is not linear"));
+                        };
+                    }
+                    Ok(acc)
+                }
+                "/" if args.len() == 2 => match args[1].as_constant() {
+                    Some(k) if !k.is_zero() => Ok(args[0].clone().scale(&k.recip())),
+                    Some(_) => Err(rd.err(span.clone(), "division by zero")),
+                    None => Err(rd.err(span.clone(), "division by a variable is not linear")),
+                },
+                _ => Err(rd.err(items[0].span(), format!("unsupported term operator `{head}`"))),
+            }
+        }
+    }
+}
+

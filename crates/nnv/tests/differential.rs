@@ -1,0 +1,254 @@
+//! Differential test on random small networks and random linear properties:
+//! * the verdict agrees with an independent MILP (big-M ReLU encoding solved by good_lp's
+//!   microlp branch and bound), skipping cases the MILP decides only within 1e-6;
+//! * in all-regions mode every region's witness exactly violates the property, and every
+//!   densely sampled unsafe point lies in a reported region.
+
+mod common;
+use common::*;
+use good_lp::{constraint, microlp, variable, Expression, ProblemVariables, Solution, SolverModel};
+use nn::{Interval, Layer, Network};
+use nnv::spec::{Atom, Formula, LinearAtom, LinearExpr, Rel, Var};
+use nnv::{Mode, Rational, Spec, Verdict};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+    /// Numbers with few bits, so exact arithmetic stays cheap and ties are possible.
+    fn coarse(&mut self, a: f64, b: f64) -> f64 {
+        (self.range(a, b) * 64.0).round() / 64.0
+    }
+}
+
+fn random_net(rng: &mut Rng, n_in: usize, hidden: &[usize], n_out: usize) -> Network {
+    let mut dims = vec![n_in];
+    dims.extend_from_slice(hidden);
+    dims.push(n_out);
+    let layers = dims
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| {
+            let ws = (0..w[0] * w[1]).map(|_| rng.coarse(-1.5, 1.5)).collect();
+            let bs = (0..w[1]).map(|_| rng.coarse(-0.5, 0.5)).collect();
+            Layer::from_f64(w[0], w[1], ws, bs, k + 2 < dims.len()).unwrap()
+        })
+        .collect();
+    Network::new(layers).unwrap()
+}
+
+fn q(v: f64) -> Rational {
+    Rational::from_float(v).unwrap()
+}
+
+fn le(expr: LinearExpr) -> Formula {
+    Formula::Atom(Atom::Linear(LinearAtom { expr, rel: Rel::Le }))
+}
+
+/// Box `lo <= x <= hi` and an output DNF of `g·y <= h` atoms.
+fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Vec<(Vec<f64>, f64)>>) {
+    let n_in = net.input_dim();
+    let n_out = net.output_dim();
+    let boxes: Vec<(f64, f64)> = (0..n_in)
+        .map(|_| {
+            let c = rng.coarse(-1.0, 1.0);
+            let r = rng.coarse(0.1, 1.0);
+            (c - r, c + r)
+        })
+        .collect();
+    // Pick thresholds around sampled output values so both verdicts occur.
+    let samples: Vec<Vec<f64>> = (0..50)
+        .map(|_| {
+            let x: Vec<f64> = boxes.iter().map(|&(l, h)| rng.range(l, h)).collect();
+            net.forward_f64(&x)
+        })
+        .collect();
+    let n_disj = 1 + (rng.next() * 2.0) as usize;
+    let mut disjuncts = Vec::new();
+    for _ in 0..n_disj {
+        let n_atoms = 1 + (rng.next() * 2.0) as usize;
+        let mut atoms = Vec::new();
+        for _ in 0..n_atoms {
+            let g: Vec<f64> = (0..n_out).map(|_| rng.coarse(-1.0, 1.0)).collect();
+            let vals: Vec<f64> = samples.iter().map(|y| g.iter().zip(y).map(|(a, b)| a * b).sum()).collect();
+            let min = vals.iter().cloned().fold(f64::INFINITY, f64::min);
+            let max = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            // Below the sampled minimum half the time: often unsat, sometimes barely sat.
+            let h = (rng.range(min - 0.3 * (max - min + 0.1), min + 0.3 * (max - min)) * 64.0).round() / 64.0;
+            atoms.push((g, h));
+        }
+        disjuncts.push(atoms);
+    }
+    let mut conj = Vec::new();
+    for (i, &(l, h)) in boxes.iter().enumerate() {
+        conj.push(le(LinearExpr::var(Var::Input(i)).add(&LinearExpr::constant(-q(h)))));
+        conj.push(le(LinearExpr::constant(q(l)).add(&LinearExpr::var(Var::Input(i)).neg())));
+    }
+    let disj = disjuncts
+        .iter()
+        .map(|atoms| {
+            Formula::And(
+                atoms
+                    .iter()
+                    .map(|(g, h)| {
+                        let mut e = LinearExpr::constant(-q(*h));
+                        for (j, &gj) in g.iter().enumerate() {
+                            e = e.add(&LinearExpr::var(Var::Output(j)).scale(&q(gj)));
+                        }
+                        le(e)
+                    })
+                    .collect(),
+            )
+        })
+        .collect();
+    conj.push(Formula::Or(disj));
+    let spec = Spec {
+        n_inputs: n_in,
+        n_outputs: n_out,
+        unsafe_set: Formula::And(conj),
+    };
+    (spec, boxes, disjuncts)
+}
+
+/// MILP: minimal `t` such that some input makes every atom of the disjunct hold up to `t`.
+fn milp_min_violation(net: &Network, boxes: &[(f64, f64)], atoms: &[(Vec<f64>, f64)]) -> f64 {
+    let mut vars = ProblemVariables::new();
+    let x: Vec<_> = boxes.iter().map(|&(l, h)| vars.add(variable().min(l).max(h))).collect();
+    let t = vars.add(variable().min(-1e4).max(1e4));
+    let mut cons = Vec::new();
+    // Interval bounds (outward-rounded, hence valid big-M constants).
+    let mut bounds: Vec<Interval> = boxes.iter().map(|&(l, h)| Interval::new(l, h)).collect();
+    let mut cur: Vec<Expression> = x.iter().map(|v| Expression::from(*v)).collect();
+    for layer in &net.layers {
+        let mut next = Vec::new();
+        let mut next_bounds = Vec::new();
+        for i in 0..layer.outputs {
+            let mut z: Expression = layer.b[i].into();
+            let mut zb = Interval::point(layer.b[i]);
+            for (j, &w) in layer.row(i).iter().enumerate() {
+                z += w * cur[j].clone();
+                zb = zb.add(Interval::point(w).mul(bounds[j]));
+            }
+            if !layer.relu {
+                next.push(z);
+                next_bounds.push(zb);
+                continue;
+            }
+            let (l, u) = (zb.lo - 1e-6, zb.hi + 1e-6);
+            if l >= 0.0 {
+                next.push(z);
+            } else if u <= 0.0 {
+                next.push(Expression::from(0.0));
+            } else {
+                let h = vars.add(variable().min(0.0).max(u));
+                let d = vars.add(variable().binary());
+                cons.push(constraint!(h >= z.clone()));
+                cons.push(constraint!(h <= z.clone() - l * (1.0 - d)));
+                cons.push(constraint!(h <= u * d));
+                next.push(Expression::from(h));
+            }
+            next_bounds.push(zb.relu());
+        }
+        cur = next;
+        bounds = next_bounds;
+    }
+    for (g, h) in atoms {
+        let mut e = Expression::from(-h);
+        for (j, &gj) in g.iter().enumerate() {
+            e += gj * cur[j].clone();
+        }
+        cons.push(constraint!(e <= t));
+    }
+    let mut model = vars.minimise(t).using(microlp);
+    for c in cons {
+        model = model.with(c);
+    }
+    let sol = model.solve().expect("MILP is feasible (t is free)");
+    sol.value(t)
+}
+
+#[test]
+fn random_networks_agree_with_milp() {
+    let mut rng = Rng(0x1234_5678_9abc_def1);
+    let (mut sat, mut unsat, mut skipped) = (0, 0, 0);
+    for case in 0..120 {
+        let n_in = 1 + case % 3;
+        let hidden: Vec<usize> = (0..1 + case % 2).map(|_| 2 + (rng.next() * 4.0) as usize).collect();
+        let n_out = 1 + (rng.next() * 3.0) as usize;
+        let net = random_net(&mut rng, n_in, &hidden, n_out);
+        let (spec, boxes, disjuncts) = random_spec(&mut rng, &net);
+        let t = disjuncts
+            .iter()
+            .map(|d| milp_min_violation(&net, &boxes, d))
+            .fold(f64::INFINITY, f64::min);
+        let (o, _) = run(&net, &spec, Mode::FirstCounterexample, 1);
+        if let Some(c) = &o.counterexample {
+            assert!(check_counterexample(&net, &spec, &c.input), "case {case}: counterexample fails");
+        }
+        if t.abs() < 1e-6 {
+            skipped += 1;
+            continue;
+        }
+        let expected = if t < 0.0 { Verdict::Sat } else { Verdict::Unsat };
+        assert_eq!(o.verdict, expected, "case {case}: MILP min violation {t}, net {:?}", net.layers.iter().map(|l| (&l.w, &l.b)).collect::<Vec<_>>());
+        if t < 0.0 {
+            sat += 1;
+        } else {
+            unsat += 1;
+        }
+    }
+    eprintln!("differential: {sat} sat, {unsat} unsat, {skipped} borderline skipped");
+    assert!(sat >= 15 && unsat >= 15, "too one-sided: {sat} sat / {unsat} unsat");
+}
+
+#[test]
+fn all_regions_are_real_and_cover_sampled_counterexamples() {
+    let mut rng = Rng(0x0bad_cafe_f00d_1234);
+    let mut regions_seen = 0;
+    for case in 0..40 {
+        let n_in = 1 + case % 2;
+        let net = random_net(&mut rng, n_in, &[3, 3], 2);
+        let (spec, boxes, _) = random_spec(&mut rng, &net);
+        let (o, regions) = run(&net, &spec, Mode::AllRegions, 2);
+        assert_ne!(o.verdict, Verdict::Unknown("timeout".into()), "case {case}");
+        for r in &regions {
+            let x: Vec<Rational> = r.witness_input_exact.iter().map(|s| parse_exact(s)).collect();
+            if r.status == nnv::RegionStatus::Certain {
+                assert!(check_counterexample(&net, &spec, &x), "case {case}: region witness is not unsafe");
+            }
+            // The witness lies in the region's polytope, and the map agrees with the network there.
+            let xf: Vec<f64> = r.witness_input.clone();
+            for (a, b) in r.a.iter().zip(&r.b) {
+                let v: f64 = a.iter().zip(&xf).map(|(p, q)| p * q).sum();
+                assert!(v <= b + 1e-6, "case {case}: witness outside its region");
+            }
+            let y = net.forward_f64(&xf);
+            for (j, row) in r.m.iter().enumerate() {
+                let v: f64 = row.iter().zip(&xf).map(|(p, q)| p * q).sum::<f64>() + r.c[j];
+                assert!((v - y[j]).abs() <= 1e-6 * (1.0 + y[j].abs()), "case {case}: map disagrees");
+            }
+        }
+        regions_seen += regions.len();
+        // Dense sampling: every point clearly unsafe (exactly) lies in some region.
+        for _ in 0..400 {
+            let x: Vec<f64> = boxes.iter().map(|&(l, h)| rng.range(l, h)).collect();
+            let xr: Vec<Rational> = x.iter().map(|&v| q(v)).collect();
+            if !check_counterexample(&net, &spec, &xr) {
+                continue;
+            }
+            let inside = regions.iter().any(|r| {
+                r.a.iter().zip(&r.b).all(|(a, b)| a.iter().zip(&x).map(|(p, q)| p * q).sum::<f64>() <= b + 1e-9)
+            });
+            assert!(inside, "case {case}: unsafe point {x:?} not in any of {} regions", regions.len());
+            assert_eq!(o.verdict, Verdict::Sat, "case {case}");
+        }
+    }
+    assert!(regions_seen > 20, "only {regions_seen} regions over all cases");
+}

@@ -1,0 +1,110 @@
+//! VNN-COMP instances: the `test` set and all 297 `rl_benchmarks` instances against the verdicts
+//! of nnenum and alpha-beta-CROWN (where the two agree).
+
+mod common;
+use common::*;
+use nnv::{Mode, Verdict};
+use std::collections::HashMap;
+
+#[test]
+fn vnncomp_test_set() {
+    let Some(root) = shared() else {
+        eprintln!("SKIP: ../shared not present");
+        return;
+    };
+    let dir = root.join("vnncomp/test");
+    let csv = std::fs::read_to_string(dir.join("test_instances.csv")).unwrap();
+    let mut n = 0;
+    for line in csv.lines().filter(|l| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        // test_sat.onnx is expected sat; the others (test_unsat, nano, tiny, small) hold.
+        let expected = if f[0].contains("_sat") { Verdict::Sat } else { Verdict::Unsat };
+        let (o, _, net, spec) = run_files(&dir.join(f[0]), &dir.join(f[1]), Mode::FirstCounterexample, 2);
+        assert_eq!(o.verdict, expected, "{line}");
+        if let Some(c) = &o.counterexample {
+            assert!(check_counterexample(&net, &spec, &c.input), "{line}: counterexample fails");
+        }
+        n += 1;
+    }
+    assert_eq!(n, 5);
+}
+
+fn verdicts(path: &std::path::Path) -> HashMap<String, String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let vnnlib = f[2].rsplit('/').next().unwrap().to_string();
+            (vnnlib, f[4].trim().to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
+    let Some(root) = shared() else {
+        eprintln!("SKIP: ../shared not present");
+        return;
+    };
+    let dir = root.join("vnncomp/rl_benchmarks");
+    let nnenum = verdicts(&dir.join("results-nnenum.csv"));
+    let abc = verdicts(&dir.join("results-alpha_beta_crown.csv"));
+    // The result files list 297 instances: the 296 of instances.csv plus the competition's
+    // test_nano row (from ../test).
+    let instances = std::fs::read_to_string(dir.join("instances.csv")).unwrap();
+    let mut lines: Vec<String> = instances
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(String::from)
+        .collect();
+    lines.push("../test/test_nano.onnx,../test/test_nano.vnnlib,60".into());
+    assert_eq!(lines.len(), 297);
+    assert_eq!(nnenum.len(), 297);
+    // Debug builds are ~30x slower: run every 15th instance there, all of them in release.
+    let step = if cfg!(debug_assertions) {
+        eprintln!("SKIP: debug build runs every 15th rl_benchmarks instance; use --release for all 297");
+        15
+    } else {
+        1
+    };
+    let mut compared = 0;
+    let (mut total, mut slowest) = (0.0f64, 0.0f64);
+    let mut nets: HashMap<String, nn::Network> = HashMap::new();
+    for line in lines.iter().step_by(step) {
+        let f: Vec<&str> = line.split(',').collect();
+        let t0 = std::time::Instant::now();
+        let name = f[1].rsplit('/').next().unwrap().to_string();
+        let net = nets
+            .entry(f[0].to_string())
+            .or_insert_with(|| nn::onnx::load(&dir.join(f[0])).unwrap());
+        let text = std::fs::read_to_string(dir.join(f[1])).unwrap();
+        let spec = nnv::vnnlib::parse(f[1], &text).unwrap();
+        let (o, _) = run(net, &spec, Mode::FirstCounterexample, 2);
+        let ours = o.verdict.as_str();
+        let (a, b) = (nnenum.get(&name).map(String::as_str), abc.get(&name).map(String::as_str));
+        // Never contradict a tool that found a counterexample or proved the property.
+        for tool in [a, b].into_iter().flatten() {
+            if tool == "sat" || tool == "unsat" {
+                assert!(ours == tool || ours == "unknown", "{name}: ours {ours}, a tool says {tool}");
+            }
+        }
+        if a == b && matches!(a, Some("sat") | Some("unsat")) {
+            assert_eq!(Some(ours), a, "{name}: both tools say {a:?}, ours {ours} ({:?})", o.verdict);
+            compared += 1;
+        } else {
+            // Tools disagree (nnenum timed out): the other tool's verdict must still be matched.
+            let decided = [a, b].into_iter().flatten().find(|v| *v == "sat" || *v == "unsat");
+            assert_eq!(Some(ours), decided, "{name}");
+        }
+        if let Some(c) = &o.counterexample {
+            assert!(check_counterexample(net, &spec, &c.input), "{name}: counterexample fails");
+        }
+        let dt = t0.elapsed().as_secs_f64();
+        slowest = slowest.max(dt);
+        total += dt;
+    }
+    eprintln!("rl_benchmarks: {} instances, {compared} compared, total {total:.2} s, slowest {slowest:.2} s", lines.len().div_ceil(step));
+    assert!(compared >= 295 / step, "compared {compared}");
+}
