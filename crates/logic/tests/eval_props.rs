@@ -78,6 +78,19 @@ proptest! {
         }
     }
 
+    /// `t^(1/2)` in intervals encloses the square root (checked at perfect squares).
+    #[test]
+    fn square_root_encloses(n in 0i64..2000, d in 1i64..200, w in 0i64..50) {
+        let root = q(n, d);
+        let x = &root * &root;
+        let half = Term::Div(Box::new(Term::int(1)), Box::new(Term::int(2)));
+        let t = Term::Pow(Box::new(Term::var("x")), Box::new(half));
+        let lo = &x - q(w, 7);
+        let b = BTreeMap::from([("x".to_string(), Interval::from_rational_bounds(&lo, &x).unwrap())]);
+        let i = eval_term_interval(&t, &b).unwrap();
+        prop_assert!(i.contains(&root), "{} not in {}", root, i);
+    }
+
     /// f64 evaluation is approximate, but on small division-free terms it is close.
     #[test]
     fn f64_is_close_to_exact(t in term(false), pt in point()) {

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard eval models/highway/abz25.kyx --entry \"ABZ/Safety - Back\" --formula Hback --at xf=0,vf=20,xl=60,vl=20 --exact"
+    after_help = "Examples:\n  dlguard eval models/highway/abz25.kyx --entry \"ABZ/Safety - Back\" --formula Hback --at xf=0,vf=20,xl=60,vl=20,L=5,Bmin=3,Bmax=5 --exact\n  dlguard eval models/highway/abz25.kyx --entry \"ABZ/Safety - Back\" --formula Hback --at xf=0,vf=20,xl=60,vl=20,L=5,Bmin=3,Bmax=5 --interval --json"
 )]
 pub struct Args {
     /// The .kyx archive.
