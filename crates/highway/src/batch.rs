@@ -22,7 +22,12 @@ pub struct EpisodeSummary {
 }
 
 /// Runs one episode from `reset(seed)` until termination, truncation or `max_steps`.
-pub fn run_episode<P>(env: &mut HighwayEnv, seed: u64, policy: &P, max_steps: usize) -> Result<EpisodeSummary, EnvError>
+pub fn run_episode<P>(
+    env: &mut HighwayEnv,
+    seed: u64,
+    policy: &P,
+    max_steps: usize,
+) -> Result<EpisodeSummary, EnvError>
 where
     P: Fn(&Observation) -> usize,
 {
@@ -58,7 +63,12 @@ where
 }
 
 /// [`run_episode`] for every seed, in parallel on the current rayon pool.
-pub fn rollouts<P>(cfg: &EnvConfig, seeds: &[u64], policy: P, max_steps: usize) -> Result<Vec<EpisodeSummary>, EnvError>
+pub fn rollouts<P>(
+    cfg: &EnvConfig,
+    seeds: &[u64],
+    policy: P,
+    max_steps: usize,
+) -> Result<Vec<EpisodeSummary>, EnvError>
 where
     P: Fn(&Observation) -> usize + Sync,
 {

@@ -13,7 +13,10 @@ pub enum ActionConfig {
     Discrete { acceleration_range: (f64, f64) },
     /// `DiscreteMetaAction`: 5 actions (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER) when
     /// `lateral`, else 3 (SLOWER, IDLE, FASTER). The ego is an `MDPVehicle`.
-    Meta { target_speeds: Vec<f64>, lateral: bool },
+    Meta {
+        target_speeds: Vec<f64>,
+        lateral: bool,
+    },
 }
 
 impl ActionConfig {
@@ -225,7 +228,10 @@ impl EnvConfig {
         if self.lanes_count != 1 {
             return Err(bad(
                 "lanes_count",
-                format!("only the single-lane road is ported, got {}", self.lanes_count),
+                format!(
+                    "only the single-lane road is ported, got {}",
+                    self.lanes_count
+                ),
             ));
         }
         if !(self.vehicles_density.is_finite() && self.vehicles_density > 0.0) {
@@ -253,7 +259,9 @@ impl EnvConfig {
             return Err(bad("vehicles_count", "at most 10000 cars"));
         }
         match &self.action {
-            ActionConfig::Discrete { acceleration_range: (lo, hi) } => {
+            ActionConfig::Discrete {
+                acceleration_range: (lo, hi),
+            } => {
                 if !(lo.is_finite() && hi.is_finite()) {
                     return Err(bad("acceleration_range", "must be finite"));
                 }

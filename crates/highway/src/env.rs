@@ -104,7 +104,9 @@ impl HighwayEnv {
     pub fn new(cfg: EnvConfig) -> Result<Self, EnvError> {
         cfg.validate()?;
         let accel_table = match &cfg.action {
-            ActionConfig::Discrete { acceleration_range } => [0, 1, 2].map(|i| discrete_acceleration(i, *acceleration_range)),
+            ActionConfig::Discrete { acceleration_range } => {
+                [0, 1, 2].map(|i| discrete_acceleration(i, *acceleration_range))
+            }
             ActionConfig::Meta { .. } => [0.0; 3],
         };
         let n = cfg.vehicles_count + 1;
@@ -160,7 +162,11 @@ impl HighwayEnv {
                 .rng
                 .uniform(0.7 * physics::SPEED_LIMIT, 0.8 * physics::SPEED_LIMIT);
             let offset = spacing * (12.0 + 1.0 * v) * exp_factor;
-            let mut x0 = self.cars.iter().map(|c| c.x).fold(f64::NEG_INFINITY, f64::max);
+            let mut x0 = self
+                .cars
+                .iter()
+                .map(|c| c.x)
+                .fold(f64::NEG_INFINITY, f64::max);
             x0 += offset * self.rng.uniform(0.9, 1.1);
             let mut car = Car::new(x0, v, Driver::Idm);
             car.delta = self.rng.uniform(3.5, 4.5);
@@ -174,12 +180,17 @@ impl HighwayEnv {
     /// `observation_seed`): ego at (200·x, 80·v), present cars at 200·(x + x_ego),
     /// 80·(v + v_ego), as the NCubeV de-normalisation reads the NN inputs. Rows are spawn
     /// order. Each present car draws its IDM `DELTA` from the seeded stream in row order.
-    pub fn reset_from_observation(&mut self, seed: u64, obs: &[f64; 25]) -> Result<Observation, EnvError> {
+    pub fn reset_from_observation(
+        &mut self,
+        seed: u64,
+        obs: &[f64; 25],
+    ) -> Result<Observation, EnvError> {
         validate_observation_seed(obs)?;
         self.rng = Pcg64::from_seed(seed);
         self.cars.clear();
         let (xf_net, vf_net) = (obs[1], obs[3]);
-        self.cars.push(Car::new(200.0 * xf_net, 80.0 * vf_net, Driver::Ego));
+        self.cars
+            .push(Car::new(200.0 * xf_net, 80.0 * vf_net, Driver::Ego));
         for row in 1..5 {
             let r = &obs[row * 5..row * 5 + 5];
             if r[0] == 0.0 {
@@ -281,7 +292,10 @@ impl HighwayEnv {
     fn apply_ego_action(&mut self, action: usize) {
         match &self.cfg.action {
             ActionConfig::Discrete { .. } => self.cars[0].acc = self.accel_table[action],
-            ActionConfig::Meta { target_speeds, lateral } => {
+            ActionConfig::Meta {
+                target_speeds,
+                lateral,
+            } => {
                 // 5 actions: LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER (lane changes clip
                 // back to lane 0 on one lane, i.e. act as IDLE); 3: SLOWER, IDLE, FASTER.
                 let delta: isize = match (*lateral, action) {
@@ -292,7 +306,8 @@ impl HighwayEnv {
                 if delta != 0 {
                     let ego = &mut self.cars[0];
                     let n = target_speeds.len() as isize;
-                    let idx = (speed_to_index(target_speeds, ego.v) as isize + delta).clamp(0, n - 1);
+                    let idx =
+                        (speed_to_index(target_speeds, ego.v) as isize + delta).clamp(0, n - 1);
                     ego.target_speed = target_speeds[idx as usize];
                 }
             }
@@ -434,7 +449,13 @@ impl HighwayEnv {
             write_row(
                 &mut obs,
                 row + 1,
-                [1.0, c.x - ego.x, c.y - ego.y, c.v * 1.0 - ego.v * 1.0, c.v * 0.0 - ego.v * 0.0],
+                [
+                    1.0,
+                    c.x - ego.x,
+                    c.y - ego.y,
+                    c.v * 1.0 - ego.v * 1.0,
+                    c.v * 0.0 - ego.v * 0.0,
+                ],
             );
         }
         obs
@@ -448,7 +469,13 @@ impl HighwayEnv {
             && -LENGTH <= ego.x
             && ego.x < physics::LANE_LENGTH + LENGTH;
         let forward_speed = ego.v * 1.0;
-        let scaled = lmap(forward_speed, r.reward_speed_range.0, r.reward_speed_range.1, 0.0, 1.0);
+        let scaled = lmap(
+            forward_speed,
+            r.reward_speed_range.0,
+            r.reward_speed_range.1,
+            0.0,
+            1.0,
+        );
         let comps = RewardComponents {
             collision_reward: if ego.crashed { 1.0 } else { 0.0 },
             // lane id / max(lanes - 1, 1), always 0 on one lane.

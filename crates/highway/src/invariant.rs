@@ -53,8 +53,16 @@ pub fn hback(c: &DlConstants, xf: f64, vf: f64, xl: f64, vl: f64) -> bool {
     hback_exact(c, &xf, &vf, &xl, &vl)
 }
 
-fn hback_exact(c: &DlConstants, xf: &BigRational, vf: &BigRational, xl: &BigRational, vl: &BigRational) -> bool {
-    let (Some(v_max), Some(l), Some(b_min), Some(b_max)) = (q(c.v_max), q(c.l), q(c.b_min), q(c.b_max)) else {
+fn hback_exact(
+    c: &DlConstants,
+    xf: &BigRational,
+    vf: &BigRational,
+    xl: &BigRational,
+    vl: &BigRational,
+) -> bool {
+    let (Some(v_max), Some(l), Some(b_min), Some(b_max)) =
+        (q(c.v_max), q(c.l), q(c.b_min), q(c.b_max))
+    else {
         return false;
     };
     let zero = BigRational::zero();
@@ -126,7 +134,10 @@ pub fn check_observation(c: &DlConstants, obs: &[f64; 25]) -> Result<(), Rejecti
         if row == 0 {
             (&x_scale * xf_net, &v_scale * vf_net)
         } else {
-            (&x_scale * (&vals[row * 5 + 1] + xf_net), &v_scale * (&vals[row * 5 + 3] + vf_net))
+            (
+                &x_scale * (&vals[row * 5 + 1] + xf_net),
+                &v_scale * (&vals[row * 5 + 3] + vf_net),
+            )
         }
     };
     let l = q(c.l).ok_or(Rejection::Hback)?;
@@ -223,7 +234,8 @@ impl DirectSampler {
         // Largest vf with vf^2/(2 Bmin) + L < range + vl^2/(2 Bmax).
         let vf_cap = (2.0 * c.b_min * (range - c.l - margin_x + vl * vl / (2.0 * c.b_max))).sqrt();
         let vf = r.uniform(0.0, vf_cap.min(v_top));
-        let d_min = c.l.max(c.l + vf * vf / (2.0 * c.b_min) - vl * vl / (2.0 * c.b_max)) + margin_x;
+        let d_min =
+            c.l.max(c.l + vf * vf / (2.0 * c.b_min) - vl * vl / (2.0 * c.b_max)) + margin_x;
         let d = r.uniform(d_min, range.max(d_min));
         let xf = 200.0 * r.uniform(0.0, 1.0);
         let mut obs = [0.0f64; 25];
@@ -297,7 +309,10 @@ mod tests {
                 assert_eq!(check_observation(&consts, &obs), Ok(()));
                 assert!(obs.iter().all(|v| (*v as f32) as f64 == *v), "f32 values");
             }
-            assert_eq!(s.stats.proposals, s.stats.accepted, "no draw should need a retry");
+            assert_eq!(
+                s.stats.proposals, s.stats.accepted,
+                "no draw should need a retry"
+            );
         }
     }
 
@@ -322,7 +337,10 @@ mod tests {
         let mut o = ok;
         o[15] = 1.0;
         o[16] = 0.5;
-        assert_eq!(check_observation(&c, &o), Err(Rejection::PresenceNotMonotone(15)));
+        assert_eq!(
+            check_observation(&c, &o),
+            Err(Rejection::PresenceNotMonotone(15))
+        );
         let mut o = ok;
         o[2] = 0.25;
         assert_eq!(check_observation(&c, &o), Err(Rejection::LaneOffset(2)));

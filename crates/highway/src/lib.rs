@@ -28,5 +28,7 @@ pub mod rng;
 pub mod spec;
 pub mod trace;
 
-pub use config::{ActionConfig, EnvConfig, Integrator, Physics, RewardConfig, SpecConfig, TrafficConfig};
+pub use config::{
+    ActionConfig, EnvConfig, Integrator, Physics, RewardConfig, SpecConfig, TrafficConfig,
+};
 pub use env::{EnvError, HighwayEnv, Info, Observation, StepResult};

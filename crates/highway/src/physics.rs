@@ -154,8 +154,7 @@ pub fn idm_acceleration(me: &Car, front: Option<&Car>) -> f64 {
         let d = f.x - me.x;
         let dv = me.v - f.v;
         let ab = -IDM_COMFORT_ACC_MAX * IDM_COMFORT_ACC_MIN;
-        let d_star =
-            IDM_DISTANCE_WANTED + me.v * IDM_TIME_WANTED + me.v * dv / (2.0 * ab.sqrt());
+        let d_star = IDM_DISTANCE_WANTED + me.v * IDM_TIME_WANTED + me.v * dv / (2.0 * ab.sqrt());
         let q = d_star / not_zero(d);
         a -= IDM_COMFORT_ACC_MAX * (q * q);
     }
@@ -168,7 +167,8 @@ pub fn idm_acceleration(me: &Car, front: Option<&Car>) -> f64 {
 #[inline]
 pub fn vehicle_step(c: &mut Car, dt: f64) {
     if c.crashed {
-        c.acc = -1.0 * c.v;
+        // `-1.0 * speed`: negation is exact, so this is the same double (zero sign included).
+        c.acc = -c.v;
     }
     if c.v > MAX_SPEED {
         c.acc = py_min(c.acc, 1.0 * (MAX_SPEED - c.v));
@@ -195,8 +195,37 @@ fn interval_distance(min_a: f64, max_a: f64, min_b: f64, max_b: f64) -> f64 {
     }
 }
 
+/// One separating axis: the unit normal, both projected intervals, the projection of the
+/// relative displacement and of the centre difference.
+struct SatAxis {
+    normal: [f64; 2],
+    a: [f64; 2],
+    b: [f64; 2],
+    vp: f64,
+    cp: f64,
+}
+
+impl SatAxis {
+    fn new(normal: [f64; 2], a: [f64; 2], b: [f64; 2], vp: f64, cp: f64) -> Self {
+        SatAxis {
+            normal,
+            a,
+            b,
+            vp,
+            cp,
+        }
+    }
+}
+
 /// Result of `_is_colliding`: (intersecting, will_intersect, translation).
 pub type CollisionTest = (bool, bool, Option<[f64; 2]>);
+
+/// `(diagonal_self + diagonal_other) / 2` of the quick reject, evaluated like Python does.
+#[inline]
+fn half_diagonal_sum() -> f64 {
+    let diag = (LENGTH * LENGTH + WIDTH * WIDTH).sqrt();
+    (diag + diag) / 2.0
+}
 
 /// `RoadObject._is_colliding(other, dt)` for two heading-0 rectangles.
 ///
@@ -215,8 +244,7 @@ pub fn is_colliding(a: &Car, b: &Car, dt: f64) -> CollisionTest {
     } else {
         (dx * dx + dy * dy).sqrt()
     };
-    let diag = (LENGTH * LENGTH + WIDTH * WIDTH).sqrt();
-    if dist > (diag + diag) / 2.0 + a.v * dt {
+    if dist > half_diagonal_sum() + a.v * dt {
         return (false, false, None);
     }
     let (hl, hw) = (LENGTH / 2.0, WIDTH / 2.0);
@@ -228,18 +256,25 @@ pub fn is_colliding(a: &Car, b: &Car, dt: f64) -> CollisionTest {
     let centre = |lo: f64, hi: f64| (((lo + lo) + hi) + hi) / 4.0;
     let cdx = centre(ax_lo, ax_hi) - centre(bx_lo, bx_hi);
     let cdy = centre(ay_lo, ay_hi) - centre(by_lo, by_hi);
-    // (normal, A interval, B interval, velocity projection, centre projection) in edge order.
-    let axes: [([f64; 2], f64, f64, f64, f64, f64, f64); 4] = [
-        ([-1.0, 0.0], -ax_hi, -ax_lo, -bx_hi, -bx_lo, -ddx, -cdx),
-        ([0.0, 1.0], ay_lo, ay_hi, by_lo, by_hi, 0.0, cdy),
-        ([1.0, 0.0], ax_lo, ax_hi, bx_lo, bx_hi, ddx, cdx),
-        ([0.0, -1.0], -ay_hi, -ay_lo, -by_hi, -by_lo, 0.0, -cdy),
+    // Edge order of the polygon: (x-2.5, y-1) -> (x-2.5, y+1) -> (x+2.5, y+1) -> (x+2.5, y-1).
+    let axes = [
+        SatAxis::new([-1.0, 0.0], [-ax_hi, -ax_lo], [-bx_hi, -bx_lo], -ddx, -cdx),
+        SatAxis::new([0.0, 1.0], [ay_lo, ay_hi], [by_lo, by_hi], 0.0, cdy),
+        SatAxis::new([1.0, 0.0], [ax_lo, ax_hi], [bx_lo, bx_hi], ddx, cdx),
+        SatAxis::new([0.0, -1.0], [-ay_hi, -ay_lo], [-by_hi, -by_lo], 0.0, -cdy),
     ];
     let mut intersecting = true;
     let mut will_intersect = true;
     let mut min_distance = f64::INFINITY;
     let mut axis = [0.0, 0.0];
-    for (n, mut min_a, mut max_a, min_b, max_b, vp, cp) in axes {
+    for SatAxis {
+        normal: n,
+        a: [mut min_a, mut max_a],
+        b: [min_b, max_b],
+        vp,
+        cp,
+    } in axes
+    {
         if interval_distance(min_a, max_a, min_b, max_b) > 0.0 {
             intersecting = false;
         }
@@ -270,7 +305,13 @@ pub fn handle_collisions(cars: &mut [Car], dt: f64) {
     let n = cars.len();
     for i in 0..n {
         for j in (i + 1)..n {
-            if !(cars[i].check_collisions || cars[j].check_collisions) {
+            let (a, b) = (&cars[i], &cars[j]);
+            if !(a.check_collisions || b.check_collisions) {
+                continue;
+            }
+            // The common case (cars on the lane centre, far apart) rejected inline with the
+            // same predicate `is_colliding` starts with.
+            if a.y == b.y && (b.x - a.x).abs() > half_diagonal_sum() + a.v * dt {
                 continue;
             }
             let (intersecting, _will, translation) = is_colliding(&cars[i], &cars[j], dt);
@@ -298,7 +339,12 @@ mod tests {
     fn closed_form_collision_predicate() {
         // §3.3: will_intersect <=> gap <= (v_r - v_f) dt, intersecting <=> gap <= 0.
         let dt = 1.0 / 15.0;
-        for &(gap, vr, vf) in &[(3.0, 30.0, 20.0), (0.5, 30.0, 20.0), (-0.1, 20.0, 20.0), (0.25, 25.0, 20.0)] {
+        for &(gap, vr, vf) in &[
+            (3.0, 30.0, 20.0),
+            (0.5, 30.0, 20.0),
+            (-0.1, 20.0, 20.0),
+            (0.25, 25.0, 20.0),
+        ] {
             let r = car(100.0, vr);
             let f = car(100.0 + LENGTH + gap, vf);
             let (inter, will, tr) = is_colliding(&r, &f, dt);

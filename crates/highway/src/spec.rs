@@ -64,7 +64,13 @@ pub fn integrate(seg: &Segment, h: f64, integrator: Integrator) -> (f64, f64) {
 /// the clamp time), so the minimum is at an end point, a break, or where the relative
 /// speed vanishes inside a piece. Euler positions are linear in t inside a sub-step, so
 /// the end points suffice.
-pub fn min_gap(rear: &Segment, front: &Segment, h: f64, length: f64, integrator: Integrator) -> f64 {
+pub fn min_gap(
+    rear: &Segment,
+    front: &Segment,
+    h: f64,
+    length: f64,
+    integrator: Integrator,
+) -> f64 {
     let end = {
         let (xr, _) = integrate(rear, h, integrator);
         let (xf, _) = integrate(front, h, integrator);

@@ -28,13 +28,21 @@ fn others_of(env: &HighwayEnv) -> [Option<(f64, f64)>; 4] {
 }
 
 /// Resets with `seed` and steps through `actions`, continuing after a crash like highway-env.
-pub fn run_trace(env: &mut HighwayEnv, seed: u64, actions: &[usize]) -> Result<Vec<TraceRow>, EnvError> {
+pub fn run_trace(
+    env: &mut HighwayEnv,
+    seed: u64,
+    actions: &[usize],
+) -> Result<Vec<TraceRow>, EnvError> {
     let obs = env.reset(seed);
     trace_from_reset(env, obs, actions)
 }
 
 /// Like [`run_trace`] for an environment that was just reset (e.g. from an observation seed).
-pub fn trace_from_reset(env: &mut HighwayEnv, obs: Observation, actions: &[usize]) -> Result<Vec<TraceRow>, EnvError> {
+pub fn trace_from_reset(
+    env: &mut HighwayEnv,
+    obs: Observation,
+    actions: &[usize],
+) -> Result<Vec<TraceRow>, EnvError> {
     let mut rows = Vec::with_capacity(actions.len() + 1);
     let ego = env.cars()[0];
     rows.push(TraceRow {
@@ -73,7 +81,15 @@ pub fn trace_from_reset(env: &mut HighwayEnv, obs: Observation, actions: &[usize
 /// The CSV header of [`write_csv`].
 pub fn csv_header() -> String {
     let mut cols: Vec<String> = [
-        "step", "time_s", "action", "ego_x", "ego_v", "ego_crashed", "reward", "terminated", "truncated",
+        "step",
+        "time_s",
+        "action",
+        "ego_x",
+        "ego_v",
+        "ego_crashed",
+        "reward",
+        "terminated",
+        "truncated",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -135,7 +151,9 @@ pub fn py_repr(x: f64) -> String {
     }
     // Rust's `{:e}` prints the shortest round-trip digits as d.ddde<exp>.
     let sci = format!("{:e}", x);
-    let (mant, exp) = sci.split_once('e').expect("LowerExp always has an exponent");
+    let (mant, exp) = sci
+        .split_once('e')
+        .expect("LowerExp always has an exponent");
     let exp: i32 = exp.parse().expect("LowerExp exponent is an integer");
     let (sign, mant) = match mant.strip_prefix('-') {
         Some(m) => ("-", m),
@@ -183,12 +201,14 @@ fn python_tie_break(digits: String, exp: i32, x: f64) -> String {
     let ed: Vec<u8> = m.bytes().filter(|b| *b != b'.').collect();
     let n = digits.len();
     let tie = ed.len() > n && ed[n] == b'5' && ed[n + 1..].iter().all(|b| *b == b'0');
-    if !tie || (ed[n - 1] - b'0') % 2 != 0 {
+    if !tie || (ed[n - 1] - b'0') & 1 == 1 {
         return digits;
     }
     let lower = String::from_utf8(ed[..n].to_vec()).expect("ASCII digits");
     // Only switch if the even candidate is a different, still round-tripping string.
-    let candidate: f64 = format!("{}.{}e{exp}", &lower[..1], &lower[1..]).parse().unwrap_or(f64::NAN);
+    let candidate: f64 = format!("{}.{}e{exp}", &lower[..1], &lower[1..])
+        .parse()
+        .unwrap_or(f64::NAN);
     if lower != digits && candidate == x.abs() {
         lower
     } else {
@@ -204,7 +224,8 @@ mod tests {
     fn matches_python_repr() {
         // Expected strings are Python 3.11's repr of the same doubles.
         let cases: [(f64, &str); 15] = [
-            (0.130496978759765625, "0.13049697875976562"),
+            // float32 0.13049698 is exactly 0.130496978759765625: a tie between ...62 and ...63.
+            (f64::from(0.130_496_98_f32), "0.13049697875976562"),
             (0.0, "0.0"),
             (-0.0, "-0.0"),
             (25.0, "25.0"),

@@ -49,7 +49,11 @@ fn config_from(case: &Value) -> EnvConfig {
     let a = &k["action"];
     cfg.action = match a["type"].as_str().unwrap() {
         "DiscreteAction" => {
-            assert_eq!(a["lateral"], Value::Bool(false), "only longitudinal DiscreteAction is ported");
+            assert_eq!(
+                a["lateral"],
+                Value::Bool(false),
+                "only longitudinal DiscreteAction is ported"
+            );
             let r = a["acceleration_range"].as_array().unwrap();
             ActionConfig::Discrete {
                 acceleration_range: (num(&r[0]), num(&r[1])),
@@ -76,23 +80,38 @@ fn config_from(case: &Value) -> EnvConfig {
 }
 
 fn steps(case: &Value, key: &str) -> Vec<usize> {
-    case["observed"][key].as_array().unwrap().iter().map(|v| v.as_u64().unwrap() as usize).collect()
+    case["observed"][key]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as usize)
+        .collect()
 }
 
 #[test]
 fn golden_traces_match_highway_env() {
     let data = crate_dir().join("tests/data");
     let manifest: Value =
-        serde_json::from_str(&std::fs::read_to_string(data.join("golden_manifest.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(data.join("golden_manifest.json")).unwrap())
+            .unwrap();
     let cases = manifest["cases"].as_array().unwrap();
-    assert!(cases.len() >= 20, "expected the full golden set, found {} cases", cases.len());
+    assert!(
+        cases.len() >= 20,
+        "expected the full golden set, found {} cases",
+        cases.len()
+    );
     let mut diffs = DiffTracker::default();
     let mut covered: BTreeSet<&str> = BTreeSet::new();
     let columns: Vec<String> = csv_header().split(',').map(str::to_string).collect();
     for case in cases {
         let name = case["name"].as_str().unwrap();
         let cfg = config_from(case);
-        let actions: Vec<usize> = case["actions"].as_array().unwrap().iter().map(|a| a.as_u64().unwrap() as usize).collect();
+        let actions: Vec<usize> = case["actions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_u64().unwrap() as usize)
+            .collect();
         let seed = case["seed"].as_u64().unwrap();
         let file = data.join(case["file"].as_str().unwrap());
         let expected = read_csv(&file);
@@ -111,12 +130,20 @@ fn golden_traces_match_highway_env() {
                     assert_eq!(ours_cells[c], "", "{name} row {r} {col}");
                 } else {
                     let ctx = format!("{name} row {r}");
-                    diffs.check(col, cell_f64(theirs, col), ours_cells[c].parse().unwrap(), &ctx);
+                    diffs.check(
+                        col,
+                        cell_f64(theirs, col),
+                        ours_cells[c].parse().unwrap(),
+                        &ctx,
+                    );
                 }
             }
             let line = lines.next().unwrap();
             if diffs.max() == 0.0 {
-                assert_eq!(ours_line, line, "{name} row {r}: printed form differs from Python repr");
+                assert_eq!(
+                    ours_line, line,
+                    "{name} row {r}: printed form differs from Python repr"
+                );
             }
         }
         // Edge-case coverage, re-derived from our own run of the case.
@@ -157,17 +184,40 @@ fn golden_traces_match_highway_env() {
             let step = k + 1;
             let ego = env.cars()[0];
             let ours_pending = ego.impact.is_some() && !ego.crashed;
-            assert_eq!(ours_pending, pending.contains(&step), "{name} step {step}: pending impact");
+            assert_eq!(
+                ours_pending,
+                pending.contains(&step),
+                "{name} step {step}: pending impact"
+            );
             if ours_pending {
-                assert!(!res.terminated, "{name}: a pending impact is not yet a crash");
+                assert!(
+                    !res.terminated,
+                    "{name}: a pending impact is not yet a crash"
+                );
                 covered.insert("pending impact on the last sub-step");
             }
             let dxs: Vec<f64> = env.cars()[1..].iter().map(|c| c.x - ego.x).collect();
-            assert_eq!(dxs.iter().any(|&d| d <= -10.0), hidden.contains(&step), "{name} step {step}: hidden car");
-            assert_eq!(dxs.iter().any(|&d| -10.0 < d && d < 0.0), visible.contains(&step), "{name} step {step}");
-            assert_eq!(dxs.iter().any(|&d| d >= 200.0), beyond.contains(&step), "{name} step {step}: 200 m");
+            assert_eq!(
+                dxs.iter().any(|&d| d <= -10.0),
+                hidden.contains(&step),
+                "{name} step {step}: hidden car"
+            );
+            assert_eq!(
+                dxs.iter().any(|&d| -10.0 < d && d < 0.0),
+                visible.contains(&step),
+                "{name} step {step}"
+            );
+            assert_eq!(
+                dxs.iter().any(|&d| d >= 200.0),
+                beyond.contains(&step),
+                "{name} step {step}: 200 m"
+            );
             let displaced = env.cars().iter().any(|c| c.y != 0.0);
-            assert_eq!(displaced, sideways.contains(&step), "{name} step {step}: sideways impact");
+            assert_eq!(
+                displaced,
+                sideways.contains(&step),
+                "{name} step {step}: sideways impact"
+            );
             if displaced {
                 covered.insert("sideways impact (5 Hz deep overlap)");
             }
@@ -182,8 +232,17 @@ fn golden_traces_match_highway_env() {
             }
         }
     }
-    eprintln!("compared {} values over {} cases, max |diff| = {:e}", diffs.compared, cases.len(), diffs.max());
-    assert!(diffs.max() == 0.0, "golden traces differ:\n{}", diffs.report());
+    eprintln!(
+        "compared {} values over {} cases, max |diff| = {:e}",
+        diffs.compared,
+        cases.len(),
+        diffs.max()
+    );
+    assert!(
+        diffs.max() == 0.0,
+        "golden traces differ:\n{}",
+        diffs.report()
+    );
     for needed in [
         "negative speed",
         "speed above 40",
@@ -198,6 +257,9 @@ fn golden_traces_match_highway_env() {
         "car beyond 200 m",
         "sideways impact (5 Hz deep overlap)",
     ] {
-        assert!(covered.contains(needed), "golden data no longer covers: {needed}");
+        assert!(
+            covered.contains(needed),
+            "golden data no longer covers: {needed}"
+        );
     }
 }

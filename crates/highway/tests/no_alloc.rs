@@ -26,11 +26,17 @@ fn step_does_not_allocate() {
     let configs = [
         EnvConfig::probe(15),
         EnvConfig {
-            action: ActionConfig::Meta { target_speeds: vec![0.0, 10.0, 20.0, 30.0, 40.0], lateral: true },
+            action: ActionConfig::Meta {
+                target_speeds: vec![0.0, 10.0, 20.0, 30.0, 40.0],
+                lateral: true,
+            },
             vehicles_count: 20,
             ..EnvConfig::highway_fast_v0()
         },
-        EnvConfig { physics: Physics::Spec(SpecConfig::paper(3.0, Integrator::Exact)), ..EnvConfig::probe(15) },
+        EnvConfig {
+            physics: Physics::Spec(SpecConfig::paper(3.0, Integrator::Exact)),
+            ..EnvConfig::probe(15)
+        },
     ];
     for cfg in configs {
         let mut env = HighwayEnv::new(cfg).unwrap();
@@ -51,6 +57,10 @@ fn step_does_not_allocate() {
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         assert_eq!(in_steps, 0, "allocations inside step");
-        assert_eq!(after - before, 0, "allocations during {episodes} episodes (resets included)");
+        assert_eq!(
+            after - before,
+            0,
+            "allocations during {episodes} episodes (resets included)"
+        );
     }
 }

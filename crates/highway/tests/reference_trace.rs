@@ -55,7 +55,8 @@ fn reproduces_the_reference_trace_bit_for_bit() {
             let ctx = format!("{label} {sf} Hz step {k}");
             let cars = env.cars();
             let ego = cars[0];
-            let mut chk = |col: &str, actual: f64| diffs.check(col, cell_f64(row, col), actual, &ctx);
+            let mut chk =
+                |col: &str, actual: f64| diffs.check(col, cell_f64(row, col), actual, &ctx);
             chk("time_s", env.time());
             chk("ego_accel_last", ego.acc);
             chk("ego_x", ego.x);
@@ -70,10 +71,12 @@ fn reproduces_the_reference_trace_bit_for_bit() {
             let front = front_of(cars, 0);
             chk("front_x", front.map_or(f64::NAN, |f| cars[f].x));
             chk("front_v", front.map_or(f64::NAN, |f| cars[f].v));
-            chk("gap_bumper", front.map_or(f64::NAN, |f| cars[f].x - ego.x - 5.0));
+            chk(
+                "gap_bumper",
+                front.map_or(f64::NAN, |f| cars[f].x - ego.x - 5.0),
+            );
             chk("ego_crashed", ego.crashed as u8 as f64);
-            for n in 1..=4 {
-                let c = cars[n];
+            for (n, c) in cars.iter().enumerate().skip(1).take(4) {
                 chk(&format!("v{n}_x"), c.x);
                 chk(&format!("v{n}_v"), c.v);
                 chk(&format!("v{n}_crashed"), c.crashed as u8 as f64);
@@ -94,6 +97,10 @@ fn reproduces_the_reference_trace_bit_for_bit() {
         i = j;
     }
     assert_eq!(traces, 6);
-    eprintln!("compared {} values, max |diff| = {:e}", diffs.compared, diffs.max());
+    eprintln!(
+        "compared {} values, max |diff| = {:e}",
+        diffs.compared,
+        diffs.max()
+    );
     assert!(diffs.max() == 0.0, "not bit-exact:\n{}", diffs.report());
 }

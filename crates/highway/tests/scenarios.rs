@@ -18,7 +18,11 @@ fn front_car_brakes_at_5_and_never_below_zero() {
         env.step(0).unwrap();
         let c = env.cars()[1];
         let expected = (v0 - 5.0 * k as f64).max(0.0);
-        assert!((c.v - expected).abs() < 1e-9, "step {k}: {} vs {expected}", c.v);
+        assert!(
+            (c.v - expected).abs() < 1e-9,
+            "step {k}: {} vs {expected}",
+            c.v
+        );
         assert!(c.v >= 0.0);
         assert!(c.x >= prev_x, "a braking car never moves backwards");
         prev_x = c.x;
@@ -32,13 +36,21 @@ fn front_car_brakes_at_5_and_never_below_zero() {
 fn braking_probability_starts_and_keeps_brakes() {
     let run = |p: f64, seed: u64| {
         let mut cfg = EnvConfig::probe(15);
-        cfg.traffic = TrafficConfig { brake_probability: p, ..TrafficConfig::default() };
+        cfg.traffic = TrafficConfig {
+            brake_probability: p,
+            ..TrafficConfig::default()
+        };
         let mut env = HighwayEnv::new(cfg).unwrap();
         env.reset(seed);
         let mut braking = Vec::new();
         for _ in 0..5 {
             env.step(1).unwrap();
-            braking.push(env.cars()[1..].iter().map(|c| c.braking).collect::<Vec<_>>());
+            braking.push(
+                env.cars()[1..]
+                    .iter()
+                    .map(|c| c.braking)
+                    .collect::<Vec<_>>(),
+            );
         }
         braking
     };
@@ -56,7 +68,10 @@ fn braking_probability_starts_and_keeps_brakes() {
         started_first_round += b[0].iter().filter(|&&x| x).count();
     }
     // 2000 Bernoulli(0.15) draws: mean 300, sd ~16.
-    assert!((230..=370).contains(&started_first_round), "{started_first_round}");
+    assert!(
+        (230..=370).contains(&started_first_round),
+        "{started_first_round}"
+    );
 }
 
 #[test]
@@ -100,7 +115,10 @@ fn malformed_observation_seeds_are_errors() {
     }
     let mut o = good;
     o[0] = 0.0;
-    assert!(env.reset_from_observation(0, &o).is_err(), "the ego must be present");
+    assert!(
+        env.reset_from_observation(0, &o).is_err(),
+        "the ego must be present"
+    );
 }
 
 #[test]
@@ -108,12 +126,18 @@ fn step_errors_instead_of_panicking() {
     let mut env = HighwayEnv::new(EnvConfig::probe(15)).unwrap();
     assert_eq!(env.step(0), Err(EnvError::NotReset));
     env.reset(0);
-    assert_eq!(env.step(3), Err(EnvError::ActionOutOfRange { action: 3, n: 3 }));
+    assert_eq!(
+        env.step(3),
+        Err(EnvError::ActionOutOfRange { action: 3, n: 3 })
+    );
     let mut cfg = EnvConfig::probe(15);
     cfg.lanes_count = 4;
     assert!(matches!(HighwayEnv::new(cfg), Err(EnvError::Config(_))));
     let mut cfg = EnvConfig::probe(15);
-    cfg.action = ActionConfig::Meta { target_speeds: vec![10.0, 10.0], lateral: false };
+    cfg.action = ActionConfig::Meta {
+        target_speeds: vec![10.0, 10.0],
+        lateral: false,
+    };
     assert!(HighwayEnv::new(cfg).is_err());
     let mut cfg = EnvConfig::probe(15);
     cfg.vehicles_density = f64::NAN;
@@ -122,12 +146,19 @@ fn step_errors_instead_of_panicking() {
 
 #[test]
 fn rollouts_do_not_depend_on_the_thread_count() {
-    let cfg = EnvConfig { vehicles_count: 10, ..EnvConfig::probe(15) };
+    let cfg = EnvConfig {
+        vehicles_count: 10,
+        ..EnvConfig::probe(15)
+    };
     let seeds: Vec<u64> = (0..64).collect();
     // A deterministic policy of the observation: brake when the leader is close.
     let policy = |obs: &highway::Observation| if obs[5] == 1.0 && obs[6] < 0.15 { 0 } else { 2 };
     let run = |threads| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| rollouts(&cfg, &seeds, policy, 40).unwrap())
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| rollouts(&cfg, &seeds, policy, 40).unwrap())
     };
     let one = run(1);
     assert_eq!(one, run(4));
@@ -145,7 +176,9 @@ fn rejection_sampler_accepts_only_invariant_states_and_needs_low_density() {
     let consts = DlConstants::paper(5.0);
     let cfg = |density: f64| EnvConfig {
         vehicles_density: density,
-        action: ActionConfig::Discrete { acceleration_range: (-5.0, 5.0) },
+        action: ActionConfig::Discrete {
+            acceleration_range: (-5.0, 5.0),
+        },
         ..EnvConfig::highway_fast_v0()
     };
     let (low, low_stats) = rejection_sample(&cfg(0.5), &consts, 0, 40, 20_000).unwrap();
@@ -153,11 +186,18 @@ fn rejection_sampler_accepts_only_invariant_states_and_needs_low_density() {
     let mut env = HighwayEnv::new(cfg(0.5)).unwrap();
     for s in &low {
         assert_eq!(check_observation(&consts, &s.obs), Ok(()));
-        assert_eq!(env.reset(s.seed).map(|v| v as f64), s.obs, "the seed reproduces the scene");
+        assert_eq!(
+            env.reset(s.seed).map(|v| v as f64),
+            s.obs,
+            "the seed reproduces the scene"
+        );
     }
     let (_, high_stats) = rejection_sample(&cfg(1.0), &consts, 0, 40, low_stats.proposals).unwrap();
     let rate = |s: &highway::invariant::SamplerStats| s.accepted as f64 / s.proposals as f64;
-    assert!(rate(&high_stats) < rate(&low_stats), "density 1 accepts less often than 0.5");
+    assert!(
+        rate(&high_stats) < rate(&low_stats),
+        "density 1 accepts less often than 0.5"
+    );
 }
 
 #[test]
@@ -169,6 +209,9 @@ fn direct_samples_replay_as_scenes() {
         let obs = sampler.sample();
         env.reset_from_observation(k, &obs).unwrap();
         let cars = env.cars();
-        assert!(highway::invariant::hback(&consts, cars[0].x, cars[0].v, cars[1].x, cars[1].v), "placed state {k} leaves Hback");
+        assert!(
+            highway::invariant::hback(&consts, cars[0].x, cars[0].v, cars[1].x, cars[1].v),
+            "placed state {k} leaves Hback"
+        );
     }
 }

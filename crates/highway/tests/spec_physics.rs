@@ -23,7 +23,10 @@ fn closed_form(x: f64, v: f64, a: f64, t: f64, v_max: f64) -> (f64, f64) {
         (x + v * v / (2.0 * -a), 0.0)
     } else if a > 0.0 && v + a * t >= v_max {
         let t_sat = (v_max - v) / a;
-        (x + (v_max * v_max - v * v) / (2.0 * a) + v_max * (t - t_sat), v_max)
+        (
+            x + (v_max * v_max - v * v) / (2.0 * a) + v_max * (t - t_sat),
+            v_max,
+        )
     } else {
         (x + v * t + a * t * t / 2.0, v + a * t)
     }
@@ -135,24 +138,36 @@ fn euler_crash_disappears_at_a_finer_step() {
     };
     assert!(!crashed(Integrator::Exact, 1));
     assert!(!crashed(Integrator::Exact, 100));
-    assert!(crashed(Integrator::Euler, 1), "coarse Euler overshoots the stopping distance");
+    assert!(
+        crashed(Integrator::Euler, 1),
+        "coarse Euler overshoots the stopping distance"
+    );
     assert!(!crashed(Integrator::Euler, 100));
 }
 
 #[test]
 fn spec_mode_rejects_meta_actions_and_bad_constants() {
     let mut cfg = spec_cfg(Integrator::Exact, 15, 3.0, 4);
-    cfg.action = ActionConfig::Meta { target_speeds: vec![0.0, 20.0, 40.0], lateral: true };
+    cfg.action = ActionConfig::Meta {
+        target_speeds: vec![0.0, 20.0, 40.0],
+        lateral: true,
+    };
     assert!(HighwayEnv::new(cfg).is_err());
     let mut cfg = spec_cfg(Integrator::Exact, 15, 3.0, 4);
-    cfg.physics = Physics::Spec(SpecConfig { b_min: 6.0, ..SpecConfig::paper(3.0, Integrator::Exact) });
+    cfg.physics = Physics::Spec(SpecConfig {
+        b_min: 6.0,
+        ..SpecConfig::paper(3.0, Integrator::Exact)
+    });
     assert!(HighwayEnv::new(cfg).is_err(), "B_min > B_max");
 }
 
 #[test]
 fn random_cycle_lengths_stay_within_t() {
     let mut cfg = spec_cfg(Integrator::Exact, 10, 3.0, 0);
-    cfg.physics = Physics::Spec(SpecConfig { random_cycle: true, ..SpecConfig::paper(3.0, Integrator::Exact) });
+    cfg.physics = Physics::Spec(SpecConfig {
+        random_cycle: true,
+        ..SpecConfig::paper(3.0, Integrator::Exact)
+    });
     let mut env = HighwayEnv::new(cfg).unwrap();
     env.reset(3);
     let mut distances = Vec::new();

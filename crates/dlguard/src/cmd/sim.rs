@@ -1,15 +1,468 @@
 //! `dlguard sim`: highway simulator traces and benchmarks.
 
-use super::CmdResult;
+use super::{CmdResult, Failure};
+use highway::config::{ActionConfig, EnvConfig, Integrator, Physics, RewardConfig, SpecConfig};
+use highway::trace::{csv_header, csv_line, run_trace, trace_from_reset, TraceRow};
+use highway::HighwayEnv;
+use std::io::Write;
+use std::time::Instant;
 
+// Parsed once per process; boxing the large variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(clap::Subcommand)]
 pub enum SimCommand {
-    /// Run one episode with a given action sequence and print a trace.
-    Trace,
-    /// Measure policy steps per second.
-    Bench,
+    /// Run one episode with a given action sequence and print a trace (one row per policy
+    /// step, row 0 after reset; stepping continues after a crash, as in highway-env).
+    Trace(TraceArgs),
+    /// Measure policy steps per second (15 Hz and 100 Hz, 4 cars, DiscreteAction,
+    /// observation included; single thread and all threads).
+    Bench(BenchArgs),
 }
 
-pub fn run(_cmd: SimCommand) -> CmdResult {
-    Err(super::Failure::input("dlguard sim: not implemented yet"))
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ActionKind {
+    /// DiscreteAction, longitudinal only: 0 = brake, 1 = idle, 2 = accelerate.
+    Discrete,
+    /// DiscreteMetaAction (MDPVehicle with target speeds).
+    Meta,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// highway-env 1.12.1, bit for bit.
+    HighwayEnv,
+    /// The ABZ-spec physics of the dL model.
+    Spec,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Csv,
+    Json,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RewardPreset {
+    /// The ABZ'25 / LS-Lab reward: collision -1, high speed 1, right lane 0, speeds [0, 40].
+    Abz,
+    /// highway-env's defaults: -1, 0.4, 0.1, speeds [20, 30].
+    HighwayEnv,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum IntegratorArg {
+    Exact,
+    Euler,
+}
+
+#[derive(clap::Args)]
+pub struct TraceArgs {
+    /// Environment preset (gymnasium id).
+    #[arg(long, default_value = "highway-v0")]
+    config: String,
+    /// Number of lanes (only 1 is ported).
+    #[arg(long, default_value_t = 1)]
+    lanes: usize,
+    /// Number of other cars (default: the preset's, 50 / 20).
+    #[arg(long)]
+    vehicles: Option<usize>,
+    /// vehicles_density (spacing factor 1/density).
+    #[arg(long)]
+    density: Option<f64>,
+    /// ego_spacing (default: the preset's, 2 / 1.5).
+    #[arg(long)]
+    ego_spacing: Option<f64>,
+    /// Episode duration in seconds (default: the preset's, 40 / 30).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// simulation_frequency in Hz (default: the preset's, 15 / 5).
+    #[arg(long)]
+    sim_freq: Option<u32>,
+    /// policy_frequency in Hz.
+    #[arg(long, default_value_t = 1)]
+    policy_freq: u32,
+    /// Collision checks between other cars (default: on for highway-v0, off for highway-fast-v0).
+    #[arg(long)]
+    others_collide: Option<bool>,
+    /// Action type.
+    #[arg(long, value_enum, default_value = "discrete")]
+    action: ActionKind,
+    /// DiscreteAction acceleration range `lo,hi`.
+    #[arg(long, default_value = "-5,5", allow_hyphen_values = true)]
+    accel_range: String,
+    /// DiscreteMetaAction target speeds (default 20,25,30).
+    #[arg(long)]
+    target_speeds: Option<String>,
+    /// DiscreteMetaAction action count: 5 (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER) or 3
+    /// (SLOWER, IDLE, FASTER).
+    #[arg(long, default_value_t = 5)]
+    meta_actions: usize,
+    /// Reward weights.
+    #[arg(long, value_enum, default_value = "abz")]
+    reward: RewardPreset,
+    /// Reset seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Comma-separated action indices, one per policy step.
+    #[arg(long, default_value = "")]
+    actions: String,
+    /// Physics.
+    #[arg(long, value_enum, default_value = "highway-env")]
+    mode: Mode,
+    /// The first other car performs an emergency brake (-5 m/s^2, never below 0 m/s).
+    #[arg(long)]
+    front_brake: bool,
+    /// Per control round, each other car starts (and keeps) an emergency brake with this probability.
+    #[arg(long, default_value_t = 0.0)]
+    brake_probability: f64,
+    /// Spec mode: B_min (ego braking force drawn per cycle from [B_min, B_max]).
+    #[arg(long, default_value_t = 3.0)]
+    b_min: f64,
+    /// Spec mode: B_max.
+    #[arg(long, default_value_t = 5.0)]
+    b_max: f64,
+    /// Spec mode: integrator (sub-steps per control cycle = sim-freq / policy-freq).
+    #[arg(long, value_enum, default_value = "exact")]
+    integrator: IntegratorArg,
+    /// Spec mode: control-cycle length drawn from (0, T] per cycle (reaction time up to T).
+    #[arg(long)]
+    random_cycle: bool,
+    /// Place the scene from a 25-value normalised observation (comma-separated) instead of
+    /// the seeded highway-env scene; the seed then only drives the IDM exponents.
+    #[arg(long, allow_hyphen_values = true)]
+    obs_seed: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "csv")]
+    format: Format,
+}
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Print machine-readable JSON.
+    #[arg(long)]
+    json: bool,
+    /// Policy steps per measurement and thread.
+    #[arg(long, default_value_t = 1_000_000)]
+    steps: u64,
+    /// Threads for the parallel measurement (default: all available).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+pub fn run(cmd: SimCommand) -> CmdResult {
+    match cmd {
+        SimCommand::Trace(a) => trace(a),
+        SimCommand::Bench(a) => bench(a),
+    }
+}
+
+fn parse_list<T: std::str::FromStr>(flag: &str, s: &str) -> Result<Vec<T>, Failure> {
+    if s.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    s.split(',')
+        .enumerate()
+        .map(|(k, item)| {
+            item.trim().parse::<T>().map_err(|_| {
+                Failure::input(format!(
+                    "error: --{flag}: element {} ({:?}) is not a valid {}",
+                    k + 1,
+                    item.trim(),
+                    std::any::type_name::<T>()
+                ))
+            })
+        })
+        .collect()
+}
+
+fn finite(flag: &str, v: f64) -> Result<f64, Failure> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Failure::input(format!(
+            "error: --{flag}: {v} is not a finite number"
+        )))
+    }
+}
+
+fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
+    let mut cfg = EnvConfig::preset(&a.config).ok_or_else(|| {
+        Failure::input(format!(
+            "error: --config: unknown configuration {:?} (expected highway-v0 or highway-fast-v0)",
+            a.config
+        ))
+    })?;
+    if a.lanes != 1 {
+        return Err(Failure::input(format!(
+            "error: --lanes: only the single-lane highway is ported, got {}",
+            a.lanes
+        )));
+    }
+    cfg.lanes_count = a.lanes;
+    if let Some(n) = a.vehicles {
+        cfg.vehicles_count = n;
+    }
+    if let Some(d) = a.density {
+        cfg.vehicles_density = finite("density", d)?;
+    }
+    if let Some(s) = a.ego_spacing {
+        cfg.ego_spacing = finite("ego-spacing", s)?;
+    }
+    if let Some(d) = a.duration {
+        cfg.duration = finite("duration", d)?;
+    }
+    if let Some(f) = a.sim_freq {
+        cfg.simulation_frequency = f;
+    }
+    cfg.policy_frequency = a.policy_freq;
+    if let Some(c) = a.others_collide {
+        cfg.others_check_collisions = c;
+    }
+    cfg.action = match a.action {
+        ActionKind::Discrete => {
+            let r: Vec<f64> = parse_list("accel-range", &a.accel_range)?;
+            if r.len() != 2 {
+                return Err(Failure::input(format!(
+                    "error: --accel-range: expected two numbers lo,hi, got {:?}",
+                    a.accel_range
+                )));
+            }
+            ActionConfig::Discrete {
+                acceleration_range: (finite("accel-range", r[0])?, finite("accel-range", r[1])?),
+            }
+        }
+        ActionKind::Meta => {
+            let speeds = match &a.target_speeds {
+                Some(s) => parse_list::<f64>("target-speeds", s)?,
+                None => highway::config::DEFAULT_TARGET_SPEEDS.to_vec(),
+            };
+            let lateral = match a.meta_actions {
+                5 => true,
+                3 => false,
+                n => {
+                    return Err(Failure::input(format!(
+                        "error: --meta-actions: must be 3 or 5, got {n}"
+                    )))
+                }
+            };
+            ActionConfig::Meta {
+                target_speeds: speeds,
+                lateral,
+            }
+        }
+    };
+    if a.target_speeds.is_some() && a.action != ActionKind::Meta {
+        return Err(Failure::input("error: --target-speeds needs --action meta"));
+    }
+    cfg.reward = match a.reward {
+        RewardPreset::Abz => RewardConfig::abz(),
+        RewardPreset::HighwayEnv => RewardConfig::highway_env_default(),
+    };
+    cfg.traffic.front_brake = a.front_brake;
+    cfg.traffic.brake_probability = finite("brake-probability", a.brake_probability)?;
+    if a.mode == Mode::Spec {
+        let integrator = match a.integrator {
+            IntegratorArg::Exact => Integrator::Exact,
+            IntegratorArg::Euler => Integrator::Euler,
+        };
+        cfg.physics = Physics::Spec(SpecConfig {
+            b_min: finite("b-min", a.b_min)?,
+            b_max: finite("b-max", a.b_max)?,
+            random_cycle: a.random_cycle,
+            ..SpecConfig::paper(a.b_min, integrator)
+        });
+    }
+    cfg.validate()
+        .map_err(|e| Failure::input(format!("error: {e}")))?;
+    Ok(cfg)
+}
+
+fn trace(a: TraceArgs) -> CmdResult {
+    let cfg = build_config(&a)?;
+    let actions: Vec<usize> = parse_list("actions", &a.actions)?;
+    let n_actions = cfg.action.n_actions();
+    if let Some((k, bad)) = actions.iter().enumerate().find(|(_, &x)| x >= n_actions) {
+        return Err(Failure::input(format!(
+            "error: --actions: element {} is {bad}, but this action space has {n_actions} actions (0..{})",
+            k + 1,
+            n_actions - 1
+        )));
+    }
+    let mut env =
+        HighwayEnv::new(cfg.clone()).map_err(|e| Failure::input(format!("error: {e}")))?;
+    let rows = match &a.obs_seed {
+        None => run_trace(&mut env, a.seed, &actions),
+        Some(s) => {
+            let vals: Vec<f64> = parse_list("obs-seed", s)?;
+            let obs: [f64; 25] = vals.try_into().map_err(|v: Vec<f64>| {
+                Failure::input(format!(
+                    "error: --obs-seed: expected 25 values, got {}",
+                    v.len()
+                ))
+            })?;
+            let first = env
+                .reset_from_observation(a.seed, &obs)
+                .map_err(|e| Failure::input(format!("error: --obs-seed: {e}")))?;
+            trace_from_reset(&mut env, first, &actions)
+        }
+    }
+    .map_err(|e| Failure::input(format!("error: {e}")))?;
+    let mut out = std::io::stdout().lock();
+    let text = match a.format {
+        Format::Csv => {
+            let mut s = csv_header();
+            s.push('\n');
+            for r in &rows {
+                s.push_str(&csv_line(r));
+                s.push('\n');
+            }
+            s
+        }
+        Format::Json => {
+            let json_rows: Vec<serde_json::Value> = rows.iter().map(row_json).collect();
+            let doc = serde_json::json!({ "config": cfg, "seed": a.seed, "rows": json_rows });
+            let mut s = serde_json::to_string_pretty(&doc)
+                .map_err(|e| Failure::input(format!("error: {e}")))?;
+            s.push('\n');
+            s
+        }
+    };
+    out.write_all(text.as_bytes())
+        .map_err(|e| Failure::input(format!("error: writing the trace: {e}")))?;
+    Ok(0)
+}
+
+/// A trace row as a JSON object with the CSV column names (missing values are null).
+fn row_json(r: &TraceRow) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    let f = |x: f64| {
+        serde_json::Number::from_f64(x).map_or(serde_json::Value::Null, serde_json::Value::Number)
+    };
+    m.insert("step".into(), r.step.into());
+    m.insert("time_s".into(), f(r.time_s));
+    m.insert(
+        "action".into(),
+        r.action.map_or(serde_json::Value::Null, Into::into),
+    );
+    m.insert("ego_x".into(), f(r.ego_x));
+    m.insert("ego_v".into(), f(r.ego_v));
+    m.insert("ego_crashed".into(), r.ego_crashed.into());
+    m.insert("reward".into(), r.reward.map_or(serde_json::Value::Null, f));
+    m.insert(
+        "terminated".into(),
+        r.terminated.map_or(serde_json::Value::Null, Into::into),
+    );
+    m.insert(
+        "truncated".into(),
+        r.truncated.map_or(serde_json::Value::Null, Into::into),
+    );
+    for (i, o) in r.others.iter().enumerate() {
+        m.insert(
+            format!("v{}_x", i + 1),
+            o.map_or(serde_json::Value::Null, |(x, _)| f(x)),
+        );
+        m.insert(
+            format!("v{}_v", i + 1),
+            o.map_or(serde_json::Value::Null, |(_, v)| f(v)),
+        );
+    }
+    for (k, &v) in r.obs.iter().enumerate() {
+        m.insert(format!("obs_{k}"), f(v as f64));
+    }
+    serde_json::Value::Object(m)
+}
+
+/// Policy steps per second of `steps` steps on one environment: random actions from a
+/// cheap generator, resets (new seed) on termination or truncation included.
+fn steps_per_second(cfg: &EnvConfig, steps: u64, stream: u64) -> Result<(u64, f64), Failure> {
+    let mut env =
+        HighwayEnv::new(cfg.clone()).map_err(|e| Failure::input(format!("error: {e}")))?;
+    let mut seed = stream << 32;
+    env.reset(seed);
+    let mut state = stream.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut checksum = 0u64;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let r = env
+            .step((state % 3) as usize)
+            .map_err(|e| Failure::input(format!("error: {e}")))?;
+        checksum = checksum.wrapping_add(r.obs[6].to_bits() as u64);
+        if r.terminated || r.truncated {
+            seed += 1;
+            env.reset(seed);
+        }
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    Ok((std::hint::black_box(checksum), steps as f64 / secs))
+}
+
+fn bench(a: BenchArgs) -> CmdResult {
+    if a.steps == 0 {
+        return Err(Failure::input("error: --steps must be positive"));
+    }
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        return Err(Failure::input("error: --threads must be positive"));
+    }
+    let cfg15 = EnvConfig::probe(15);
+    let cfg100 = EnvConfig::probe(100);
+    let progress = indicatif::ProgressBar::new(3);
+    if a.json {
+        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    progress.set_message("15 Hz, 1 thread");
+    // Warm-up so the first measurement does not pay for page faults and frequency ramp-up.
+    steps_per_second(&cfg15, (a.steps / 10).max(1), 99)?;
+    let (_, one15) = steps_per_second(&cfg15, a.steps, 0)?;
+    progress.inc(1);
+    progress.set_message(format!("15 Hz, {threads} threads"));
+    // One OS thread per measurement stream, all started together; wall time covers all.
+    let t0 = Instant::now();
+    let results: Vec<Result<(u64, f64), Failure>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads as u64)
+            .map(|k| {
+                let cfg = &cfg15;
+                scope.spawn(move || steps_per_second(cfg, a.steps, k + 1))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(Failure::input("error: a benchmark thread panicked")))
+            })
+            .collect()
+    });
+    let wall = t0.elapsed().as_secs_f64();
+    for r in results {
+        r?;
+    }
+    let all15 = (a.steps * threads as u64) as f64 / wall;
+    progress.inc(1);
+    progress.set_message("100 Hz, 1 thread");
+    let (_, one100) = steps_per_second(&cfg100, (a.steps / 5).max(1), 0)?;
+    progress.finish_and_clear();
+    if a.json {
+        let doc = serde_json::json!({
+            "steps_per_s_15hz_1thread": one15,
+            "steps_per_s_15hz_all_threads": all15,
+            "steps_per_s_100hz_1thread": one100,
+            "threads": threads,
+        });
+        println!("{doc}");
+    } else {
+        println!("highway-v0, 1 lane, 4 IDM cars, DiscreteAction, observation included, random actions with resets");
+        println!("  15 Hz,  1 thread : {one15:>12.0} policy steps/s");
+        println!(
+            "  15 Hz, {threads:>2} threads: {all15:>12.0} policy steps/s ({:.2}x)",
+            all15 / one15
+        );
+        println!("  100 Hz, 1 thread : {one100:>12.0} policy steps/s");
+    }
+    Ok(0)
 }

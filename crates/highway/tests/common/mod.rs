@@ -18,20 +18,28 @@ pub fn shared_dir() -> Option<PathBuf> {
 
 /// A CSV file as a list of column-name -> cell maps.
 pub fn read_csv(path: &std::path::Path) -> Vec<HashMap<String, String>> {
-    let mut rdr = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let mut rdr = csv::Reader::from_path(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let headers = rdr.headers().expect("CSV header").clone();
     rdr.records()
         .map(|rec| {
             let rec = rec.expect("CSV record");
-            headers.iter().map(|h| h.to_string()).zip(rec.iter().map(|c| c.to_string())).collect()
+            headers
+                .iter()
+                .map(|h| h.to_string())
+                .zip(rec.iter().map(|c| c.to_string()))
+                .collect()
         })
         .collect()
 }
 
 /// Parses a float cell the way Python's `float()` reads `repr` output (`nan` included).
 pub fn cell_f64(row: &HashMap<String, String>, col: &str) -> f64 {
-    let s = row.get(col).unwrap_or_else(|| panic!("column {col} missing"));
-    s.parse::<f64>().unwrap_or_else(|_| panic!("column {col}: not a float: {s:?}"))
+    let s = row
+        .get(col)
+        .unwrap_or_else(|| panic!("column {col} missing"));
+    s.parse::<f64>()
+        .unwrap_or_else(|_| panic!("column {col}: not a float: {s:?}"))
 }
 
 /// Keeps the largest absolute difference per column; NaN == NaN counts as equal.
@@ -53,9 +61,15 @@ impl DiffTracker {
         } else {
             (expected - actual).abs()
         };
-        let e = self.worst.entry(col.to_string()).or_insert((0.0, String::new()));
+        let e = self
+            .worst
+            .entry(col.to_string())
+            .or_insert((0.0, String::new()));
         if d > e.0 || (d.is_nan() && !e.0.is_nan()) {
-            *e = (d, format!("{context}: expected {expected:?}, got {actual:?}"));
+            *e = (
+                d,
+                format!("{context}: expected {expected:?}, got {actual:?}"),
+            );
         }
     }
 
@@ -66,6 +80,9 @@ impl DiffTracker {
     pub fn report(&self) -> String {
         let mut v: Vec<_> = self.worst.iter().filter(|(_, (d, _))| *d > 0.0).collect();
         v.sort_by(|a, b| b.1 .0.total_cmp(&a.1 .0));
-        v.iter().take(12).map(|(c, (d, m))| format!("  {c}: {d:e} ({m})\n")).collect()
+        v.iter()
+            .take(12)
+            .map(|(c, (d, m))| format!("  {c}: {d:e} ({m})\n"))
+            .collect()
     }
 }
