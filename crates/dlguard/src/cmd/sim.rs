@@ -277,7 +277,8 @@ fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
     Ok(cfg)
 }
 
-fn trace(a: TraceArgs) -> CmdResult {
+/// The trace as text (CSV or JSON), or an input error.
+fn render_trace(a: &TraceArgs) -> Result<String, Failure> {
     let cfg = build_config(&a)?;
     let actions: Vec<usize> = parse_list("actions", &a.actions)?;
     let n_actions = cfg.action.n_actions();
@@ -307,7 +308,6 @@ fn trace(a: TraceArgs) -> CmdResult {
         }
     }
     .map_err(|e| Failure::input(format!("error: {e}")))?;
-    let mut out = std::io::stdout().lock();
     let text = match a.format {
         Format::Csv => {
             let mut s = csv_header();
@@ -327,6 +327,12 @@ fn trace(a: TraceArgs) -> CmdResult {
             s
         }
     };
+    Ok(text)
+}
+
+fn trace(a: TraceArgs) -> CmdResult {
+    let text = render_trace(&a)?;
+    let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())
         .map_err(|e| Failure::input(format!("error: writing the trace: {e}")))?;
     Ok(0)
@@ -465,4 +471,175 @@ fn bench(a: BenchArgs) -> CmdResult {
         println!("  100 Hz, 1 thread : {one100:>12.0} policy steps/s");
     }
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(subcommand)]
+        cmd: SimCommand,
+    }
+
+    fn trace_args(args: &[&str]) -> TraceArgs {
+        let mut argv = vec!["dlguard-sim", "trace"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv).expect("arguments parse") {
+            Cli {
+                cmd: SimCommand::Trace(t),
+            } => t,
+            _ => unreachable!(),
+        }
+    }
+
+    fn golden(name: &str) -> String {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../highway/tests/data")
+            .join(name);
+        std::fs::read_to_string(p).expect("golden trace")
+    }
+
+    #[test]
+    fn csv_equals_the_highway_env_golden_trace() {
+        // tools/highway_env_traces.py case `crash_always_accelerate` (seed 1, twelve 2s).
+        let a = trace_args(&[
+            "--config",
+            "highway-v0",
+            "--lanes",
+            "1",
+            "--vehicles",
+            "4",
+            "--sim-freq",
+            "15",
+            "--policy-freq",
+            "1",
+            "--action",
+            "discrete",
+            "--seed",
+            "1",
+            "--actions",
+            "2,2,2,2,2,2,2,2,2,2,2,2",
+            "--format",
+            "csv",
+        ]);
+        assert_eq!(
+            render_trace(&a).unwrap(),
+            golden("crash_always_accelerate.csv")
+        );
+        // `meta3_default_speeds`: 3-action meta, default target speeds, highway-env reward.
+        let actions = "1,0,0,1,0,0,1,1,2,1,2,2,0,0,0,2,1,2,2,1";
+        let a = trace_args(&[
+            "--vehicles",
+            "10",
+            "--action",
+            "meta",
+            "--meta-actions",
+            "3",
+            "--reward",
+            "highway-env",
+            "--seed",
+            "30",
+            "--actions",
+            actions,
+        ]);
+        let ours = render_trace(&a).unwrap();
+        let theirs = golden("meta3_default_speeds.csv");
+        let golden_actions: Vec<&str> = theirs
+            .lines()
+            .skip(2)
+            .map(|l| l.split(',').nth(2).unwrap())
+            .collect();
+        if golden_actions.join(",") == actions {
+            assert_eq!(ours, theirs);
+        } else {
+            panic!(
+                "update the action list of this test: golden actions are {}",
+                golden_actions.join(",")
+            );
+        }
+    }
+
+    #[test]
+    fn json_rows_have_the_csv_columns() {
+        let a = trace_args(&[
+            "--vehicles",
+            "2",
+            "--seed",
+            "3",
+            "--actions",
+            "0,1,2",
+            "--format",
+            "json",
+        ]);
+        let doc: serde_json::Value = serde_json::from_str(&render_trace(&a).unwrap()).unwrap();
+        let rows = doc["rows"].as_array().unwrap();
+        assert_eq!(rows.len(), 4);
+        for col in csv_header().split(',') {
+            assert!(rows[1].get(col).is_some(), "column {col}");
+        }
+        assert!(rows[0]["reward"].is_null());
+        assert!(rows[1]["v3_x"].is_null(), "only 2 other cars");
+    }
+
+    #[test]
+    fn bad_input_is_an_exit_2_error() {
+        for args in [
+            &["--lanes", "3"][..],
+            &["--config", "merge-v0"],
+            &["--actions", "0,3"],
+            &["--actions", "0,,1"],
+            &["--density", "nan"],
+            &["--density", "0"],
+            &["--sim-freq", "0"],
+            &["--action", "meta", "--target-speeds", "30,20"],
+            &["--action", "meta", "--meta-actions", "4"],
+            &["--target-speeds", "0,40"],
+            &["--accel-range", "-5"],
+            &["--mode", "spec", "--b-min", "6"],
+            &["--mode", "spec", "--action", "meta"],
+            &["--obs-seed", "1,0.5"],
+            &["--brake-probability", "1.5"],
+        ] {
+            let err = render_trace(&trace_args(args)).expect_err(&format!("{args:?} must fail"));
+            assert_eq!(err.code, 2, "{args:?}");
+            assert!(
+                err.message.starts_with("error: "),
+                "{args:?}: {}",
+                err.message
+            );
+        }
+        let mut obs = vec!["0"; 25];
+        obs[0] = "1";
+        obs[1] = "NaN";
+        let joined = obs.join(",");
+        let err = render_trace(&trace_args(&["--obs-seed", &joined])).unwrap_err();
+        assert!(err.message.contains("row 0, column 1"), "{}", err.message);
+    }
+
+    #[test]
+    fn spec_mode_and_observation_seed_run() {
+        let obs = "1,0.1,0,0.25,0,1,0.25,0,-0.25,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0";
+        let a = trace_args(&[
+            "--mode",
+            "spec",
+            "--integrator",
+            "euler",
+            "--sim-freq",
+            "1",
+            "--b-min",
+            "5",
+            "--front-brake",
+            "--obs-seed",
+            obs,
+            "--actions",
+            "0,0,0,0,0",
+        ]);
+        let text = render_trace(&a).unwrap();
+        // The coarse Euler crash of the highway crate's tests: the ego ends up crashed.
+        let last = text.lines().last().unwrap();
+        assert_eq!(last.split(',').nth(5), Some("1"), "{text}");
+    }
 }
