@@ -23,6 +23,8 @@ use std::ops::Range;
 pub struct FormulaFile {
     pub formula: Formula,
     pub occurrences: Vec<Occurrence>,
+    /// The source span of each comparison atom, in tree order.
+    pub atom_spans: Vec<Range<usize>>,
 }
 
 /// Parses an NCubeV formula (the whole file).
@@ -37,6 +39,7 @@ pub fn parse_formula(file: &str, src: &str) -> Result<FormulaFile, Diagnostic> {
     Ok(FormulaFile {
         formula,
         occurrences: p.occurrences,
+        atom_spans: p.atom_spans,
     })
 }
 

@@ -77,6 +77,57 @@ fn deep_nesting_is_an_error_not_a_crash() {
 }
 
 #[test]
+fn long_chains_within_the_limit_load_and_beyond_it_are_errors() {
+    let chain = |n: usize| vec!["x <= y"; n].join(" & ");
+    let s = spec(&chain(1000), "", MAPPING).unwrap();
+    assert_eq!(s.atom_count(), 1000);
+    assert_eq!(s.max_degree().unwrap(), 1);
+    let d = formula_err(&chain(1001));
+    assert!(d.message.contains("chain"), "{}", d.message);
+    let sum = |n: usize| vec!["x*x"; n].join(" + ");
+    let s = spec(&format!("{} <= y", sum(200)), "", MAPPING).unwrap();
+    assert_eq!(s.max_degree().unwrap(), 2);
+    let normal = logic::poly::normalize_formula(&s.formula).unwrap();
+    assert!(matches!(normal, logic::Formula::Cmp(..)));
+    let d = formula_err(&format!("{} <= y", sum(50_000)));
+    assert!(d.message.contains("terms"), "{}", d.message);
+}
+
+#[test]
+fn deeply_chained_fixed_definitions_are_rejected() {
+    let mut fixed = String::from("\"a0\" => \"x\"");
+    for i in 1..5000 {
+        fixed.push_str(&format!(",\n\"a{i}\" => \"a{}*2\"", i - 1));
+    }
+    let d = spec("a4999 <= y", &fixed, MAPPING).unwrap_err();
+    assert!(d.message.contains("levels deep"), "{}", d.message);
+    // Exponential growth (each entry doubles the previous one) is caught by the size limit.
+    let mut fixed = String::from("\"b0\" => \"x\"");
+    for i in 1..40 {
+        fixed.push_str(&format!(",\n\"b{i}\" => \"b{0}+b{0}\"", i - 1));
+    }
+    let d = spec("b39 <= y", &fixed, MAPPING).unwrap_err();
+    assert!(d.message.contains("nodes"), "{}", d.message);
+}
+
+#[test]
+fn deep_substituted_atoms_load_up_to_the_limit() {
+    // A fixed value 200 levels deep inside a 200-term sum: about 400 levels in all.
+    let mut fixed = String::from("\"a0\" => \"x\"");
+    for i in 1..199 {
+        fixed.push_str(&format!(",\n\"a{i}\" => \"a{}*2\"", i - 1));
+    }
+    let sum = vec!["a198"; 200].join(" + ");
+    let s = spec(&format!("{sum} <= y"), &fixed, MAPPING).unwrap();
+    assert_eq!(s.max_degree().unwrap(), 1);
+    logic::poly::normalize_formula(&s.formula).unwrap();
+    // That is 398 levels; three more in the atom are refused, with the atom located.
+    let d = spec(&format!("x <= y & -(-(-({sum}))) <= y"), &fixed, MAPPING).unwrap_err();
+    assert!(d.message.contains("401 levels"), "{}", d.message);
+    assert_eq!((d.file.as_str(), d.line_col()), ("formula", (1, 10)));
+}
+
+#[test]
 fn fixed_file_errors() {
     let d = parse_fixed("fixed", "\"T\" => 1.0,\n\"L\" 5").unwrap_err();
     assert_eq!(d.line_col(), (2, 5));

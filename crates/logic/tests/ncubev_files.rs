@@ -163,3 +163,19 @@ fn versaille_property_parses_as_a_plain_formula() {
     assert!(matches!(*pre, Formula::And(..)));
     assert!(matches!(*post, Formula::Or(..)));
 }
+
+/// Differential test: the NCubeV formulas use a syntax that KeYmaera X reads the same way
+/// (`->` lowest and right-nested, `|`, `&`, comparisons, `+ - * / ^`), so the independent
+/// KeYmaera X parser must produce the identical tree.
+#[test]
+fn ncubev_and_keymaera_parsers_agree_on_the_artifact_formulas() {
+    let Some(dir) = spec_dir() else { return };
+    for name in FORMULAS.iter().copied().chain(["versaille-property.txt"]) {
+        let Some(src) = read(&dir, name) else {
+            continue;
+        };
+        let ours = parse_formula(name, &src).unwrap().formula;
+        let kyx = logic::parse_formula(&src).unwrap_or_else(|d| panic!("{}", d.render()));
+        assert_eq!(ours, kyx, "{name}");
+    }
+}

@@ -1,6 +1,6 @@
 //! Recursive-descent parser for NCubeV formulas and terms (ncubev.md §3.2).
 //!
-//! Precedence, lowest first: `->` (right-nested), `|`, `&`, prefix `!`, comparison atoms and
+//! Precedence, lowest first: `->`, `|`, `&` (all right-nested), prefix `!`, comparison atoms and
 //! `isMax(...)`. Terms: `+ -` and `* /` left-associative, unary `-`, `^` right-associative
 //! (so `-x^2` is `-(x^2)` and `x^(1/2)` keeps its fractional exponent as a term).
 //! A `(` in formula position may open a parenthesised term (`(a + b) <= c`) or a formula;
@@ -21,11 +21,21 @@ pub struct Parser<'a> {
     pub pos: usize,
     /// Identifier occurrences in the order read (for locating later check errors).
     pub occurrences: Vec<Occurrence>,
+    /// The source span of each comparison atom, in the order the atoms appear in the tree
+    /// (an expanded `isMax` contributes its span once per generated atom).
+    pub atom_spans: Vec<Range<usize>>,
     depth: usize,
 }
 
 /// Nesting deeper than this is rejected instead of overflowing the stack.
 const MAX_DEPTH: usize = 100;
+
+/// The most operands of one `&`/`|` chain (the artifact's specifications have about 60).
+const MAX_CHAIN: usize = 1000;
+
+/// The most operands of one sum or product (the artifact's have at most 5). Sums nest to the
+/// left, and the polynomial passes recurse over them with large frames.
+const MAX_TERM_CHAIN: usize = 200;
 
 type PResult<T> = Result<T, Diagnostic>;
 
@@ -41,6 +51,15 @@ fn cmp_op(t: &Tok) -> Option<CmpOp> {
     })
 }
 
+/// Nests `[a, b, c]` as `op(a, op(b, c))` without recursion.
+fn fold_right(mut parts: Vec<Formula>, op: fn(Box<Formula>, Box<Formula>) -> Formula) -> Formula {
+    let mut acc = parts.pop().unwrap_or(Formula::True);
+    while let Some(p) = parts.pop() {
+        acc = op(Box::new(p), Box::new(acc));
+    }
+    acc
+}
+
 impl<'a> Parser<'a> {
     pub fn new(file: &'a str, src: &'a str, toks: Vec<Token>) -> Self {
         Parser {
@@ -49,6 +68,7 @@ impl<'a> Parser<'a> {
             toks,
             pos: 0,
             occurrences: Vec::new(),
+            atom_spans: Vec::new(),
             depth: 0,
         }
     }
@@ -109,6 +129,19 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
+    /// Right-nested chains become deep trees, and every later pass (and `Drop`) recurses over
+    /// them: refuse chains longer than [`MAX_CHAIN`] instead of risking a stack overflow.
+    fn chain_limit(&self, len: usize) -> PResult<()> {
+        self.operand_limit(len, MAX_CHAIN, "operands in one `&`/`|` chain")
+    }
+
+    fn operand_limit(&self, len: usize, max: usize, what: &str) -> PResult<()> {
+        if len >= max {
+            return Err(self.error(self.span(), format!("more than {max} {what}")));
+        }
+        Ok(())
+    }
+
     pub fn formula(&mut self) -> PResult<Formula> {
         self.enter()?;
         let f = self.implication();
@@ -126,24 +159,27 @@ impl<'a> Parser<'a> {
         Ok(lhs)
     }
 
+    /// `a | b | c` is right-nested, `a | (b | c)`, as in KeYmaera X (associativity does not change
+    /// the meaning; matching KeYmaera X keeps the trees of both parsers identical).
     fn disjunction(&mut self) -> PResult<Formula> {
-        let mut f = self.conjunction()?;
+        let mut parts = vec![self.conjunction()?];
         while *self.peek() == Tok::Or {
+            self.chain_limit(parts.len())?;
             self.bump();
-            let g = self.conjunction()?;
-            f = Formula::Or(Box::new(f), Box::new(g));
+            parts.push(self.conjunction()?);
         }
-        Ok(f)
+        Ok(fold_right(parts, Formula::Or))
     }
 
+    /// `a & b & c` is right-nested, like `|`.
     fn conjunction(&mut self) -> PResult<Formula> {
-        let mut f = self.negation()?;
+        let mut parts = vec![self.negation()?];
         while *self.peek() == Tok::And {
+            self.chain_limit(parts.len())?;
             self.bump();
-            let g = self.negation()?;
-            f = Formula::And(Box::new(f), Box::new(g));
+            parts.push(self.negation()?);
         }
-        Ok(f)
+        Ok(fold_right(parts, Formula::And))
     }
 
     fn negation(&mut self) -> PResult<Formula> {
@@ -165,13 +201,14 @@ impl<'a> Parser<'a> {
         }
         if *self.peek() == Tok::LParen {
             // Try `term cmp term` first (`(a + b) <= c`), then `( formula )`.
-            let save = (self.pos, self.occurrences.len());
+            let save = (self.pos, self.occurrences.len(), self.atom_spans.len());
             let atom_err = match self.atom() {
                 Ok(f) => return Ok(f),
                 Err(e) => e,
             };
             self.pos = save.0;
             self.occurrences.truncate(save.1);
+            self.atom_spans.truncate(save.2);
             self.bump();
             let inner = self.formula().and_then(|f| {
                 self.expect(Tok::RParen, "`)`")?;
@@ -188,6 +225,7 @@ impl<'a> Parser<'a> {
     }
 
     fn atom(&mut self) -> PResult<Formula> {
+        let start = self.span().start;
         let lhs = self.term()?;
         let Some(op) = cmp_op(self.peek()) else {
             return Err(self.expected("a comparison (`<`, `<=`, `>`, `>=`, `=`, `!=`)"));
@@ -200,6 +238,8 @@ impl<'a> Parser<'a> {
                 "chained comparisons are not supported; write `a <= b & b <= c`",
             ));
         }
+        let end = self.toks[self.pos.saturating_sub(1)].span.end;
+        self.atom_spans.push(start..end.max(start));
         Ok(Formula::Cmp(op, lhs, rhs))
     }
 
@@ -233,6 +273,7 @@ impl<'a> Parser<'a> {
                 continue;
             }
             let a = Formula::Cmp(CmpOp::Gt, options[k].clone(), o.clone());
+            self.atom_spans.push(span.clone());
             f = Some(match f {
                 None => a,
                 Some(g) => Formula::And(Box::new(g), Box::new(a)),
@@ -250,36 +291,40 @@ impl<'a> Parser<'a> {
 
     fn sum(&mut self) -> PResult<Term> {
         let mut t = self.product()?;
-        loop {
-            match self.peek() {
-                Tok::Plus => {
-                    self.bump();
-                    t = Term::Add(Box::new(t), Box::new(self.product()?));
-                }
-                Tok::Minus => {
-                    self.bump();
-                    t = Term::Sub(Box::new(t), Box::new(self.product()?));
-                }
-                _ => return Ok(t),
+        for operands in 1.. {
+            let op = self.peek().clone();
+            if !matches!(op, Tok::Plus | Tok::Minus) {
+                break;
             }
+            self.operand_limit(operands, MAX_TERM_CHAIN, "terms in one sum")?;
+            self.bump();
+            let rhs = Box::new(self.product()?);
+            t = if op == Tok::Plus {
+                Term::Add(Box::new(t), rhs)
+            } else {
+                Term::Sub(Box::new(t), rhs)
+            };
         }
+        Ok(t)
     }
 
     fn product(&mut self) -> PResult<Term> {
         let mut t = self.unary()?;
-        loop {
-            match self.peek() {
-                Tok::Star => {
-                    self.bump();
-                    t = Term::Mul(Box::new(t), Box::new(self.unary()?));
-                }
-                Tok::Slash => {
-                    self.bump();
-                    t = Term::Div(Box::new(t), Box::new(self.unary()?));
-                }
-                _ => return Ok(t),
+        for operands in 1.. {
+            let op = self.peek().clone();
+            if !matches!(op, Tok::Star | Tok::Slash) {
+                break;
             }
+            self.operand_limit(operands, MAX_TERM_CHAIN, "factors in one product")?;
+            self.bump();
+            let rhs = Box::new(self.unary()?);
+            t = if op == Tok::Star {
+                Term::Mul(Box::new(t), rhs)
+            } else {
+                Term::Div(Box::new(t), rhs)
+            };
         }
+        Ok(t)
     }
 
     fn unary(&mut self) -> PResult<Term> {

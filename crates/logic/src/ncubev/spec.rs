@@ -13,6 +13,10 @@ use std::ops::Range;
 /// grow exponentially.
 const MAX_TERM_NODES: u64 = 1_000_000;
 
+/// Fixed values nested deeper than this after substitution are rejected, and so are formula
+/// terms deeper than twice this: later passes recurse over the trees (realistic depth: < 20).
+const MAX_TERM_DEPTH: u64 = 200;
+
 /// A located warning (the specification is still usable).
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Warning {
@@ -100,6 +104,31 @@ impl Spec {
                 format!("the formula grows beyond {n} nodes after substituting `fixed`"),
             )
         })?;
+        let depths: HashMap<&str, u64> = by_name
+            .iter()
+            .map(|(k, t)| (*k, term_depth_after(t, &HashMap::new())))
+            .collect();
+        let mut deepest: Option<(u64, Range<usize>)> = None;
+        let mut atom_index = 0;
+        for_each_atom(&parsed.formula, &mut |_, l, r| {
+            let d = term_depth_after(l, &depths).max(term_depth_after(r, &depths));
+            if d > 2 * MAX_TERM_DEPTH && deepest.is_none() {
+                let span = parsed.atom_spans.get(atom_index).cloned().unwrap_or(0..0);
+                deepest = Some((d, span));
+            }
+            atom_index += 1;
+        });
+        if let Some((d, span)) = deepest {
+            return Err(Diagnostic::new(
+                formula.name,
+                formula.text,
+                span,
+                format!(
+                    "this atom is nested {d} levels deep after substituting `fixed` (limit {})",
+                    2 * MAX_TERM_DEPTH
+                ),
+            ));
+        }
         let substituted = substitute_formula(&parsed.formula, &by_name);
 
         // Fixed names that nothing refers to.
@@ -317,6 +346,7 @@ fn resolve_fixed(
     }
     let mut resolved: Vec<Option<Term>> = vec![None; entries.len()];
     let mut sizes: Vec<u64> = vec![0; entries.len()];
+    let mut depths: Vec<u64> = vec![0; entries.len()];
     for &i in &order {
         let map: HashMap<&str, &Term> = deps[i]
             .iter()
@@ -327,6 +357,21 @@ fn resolve_fixed(
             .map(|&j| (entries[j].name.as_str(), sizes[j]))
             .collect();
         let size = term_size_after(&entries[i].value, &size_map);
+        let depth_map: HashMap<&str, u64> = deps[i]
+            .iter()
+            .map(|&j| (entries[j].name.as_str(), depths[j]))
+            .collect();
+        let depth = term_depth_after(&entries[i].value, &depth_map);
+        if depth > MAX_TERM_DEPTH {
+            return Err(diag(
+                entries[i].value_span.clone(),
+                format!(
+                    "`{}` is nested more than {MAX_TERM_DEPTH} levels deep after substitution",
+                    entries[i].name
+                ),
+            ));
+        }
+        depths[i] = depth;
         if size > MAX_TERM_NODES {
             return Err(diag(
                 entries[i].value_span.clone(),
@@ -492,6 +537,18 @@ fn term_size_after(t: &Term, sizes: &HashMap<&str, u64>) -> u64 {
         Term::Add(x, y) | Term::Sub(x, y) | Term::Mul(x, y) | Term::Div(x, y) | Term::Pow(x, y) => {
             1u64.saturating_add(term_size_after(x, sizes))
                 .saturating_add(term_size_after(y, sizes))
+        }
+        _ => 1,
+    }
+}
+
+/// The depth of `t` after replacing each name in `depths` by a term of that depth.
+fn term_depth_after(t: &Term, depths: &HashMap<&str, u64>) -> u64 {
+    match t {
+        Term::Var(x) => depths.get(x.as_str()).copied().unwrap_or(1),
+        Term::Neg(a) => 1 + term_depth_after(a, depths),
+        Term::Add(x, y) | Term::Sub(x, y) | Term::Mul(x, y) | Term::Div(x, y) | Term::Pow(x, y) => {
+            1 + term_depth_after(x, depths).max(term_depth_after(y, depths))
         }
         _ => 1,
     }
