@@ -1,0 +1,138 @@
+//! Proving archive entries: options, per-entry reports, readable failure output.
+
+use crate::external::ProcessOracle;
+use crate::tactic::{FailReason, Failure, Prover};
+use logic::ast::Formula;
+use logic::archive::Entry;
+use serde::Serialize;
+use smt::{ArithOracle, QueryOptions, Z3Oracle};
+use std::fmt::Write;
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Debug)]
+pub struct ProveOptions {
+    /// Per arithmetic goal.
+    pub timeout: Duration,
+    /// Re-prove every arithmetic goal with a second solver process.
+    pub cross_check: bool,
+    /// Loop invariant to use instead of the entry's `@invariant` (already expanded).
+    pub invariant: Option<Formula>,
+}
+
+impl Default for ProveOptions {
+    fn default() -> Self {
+        ProveOptions {
+            timeout: Duration::from_secs(30),
+            cross_check: false,
+            invariant: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Proved,
+    NotProved,
+    Unknown,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct EntryReport {
+    pub name: String,
+    pub status: Status,
+    pub time_s: f64,
+    /// Arithmetic goals sent to the oracles (cache hits not counted).
+    pub goals: usize,
+    pub arith_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    #[serde(skip)]
+    pub failure: Option<Failure>,
+}
+
+/// Proves an already expanded problem.
+pub fn prove_problem(name: &str, problem: &Formula, opts: &ProveOptions) -> Result<EntryReport, String> {
+    let z3 = Z3Oracle::new();
+    let second = if opts.cross_check {
+        Some(ProcessOracle::detect().ok_or("cross-check needs cvc5 (or the z3 binary) on the PATH")?)
+    } else {
+        None
+    };
+    let mut oracles: Vec<(&str, &(dyn ArithOracle + Sync))> = vec![("z3", &z3)];
+    if let Some(s) = &second {
+        oracles.push((s.name(), s));
+    }
+    let mut prover = Prover::new(oracles, QueryOptions { timeout: Some(opts.timeout) });
+    prover.invariant_override = opts.invariant.clone();
+    let start = Instant::now();
+    let result = prover.prove_formula(problem);
+    let time_s = start.elapsed().as_secs_f64();
+    let (status, failure) = match result {
+        Ok(p) => {
+            // The kernel proved exactly the problem, from no assumptions.
+            debug_assert!(p.conclusion().ante.is_empty() && p.conclusion().succ == *problem);
+            (Status::Proved, None)
+        }
+        Err(f) => (if f.is_unknown() { Status::Unknown } else { Status::NotProved }, Some(f)),
+    };
+    Ok(EntryReport {
+        name: name.to_string(),
+        status,
+        time_s,
+        goals: prover.arith_goals.load(std::sync::atomic::Ordering::Relaxed),
+        arith_s: prover.arith_seconds(),
+        note: None,
+        failure,
+    })
+}
+
+/// Proves one archive entry (definitions expanded; tactic blocks are not used).
+pub fn prove_entry(entry: &Entry, opts: &ProveOptions) -> Result<EntryReport, String> {
+    let problem = entry.expanded_problem().map_err(|d| d.render())?;
+    let mut r = prove_problem(&entry.name, &problem, opts)?;
+    if !entry.tactics.is_empty() {
+        r.note = Some("tactic not used".into());
+    }
+    Ok(r)
+}
+
+/// A readable account of a failure: branch, goal, counterexample.
+pub fn describe_failure(f: &Failure) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "  branch:");
+    for step in &f.path {
+        let _ = writeln!(s, "    - {step}");
+    }
+    let _ = writeln!(s, "  unproved goal:");
+    for a in &f.goal.ante {
+        let _ = writeln!(s, "    {}", logic::printer::print_formula(a));
+    }
+    let _ = writeln!(s, "    ⊢ {}", logic::printer::print_formula(&f.goal.succ));
+    match &f.reason {
+        FailReason::Counterexample { values, confirmed } => {
+            let _ = writeln!(s, "  counterexample ({}):", match confirmed {
+                Some(true) => "re-checked by exact evaluation: the goal is false there",
+                Some(false) => "WARNING: exact evaluation does not confirm it",
+                None => "not re-checked: irrational or undefined values",
+            });
+            for (k, v) in values {
+                let shown = match v {
+                    smt::ModelValue::Rational(r) => format!("{} (≈ {:.6})", logic::printer::print_number(r), v.approx_f64()),
+                    smt::ModelValue::Algebraic { text, approx } => format!("{text} (≈ {approx:.6})"),
+                };
+                let _ = writeln!(s, "    {k} = {shown}");
+            }
+        }
+        FailReason::Unknown(r) => {
+            let _ = writeln!(s, "  undecided: {r}");
+        }
+        FailReason::Unsupported(r) => {
+            let _ = writeln!(s, "  not supported: {r}");
+        }
+        FailReason::Disagreement(r) => {
+            let _ = writeln!(s, "  SOLVERS DISAGREE: {r}");
+        }
+    }
+    s
+}

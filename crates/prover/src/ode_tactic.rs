@@ -1,0 +1,287 @@
+//! Differential invariants and cuts for ODEs without a polynomial solution (untrusted).
+//!
+//! The user's `@invariant(...)` formulas on an ODE are cut in one after another (each proved by
+//! a differential invariant, conjunctions split), and the postcondition then follows from the
+//! strengthened domain by differential weakening.
+
+use crate::kernel::{self, Provable, Sequent};
+use crate::tactic::{push, with, Failure, Path, Prover};
+use logic::ast::{CmpOp, Formula, OdeSystem, Program, Term};
+use logic::poly::Poly;
+use std::collections::BTreeMap;
+
+pub fn prove_by_dinv(
+    pr: &Prover,
+    goal: &Sequent,
+    ode: &OdeSystem,
+    invs: &[Formula],
+    post: &Formula,
+    path: &Path,
+) -> Result<Provable, Failure> {
+    let k = |g: &Sequent, r: Result<Provable, kernel::KernelError>| {
+        r.map_err(|e| pr.unsupported(path, g, &e.to_string()))
+    };
+    let Some((first, rest)) = invs.split_first() else {
+        let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
+        let q = ode.domain.clone().unwrap_or(Formula::True);
+        let p = pr.prove(Sequent::new(with(&gc, q), post.clone()), &push(path, "dW".into()))?;
+        return k(goal, kernel::ode_weaken(goal, &p));
+    };
+    let cut_goal = Sequent::new(goal.ante.clone(), Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(first.clone())));
+    let pc = prove_dinv(pr, &cut_goal, ode, first, &push(path, format!("dC {}", crate::tactic::short(first))))?;
+    let mut stronger = ode.clone();
+    stronger.domain = Some(Formula::And(Box::new(ode.domain.clone().unwrap_or(Formula::True)), Box::new(first.clone())));
+    let next = Sequent::new(goal.ante.clone(), Formula::Box(Box::new(Program::Ode(stronger.clone())), Box::new(post.clone())));
+    let pn = prove_by_dinv(pr, &next, &stronger, rest, post, path)?;
+    k(goal, kernel::ode_cut(goal, first, &pc, &pn))
+}
+
+fn prove_dinv(pr: &Prover, goal: &Sequent, ode: &OdeSystem, f: &Formula, path: &Path) -> Result<Provable, Failure> {
+    let k = |r: Result<Provable, kernel::KernelError>| r.map_err(|e| pr.unsupported(path, goal, &e.to_string()));
+    let bx = |g: &Formula| Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(g.clone()));
+    if let Formula::And(a, b) = f {
+        let pa = prove_dinv(pr, &Sequent::new(goal.ante.clone(), bx(a)), ode, a, path)?;
+        let pb = prove_dinv(pr, &Sequent::new(goal.ante.clone(), bx(b)), ode, b, path)?;
+        return k(kernel::box_and(goal, &pa, &pb));
+    }
+    let cond = kernel::ode_dinv_condition(ode, f).map_err(|w| pr.unsupported(path, goal, &w))?;
+    let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
+    let q = ode.domain.clone().unwrap_or(Formula::True);
+    let pinit = pr.prove(Sequent::new(goal.ante.clone(), f.clone()), &push(path, "dI init".into()))?;
+    let pder = pr.prove(Sequent::new(with(&gc, q), cond), &push(path, "dI derivative".into()))?;
+    k(kernel::ode_dinv(goal, &pinit, &pder))
+}
+
+/// Proves the premise of the solution axiom, `Γ, τ≥0, Q, Q(τ) ⊢ P(τ)`, conjunct by conjunct.
+///
+/// Pass 1 tries every conjunct of `P` directly with a short timeout. Conjuncts that resist are
+/// retried with the proved ones as lemmas (cut), split on the sign of their time derivative at
+/// `τ`, and (where the trajectory does not matter) *generalized*: the state at `τ` is replaced by
+/// fresh variables and the goal is proved from what is known about that state alone (the domain,
+/// the lemmas, the derivative sign), then instantiated back by the kernel's substitution rule.
+pub fn prove_solved(pr: &Prover, ode: &OdeSystem, post: &Formula, tau: &str, prem: Sequent, path: &Path) -> Result<Provable, Failure> {
+    use rayon::prelude::*;
+    let sol = kernel::ode_solution(ode, tau).map_err(|w| pr.unsupported(path, &prem, &w))?;
+    let mut leaves = Vec::new();
+    split_and(post, &mut leaves);
+    let inst = |f: &Formula| crate::syntax::subst_formula(f, &sol);
+    let mut tau_leaves = Vec::new();
+    for l in &leaves {
+        tau_leaves.push(inst(l).ok_or_else(|| pr.unsupported(path, &prem, "substitution"))?);
+    }
+    let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_secs(2)));
+    let first: Vec<Result<Provable, Failure>> = tau_leaves
+        .par_iter()
+        .enumerate()
+        .map(|(i, g)| {
+            let cx = push(&quick, format!("postcondition conjunct {} of {}: {}", i + 1, leaves.len(), crate::tactic::short(&leaves[i])));
+            pr.prove(Sequent::new(prem.ante.clone(), g.clone()), &cx)
+        })
+        .collect();
+    if let Some(Err(f)) = first.iter().find(|r| matches!(r, Err(f) if !f.is_unknown())) {
+        return Err(f.clone());
+    }
+    let lemmas: Vec<(usize, Provable)> = first
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.as_ref().ok().map(|p| (i, p.clone())))
+        .collect();
+    let proofs: Vec<Result<Provable, Failure>> = first
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, r)| match r {
+            Ok(p) => Ok(p),
+            Err(_) => {
+                let cx = push(path, format!("postcondition conjunct {} of {}: {}", i + 1, leaves.len(), crate::tactic::short(&leaves[i])));
+                prove_hard(pr, ode, &sol, &prem, &leaves, &tau_leaves, i, &lemmas, &cx)
+            }
+        })
+        .collect();
+    let proofs: Vec<Provable> = proofs.into_iter().collect::<Result<_, _>>()?;
+    let mut it = proofs.into_iter();
+    assemble(pr, &prem.ante, &prem.succ, &mut it, path)
+}
+
+fn split_and(f: &Formula, out: &mut Vec<Formula>) {
+    match f {
+        Formula::And(a, b) => {
+            split_and(a, out);
+            split_and(b, out);
+        }
+        other => out.push(other.clone()),
+    }
+}
+
+/// Rebuilds the conjunction (same tree shape as `split_and` flattened) with ∧R.
+fn assemble(pr: &Prover, ante: &[Formula], f: &Formula, it: &mut impl Iterator<Item = Provable>, path: &Path) -> Result<Provable, Failure> {
+    let goal = Sequent::new(ante.to_vec(), f.clone());
+    match f {
+        Formula::And(a, b) => {
+            let pa = assemble(pr, ante, a, it, path)?;
+            let pb = assemble(pr, ante, b, it, path)?;
+            kernel::and_r(&goal, &pa, &pb).map_err(|e| pr.fail(path, &goal, e))
+        }
+        _ => it.next().ok_or_else(|| pr.unsupported(path, &goal, "conjunct count")),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prove_hard(
+    pr: &Prover,
+    ode: &OdeSystem,
+    sol: &BTreeMap<String, Term>,
+    prem: &Sequent,
+    leaves: &[Formula],
+    tau_leaves: &[Formula],
+    i: usize,
+    lemmas: &[(usize, Provable)],
+    path: &Path,
+) -> Result<Provable, Failure> {
+    let goal_f = tau_leaves[i].clone();
+    let lemma_fs: Vec<Formula> = lemmas.iter().map(|(j, _)| tau_leaves[*j].clone()).collect();
+    let mut ante2 = prem.ante.clone();
+    ante2.extend(lemma_fs.iter().cloned());
+    let inner = prove_split(pr, ode, sol, &Sequent::new(ante2, goal_f.clone()), leaves, lemmas, i, path)?;
+    // Cut the lemmas back out, last first.
+    let mut p = inner;
+    for k in (0..lemmas.len()).rev() {
+        let mut ante_k = prem.ante.clone();
+        ante_k.extend(lemma_fs[..k].iter().cloned());
+        let c = Sequent::new(ante_k, goal_f.clone());
+        p = kernel::cut(&c, &lemma_fs[k], &lemmas[k].1, &p).map_err(|e| pr.fail(path, &c, e))?;
+    }
+    Ok(p)
+}
+
+/// The Lie derivative of an atom's difference `l - r` along the ODE, as a polynomial term.
+fn lie_term(ode: &OdeSystem, f: &Formula) -> Option<Term> {
+    let Formula::Cmp(_, l, r) = f else { return None };
+    let p = Poly::from_term(l).ok()? - Poly::from_term(r).ok()?;
+    let mut acc = Poly::zero();
+    for (x, e) in &ode.equations {
+        let pe = Poly::from_term(e).ok()?;
+        acc = acc + &crate::ode::derivative(&p, &logic::poly::Symbol::Var(x.clone())) * &pe;
+    }
+    Some(acc.to_term())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn prove_split(
+    pr: &Prover,
+    ode: &OdeSystem,
+    sol: &BTreeMap<String, Term>,
+    goal: &Sequent,
+    leaves: &[Formula],
+    lemmas: &[(usize, Provable)],
+    i: usize,
+    path: &Path,
+) -> Result<Provable, Failure> {
+    let Some(d) = lie_term(ode, &leaves[i]) else {
+        return attempt(pr, ode, sol, goal, leaves, lemmas, i, None, path);
+    };
+    let up = Formula::Cmp(CmpOp::Ge, d.clone(), Term::int(0));
+    let down = Formula::Cmp(CmpOp::Lt, d, Term::int(0));
+    let inst = |f: &Formula| crate::syntax::subst_formula(f, sol).unwrap();
+    let (up_t, down_t) = (inst(&up), inst(&down));
+    let split = Formula::Or(Box::new(up_t.clone()), Box::new(down_t.clone()));
+    let p_split = pr.prove(Sequent::new(Vec::new(), split.clone()), path)?;
+    let with_split = Sequent::new(with(&goal.ante, split.clone()), goal.succ.clone());
+    let (ra, rb) = rayon::join(
+        || {
+            let g = Sequent::new(with(&goal.ante, up_t.clone()), goal.succ.clone());
+            attempt(pr, ode, sol, &g, leaves, lemmas, i, Some(&up), &push(path, "time derivative at τ ≥ 0".into()))
+        },
+        || {
+            let g = Sequent::new(with(&goal.ante, down_t.clone()), goal.succ.clone());
+            attempt(pr, ode, sol, &g, leaves, lemmas, i, Some(&down), &push(path, "time derivative at τ < 0".into()))
+        },
+    );
+    let (pa, pb) = (ra?, rb?);
+    let idx = with_split.ante.len() - 1;
+    let p_or = kernel::or_l(&with_split, idx, &pa, &pb).map_err(|e| pr.fail(path, &with_split, e))?;
+    kernel::cut(goal, &split, &p_split, &p_or).map_err(|e| pr.fail(path, goal, e))
+}
+
+/// Direct (quick), then generalized to the state at `τ`, then direct with the full timeout.
+#[allow(clippy::too_many_arguments)]
+fn attempt(
+    pr: &Prover,
+    ode: &OdeSystem,
+    sol: &BTreeMap<String, Term>,
+    goal: &Sequent,
+    leaves: &[Formula],
+    lemmas: &[(usize, Provable)],
+    i: usize,
+    extra: Option<&Formula>,
+    path: &Path,
+) -> Result<Provable, Failure> {
+    let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_secs(2)));
+    match pr.prove(goal.clone(), &quick) {
+        Ok(p) => return Ok(p),
+        Err(f) if !f.is_unknown() => return Err(f),
+        Err(_) => {}
+    }
+    if let Some(p) = generalized(pr, ode, sol, goal, leaves, lemmas, i, extra, path) {
+        return Ok(p);
+    }
+    pr.prove(goal.clone(), path)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn generalized(
+    pr: &Prover,
+    ode: &OdeSystem,
+    sol: &BTreeMap<String, Term>,
+    goal: &Sequent,
+    leaves: &[Formula],
+    lemmas: &[(usize, Provable)],
+    i: usize,
+    extra: Option<&Formula>,
+    path: &Path,
+) -> Option<Provable> {
+    let mut names = goal.names();
+    let mut rename = BTreeMap::new();
+    let mut sigma = BTreeMap::new();
+    for (x, _) in &ode.equations {
+        let xt = crate::syntax::fresh_name(&format!("{x}_at"), &names);
+        names.insert(xt.clone());
+        rename.insert(x.clone(), Term::Var(xt.clone()));
+        sigma.insert(xt, sol.get(x)?.clone());
+    }
+    let abs = |f: &Formula| crate::syntax::subst_formula(f, &rename);
+    let ode_vars: Vec<&String> = ode.equations.iter().map(|(x, _)| x).collect();
+    let tau_names: Vec<String> = sol.values().flat_map(|t| crate::syntax::term_free_vars(t)).filter(|v| !ode_vars.contains(&v)).collect();
+    let _ = tau_names;
+    let mut ante: Vec<Formula> = goal
+        .ante
+        .iter()
+        .filter(|f| {
+            let fv = crate::syntax::free_vars(f);
+            // Facts about neither the ODE's variables nor the flow time.
+            fv.iter().all(|v| !ode_vars.contains(&v) && !sigma.values().any(|t| {
+                let tv = crate::syntax::term_free_vars(t);
+                tv.contains(v) && !ode_vars.iter().any(|x| *x == v) && !is_constant_of(v, ode)
+            }))
+        })
+        .cloned()
+        .collect();
+    if let Some(q) = &ode.domain {
+        ante.push(abs(q)?);
+    }
+    for (j, _) in lemmas {
+        ante.push(abs(&leaves[*j])?);
+    }
+    if let Some(e) = extra {
+        ante.push(abs(e)?);
+    }
+    let succ = abs(&leaves[i])?;
+    let g = Sequent::new(ante, succ);
+    let p = pr.prove(g, &push(path, "generalized to the state at τ".into())).ok()?;
+    kernel::instantiate(goal, &sigma, &p).ok()
+}
+
+/// Symbols in the ODE's right-hand sides that it does not change (constants along the flow).
+fn is_constant_of(v: &str, ode: &OdeSystem) -> bool {
+    ode.equations.iter().all(|(x, _)| x != v)
+        && ode.equations.iter().any(|(_, e)| crate::syntax::term_free_vars(e).contains(v))
+}

@@ -1,0 +1,537 @@
+//! The proof search (untrusted): decomposes goals with the kernel's rules, splits cases, clears
+//! denominators with certified signs, and hands first-order leaves to the oracles in parallel.
+//! Nothing here can forge a proof: every [`Provable`] comes out of [`crate::kernel`].
+
+use crate::clear;
+use crate::kernel::{self, KernelError, Provable, Sequent};
+use crate::syntax::{self, Names};
+use logic::ast::{Annotation, CmpOp, Formula, Program, Term};
+use logic::poly::Poly;
+use smt::{ArithOracle, QueryOptions, Validity};
+use std::collections::{BTreeMap, HashMap};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Where in the proof a goal came from (the rules applied on the way, readable) and how long
+/// each arithmetic query on it may take.
+#[derive(Clone, Debug)]
+pub struct Path {
+    pub steps: Vec<String>,
+    pub timeout: std::time::Duration,
+}
+
+impl Path {
+    pub fn root(timeout: std::time::Duration) -> Path {
+        Path { steps: Vec::new(), timeout }
+    }
+    pub fn with_timeout(&self, timeout: std::time::Duration) -> Path {
+        Path { steps: self.steps.clone(), timeout }
+    }
+}
+
+/// An unproved goal.
+#[derive(Clone, Debug)]
+pub struct Failure {
+    pub path: Vec<String>,
+    pub goal: Sequent,
+    pub reason: FailReason,
+}
+
+#[derive(Clone, Debug)]
+pub enum FailReason {
+    /// The oracle found a state violating the goal; `confirmed` says whether exact evaluation of
+    /// the goal at that state gave `false` (None: could not be evaluated exactly).
+    Counterexample {
+        values: BTreeMap<String, smt::ModelValue>,
+        confirmed: Option<bool>,
+    },
+    Unknown(String),
+    Unsupported(String),
+    Disagreement(String),
+}
+
+impl Failure {
+    pub fn is_unknown(&self) -> bool {
+        matches!(self.reason, FailReason::Unknown(_))
+    }
+}
+
+/// Settings of one proof attempt.
+pub struct Prover<'a> {
+    pub oracles: Vec<(&'a str, &'a (dyn ArithOracle + Sync))>,
+    pub opts: QueryOptions,
+    /// Invariants to use instead of a loop's `@invariant` annotation.
+    pub invariant_override: Option<Formula>,
+    cache: Mutex<HashMap<(Sequent, u128), Result<Provable, Failure>>>,
+    sign_cache: Mutex<HashMap<(Vec<Formula>, Poly), Option<Provable>>>,
+    pub arith_goals: AtomicUsize,
+    pub cache_hits: AtomicUsize,
+    arith_nanos: AtomicU64,
+}
+
+impl<'a> Prover<'a> {
+    pub fn new(oracles: Vec<(&'a str, &'a (dyn ArithOracle + Sync))>, opts: QueryOptions) -> Self {
+        Prover {
+            oracles,
+            opts,
+            invariant_override: None,
+            cache: Mutex::new(HashMap::new()),
+            sign_cache: Mutex::new(HashMap::new()),
+            arith_goals: AtomicUsize::new(0),
+            cache_hits: AtomicUsize::new(0),
+            arith_nanos: AtomicU64::new(0),
+        }
+    }
+
+    pub fn arith_seconds(&self) -> f64 {
+        self.arith_nanos.load(Ordering::Relaxed) as f64 / 1e9
+    }
+
+    /// Proves `⊢ f`.
+    pub fn prove_formula(&self, f: &Formula) -> Result<Provable, Failure> {
+        self.prove(Sequent::new(Vec::new(), f.clone()), &Path::root(self.opts.timeout.unwrap_or(std::time::Duration::from_secs(30))))
+    }
+
+    pub(crate) fn fail(&self, path: &Path, goal: &Sequent, e: KernelError) -> Failure {
+        let reason = match e {
+            KernelError::Shape { rule, why } => FailReason::Unsupported(format!("{rule}: {why}")),
+            KernelError::NotValid(v) => match *v {
+                Validity::Invalid(cex) => FailReason::Counterexample {
+                    confirmed: confirm(goal, &cex.values),
+                    values: cex.values,
+                },
+                other => FailReason::Unknown(format!("{other:?}")),
+            },
+            KernelError::Unknown(r) => FailReason::Unknown(r),
+            KernelError::Disagree(r) => FailReason::Disagreement(r),
+            KernelError::Solver(r) => FailReason::Unknown(r),
+        };
+        Failure {
+            path: path.steps.clone(),
+            goal: goal.clone(),
+            reason,
+        }
+    }
+
+    fn k(&self, path: &Path, goal: &Sequent, r: Result<Provable, KernelError>) -> Result<Provable, Failure> {
+        r.map_err(|e| self.fail(path, goal, e))
+    }
+
+    /// Proves both goals (in parallel) and combines them.
+    fn both(
+        &self,
+        g1: (Sequent, Path),
+        g2: (Sequent, Path),
+    ) -> Result<(Provable, Provable), Failure> {
+        let (r1, r2) = rayon::join(|| self.prove(g1.0, &g1.1), || self.prove(g2.0, &g2.1));
+        Ok((r1?, r2?))
+    }
+
+    /// The main goal-directed search.
+    pub fn prove(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
+        // Split antecedent conjunctions first: facts become individually usable (and keepable
+        // across loops).
+        if let Some(i) = goal.ante.iter().position(|f| matches!(f, Formula::And(..))) {
+            let Formula::And(a, b) = &goal.ante[i] else { unreachable!() };
+            let mut ante = goal.ante.clone();
+            ante.remove(i);
+            ante.push((**a).clone());
+            ante.push((**b).clone());
+            let p = self.prove(Sequent::new(ante, goal.succ.clone()), path)?;
+            return self.k(path, &goal, kernel::and_l(&goal, i, &p));
+        }
+        if let Ok(p) = kernel::close(&goal) {
+            return Ok(p);
+        }
+        match &goal.succ {
+            Formula::Imply(a, b) => {
+                let prem = Sequent::new(with(&goal.ante, (**a).clone()), (**b).clone());
+                let p = self.prove(prem, path)?;
+                self.k(path, &goal, kernel::imply_r(&goal, &p))
+            }
+            Formula::And(a, b) => {
+                let n = conjunct_count(&goal.succ);
+                let (pa, pb) = self.both(
+                    (Sequent::new(goal.ante.clone(), (**a).clone()), push(path, format!("∧R left part (of {n} conjuncts)"))),
+                    (Sequent::new(goal.ante.clone(), (**b).clone()), push(path, format!("∧R: {}", short(b)))),
+                )?;
+                self.k(path, &goal, kernel::and_r(&goal, &pa, &pb))
+            }
+            Formula::Equiv(a, b) => {
+                let (pa, pb) = self.both(
+                    (Sequent::new(with(&goal.ante, (**a).clone()), (**b).clone()), push(path, "↔R →".into())),
+                    (Sequent::new(with(&goal.ante, (**b).clone()), (**a).clone()), push(path, "↔R ←".into())),
+                )?;
+                self.k(path, &goal, kernel::equiv_r(&goal, &pa, &pb))
+            }
+            Formula::Forall(vs, body) => {
+                let x = &vs[0];
+                let ctx_free: Names = goal.ante.iter().flat_map(syntax::free_vars).collect();
+                let y = if ctx_free.contains(x) { syntax::fresh_name(x, &goal.names()) } else { x.clone() };
+                let rest = if vs.len() > 1 { Formula::Forall(vs[1..].to_vec(), body.clone()) } else { (**body).clone() };
+                let inst = if &y == x {
+                    rest
+                } else {
+                    syntax::subst1(&rest, x, &Term::Var(y.clone())).ok_or_else(|| self.unsupported(path, &goal, "∀R renaming"))?
+                };
+                let p = self.prove(Sequent::new(goal.ante.clone(), inst), path)?;
+                self.k(path, &goal, kernel::forall_r(&goal, &y, &p))
+            }
+            Formula::Box(a, post) => self.prove_box(&goal, a, post, path),
+            Formula::Refines(..) => crate::refine_tactic::prove_refinement(self, &goal, path),
+            f if syntax::is_first_order(f) && goal.ante.iter().all(syntax::is_first_order) => self.prove_arith(goal, path),
+            _ => Err(self.unsupported(path, &goal, "formula outside the supported fragment (diamonds, predicates, differentials)")),
+        }
+    }
+
+    pub(crate) fn unsupported(&self, path: &Path, goal: &Sequent, why: &str) -> Failure {
+        Failure {
+            path: path.steps.clone(),
+            goal: goal.clone(),
+            reason: FailReason::Unsupported(why.to_string()),
+        }
+    }
+
+    fn prove_box(&self, goal: &Sequent, a: &Program, post: &Formula, path: &Path) -> Result<Provable, Failure> {
+        let sub = |prog: &Program, p: &Formula| Formula::Box(Box::new(prog.clone()), Box::new(p.clone()));
+        match a {
+            Program::Assign(x, e) => {
+                if syntax::is_first_order(post) {
+                    if let Some(inst) = syntax::subst1(post, x, e) {
+                        let p = self.prove(Sequent::new(goal.ante.clone(), inst), path)?;
+                        return self.k(path, goal, kernel::box_assign(goal, &p));
+                    }
+                }
+                let x0 = syntax::fresh_name(x, &goal.names());
+                let ante = rename_ctx(&goal.ante, x, &x0).ok_or_else(|| self.unsupported(path, goal, "[:=] context"))?;
+                let old = BTreeMap::from([(x.clone(), Term::Var(x0.clone()))]);
+                let eq = Formula::Cmp(CmpOp::Eq, Term::Var(x.clone()), syntax::subst_term(e, &old));
+                let p = self.prove(Sequent::new(with(&ante, eq), post.clone()), path)?;
+                self.k(path, goal, kernel::box_assign_eq(goal, &x0, &p))
+            }
+            Program::AssignAny(x) => {
+                let x0 = syntax::fresh_name(x, &goal.names());
+                let ante = rename_ctx(&goal.ante, x, &x0).ok_or_else(|| self.unsupported(path, goal, "[:*] context"))?;
+                let p = self.prove(Sequent::new(ante, post.clone()), path)?;
+                self.k(path, goal, kernel::box_havoc(goal, &x0, &p))
+            }
+            Program::Test(q) => {
+                let p = self.prove(Sequent::new(with(&goal.ante, q.clone()), post.clone()), path)?;
+                self.k(path, goal, kernel::box_test(goal, &p))
+            }
+            Program::Choice(l, r) => {
+                let (pa, pb) = self.both(
+                    (Sequent::new(goal.ante.clone(), sub(l, post)), push(path, format!("[++] left: {}", short_prog(l)))),
+                    (Sequent::new(goal.ante.clone(), sub(r, post)), push(path, format!("[++] right: {}", short_prog(r)))),
+                )?;
+                self.k(path, goal, kernel::box_choice(goal, &pa, &pb))
+            }
+            Program::Seq(l, r) => {
+                let inner = sub(l, &sub(r, post));
+                let p = self.prove(Sequent::new(goal.ante.clone(), inner), path)?;
+                self.k(path, goal, kernel::box_seq(goal, &p))
+            }
+            Program::If(q, l, r) => {
+                let neg = Formula::Not(Box::new(q.clone()));
+                let else_goal = match r {
+                    Some(r) => sub(r, post),
+                    None => post.clone(),
+                };
+                let (pa, pb) = self.both(
+                    (Sequent::new(with(&goal.ante, q.clone()), sub(l, post)), push(path, format!("[if] then, {}", short(q)))),
+                    (Sequent::new(with(&goal.ante, neg), else_goal), push(path, format!("[if] else, not {}", short(q)))),
+                )?;
+                self.k(path, goal, kernel::box_if(goal, &pa, &pb))
+            }
+            Program::Loop(body, anns) => {
+                let j = match &self.invariant_override {
+                    Some(j) => j.clone(),
+                    None => anns
+                        .iter()
+                        .find_map(|a| match a {
+                            Annotation::Invariant(fs) => Some(syntax::conj(fs.iter().cloned())),
+                            Annotation::Variant(_) => None,
+                        })
+                        .ok_or_else(|| self.unsupported(path, goal, "loop without @invariant (give --invariant)"))?,
+                };
+                let gc = kernel::constant_context(&goal.ante, body).ok_or_else(|| self.unsupported(path, goal, "unexpanded program constant"))?;
+                let inner = with(&gc, j.clone());
+                let init = Sequent::new(goal.ante.clone(), j.clone());
+                let step = Sequent::new(inner.clone(), sub(body, &j));
+                let use_ = Sequent::new(inner, post.clone());
+                let (init_step, pu) = rayon::join(
+                    || self.both((init, push(path, "loop init".into())), (step, push(path, "loop step".into()))),
+                    || self.prove(use_, &push(path, "loop use".into())),
+                );
+                let (pi, ps) = init_step?;
+                let pu = pu?;
+                self.k(path, goal, kernel::loop_inv(goal, &j, &pi, &ps, &pu))
+            }
+            Program::Ode(ode) => {
+                let names = goal.names();
+                let tau = syntax::fresh_name("tau", &names);
+                let mut n2 = names.clone();
+                n2.insert(tau.clone());
+                let s = syntax::fresh_name("s", &n2);
+                match kernel::ode_solve_premise(goal, &tau, &s) {
+                    Ok((ante, succ)) => {
+                        let cx = push(path, "ODE solution".into());
+                        let p = crate::ode_tactic::prove_solved(self, ode, post, &tau, Sequent::new(ante, succ), &cx)?;
+                        self.k(path, goal, kernel::ode_solve(goal, &tau, &s, &p))
+                    }
+                    Err(e) => {
+                        let invs: Vec<Formula> = ode
+                            .annotations
+                            .iter()
+                            .filter_map(|a| match a {
+                                Annotation::Invariant(fs) => Some(fs.clone()),
+                                _ => None,
+                            })
+                            .flatten()
+                            .collect();
+                        if invs.is_empty() {
+                            return Err(self.fail(path, goal, e));
+                        }
+                        crate::ode_tactic::prove_by_dinv(self, goal, ode, &invs, post, path)
+                    }
+                }
+            }
+            Program::Const(n) => Err(self.unsupported(path, goal, &format!("unexpanded program constant {n}"))),
+        }
+    }
+
+    /// First-order goals: equations, case splits, denominators, then the oracles.
+    fn prove_arith(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
+        // Drop trivial facts.
+        if let Some(i) = goal.ante.iter().position(|f| *f == Formula::True) {
+            let mut ante = goal.ante.clone();
+            ante.remove(i);
+            let p = self.prove(Sequent::new(ante, goal.succ.clone()), path)?;
+            return self.k(path, &goal, kernel::weaken(&goal, &p));
+        }
+        // Substitute equations x = e.
+        if let Some((i, x, e)) = find_equation(&goal.ante) {
+            let mut ante = Vec::new();
+            for (j, f) in goal.ante.iter().enumerate() {
+                if j != i {
+                    ante.push(syntax::subst1(f, &x, &e).ok_or_else(|| self.unsupported(path, &goal, "=L"))?);
+                }
+            }
+            let succ = syntax::subst1(&goal.succ, &x, &e).ok_or_else(|| self.unsupported(path, &goal, "=L"))?;
+            let p = self.prove(Sequent::new(ante, succ), path)?;
+            return self.k(path, &goal, kernel::eq_subst(&goal, i, &p));
+        }
+        // Split antecedent disjunctions into cases.
+        if let Some(i) = goal.ante.iter().position(|f| matches!(f, Formula::Or(..))) {
+            let Formula::Or(a, b) = &goal.ante[i] else { unreachable!() };
+            let mut rest = goal.ante.clone();
+            rest.remove(i);
+            let total = disjunct_count(&goal.ante[i]);
+            let (pa, pb) = self.both(
+                (Sequent::new(with(&rest, (**a).clone()), goal.succ.clone()), push(path, format!("∨L first {} of {total} cases", total - 1))),
+                (Sequent::new(with(&rest, (**b).clone()), goal.succ.clone()), push(path, format!("∨L case: {}", short(b)))),
+            )?;
+            return self.k(path, &goal, kernel::or_l(&goal, i, &pa, &pb));
+        }
+        // Negated conjunctions/disjunctions in the antecedent are fine for the solver; split a
+        // negated disjunction (a conjunction) to make its parts visible to equation handling.
+        self.close_leaf(goal, path)
+    }
+
+    /// Clears denominators whose signs can be certified, then asks the oracles (cached).
+    fn close_leaf(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
+        let key = (goal, path.timeout.as_millis());
+        if let Some(hit) = self.cache.lock().unwrap().get(&key).cloned() {
+            self.cache_hits.fetch_add(1, Ordering::Relaxed);
+            return hit.map_err(|mut f| {
+                f.path = path.steps.clone();
+                f
+            });
+        }
+        let result = self.close_leaf_uncached(&key.0, path);
+        self.cache.lock().unwrap().insert(key, result.clone());
+        result
+    }
+
+    fn close_leaf_uncached(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
+        let mut dens = Vec::new();
+        for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
+            clear::denominators(f, &mut dens);
+        }
+        let mut facts = Vec::new();
+        for d in dens.iter().filter(|d| d.as_constant().is_none()) {
+            if let Some(p) = self.certify_sign(goal, d) {
+                facts.push(p);
+            }
+        }
+        if !facts.is_empty() {
+            let signs: Vec<(Poly, clear::Sign)> = facts
+                .iter()
+                .filter_map(|p| match &p.conclusion().succ {
+                    Formula::Cmp(CmpOp::Gt, q, _) => Some((Poly::from_term(q).ok()?, clear::Sign::Positive)),
+                    Formula::Cmp(CmpOp::Lt, q, _) => Some((Poly::from_term(q).ok()?, clear::Sign::Negative)),
+                    _ => None,
+                })
+                .collect();
+            let ante: Vec<Formula> = goal.ante.iter().map(|f| clear::clear_formula(f, &signs)).collect();
+            let succ = clear::clear_formula(&goal.succ, &signs);
+            let cleared = Sequent::new(ante, succ);
+            let p = self.ask(&cleared, path, goal)?;
+            return self.k(path, goal, kernel::clear_div(goal, &facts, &p));
+        }
+        self.ask(goal, path, goal)
+    }
+
+    /// One oracle call; failures are reported against `original` (the goal before clearing), and
+    /// counterexamples are re-checked on it.
+    fn ask(&self, goal: &Sequent, path: &Path, original: &Sequent) -> Result<Provable, Failure> {
+        let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> = self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
+        self.arith_goals.fetch_add(1, Ordering::Relaxed);
+        let start = Instant::now();
+        let opts = QueryOptions { timeout: Some(path.timeout) };
+        let r = kernel::close_arith(goal, &oracles, &opts);
+        self.arith_nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        r.map_err(|e| self.fail(path, original, e))
+    }
+
+    /// A proof of `Γ ⊢ d > 0` or `Γ ⊢ d < 0` from the sign-relevant (division-free, low-degree)
+    /// part of the context, if the oracle finds one quickly.
+    fn certify_sign(&self, goal: &Sequent, d: &Poly) -> Option<Provable> {
+        let small: Vec<Formula> = goal
+            .ante
+            .iter()
+            .filter(|f| {
+                let mut ds = Vec::new();
+                clear::denominators(f, &mut ds);
+                ds.is_empty() && matches!(f, Formula::Cmp(..)) && atom_degree(f) <= 2
+            })
+            .cloned()
+            .collect();
+        let key = (small.clone(), d.clone());
+        if let Some(hit) = self.sign_cache.lock().unwrap().get(&key).cloned() {
+            return hit;
+        }
+        let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> = self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
+        let short_opts = QueryOptions {
+            timeout: Some(std::time::Duration::from_millis(2000).min(self.opts.timeout.unwrap_or(std::time::Duration::MAX))),
+        };
+        let mut result = None;
+        for op in [CmpOp::Gt, CmpOp::Lt] {
+            let s = Sequent::new(small.clone(), Formula::Cmp(op, d.to_term(), Term::int(0)));
+            self.arith_goals.fetch_add(1, Ordering::Relaxed);
+            let start = Instant::now();
+            let r = kernel::close_arith(&s, &oracles, &short_opts);
+            self.arith_nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            if let Ok(p) = r {
+                let full = Sequent::new(goal.ante.clone(), p.conclusion().succ.clone());
+                result = kernel::weaken(&full, &p).ok();
+                break;
+            }
+        }
+        self.sign_cache.lock().unwrap().insert(key, result.clone());
+        result
+    }
+}
+
+fn atom_degree(f: &Formula) -> u32 {
+    match f {
+        Formula::Cmp(_, a, b) => {
+            let (Ok(pa), Ok(pb)) = (Poly::from_term(a), Poly::from_term(b)) else { return u32::MAX };
+            (pa - pb).degree()
+        }
+        _ => u32::MAX,
+    }
+}
+
+/// Re-checks a counterexample by exact rational evaluation of the goal `∧Γ → φ`: `Some(true)`
+/// when the goal is really false there.
+pub fn confirm(goal: &Sequent, values: &BTreeMap<String, smt::ModelValue>) -> Option<bool> {
+    let mut env: BTreeMap<String, logic::Rational> = BTreeMap::new();
+    for (k, v) in values {
+        match v {
+            smt::ModelValue::Rational(r) => {
+                env.insert(k.clone(), r.clone());
+            }
+            smt::ModelValue::Algebraic { .. } => return None,
+        }
+    }
+    // Variables the solver left unconstrained do not matter; give them 0.
+    for n in goal.names() {
+        env.entry(n).or_insert_with(|| logic::Rational::from_integer(0.into()));
+    }
+    logic::eval::eval_formula_exact(&goal.as_formula(), &env).ok().map(|holds| !holds)
+}
+
+fn find_equation(ante: &[Formula]) -> Option<(usize, String, Term)> {
+    for (i, f) in ante.iter().enumerate() {
+        if let Formula::Cmp(CmpOp::Eq, l, r) = f {
+            for (v, e) in [(l, r), (r, l)] {
+                if let Term::Var(x) = v {
+                    if !syntax::term_free_vars(e).contains(x) {
+                        return Some((i, x.clone(), e.clone()));
+                    }
+                }
+            }
+        }
+    }
+    None
+}
+
+pub(crate) fn with(ante: &[Formula], f: Formula) -> Vec<Formula> {
+    let mut v = ante.to_vec();
+    v.push(f);
+    v
+}
+
+pub(crate) fn push(path: &Path, s: String) -> Path {
+    let mut p = path.clone();
+    p.steps.push(s);
+    p
+}
+
+fn rename_ctx(ante: &[Formula], x: &str, x0: &str) -> Option<Vec<Formula>> {
+    ante.iter()
+        .map(|f| {
+            let mut n = Names::new();
+            syntax::formula_names(f, &mut n);
+            if n.contains(x) {
+                syntax::subst1(f, x, &Term::Var(x0.to_string()))
+            } else {
+                Some(f.clone())
+            }
+        })
+        .collect()
+}
+
+fn conjunct_count(f: &Formula) -> usize {
+    match f {
+        Formula::And(a, b) => conjunct_count(a) + conjunct_count(b),
+        _ => 1,
+    }
+}
+
+fn disjunct_count(f: &Formula) -> usize {
+    match f {
+        Formula::Or(a, b) => disjunct_count(a) + disjunct_count(b),
+        _ => 1,
+    }
+}
+
+/// A formula printed and cut to a readable length.
+pub fn short(f: &Formula) -> String {
+    cut(&logic::printer::print_formula(f), 160)
+}
+
+fn short_prog(p: &Program) -> String {
+    cut(&logic::printer::print_program(p), 100)
+}
+
+fn cut(s: &str, n: usize) -> String {
+    let s = s.split_whitespace().collect::<Vec<_>>().join(" ");
+    if s.chars().count() <= n {
+        s
+    } else {
+        format!("{}…", s.chars().take(n).collect::<String>())
+    }
+}
