@@ -227,11 +227,44 @@ pub fn parse_archive(file_name: &str, src: &str) -> Result<Archive, Diagnostic> 
         let mut p = Parser::new(file_name, src)?;
         let source = SourceRef::new(file_name, src);
         let r = archive(&mut p, &source);
+        r.map_err(|e| {
+            let mut d = p.to_diag(e);
+            if looks_legacy(src) {
+                d.message.push_str(
+                    " (this looks like legacy KeYmaera X 4 syntax, e.g. `Problem.`; \
+                     use the legacy mode, `parse_archive_legacy`)",
+                );
+            }
+            d
+        })
+    })
+}
+
+/// Dotted block headers are the mark of the KeYmaera X 4 archive syntax.
+fn looks_legacy(src: &str) -> bool {
+    ["ProgramVariables", "Functions", "Problem", "Definitions"]
+        .iter()
+        .any(|kw| {
+            src.match_indices(kw)
+                .any(|(i, _)| src[i + kw.len()..].trim_start().starts_with('.'))
+        })
+}
+
+/// Parses an archive in the legacy KeYmaera X 4 syntax (`ProgramVariables. R x. End.`,
+/// `Functions. R A. End.`, `Problem. ... End.`, `ArchiveEntry "n".`, `Tactic "t". ... End.`).
+/// The tokens are rewritten into the current syntax and parsed as usual.
+pub fn parse_archive_legacy(file_name: &str, src: &str) -> Result<Archive, Diagnostic> {
+    crate::parser::on_big_stack(move || {
+        let toks = crate::lexer::tokenize(file_name, src)?;
+        let toks = crate::lexer::legacy_to_current(src, toks);
+        let mut p = Parser::from_tokens(file_name, src, toks);
+        let source = SourceRef::new(file_name, src);
+        let r = archive(&mut p, &source);
         r.map_err(|e| p.to_diag(e))
     })
 }
 
-fn entry_kind(t: Tok) -> Option<EntryKind> {
+pub(crate) fn entry_kind(t: Tok) -> Option<EntryKind> {
     match t {
         Tok::ArchiveEntry => Some(EntryKind::ArchiveEntry),
         Tok::Lemma => Some(EntryKind::Lemma),

@@ -334,6 +334,90 @@ pub fn tokenize(file: &str, src: &str) -> Result<Vec<Token>, Diagnostic> {
     Ok(out)
 }
 
+/// Rewrites legacy (KeYmaera X 4) archive tokens into the current syntax: block headers lose
+/// their `.`, `Functions` becomes `Definitions`, sorts `R`/`B` become `Real`/`Bool`, and a `.`
+/// ending a declaration (outside parentheses and braces) becomes `;`.
+pub fn legacy_to_current(src: &str, toks: Vec<Token>) -> Vec<Token> {
+    let text = |t: &Token| &src[t.span.clone()];
+    let mut out: Vec<Token> = Vec::with_capacity(toks.len());
+    let mut in_block = false;
+    let mut depth = 0i32;
+    let mut i = 0;
+    let kind_at = |k: usize| toks.get(k).map_or(Tok::Eof, |t| t.tok);
+    while i < toks.len() {
+        let mut t = toks[i].clone();
+        let next = kind_at(i + 1);
+        let header = matches!(
+            t.tok,
+            Tok::ProgramVariables | Tok::Definitions | Tok::Problem
+        ) || (t.tok == Tok::Ident && text(&t) == "Functions");
+        if header && next == Tok::Dot {
+            if t.tok == Tok::Ident {
+                t.tok = Tok::Definitions;
+            }
+            in_block = t.tok != Tok::Problem;
+            out.push(t);
+            i += 2;
+            continue;
+        }
+        match t.tok {
+            Tok::Str
+                if next == Tok::Dot
+                    && out.last().is_some_and(|p| {
+                        matches!(
+                            p.tok,
+                            Tok::ArchiveEntry
+                                | Tok::Lemma
+                                | Tok::Theorem
+                                | Tok::Exercise
+                                | Tok::Colon
+                        )
+                    }) =>
+            {
+                // `ArchiveEntry "name".`
+                out.push(t);
+                i += 2;
+                continue;
+            }
+            Tok::TacticText => {
+                let body = &src[t.span.clone()];
+                if let Some(rest) = body.strip_prefix('.') {
+                    let lead = body.len() - rest.trim_start().len();
+                    t.span = (t.span.start + lead)..t.span.end;
+                }
+            }
+            Tok::End if next == Tok::Dot => {
+                in_block = false;
+                out.push(t);
+                out.push(toks[i + 1].clone());
+                i += 2;
+                continue;
+            }
+            Tok::LParen | Tok::LBrace => depth += 1,
+            Tok::RParen | Tok::RBrace => depth -= 1,
+            Tok::Dot if in_block && depth == 0 => t.tok = Tok::Semi,
+            Tok::Ident if in_block && matches!(text(&t), "R" | "B") => {
+                let prev = out.last().map_or(Tok::Semi, |p| p.tok);
+                let sort_pos = matches!(
+                    prev,
+                    Tok::Semi | Tok::Definitions | Tok::ProgramVariables | Tok::LParen | Tok::Comma
+                ) && matches!(next, Tok::Ident | Tok::Comma | Tok::RParen);
+                if sort_pos {
+                    t.tok = if text(&t) == "R" {
+                        Tok::Real
+                    } else {
+                        Tok::Bool
+                    };
+                }
+            }
+            _ => {}
+        }
+        out.push(t);
+        i += 1;
+    }
+    out
+}
+
 fn is_ident_byte(b: u8) -> bool {
     b.is_ascii_alphanumeric() || b == b'_'
 }

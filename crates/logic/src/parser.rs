@@ -46,7 +46,12 @@ pub(crate) struct Parser<'a> {
 impl<'a> Parser<'a> {
     pub fn new(file: &'a str, src: &'a str) -> Result<Self, Diagnostic> {
         let toks = tokenize(file, src)?;
-        Ok(Parser {
+        Ok(Self::from_tokens(file, src, toks))
+    }
+
+    /// A parser over an already tokenized (possibly rewritten) token list ending in `Eof`.
+    pub fn from_tokens(file: &'a str, src: &'a str, toks: Vec<Token>) -> Self {
+        Parser {
             file,
             src,
             toks,
@@ -54,7 +59,7 @@ impl<'a> Parser<'a> {
             depth: 0,
             furthest: 0,
             expected: Vec::new(),
-        })
+        }
     }
 
     // ----- token helpers -------------------------------------------------------------------

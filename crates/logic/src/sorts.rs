@@ -25,6 +25,8 @@ struct Ctx<'e> {
     scope: Vec<String>,
     /// Dot terms are allowed inside definitions only.
     dots_allowed: bool,
+    /// Inside `@invariant(...)`, where KeYmaera X allows `old(e)` (the value before the ODE).
+    in_annotation: bool,
 }
 
 type R = Result<(), Box<Diagnostic>>;
@@ -132,6 +134,13 @@ impl<'e> Ctx<'e> {
             Term::FuncApp(f, args) => {
                 for a in args {
                     self.term(a)?;
+                }
+                if f == "old"
+                    && args.len() == 1
+                    && self.in_annotation
+                    && !self.defs.contains_key("old")
+                {
+                    return Ok(());
                 }
                 match self.defs.get(f.as_str()) {
                     Some(d) if d.sort == Sort::Real => {
@@ -297,13 +306,14 @@ impl<'e> Ctx<'e> {
     }
 
     fn annotations(&mut self, ann: &[Annotation]) -> R {
-        for a in ann {
+        let outer = self.in_annotation;
+        self.in_annotation = true;
+        let r = ann.iter().try_for_each(|a| {
             let (Annotation::Invariant(fs) | Annotation::Variant(fs)) = a;
-            for f in fs {
-                self.formula(f)?;
-            }
-        }
-        Ok(())
+            fs.iter().try_for_each(|f| self.formula(f))
+        });
+        self.in_annotation = outer;
+        r
     }
 
     fn program(&mut self, p: &Program) -> R {
@@ -372,6 +382,7 @@ impl Entry {
             region: 0..0,
             scope: Vec::new(),
             dots_allowed: true,
+            in_annotation: false,
         };
         for d in self.all_definitions() {
             ctx.region = d.span.0.clone();

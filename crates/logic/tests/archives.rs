@@ -280,6 +280,23 @@ fn parse_errors_are_located() {
 }
 
 #[test]
+fn old_is_allowed_in_annotations_only() {
+    let ok = "ArchiveEntry \"o\"\nProgramVariables Real x; End.\nProblem [{x'=1}@invariant(x >= old(x))] x >= 0 End.\nEnd.";
+    parse_archive("o.kyx", ok).unwrap().entries[0]
+        .check()
+        .unwrap();
+    let bad = "ArchiveEntry \"o\"\nProgramVariables Real x; End.\nProblem old(x) >= 0 End.\nEnd.";
+    let d = parse_archive("o.kyx", bad).unwrap().entries[0]
+        .check()
+        .unwrap_err();
+    assert!(
+        d.message.contains("unknown function symbol `old`"),
+        "{}",
+        d.message
+    );
+}
+
+#[test]
 fn bare_formula_and_lone_problem_are_one_entry() {
     let a = parse_archive("f.kyx", "x > 0 -> [x:=x+1;] x > 0").unwrap();
     assert_eq!(a.entries.len(), 1);
@@ -306,4 +323,31 @@ fn free_and_bound_variables() {
     assert!(bound_vars(&logic::parse_program("a;").unwrap()).top);
     let d = parse_formula("(x*y)' = 0").unwrap();
     assert_eq!(free_vars(&d), VarSet::from_names(["x", "y", "x'", "y'"]));
+}
+
+#[test]
+fn legacy_syntax_mode() {
+    let (file, src) = data("legacy_stopsign.kyx");
+    // The current parser rejects it with a located error...
+    let e = parse_archive(&file, &src).unwrap_err();
+    assert_eq!(e.line_col(), (2, 10), "{}", e.message);
+    assert!(e.message.contains("legacy"), "{}", e.message);
+    // ...the legacy mode reads it.
+    let a = logic::archive::parse_archive_legacy(&file, &src)
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+    let e = &a.entries[0];
+    assert_eq!(e.program_vars.len(), 4);
+    assert_eq!(e.definitions.len(), 5);
+    assert_eq!(e.definition("safe").unwrap().arity(), 2);
+    assert_eq!(e.definition("safe").unwrap().sort, Sort::Bool);
+    e.check().unwrap();
+    assert_eq!(logic::expand::collect_invariants(&e.problem).len(), 1);
+    // Printed in the current syntax, it parses with the normal parser to the same tree.
+    let printed = print_archive(&a);
+    assert_eq!(parse_archive("p.kyx", &printed).unwrap(), a);
+    // Legacy entries with a dotted name and tactic header.
+    let src = "Lemma \"l\".\nProgramVariables. R x. End.\nProblem. x>0 -> x>=0 End.\nTactic \"t\". implyR(1); QE End.\nEnd.";
+    let l = logic::archive::parse_archive_legacy("l.kyx", src).unwrap();
+    assert_eq!(l.entries[0].tactics[0].text, "implyR(1); QE");
+    assert_eq!(l.entries[0].kind, EntryKind::Lemma);
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard check models/highway/abz25.kyx\n  dlguard check models/highway/abz25.kyx --json\n  dlguard check --spec formula --fixed fixed --mapping mapping --json"
+    after_help = "Examples:\n  dlguard check models/highway/abz25.kyx\n  dlguard check models/highway/abz25.kyx --json\n  dlguard check --legacy stopsign.kyx\n  dlguard check --spec formula --fixed fixed --mapping mapping --json"
 )]
 pub struct Args {
     /// The .kyx archive to check.
@@ -23,6 +23,9 @@ pub struct Args {
     /// Print machine-readable JSON.
     #[arg(long)]
     pub json: bool,
+    /// Read the legacy KeYmaera X 4 archive syntax (`ProgramVariables. R x. End.`).
+    #[arg(long)]
+    pub legacy: bool,
 }
 
 pub fn run(args: Args) -> CmdResult {
@@ -35,7 +38,11 @@ pub fn run(args: Args) -> CmdResult {
         .ok_or_else(|| super::Failure::input("error: dlguard check needs a FILE.kyx or --spec"))?;
     let src = super::read_file(path)?;
     let file = path.display().to_string();
-    let archive = logic::parse_archive(&file, &src)?;
+    let archive = if args.legacy {
+        logic::archive::parse_archive_legacy(&file, &src)?
+    } else {
+        logic::parse_archive(&file, &src)?
+    };
     let mut entries = Vec::new();
     for e in &archive.entries {
         // Sort/arity check and full expansion (errors exit 2 with the located diagnostic).

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard parse models/highway/abz25.kyx\n  dlguard parse models/highway/abz25.kyx --json"
+    after_help = "Examples:\n  dlguard parse models/highway/abz25.kyx\n  dlguard parse models/highway/abz25.kyx --json\n  dlguard parse --legacy old.kyx > new.kyx"
 )]
 pub struct Args {
     /// The .kyx archive to parse.
@@ -13,12 +13,19 @@ pub struct Args {
     /// Print the AST as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Read the legacy KeYmaera X 4 archive syntax; the output is in the current syntax.
+    #[arg(long)]
+    pub legacy: bool,
 }
 
 pub fn run(args: Args) -> CmdResult {
     let src = super::read_file(&args.file)?;
     let file = args.file.display().to_string();
-    let archive = logic::parse_archive(&file, &src)?;
+    let archive = if args.legacy {
+        logic::archive::parse_archive_legacy(&file, &src)?
+    } else {
+        logic::parse_archive(&file, &src)?
+    };
     if args.json {
         let json = serde_json::to_string_pretty(&archive)
             .map_err(|e| super::Failure::input(format!("error: cannot encode JSON: {e}")))?;
