@@ -97,6 +97,7 @@ def run(c):
         dxs = [float(v.position[0] - ego.position[0]) for v in u.road.vehicles if v is not ego]
         dys = [float(v.position[1]) for v in u.road.vehicles]
         facts.append({"step": k,
+                      "others_crashed": not ego.crashed and any(v.crashed for v in u.road.vehicles if v is not ego),
                       "pending_impact": ego.impact is not None and not ego.crashed,
                       "y_displaced": any(y != 0.0 for y in dys),
                       "hidden_behind": any(d <= -10.0 for d in dxs),
@@ -193,6 +194,14 @@ def searched_cases():
     c, rows, facts = search(behind, 3000,
                             lambda f: any(x["hidden_behind"] for x in f) and any(x["visible_behind"] for x in f))
     found.append((c, rows))
+
+    def idm_pileup(i):
+        return case("idm_cars_collide", "highway-v0", 300 + i, rand_actions(300 + i, 10, [2, 1, 1]),
+                    ["collisions between IDM cars (check_collisions on)"], discrete(),
+                    **{**probe, "vehicles_count": 8, "vehicles_density": 2.5 + 0.1 * (i % 10),
+                       "simulation_frequency": 5})
+    c, rows, facts = search(idm_pileup, 300, lambda f: any(x["others_crashed"] for x in f))
+    found.append((c, rows))
     return found
 
 
@@ -219,7 +228,7 @@ def main():
         rows, facts = run(c)
         # Steps (after env.step) at which each edge case was observed in the real package.
         c["observed"] = {key: [x["step"] for x in facts if x[key]]
-                         for key in ("pending_impact", "y_displaced", "hidden_behind",
+                         for key in ("pending_impact", "others_crashed", "y_displaced", "hidden_behind",
                                      "visible_behind", "beyond_200", "near_200")}
         c["file"] = c["name"] + ".csv"
         write_csv(os.path.join(args.outdir, c["file"]), rows)

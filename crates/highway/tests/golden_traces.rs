@@ -179,6 +179,7 @@ fn golden_traces_match_highway_env() {
         let visible = steps(case, "visible_behind");
         let beyond = steps(case, "beyond_200");
         let sideways = steps(case, "y_displaced");
+        let idm_crash = steps(case, "others_crashed");
         for (k, &a) in actions.iter().enumerate() {
             let res = env.step(a).unwrap();
             let step = k + 1;
@@ -212,6 +213,15 @@ fn golden_traces_match_highway_env() {
                 beyond.contains(&step),
                 "{name} step {step}: 200 m"
             );
+            let others_only = !ego.crashed && env.cars()[1..].iter().any(|c| c.crashed);
+            assert_eq!(
+                others_only,
+                idm_crash.contains(&step),
+                "{name} step {step}: IDM-IDM crash"
+            );
+            if others_only {
+                covered.insert("collision between IDM cars");
+            }
             let displaced = env.cars().iter().any(|c| c.y != 0.0);
             assert_eq!(
                 displaced,
@@ -256,6 +266,7 @@ fn golden_traces_match_highway_env() {
         "car less than 10 m behind",
         "car beyond 200 m",
         "sideways impact (5 Hz deep overlap)",
+        "collision between IDM cars",
     ] {
         assert!(
             covered.contains(needed),

@@ -279,7 +279,7 @@ fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
 
 /// The trace as text (CSV or JSON), or an input error.
 fn render_trace(a: &TraceArgs) -> Result<String, Failure> {
-    let cfg = build_config(&a)?;
+    let cfg = build_config(a)?;
     let actions: Vec<usize> = parse_list("actions", &a.actions)?;
     let n_actions = cfg.action.n_actions();
     if let Some((k, bad)) = actions.iter().enumerate().find(|(_, &x)| x >= n_actions) {
