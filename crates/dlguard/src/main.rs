@@ -30,6 +30,8 @@ enum Command {
     Sim(cmd::sim::SimCommand),
     /// Verify a ReLU network against a VNN-LIB or NCubeV specification.
     Verify(cmd::verify::Args),
+    /// Synthesise a ModelPlex monitor from a model (and check it against a given formula).
+    Monitor(cmd::monitor::Args),
 }
 
 fn main() {
@@ -40,6 +42,7 @@ fn main() {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Verify(a) => cmd::verify::run(a),
+        Command::Monitor(a) => cmd::monitor::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -84,14 +84,19 @@ impl SimplifiedCheck<'_> {
                 leaves: total + leaves,
                 witnesses,
             },
-            CaseVerdict::Invalid(cex) => self.classify(cex),
+            CaseVerdict::Invalid(cex) => self.classify(cex, oracle, opts),
             CaseVerdict::Unknown(r) => EquivalenceVerdict::Unknown(format!("(C): {r}")),
         }
     }
 
     /// Decides whether a counterexample to (C) refutes the lemma (see the module comment),
     /// by exact evaluation.
-    fn classify(&self, cex: Counterexample) -> EquivalenceVerdict {
+    fn classify(
+        &self,
+        cex: Counterexample,
+        oracle: &dyn ArithOracle,
+        opts: &QueryOptions,
+    ) -> EquivalenceVerdict {
         let Some(vals) = cex.rational_valuation() else {
             return EquivalenceVerdict::Unknown(format!(
                 "(C) fails at an irrational point {cex:?}"
@@ -105,10 +110,34 @@ impl SimplifiedCheck<'_> {
         match (ev(self.mon), ev(self.post)) {
             (Ok(false), Ok(true)) => EquivalenceVerdict::Refuted(cex),
             (Ok(true), Ok(false)) if !q_in_mon => EquivalenceVerdict::Refuted(cex),
+            // The left side is false here; the lemma fails iff the right side
+            // `\forall q (inv -> mon)` holds at this state: fix every other variable to its value
+            // and ask the oracle about the remaining formula in `q` alone.
+            (Ok(true), Ok(false)) if self.right_side_holds(&vals, oracle, opts) => {
+                EquivalenceVerdict::Refuted(cex)
+            }
             other => EquivalenceVerdict::Unknown(format!(
                 "(C) fails at {cex:?} (monitor, post) = {other:?}, which does not decide the lemma"
             )),
         }
+    }
+
+    fn right_side_holds(
+        &self,
+        vals: &BTreeMap<String, logic::Rational>,
+        oracle: &dyn ArithOracle,
+        opts: &QueryOptions,
+    ) -> bool {
+        let fixed: BTreeMap<String, Term> = vals
+            .iter()
+            .filter(|(k, _)| !self.quantified.contains(k))
+            .map(|(k, v)| (k.clone(), Term::Number(v.clone())))
+            .collect();
+        let body = Formula::Imply(Box::new(self.inv.clone()), Box::new(self.mon.clone()));
+        let mut fresh = Fresh::avoiding(fol::free_vars(&body));
+        let inst = fol::subst_formula(&body, &fixed, &mut fresh);
+        let mut prover = CaseProver::new(oracle, opts.clone());
+        matches!(prover.prove(vec![], inst), CaseVerdict::Valid { .. })
     }
 
     /// Tries bound terms of the invariant (`t <= q`, `q <= t`, `q = t`) as witnesses.

@@ -2,6 +2,7 @@
 
 pub mod check;
 pub mod eval;
+pub mod monitor;
 pub mod parse;
 pub mod sim;
 pub mod spec;

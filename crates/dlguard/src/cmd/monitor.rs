@@ -1,0 +1,378 @@
+//! `dlguard monitor`: ModelPlex monitor synthesis, export, and checks.
+
+use super::{read_file, CmdResult, Failure};
+use logic::ast::{Formula, Program};
+use logic::Entry;
+use modelplex::cases::CaseVerdict;
+use modelplex::simplified::{EquivalenceVerdict, SimplifiedCheck};
+use modelplex::{bound_vars, check_correctness, post_name, synthesize, Monitor, MonitorKind};
+use smt::{Counterexample, QueryOptions, Z3Oracle};
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Kind {
+    /// Controller monitor: the plant is skipped.
+    Ctrl,
+    /// Model monitor: the plant is solved.
+    Model,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// The monitor as a dL formula.
+    Formula,
+    /// A KeYmaera X archive `assumptions -> monitor`, for `dlguard verify --spec-kyx`.
+    Spec,
+    /// Rust source: a pure function over f64 inputs with outward-rounded interval evaluation.
+    Rust,
+}
+
+#[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --kind ctrl\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --kind ctrl \\\n      --rename y1post=x1post,y2post=x2post,y3post=x3post \\\n      --check-against ../shared/abz25/spec/versaille-property.txt\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --emit rust > monitor.rs\n\nExit status with --check-against: 0 proved, 1 refuted (a counterexample is printed), 3 unknown;\n2 on bad input."
+)]
+pub struct Args {
+    /// The .kyx archive.
+    pub file: PathBuf,
+    /// The archive entry whose program is monitored.
+    #[arg(long)]
+    pub entry: String,
+    /// A program defined in the entry (`HP name ::= ...`); default: the program of the first box
+    /// modality of the entry's problem (the loop body for a loop).
+    #[arg(long)]
+    pub program: Option<String>,
+    #[arg(long, value_enum, default_value = "ctrl")]
+    pub kind: Kind,
+    /// Monitored variables (comma-separated); default: the variables the program writes.
+    #[arg(long, value_delimiter = ',')]
+    pub vars: Vec<String>,
+    #[arg(long, value_enum, default_value = "formula")]
+    pub emit: Emit,
+    /// Rename variables of the monitor, e.g. `y1post=x1post` (the artifact's output names).
+    #[arg(long, value_delimiter = ',')]
+    pub rename: Vec<String>,
+    /// Check the monitor against the formula in FILE (see --help for the exit status). For
+    /// `pre -> post`, proves `context -> ((pre -> post) <-> \forall q (inv -> monitor))` (the
+    /// paper's Lemma "Simplified NN Verification"); otherwise `context -> (monitor <-> FILE)`.
+    #[arg(long)]
+    pub check_against: Option<PathBuf>,
+    /// Predicate of the entry holding the context assumptions (default: `monitorContext` if the
+    /// entry defines it, else `true`).
+    #[arg(long)]
+    pub context: Option<String>,
+    /// Variables quantified on the model side of the check (default: those of the invariant and
+    /// monitor that the checked formula and the context do not mention).
+    #[arg(long, value_delimiter = ',')]
+    pub quantify: Vec<String>,
+    /// Also prove the monitor correct: `assumptions & monitor -> <program>(xpost = x)`.
+    #[arg(long)]
+    pub prove_correct: bool,
+    /// Per-query time limit in seconds.
+    #[arg(long, default_value_t = 60)]
+    pub timeout: u64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn find_program(entry: &Entry, name: Option<&str>) -> Result<Program, Failure> {
+    if let Some(n) = name {
+        if entry.definition(n).is_none() {
+            return Err(Failure::input(format!(
+                "error: entry `{}` defines no program `{n}`",
+                entry.name
+            )));
+        }
+        return entry
+            .expand_program(&Program::Const(n.to_string()))
+            .map_err(Failure::from);
+    }
+    let problem = entry.expanded_problem()?;
+    first_box(&problem).ok_or_else(|| {
+        Failure::input(format!(
+            "error: the problem of `{}` has no box modality; name a program with --program",
+            entry.name
+        ))
+    })
+}
+
+fn first_box(f: &Formula) -> Option<Program> {
+    match f {
+        Formula::Box(p, _) => Some(match &**p {
+            Program::Loop(body, _) => (**body).clone(),
+            other => other.clone(),
+        }),
+        Formula::Imply(a, b) | Formula::And(a, b) | Formula::Or(a, b) | Formula::Equiv(a, b) => {
+            first_box(b).or_else(|| first_box(a))
+        }
+        Formula::Not(a) | Formula::Forall(_, a) | Formula::Exists(_, a) => first_box(a),
+        _ => None,
+    }
+}
+
+/// The antecedent of the entry's problem `A -> [α]P` (the monitor's assumptions).
+fn assumptions(entry: &Entry) -> Result<Formula, Failure> {
+    Ok(match entry.expanded_problem()? {
+        Formula::Imply(a, _) => *a,
+        _ => Formula::True,
+    })
+}
+
+fn renamer(pairs: &[String]) -> Result<Vec<(String, String)>, Failure> {
+    pairs
+        .iter()
+        .map(|p| {
+            let (a, b) = p.split_once('=').ok_or_else(|| {
+                Failure::input(format!("error: --rename expects old=new pairs, got `{p}`"))
+            })?;
+            for n in [a, b] {
+                if !logic::lexer::valid_identifier(n.trim()) {
+                    return Err(Failure::input(format!(
+                        "error: --rename: `{n}` is not an identifier"
+                    )));
+                }
+            }
+            Ok((a.trim().to_string(), b.trim().to_string()))
+        })
+        .collect()
+}
+
+fn rename(f: &Formula, pairs: &[(String, String)]) -> Formula {
+    let map: std::collections::HashMap<String, logic::Term> = pairs
+        .iter()
+        .map(|(a, b)| (a.clone(), logic::Term::Var(b.clone())))
+        .collect();
+    if map.is_empty() {
+        return f.clone();
+    }
+    let s = logic::subst::Subst {
+        vars: map,
+        ..Default::default()
+    };
+    // Monitors are first order, so no substitution can clash with a program.
+    logic::subst::subst_formula(f, &s).unwrap_or_else(|_| f.clone())
+}
+
+fn free(f: &Formula) -> BTreeSet<String> {
+    modelplex::free_vars(f)
+}
+
+fn show_cex(c: &Counterexample) -> String {
+    c.values
+        .iter()
+        .map(|(k, v)| format!("  {k} = {v}"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+pub fn run(args: Args) -> CmdResult {
+    let src = read_file(&args.file)?;
+    let file = args.file.display().to_string();
+    let archive = logic::parse_archive(&file, &src)?;
+    let entry = archive
+        .entries
+        .iter()
+        .find(|e| e.name == args.entry)
+        .ok_or_else(|| {
+            let names: Vec<&str> = archive.entries.iter().map(|e| e.name.as_str()).collect();
+            Failure::input(format!(
+                "error: {file} has no entry `{}`; entries: {}",
+                args.entry,
+                names.join(", ")
+            ))
+        })?;
+    entry.check()?;
+    let program = find_program(entry, args.program.as_deref())?;
+    let vars: Vec<String> = if args.vars.is_empty() {
+        bound_vars(&program).into_iter().collect()
+    } else {
+        args.vars.clone()
+    };
+    let kind = match args.kind {
+        Kind::Ctrl => MonitorKind::Controller,
+        Kind::Model => MonitorKind::Model,
+    };
+    let started = Instant::now();
+    let monitor: Monitor =
+        synthesize(&program, &vars, kind).map_err(|e| Failure::input(format!("error: {e}")))?;
+    let renames = renamer(&args.rename)?;
+    let mon = rename(&monitor.formula, &renames);
+    let opts = QueryOptions {
+        timeout: Some(Duration::from_secs(args.timeout)),
+    };
+    let oracle = Z3Oracle::new();
+    let assume = assumptions(entry)?;
+
+    let mut json = serde_json::json!({
+        "entry": entry.name,
+        "kind": format!("{:?}", kind),
+        "monitored": vars,
+        "post_variables": vars.iter().map(|v| post_name(v)).collect::<Vec<_>>(),
+        "monitor": logic::printer::print_formula(&mon),
+        "synthesis_s": started.elapsed().as_secs_f64(),
+    });
+    let mut code = 0;
+    let mut report = String::new();
+
+    if args.prove_correct {
+        let t = Instant::now();
+        let v = check_correctness(&monitor, &assume, &oracle, &opts);
+        let (status, detail) = match &v {
+            CaseVerdict::Valid { leaves } => ("proved", format!("{leaves} cases")),
+            CaseVerdict::Invalid(c) => ("refuted", show_cex(c)),
+            CaseVerdict::Unknown(r) => ("unknown", r.clone()),
+        };
+        report.push_str(&format!("correctness: {status} ({detail})\n"));
+        json["correctness"] = serde_json::json!({"status": status, "detail": detail, "time_s": t.elapsed().as_secs_f64()});
+        if status != "proved" {
+            code = 3;
+        }
+    }
+
+    if let Some(path) = &args.check_against {
+        let text = read_file(path)?;
+        let target = logic::parse_formula(&text).map_err(|d| {
+            let mut d = d;
+            d.file = path.display().to_string();
+            Failure::from(d)
+        })?;
+        let ctx_name = args.context.clone().or_else(|| {
+            entry
+                .predicate("monitorContext")
+                .map(|_| "monitorContext".to_string())
+        });
+        let ctx = match &ctx_name {
+            Some(n) => rename(&entry.expand_predicate(n, &[])?, &renames),
+            None => Formula::True,
+        };
+        let t = Instant::now();
+        let (status, detail, cex) = match &target {
+            Formula::Imply(pre, post) => {
+                let inv = assume.clone();
+                let quantified: Vec<String> = if args.quantify.is_empty() {
+                    let mut q: BTreeSet<String> = free(&inv);
+                    q.extend(free(&mon));
+                    for f in [&**pre, &**post, &ctx] {
+                        for v in free(f) {
+                            q.remove(&v);
+                        }
+                    }
+                    q.into_iter().collect()
+                } else {
+                    args.quantify.clone()
+                };
+                let check = SimplifiedCheck {
+                    ctx: &ctx,
+                    pre,
+                    post,
+                    inv: &inv,
+                    mon: &mon,
+                    quantified: &quantified,
+                };
+                match check.run(&oracle, &opts) {
+                    EquivalenceVerdict::Proved { leaves, witnesses } => (
+                        "proved",
+                        format!(
+                            "context -> ((pre -> post) <-> \\forall {} (invariant -> monitor)); {leaves} arithmetic cases; witnesses {}",
+                            quantified.join(","),
+                            witnesses
+                                .iter()
+                                .map(|(k, v)| format!("{k}:={}", logic::printer::print_term(v)))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                        None,
+                    ),
+                    EquivalenceVerdict::Refuted(c) => ("refuted", String::new(), Some(c)),
+                    EquivalenceVerdict::Unknown(r) => ("unknown", r, None),
+                }
+            }
+            other => {
+                let goal = Formula::Equiv(Box::new(mon.clone()), Box::new(other.clone()));
+                let mut prover = modelplex::cases::CaseProver::new(&oracle, opts.clone());
+                match prover.prove(vec![ctx.clone()], goal) {
+                    CaseVerdict::Valid { leaves } => (
+                        "proved",
+                        format!("context -> (monitor <-> formula); {leaves} arithmetic cases"),
+                        None,
+                    ),
+                    CaseVerdict::Invalid(c) => ("refuted", String::new(), Some(c)),
+                    CaseVerdict::Unknown(r) => ("unknown", r, None),
+                }
+            }
+        };
+        report.push_str(&format!("check against {}: {status}", path.display()));
+        if !detail.is_empty() {
+            report.push_str(&format!(" ({detail})"));
+        }
+        report.push('\n');
+        if let Some(c) = &cex {
+            report.push_str("counterexample:\n");
+            report.push_str(&show_cex(c));
+            report.push('\n');
+        }
+        json["check"] = serde_json::json!({
+            "against": path.display().to_string(),
+            "status": status,
+            "detail": detail,
+            "time_s": t.elapsed().as_secs_f64(),
+            "counterexample": cex.as_ref().map(|c| c.values.iter().map(|(k, v)| (k.clone(), v.to_string())).collect::<std::collections::BTreeMap<_, _>>()),
+        });
+        code = match status {
+            "proved" if code == 0 => 0,
+            "refuted" => 1,
+            _ => 3,
+        };
+    }
+
+    let body = match args.emit {
+        Emit::Formula => logic::printer::print_formula(&mon),
+        Emit::Rust => {
+            modelplex::emit::to_rust(&mon).map_err(|e| Failure::input(format!("error: {e}")))?
+        }
+        Emit::Spec => spec_archive(entry, &assume, &mon),
+    };
+    if args.json {
+        json["emitted"] = serde_json::Value::String(body);
+        println!("{}", serde_json::to_string_pretty(&json).expect("json"));
+    } else {
+        println!("{}", body.trim_end());
+        if !report.is_empty() {
+            eprint!("{report}");
+        }
+    }
+    Ok(code)
+}
+
+/// A self-contained archive whose problem is `assumptions -> monitor`: constants (symbols the
+/// entry declares in Definitions) stay constants, everything else becomes a program variable.
+fn spec_archive(entry: &Entry, assume: &Formula, mon: &Formula) -> String {
+    let problem = Formula::Imply(Box::new(assume.clone()), Box::new(mon.clone()));
+    let mut names = free(&problem).into_iter().collect::<Vec<_>>();
+    names.sort();
+    let (consts, vars): (Vec<String>, Vec<String>) = names
+        .into_iter()
+        .partition(|n| entry.definition(n).is_some() && !entry.is_program_var(n));
+    let mut out = format!(
+        "/* Generated by `dlguard monitor --emit spec` from entry \"{}\": assumptions -> monitor. */\n",
+        entry.name
+    );
+    out.push_str(&format!("ArchiveEntry \"{} monitor\"\n", entry.name));
+    if !consts.is_empty() {
+        out.push_str("  Definitions\n");
+        for c in &consts {
+            out.push_str(&format!("    Real {c};\n"));
+        }
+        out.push_str("  End.\n");
+    }
+    out.push_str("  ProgramVariables\n");
+    for v in &vars {
+        out.push_str(&format!("    Real {v};\n"));
+    }
+    out.push_str("  End.\n  Problem\n    ");
+    out.push_str(&logic::printer::print_formula(&problem));
+    out.push_str("\n  End.\nEnd.\n");
+    out
+}
