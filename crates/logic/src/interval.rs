@@ -346,8 +346,31 @@ impl fmt::Display for Interval {
     }
 }
 
+/// Fast path for rationals `n/d` with `|n|, d <= 2^53` (both exact in `f64`): the quotient
+/// `q = n/d` is correctly rounded and the residual `n - q*d` is exact (FMA, no underflow), so its
+/// sign says on which side of `q` the rational lies. `None` when the fast path does not apply.
+fn small_rational_bounds(r: &Rational) -> Option<(f64, f64)> {
+    const LIMIT: i64 = 1 << 53;
+    let n = r.numer().to_i64().filter(|n| n.abs() <= LIMIT)?;
+    let d = r.denom().to_i64().filter(|d| *d <= LIMIT)?;
+    let (n, d) = (n as f64, d as f64);
+    if d == 1.0 {
+        return Some((n, n));
+    }
+    let q = n / d;
+    if q == 0.0 || q.abs() < FMA_SAFE_MIN {
+        return None;
+    }
+    // d > 0 (denominators are positive), so sign(n/d - q) = sign(n - q*d).
+    let rho = -q.mul_add(d, -n);
+    Some(from_residual(q, rho.partial_cmp(&0.0)))
+}
+
 /// The largest `f64` that is `<= r` (or `-inf`).
 pub fn rational_down(r: &Rational) -> f64 {
+    if let Some((lo, _)) = small_rational_bounds(r) {
+        return lo;
+    }
     let mut f = approx(r);
     if f == f64::INFINITY {
         f = f64::MAX;
@@ -364,6 +387,9 @@ pub fn rational_down(r: &Rational) -> f64 {
 
 /// The smallest `f64` that is `>= r` (or `+inf`).
 pub fn rational_up(r: &Rational) -> f64 {
+    if let Some((_, hi)) = small_rational_bounds(r) {
+        return hi;
+    }
     let mut f = approx(r);
     if f == f64::NEG_INFINITY {
         f = f64::MIN;
@@ -454,6 +480,30 @@ mod tests {
         assert_eq!(p, Interval::ENTIRE);
         let zero = Interval::point(0.0).unwrap();
         assert_eq!(zero.mul(&Interval::ENTIRE), zero);
+    }
+
+    #[test]
+    fn fast_and_slow_rational_bounds_agree() {
+        // The fast path must give the tightest bounds, as the exact search does.
+        for (n, d) in [
+            (1, 10),
+            (-1, 3),
+            (2, 7),
+            (123456789, 1000),
+            (-5, 8),
+            (1, 1 << 40),
+        ] {
+            let r = q(n, d);
+            let (lo, hi) = small_rational_bounds(&r).unwrap();
+            let exact_lo = Rational::from_float(lo).unwrap();
+            let exact_hi = Rational::from_float(hi).unwrap();
+            assert!(exact_lo <= r && r <= exact_hi, "{n}/{d}");
+            if lo != hi {
+                assert_eq!(hi, lo.next_up(), "{n}/{d} not tight");
+            } else {
+                assert_eq!(exact_lo, r);
+            }
+        }
     }
 
     #[test]

@@ -157,3 +157,18 @@ fn division_by_a_straddling_interval_is_unknown() {
         Err(EvalError::DivisionByZero(_))
     ));
 }
+
+proptest! {
+    /// Rational-to-interval conversion is tight and sound for arbitrary fractions (the fast
+    /// path for small numerators/denominators and the exact search for large ones).
+    #[test]
+    fn rational_enclosures_are_tight(n in any::<i64>(), d in 1i64..=i64::MAX, scale in 0u32..3) {
+        let big = num_bigint::BigInt::from(10).pow(scale * 20);
+        let r = Rational::new(num_bigint::BigInt::from(n) * &big, num_bigint::BigInt::from(d));
+        let i = Interval::from_rational(&r);
+        prop_assert!(i.contains(&r));
+        if !i.is_point() && i.lo().is_finite() && i.hi().is_finite() {
+            prop_assert_eq!(i.hi(), i.lo().next_up());
+        }
+    }
+}
