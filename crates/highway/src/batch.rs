@@ -31,7 +31,37 @@ pub fn run_episode<P>(
 where
     P: Fn(&Observation) -> usize,
 {
-    let mut obs = env.reset(seed);
+    let obs = env.reset(seed);
+    play(env, obs, seed, policy, max_steps)
+}
+
+/// Like [`run_episode`], but the scene is placed from an observation seed
+/// ([`HighwayEnv::reset_from_observation`]), e.g. a verification counterexample.
+pub fn run_episode_from_observation<P>(
+    env: &mut HighwayEnv,
+    seed: u64,
+    obs: &[f64; 25],
+    policy: &P,
+    max_steps: usize,
+) -> Result<EpisodeSummary, EnvError>
+where
+    P: Fn(&Observation) -> usize,
+{
+    let first = env.reset_from_observation(seed, obs)?;
+    play(env, first, seed, policy, max_steps)
+}
+
+/// Steps a freshly reset environment with the policy.
+fn play<P>(
+    env: &mut HighwayEnv,
+    mut obs: Observation,
+    seed: u64,
+    policy: &P,
+    max_steps: usize,
+) -> Result<EpisodeSummary, EnvError>
+where
+    P: Fn(&Observation) -> usize,
+{
     let mut s = EpisodeSummary {
         seed,
         steps: 0,
@@ -60,6 +90,29 @@ where
     s.final_ego_x = env.cars()[0].x;
     s.final_ego_v = env.cars()[0].v;
     Ok(s)
+}
+
+/// [`run_episode_from_observation`] for every (seed, observation), in parallel.
+pub fn rollouts_from_observations<P>(
+    cfg: &EnvConfig,
+    starts: &[(u64, [f64; 25])],
+    policy: P,
+    max_steps: usize,
+) -> Result<Vec<EpisodeSummary>, EnvError>
+where
+    P: Fn(&Observation) -> usize + Sync,
+{
+    cfg.validate()?;
+    starts
+        .par_iter()
+        .map_init(
+            || HighwayEnv::new(cfg.clone()),
+            |env, (seed, obs)| match env {
+                Ok(env) => run_episode_from_observation(env, *seed, obs, &policy, max_steps),
+                Err(e) => Err(e.clone()),
+            },
+        )
+        .collect()
 }
 
 /// [`run_episode`] for every seed, in parallel on the current rayon pool.

@@ -3,14 +3,22 @@
 use highway::config::{ActionConfig, EnvConfig, Integrator, Physics, SpecConfig};
 use highway::HighwayEnv;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Per thread, so allocations of the test harness's other threads do not count.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
         System.alloc(layout)
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -43,19 +51,19 @@ fn step_does_not_allocate() {
         let n = env.n_actions();
         env.reset(1);
         env.step(0).unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         let mut episodes = 0;
         let mut in_steps = 0;
         for k in 0..2000usize {
-            let b = ALLOCATIONS.load(Ordering::SeqCst);
+            let b = allocations();
             let r = env.step((k * 7 + k / 3) % n).unwrap();
-            in_steps += ALLOCATIONS.load(Ordering::SeqCst) - b;
+            in_steps += allocations() - b;
             if r.terminated || r.truncated {
                 env.reset(k as u64);
                 episodes += 1;
             }
         }
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(in_steps, 0, "allocations inside step");
         assert_eq!(
             after - before,

@@ -180,3 +180,48 @@ fn random_cycle_lengths_stay_within_t() {
     assert!(distances.iter().all(|&d| d > 0.0 && d <= 25.0 + 1e-9));
     assert!(distances.iter().any(|&d| d < 24.0));
 }
+
+/// The dL model's guarantee, checked against the spec physics: from any state inside the
+/// invariant (drawn directly, exact membership), an ego that always brakes (force drawn
+/// from [B_min, B_max] each cycle) never crashes into a front car performing an emergency
+/// brake at B_max, with the exact integrator. Euler with one sub-step per second does crash
+/// near the invariant's boundary ("Euler crashes"); they (mostly) disappear at 200 sub-steps.
+#[test]
+fn always_brake_from_the_invariant_is_safe_and_euler_crashes_are_counted() {
+    use highway::batch::rollouts_from_observations;
+    use highway::invariant::{DirectSampler, DlConstants};
+    for b_min in [3.0, 5.0] {
+        let mut sampler = DirectSampler::new(11, DlConstants::paper(b_min));
+        let starts: Vec<(u64, [f64; 25])> = (0..400).map(|k| (k, sampler.sample())).collect();
+        let crashes = |integrator, sim_freq| {
+            let mut cfg = spec_cfg(integrator, sim_freq, b_min, 4);
+            cfg.traffic.front_brake = true;
+            cfg.duration = 20.0;
+            let runs = rollouts_from_observations(&cfg, &starts, |_| 0, 20).unwrap();
+            runs.iter().filter(|r| r.crashed).count()
+        };
+        assert_eq!(
+            crashes(Integrator::Exact, 15),
+            0,
+            "B_min {b_min}: exact physics"
+        );
+        assert_eq!(
+            crashes(Integrator::Exact, 1),
+            0,
+            "B_min {b_min}: exact physics, 1 sub-step"
+        );
+        let coarse = crashes(Integrator::Euler, 1);
+        let fine = crashes(Integrator::Euler, 200);
+        eprintln!(
+            "B_min {b_min}: Euler crashes at 1 sub-step/s: {coarse}, at 200: {fine} (of 400)"
+        );
+        assert!(fine <= coarse);
+        if b_min == 5.0 {
+            // With B_min = B_max the ego brakes exactly at the invariant's worst case, so
+            // states near the boundary exist and coarse Euler overshoots into the leader.
+            // (With B_min = 3 the drawn force is usually stronger than the worst case.)
+            assert!(coarse > 0, "coarse Euler should produce Euler crashes");
+            assert!(fine < coarse);
+        }
+    }
+}
