@@ -2,7 +2,8 @@
 //! a `fixed` file of `"name" => value | "expression"` pairs, and a `mapping` file of
 //! `"var" => (Input|Output, i)` pairs (1-based). All three parse into the shared AST.
 //!
-//! `isMax(a, b1, ..., bn)` is expanded while parsing (see [`grammar`]), so a [`Spec`] formula is
+//! `isMax(a, b1, ..., bn)` is expanded while parsing into `bk > bj` for all `j != k`, where `bk` is
+//! the option equal to `a` (NCubeV assumes a unique maximum), so a [`Spec`] formula is
 //! plain real arithmetic.
 
 mod grammar;

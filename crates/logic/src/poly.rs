@@ -6,8 +6,8 @@
 //!
 //! Division: dividing by a non-zero *constant* multiplies by its inverse. A division by a
 //! non-constant term is never rewritten as if the divisor's sign were known: [`Poly::from_term`]
-//! rejects it with [`PolyError::NonConstantDivisor`], and [`crate::poly::clear`] (see
-//! [`clear_atom`]) turns an atom `p/q ~ r` into a formula with an explicit sign case split.
+//! rejects it with [`PolyError::NonConstantDivisor`], and
+//! [`clear_atom`] turns an atom `p/q ~ r` into a formula with an explicit sign case split.
 
 mod clear;
 mod ratfn;
