@@ -29,6 +29,27 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// input errors and would make the expansion explode.
 pub const MAX_EXPONENT: u32 = 4096;
 
+/// The most monomials [`Poly::checked_pow`] may produce.
+pub const MAX_EXPANSION_TERMS: u64 = 100_000;
+
+/// An upper bound on the number of monomials of a `k`-term polynomial to the `n`:
+/// `C(n+k-1, k-1)`, saturating.
+fn expansion_bound(k: u64, n: u64) -> u64 {
+    if k <= 1 || n == 0 {
+        return 1;
+    }
+    // C(n+k-1, j) for j = 1..k-1, built incrementally: C(m, j) = C(m, j-1) * (m-j+1) / j.
+    let m = n + k - 1;
+    let mut c: u128 = 1;
+    for j in 1..k {
+        c = c * u128::from(m - j + 1) / u128::from(j);
+        if c > u128::from(MAX_EXPANSION_TERMS) {
+            return u64::MAX;
+        }
+    }
+    c as u64
+}
+
 /// What a polynomial ranges over. `x` and `x()` are different symbols (as in KeYmaera X), but a
 /// valuation assigns both by their name.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -276,6 +297,15 @@ impl Poly {
         result
     }
 
+    /// `self^n`, refused when the expansion could have more than [`MAX_EXPANSION_TERMS`]
+    /// monomials (a `k`-term polynomial to the `n` has at most `C(n+k-1, k-1)`).
+    pub fn checked_pow(&self, n: u32, at: &Term) -> Result<Poly, PolyError> {
+        if expansion_bound(self.terms.len() as u64, u64::from(n)) > MAX_EXPANSION_TERMS {
+            return Err(PolyError::ExponentTooLarge(Box::new(at.clone())));
+        }
+        Ok(self.pow(n))
+    }
+
     /// The affine form `c0 + sum ci*xi` when the degree is at most 1.
     pub fn as_affine(&self) -> Option<Affine> {
         let mut coefficients = BTreeMap::new();
@@ -340,7 +370,7 @@ impl Poly {
             Term::Pow(a, e) => {
                 let base = Poly::from_term(a)?;
                 match integer_exponent(e, t)? {
-                    n if n >= 0 => base.pow(n as u32),
+                    n if n >= 0 => base.checked_pow(n as u32, t)?,
                     n => {
                         // A negative exponent divides: only a non-zero constant base is allowed.
                         let Some(c) = base.as_constant() else {
@@ -594,6 +624,29 @@ mod tests {
             Poly::from_term(&t),
             Err(PolyError::DivisionByZero(_))
         ));
+    }
+
+    #[test]
+    fn expansion_size_is_bounded() {
+        assert_eq!(expansion_bound(2, 3), 4); // (a+b)^3 has 4 monomials
+        assert_eq!(expansion_bound(3, 2), 6); // (a+b+c)^2 has 6
+        let sum = Term::Add(
+            Box::new(Term::Add(
+                Box::new(Term::var("a")),
+                Box::new(Term::var("b")),
+            )),
+            Box::new(Term::Add(
+                Box::new(Term::var("c")),
+                Box::new(Term::var("d")),
+            )),
+        );
+        let huge = Term::Pow(Box::new(sum.clone()), Box::new(Term::int(4000)));
+        assert!(matches!(
+            Poly::from_term(&huge),
+            Err(PolyError::ExponentTooLarge(_))
+        ));
+        let ok = Term::Pow(Box::new(sum), Box::new(Term::int(4)));
+        assert_eq!(Poly::from_term(&ok).unwrap().terms().count(), 35);
     }
 
     #[test]

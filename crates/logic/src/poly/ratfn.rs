@@ -109,8 +109,8 @@ impl RatFn {
     pub fn pow(self, n: i64, whole: &Term) -> Result<RatFn, PolyError> {
         let m = n.unsigned_abs() as u32;
         let p = RatFn {
-            num: self.num.pow(m),
-            den: self.den.pow(m),
+            num: self.num.checked_pow(m, whole)?,
+            den: self.den.checked_pow(m, whole)?,
             nonzero: self.nonzero,
         };
         if n >= 0 {
