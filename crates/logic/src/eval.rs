@@ -223,7 +223,11 @@ impl Domain for f64 {
     fn pow_frac(&self, e: &Rational, at: &Term) -> Result<Self, EvalError> {
         real(self.powf(e.to_f64().unwrap_or(f64::NAN)), at)
     }
+    /// `Unknown` when an operand is NaN (e.g. `inf - inf` after overflow).
     fn compare(op: CmpOp, a: &Self, b: &Self) -> Tri {
+        if a.is_nan() || b.is_nan() {
+            return Tri::Unknown;
+        }
         Tri::from_bool(match op {
             CmpOp::Eq => a == b,
             CmpOp::Ne => a != b,
@@ -496,12 +500,23 @@ pub fn eval_term_interval<V: Valuation<Interval> + ?Sized>(
     eval_term(t, env)
 }
 
+fn two_valued(t: Tri) -> Result<bool, EvalError> {
+    match t {
+        Tri::True => Ok(true),
+        Tri::False => Ok(false),
+        Tri::Unknown => Err(EvalError::NotEvaluable(
+            "a comparison of non-numbers (NaN after an f64 overflow)".into(),
+        )),
+    }
+}
+
 /// Exact evaluation of a formula.
 pub fn eval_formula_exact<V: Valuation<Rational> + ?Sized>(
     f: &Formula,
     env: &V,
 ) -> Result<bool, EvalError> {
-    Ok(eval_formula::<Rational, V>(f, env)? == Tri::True)
+    // Exact comparisons are always decided, so `Unknown` cannot arise.
+    two_valued(eval_formula::<Rational, V>(f, env)?)
 }
 
 /// `f64` evaluation of a formula (approximate; not for safety decisions).
@@ -509,7 +524,7 @@ pub fn eval_formula_f64<V: Valuation<f64> + ?Sized>(
     f: &Formula,
     env: &V,
 ) -> Result<bool, EvalError> {
-    Ok(eval_formula::<f64, V>(f, env)? == Tri::True)
+    two_valued(eval_formula::<f64, V>(f, env)?)
 }
 
 /// Interval evaluation of a formula over a box (see the module docs for what the answer means).
@@ -592,6 +607,20 @@ mod tests {
         assert_eq!(eval_formula_interval(&f, &pos).unwrap(), Tri::True);
         assert_eq!(eval_formula_interval(&f, &mixed).unwrap(), Tri::Unknown);
         assert_eq!(eval_formula_interval(&f, &neg).unwrap(), Tri::False);
+    }
+
+    #[test]
+    fn f64_overflow_to_nan_is_an_error_not_false() {
+        let big = Term::Mul(Box::new(Term::var("x")), Box::new(Term::int(10)));
+        let zero = Term::Sub(Box::new(big.clone()), Box::new(big));
+        let f = Formula::Cmp(CmpOp::Eq, zero, Term::int(0));
+        let env = BTreeMap::from([("x".to_string(), 1e308)]);
+        assert!(matches!(
+            eval_formula_f64(&f, &env),
+            Err(EvalError::NotEvaluable(_))
+        ));
+        let exact = BTreeMap::from([("x".to_string(), Rational::from_float(1e308).unwrap())]);
+        assert!(eval_formula_exact(&f, &exact).unwrap());
     }
 
     #[test]
