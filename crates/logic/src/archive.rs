@@ -380,10 +380,26 @@ fn entry(p: &mut Parser, source: &SourceRef) -> PResult<Entry> {
         vars: Vec::new(),
         defs: Vec::new(),
     };
-    blocks(p, &mut decls)?;
+    // Metadata may also sit between the blocks, after the problem and between tactics.
+    loop {
+        blocks(p, &mut decls)?;
+        let more = metas(p)?;
+        if more.is_empty() {
+            break;
+        }
+        meta.extend(more);
+    }
     let (problem, problem_span) = problem_block(p)?;
-    let tactics = tactics(p)?;
-    meta.extend(metas(p)?);
+    let mut tactics = Vec::new();
+    loop {
+        let t = self::tactics(p)?;
+        let m = metas(p)?;
+        if t.is_empty() && m.is_empty() {
+            break;
+        }
+        tactics.extend(t);
+        meta.extend(m);
+    }
     let end_tok = p.expect(Tok::End)?;
     if p.peek() == Tok::Ident {
         let i = p.bump();
@@ -451,7 +467,10 @@ fn blocks(p: &mut Parser, d: &mut Decls) -> PResult<()> {
                 }
                 end_dot(p)?;
             }
-            Tok::Definitions => {
+            // `SharedDefinitions` is the older spelling of a top-level Definitions block.
+            Tok::Definitions | Tok::Ident
+                if p.peek() == Tok::Definitions || p.cur_text() == "SharedDefinitions" =>
+            {
                 p.bump();
                 while p.peek() != Tok::End {
                     definition(p, &mut d.defs)?;

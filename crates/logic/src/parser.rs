@@ -741,6 +741,16 @@ pub fn parse_decimal(s: &str) -> Rational {
         Some((i, f)) => (i, f),
         None => (s, ""),
     };
+    // Fast path: up to 18 digits fit a u64; reduce there and build the BigInts once.
+    if int.len() + frac.len() <= 18 {
+        let mut n: u64 = 0;
+        for b in int.bytes().chain(frac.bytes()) {
+            n = n * 10 + u64::from(b - b'0');
+        }
+        let d = 10u64.pow(frac.len() as u32);
+        let g = num_integer::gcd(n, d);
+        return Rational::new_raw(BigInt::from(n / g), BigInt::from(d / g));
+    }
     let digits = format!("{int}{frac}");
     let num = BigInt::parse_bytes(digits.as_bytes(), 10).unwrap_or_else(BigInt::zero);
     let mut den = BigInt::one();

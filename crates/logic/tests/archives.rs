@@ -280,6 +280,18 @@ fn parse_errors_are_located() {
 }
 
 #[test]
+fn metadata_between_blocks_and_tactics() {
+    let src = "SharedDefinitions Real A; End.\nTheorem \"m\"\nTitle \"t\".\nProgramVariables Real x; End.\nDescription \"d\".\nProblem x > A End.\nTactic \"a\" auto End.\nSee \"s\".\nTactic \"b\" QE End.\nCitation \"c\".\nEnd.";
+    let a = parse_archive("m.kyx", src).unwrap();
+    let e = &a.entries[0];
+    let keys: Vec<&str> = e.meta.iter().map(|m| m.key.as_str()).collect();
+    assert_eq!(keys, ["Title", "Description", "See", "Citation"]);
+    assert_eq!(e.tactics.len(), 2);
+    assert_eq!(a.shared_definitions.len(), 1);
+    e.check().unwrap();
+}
+
+#[test]
 fn old_is_allowed_in_annotations_only() {
     let ok = "ArchiveEntry \"o\"\nProgramVariables Real x; End.\nProblem [{x'=1}@invariant(x >= old(x))] x >= 0 End.\nEnd.";
     parse_archive("o.kyx", ok).unwrap().entries[0]

@@ -399,3 +399,30 @@ fn deep_nesting_is_an_error_not_a_crash() {
     let src = format!("{}x>0{}", "(".repeat(50), ")".repeat(50));
     assert_eq!(f(&src), cmp(CmpOp::Gt, v("x"), n(0)));
 }
+
+#[test]
+fn decimal_parsing_fast_and_slow_paths_agree() {
+    use logic::parser::parse_decimal;
+    for s in [
+        "0",
+        "0.0",
+        "000.500",
+        "123456789012345678",
+        "1.25",
+        "99.999999999999999",
+    ] {
+        let long = format!("{s}000000000000000000000000");
+        let long = if s.contains('.') {
+            long
+        } else {
+            format!("{s}.000000000000000000000")
+        };
+        assert_eq!(parse_decimal(s), parse_decimal(&long), "{s}");
+    }
+    assert_eq!(T::Number(parse_decimal("2.50")), num(5, 2));
+    let big = BigInt::parse_bytes(b"12345678901234567890125", 10).unwrap();
+    assert_eq!(
+        parse_decimal("1234567890123456789012.5"),
+        Rational::new(big, BigInt::from(10))
+    );
+}
