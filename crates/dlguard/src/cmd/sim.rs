@@ -17,6 +17,41 @@ pub enum SimCommand {
     /// Measure policy steps per second (15 Hz and 100 Hz, 4 cars, DiscreteAction,
     /// observation included; single thread and all threads).
     Bench(BenchArgs),
+    /// Sample initial observations inside the dL invariant (Hback + ordering of cars 3-5),
+    /// by rejection over seeded highway-env scenes (the paper's evaluation) or directly.
+    InitialStates(InitialStatesArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SamplerKind {
+    /// Reset highway-fast-v0 scenes for seeds first-seed, first-seed+1, ... and keep those inside.
+    Rejection,
+    /// Draw observations from the invariant set directly.
+    Direct,
+}
+
+#[derive(clap::Args)]
+pub struct InitialStatesArgs {
+    #[arg(long, value_enum, default_value = "rejection")]
+    method: SamplerKind,
+    /// Number of initial states.
+    #[arg(long, default_value_t = 1000)]
+    n: usize,
+    /// B_min of the invariant (B_max = 5, V = 40, L = 5).
+    #[arg(long, default_value_t = 5.0)]
+    b_min: f64,
+    /// Rejection: vehicles_density of the highway-fast-v0 scenes (the paper reduces it).
+    #[arg(long, default_value_t = 0.5)]
+    density: f64,
+    /// Rejection: other cars in the scene.
+    #[arg(long, default_value_t = 20)]
+    vehicles: usize,
+    /// First reset seed (rejection) or the sampler's seed (direct).
+    #[arg(long, default_value_t = 0)]
+    first_seed: u64,
+    /// Rejection: give up after this many scenes.
+    #[arg(long, default_value_t = 1_000_000)]
+    max_proposals: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -142,17 +177,21 @@ pub struct BenchArgs {
     #[arg(long)]
     json: bool,
     /// Policy steps per measurement and thread.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 300_000)]
     steps: u64,
     /// Threads for the parallel measurement (default: all available).
     #[arg(long)]
     threads: Option<usize>,
+    /// Measurement rounds; each figure is the best round.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
 }
 
 pub fn run(cmd: SimCommand) -> CmdResult {
     match cmd {
         SimCommand::Trace(a) => trace(a),
         SimCommand::Bench(a) => bench(a),
+        SimCommand::InitialStates(a) => initial_states(a),
     }
 }
 
@@ -338,6 +377,64 @@ fn trace(a: TraceArgs) -> CmdResult {
     Ok(0)
 }
 
+/// Prints one JSON object per line: `{"seed": s, "obs": [25 values]}` (plus a summary line
+/// on stderr). Replay a state with `dlguard sim trace --obs-seed` or, for rejection samples,
+/// `--config highway-fast-v0 --density D --seed s`.
+fn initial_states(a: InitialStatesArgs) -> CmdResult {
+    use highway::invariant::{rejection_sample, DirectSampler, DlConstants};
+    let b_min = finite("b-min", a.b_min)?;
+    if !(b_min > 0.0 && b_min <= 5.0) {
+        return Err(Failure::input(
+            "error: --b-min must be in (0, 5] (B_max = 5)",
+        ));
+    }
+    let consts = DlConstants::paper(b_min);
+    let states: Vec<(u64, [f64; 25])> = match a.method {
+        SamplerKind::Rejection => {
+            let cfg = EnvConfig {
+                vehicles_count: a.vehicles,
+                vehicles_density: finite("density", a.density)?,
+                action: ActionConfig::Discrete {
+                    acceleration_range: (-5.0, 5.0),
+                },
+                ..EnvConfig::highway_fast_v0()
+            };
+            let (found, stats) =
+                rejection_sample(&cfg, &consts, a.first_seed, a.n, a.max_proposals)
+                    .map_err(|e| Failure::input(format!("error: {e}")))?;
+            eprintln!(
+                "accepted {} of {} scenes ({:.2}%)",
+                stats.accepted,
+                stats.proposals,
+                100.0 * stats.accepted as f64 / stats.proposals.max(1) as f64
+            );
+            if found.len() < a.n {
+                return Err(Failure::input(format!(
+                    "error: only {} of {} states found within --max-proposals {}",
+                    found.len(),
+                    a.n,
+                    a.max_proposals
+                )));
+            }
+            found.into_iter().map(|s| (s.seed, s.obs)).collect()
+        }
+        SamplerKind::Direct => {
+            let mut sampler = DirectSampler::new(a.first_seed, consts);
+            (0..a.n as u64).map(|k| (k, sampler.sample())).collect()
+        }
+    };
+    let mut out = String::new();
+    for (seed, obs) in states {
+        out.push_str(&serde_json::json!({ "seed": seed, "obs": obs.to_vec() }).to_string());
+        out.push('\n');
+    }
+    std::io::stdout()
+        .lock()
+        .write_all(out.as_bytes())
+        .map_err(|e| Failure::input(format!("error: writing the states: {e}")))?;
+    Ok(0)
+}
+
 /// A trace row as a JSON object with the CSV column names (missing values are null).
 fn row_json(r: &TraceRow) -> serde_json::Value {
     let mut m = serde_json::Map::new();
@@ -405,36 +502,18 @@ fn steps_per_second(cfg: &EnvConfig, steps: u64, stream: u64) -> Result<(u64, f6
     Ok((std::hint::black_box(checksum), steps as f64 / secs))
 }
 
-fn bench(a: BenchArgs) -> CmdResult {
-    if a.steps == 0 {
-        return Err(Failure::input("error: --steps must be positive"));
-    }
-    let threads = a
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        return Err(Failure::input("error: --threads must be positive"));
-    }
-    let cfg15 = EnvConfig::probe(15);
-    let cfg100 = EnvConfig::probe(100);
-    let progress = indicatif::ProgressBar::new(3);
-    if a.json {
-        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    progress.set_message("15 Hz, 1 thread");
-    // Warm-up so the first measurement does not pay for page faults and frequency ramp-up.
-    steps_per_second(&cfg15, (a.steps / 10).max(1), 99)?;
-    let (_, one15) = steps_per_second(&cfg15, a.steps, 0)?;
-    progress.inc(1);
-    progress.set_message(format!("15 Hz, {threads} threads"));
-    // One OS thread per measurement stream, all started together; wall time covers all.
+/// Total policy steps per second of `threads` OS threads, each stepping its own environment
+/// `steps` times, all started together (wall time covers all of them).
+fn parallel_steps_per_second(
+    cfg: &EnvConfig,
+    steps: u64,
+    threads: usize,
+    round: u64,
+) -> Result<f64, Failure> {
     let t0 = Instant::now();
     let results: Vec<Result<(u64, f64), Failure>> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads as u64)
-            .map(|k| {
-                let cfg = &cfg15;
-                scope.spawn(move || steps_per_second(cfg, a.steps, k + 1))
-            })
+            .map(|k| scope.spawn(move || steps_per_second(cfg, steps, (round << 8) + k + 1)))
             .collect();
         handles
             .into_iter()
@@ -448,10 +527,44 @@ fn bench(a: BenchArgs) -> CmdResult {
     for r in results {
         r?;
     }
-    let all15 = (a.steps * threads as u64) as f64 / wall;
-    progress.inc(1);
-    progress.set_message("100 Hz, 1 thread");
-    let (_, one100) = steps_per_second(&cfg100, (a.steps / 5).max(1), 0)?;
+    Ok((steps * threads as u64) as f64 / wall)
+}
+
+fn bench(a: BenchArgs) -> CmdResult {
+    if a.steps == 0 {
+        return Err(Failure::input("error: --steps must be positive"));
+    }
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        return Err(Failure::input("error: --threads must be positive"));
+    }
+    if a.rounds == 0 {
+        return Err(Failure::input("error: --rounds must be positive"));
+    }
+    let cfg15 = EnvConfig::probe(15);
+    let cfg100 = EnvConfig::probe(100);
+    let progress = indicatif::ProgressBar::new(3 * a.rounds as u64);
+    if a.json {
+        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    // Warm-up so the first measurement does not pay for page faults and frequency ramp-up.
+    steps_per_second(&cfg15, (a.steps / 10).max(1), 99)?;
+    // Each figure is the best of `rounds` measurements: interference from other processes
+    // only ever slows a round down.
+    let (mut one15, mut all15, mut one100) = (0.0f64, 0.0f64, 0.0f64);
+    for round in 0..a.rounds as u64 {
+        progress.set_message("15 Hz, 1 thread");
+        one15 = one15.max(steps_per_second(&cfg15, a.steps, round << 8)?.1);
+        progress.inc(1);
+        progress.set_message(format!("15 Hz, {threads} threads"));
+        all15 = all15.max(parallel_steps_per_second(&cfg15, a.steps, threads, round)?);
+        progress.inc(1);
+        progress.set_message("100 Hz, 1 thread");
+        one100 = one100.max(steps_per_second(&cfg100, (a.steps / 5).max(1), round << 8)?.1);
+        progress.inc(1);
+    }
     progress.finish_and_clear();
     if a.json {
         let doc = serde_json::json!({
