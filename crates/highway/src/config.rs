@@ -82,6 +82,8 @@ pub struct SpecConfig {
     pub b_max: f64,
     pub integrator: Integrator,
     /// Control-cycle length drawn per cycle from (0, T] ("reaction time up to T") instead of T.
+    /// `HighwayEnv::time` still counts nominal periods, so truncation comes after
+    /// `duration * policy_frequency` cycles.
     pub random_cycle: bool,
 }
 
