@@ -157,17 +157,16 @@ impl HighwayEnv {
         x0 += offset * self.rng.uniform(0.9, 1.1);
         self.cars.push(Car::new(x0, speed, Driver::Ego));
         let spacing = 1.0 / self.cfg.vehicles_density;
+        // `np.max` of all longitudinal positions so far, kept as a running maximum.
+        let mut x_max = x0;
         for _ in 0..self.cfg.vehicles_count {
             let v = self
                 .rng
                 .uniform(0.7 * physics::SPEED_LIMIT, 0.8 * physics::SPEED_LIMIT);
             let offset = spacing * (12.0 + 1.0 * v) * exp_factor;
-            let mut x0 = self
-                .cars
-                .iter()
-                .map(|c| c.x)
-                .fold(f64::NEG_INFINITY, f64::max);
+            let mut x0 = x_max;
             x0 += offset * self.rng.uniform(0.9, 1.1);
+            x_max = x_max.max(x0);
             let mut car = Car::new(x0, v, Driver::Idm);
             car.delta = self.rng.uniform(3.5, 4.5);
             car.check_collisions = self.cfg.others_check_collisions;
