@@ -262,6 +262,89 @@ pub fn instantiate(c: &Sequent, sigma: &BTreeMap<String, Term>, p: &Provable) ->
     ok(c)
 }
 
+/// The Boolean-linear abstraction of a quantifier-free sequent: every atom `l ~ r` becomes
+/// `z ~' 0` for a fresh variable `z` standing for the canonical form of `l - r` (expanded
+/// polynomial with leading coefficient 1, the comparison flipped when the sign was changed; the
+/// plain difference when it has divisions). Equal canonical forms share one variable.
+pub fn abstraction(c: &Sequent) -> Option<Sequent> {
+    let mut names = c.names();
+    let mut table: Vec<(Term, String)> = Vec::new();
+    let mut abs = |f: &Formula| abstract_formula(f, &mut names, &mut table);
+    let ante: Option<Vec<Formula>> = c.ante.iter().map(&mut abs).collect();
+    let succ = abs(&c.succ)?;
+    Some(Sequent::new(ante?, succ))
+}
+
+fn canonical_atom(op: CmpOp, l: &Term, r: &Term) -> Result<(CmpOp, Term), bool> {
+    let diff = Term::Sub(Box::new(l.clone()), Box::new(r.clone()));
+    let Ok(p) = Poly::from_term(&diff) else { return Ok((op, diff)) };
+    if let Some(c) = p.as_constant() {
+        use num_traits::{Signed, Zero};
+        return Err(match op {
+            CmpOp::Eq => c.is_zero(),
+            CmpOp::Ne => !c.is_zero(),
+            CmpOp::Lt => c.is_negative(),
+            CmpOp::Le => !c.is_positive(),
+            CmpOp::Gt => c.is_positive(),
+            CmpOp::Ge => !c.is_negative(),
+        });
+    }
+    let lead = p.terms().next().map(|(_, c)| c.clone()).expect("non-constant");
+    use num_traits::Signed;
+    let op = if lead.is_negative() {
+        match op {
+            CmpOp::Lt => CmpOp::Gt,
+            CmpOp::Le => CmpOp::Ge,
+            CmpOp::Gt => CmpOp::Lt,
+            CmpOp::Ge => CmpOp::Le,
+            o => o,
+        }
+    } else {
+        op
+    };
+    // Dividing by the leading coefficient: by a positive number after the sign flip above.
+    Ok((op, p.scale(&lead.recip()).to_term()))
+}
+
+fn abstract_formula(f: &Formula, names: &mut Names, table: &mut Vec<(Term, String)>) -> Option<Formula> {
+    let mut r = |a: &Formula| abstract_formula(a, names, table).map(Box::new);
+    Some(match f {
+        Formula::True | Formula::False => f.clone(),
+        Formula::Cmp(op, l, rt) => match canonical_atom(*op, l, rt) {
+            Err(true) => Formula::True,
+            Err(false) => Formula::False,
+            Ok((op, key)) => {
+                let z = match table.iter().find(|(k, _)| *k == key) {
+                    Some((_, z)) => z.clone(),
+                    None => {
+                        let z = syntax::fresh_name("atom", names);
+                        names.insert(z.clone());
+                        table.push((key, z.clone()));
+                        z
+                    }
+                };
+                Formula::Cmp(op, Term::Var(z), Term::int(0))
+            }
+        },
+        Formula::Not(a) => Formula::Not(r(a)?),
+        Formula::And(a, b) => Formula::And(r(a)?, r(b)?),
+        Formula::Or(a, b) => Formula::Or(r(a)?, r(b)?),
+        Formula::Imply(a, b) => Formula::Imply(r(a)?, r(b)?),
+        Formula::Equiv(a, b) => Formula::Equiv(r(a)?, r(b)?),
+        _ => return None,
+    })
+}
+
+/// From a proof of the [`abstraction`] conclude the sequent. Sound because the original is the
+/// instance of the abstraction with each `z` replaced by the value of the difference it stands
+/// for: `l ~ r` holds iff `l - r ~ 0` iff (after scaling by the leading coefficient, flipping for a
+/// negative one) the canonical form compares to 0 as the abstract atom says.
+pub fn close_by_abstraction(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
+    let Some(a) = abstraction(c) else { return shape("abstract", "quantified or non-arithmetic") };
+    need("abstract", p, &a.ante, &a.succ)?;
+    ok(c)
+}
+
 /// Clearing denominators: given proofs `Γ ⊢ q > 0` / `Γ ⊢ q < 0` of signs of divisors, from the
 /// cleared sequent (see [`crate::clear`]) conclude `Γ ⊢ φ`. In every state satisfying `Γ` the
 /// certified signs hold, so each rewritten atom is equivalent to the original one there.

@@ -355,6 +355,30 @@ impl<'a> Prover<'a> {
     }
 
     fn close_leaf_uncached(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
+        // Cheap first: is the goal valid by its Boolean-linear structure alone?
+        if let Some(abs) = kernel::abstraction(goal) {
+            if abs != *goal {
+                let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_millis(500)));
+                if let Ok(p) = self.ask(&abs, &quick, &abs) {
+                    if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
+                        return Ok(p);
+                    }
+                }
+            }
+        }
+        // Cheap too: are the facts contradictory by themselves (an infeasible branch)?
+        if goal.succ != Formula::False && !goal.ante.is_empty() {
+            let contra = Sequent::new(goal.ante.clone(), Formula::False);
+            let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_millis(300)));
+            if let Ok(p) = self.close_quietly(&contra, &quick) {
+                let with_false = Sequent::new(with(&goal.ante, Formula::False), goal.succ.clone());
+                if let Ok(pf) = kernel::close(&with_false) {
+                    if let Ok(p) = kernel::cut(goal, &Formula::False, &p, &pf) {
+                        return Ok(p);
+                    }
+                }
+            }
+        }
         let mut dens = Vec::new();
         for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
             clear::denominators(f, &mut dens);
@@ -379,6 +403,18 @@ impl<'a> Prover<'a> {
             let cleared = Sequent::new(ante, succ);
             let p = self.ask(&cleared, path, goal)?;
             return self.k(path, goal, kernel::clear_div(goal, &facts, &p));
+        }
+        self.ask(goal, path, goal)
+    }
+
+    /// A quick attempt (abstraction, then the oracles) without further case analysis.
+    fn close_quietly(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
+        if let Some(abs) = kernel::abstraction(goal) {
+            if let Ok(p) = self.ask(&abs, path, &abs) {
+                if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
+                    return Ok(p);
+                }
+            }
         }
         self.ask(goal, path, goal)
     }
