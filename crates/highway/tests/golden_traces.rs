@@ -274,3 +274,61 @@ fn golden_traces_match_highway_env() {
         );
     }
 }
+
+/// The same cases made with numpy's AVX-512 (SVML) `exp`/`pow` left on
+/// (`tools/highway_env_traces.py --native-simd`, `tests/data/native_simd`): those differ from
+/// libm in the last bit, so here agreement is to 1e-9 (the tolerance), with all
+/// flags equal, instead of bit for bit.
+#[test]
+fn native_simd_traces_agree_to_1e_9() {
+    let data = crate_dir().join("tests/data/native_simd");
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("golden_manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        manifest["NPY_DISABLE_CPU_FEATURES"], "",
+        "made with numpy's own dispatch"
+    );
+    let columns: Vec<String> = csv_header().split(',').map(str::to_string).collect();
+    let mut diffs = DiffTracker::default();
+    let mut some_differ = false;
+    for case in manifest["cases"].as_array().unwrap() {
+        let name = case["name"].as_str().unwrap();
+        let actions: Vec<usize> = case["actions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_u64().unwrap() as usize)
+            .collect();
+        let mut env = HighwayEnv::new(config_from(case)).unwrap();
+        let rows = run_trace(&mut env, case["seed"].as_u64().unwrap(), &actions).unwrap();
+        let expected = read_csv(&data.join(case["file"].as_str().unwrap()));
+        assert_eq!(rows.len(), expected.len(), "{name}");
+        for (r, (ours, theirs)) in rows.iter().zip(&expected).enumerate() {
+            let line = csv_line(ours);
+            for (col, cell) in columns.iter().zip(line.split(',')) {
+                let t = &theirs[col];
+                if t.is_empty()
+                    || col.ends_with("crashed")
+                    || col == "terminated"
+                    || col == "truncated"
+                {
+                    assert_eq!(cell, t, "{name} row {r} {col}");
+                    continue;
+                }
+                let (a, b): (f64, f64) = (cell.parse().unwrap(), t.parse().unwrap());
+                some_differ |= a.to_bits() != b.to_bits() && !(a.is_nan() && b.is_nan());
+                diffs.check(col, b, a, &format!("{name} row {r}"));
+            }
+        }
+    }
+    eprintln!(
+        "native-SIMD highway-env vs port: max |diff| = {:e}",
+        diffs.max()
+    );
+    assert!(diffs.max() <= 1e-9, "{}", diffs.report());
+    assert!(
+        some_differ,
+        "expected last-bit differences from SVML exp/pow in this data set"
+    );
+}
