@@ -324,7 +324,9 @@ impl HighwayEnv {
             }
             // road.act(): accelerations from one snapshot (IDM reads positions and speeds
             // only, so writing `acc` in place does not change the snapshot).
-            for k in 0..self.cars.len() {
+            let sorted = physics::lane_sorted(&self.cars);
+            let n = self.cars.len();
+            for k in 0..n {
                 let c = self.cars[k];
                 let acc = match c.driver {
                     Driver::Ego if meta => physics::kp_a() * (c.target_speed - c.v),
@@ -332,8 +334,12 @@ impl HighwayEnv {
                     Driver::Idm if c.crashed => continue,
                     Driver::Idm if c.braking => brake,
                     Driver::Idm => {
-                        let front = physics::front_of(&self.cars, k).map(|f| &self.cars[f]);
-                        physics::idm_acceleration(&c, front)
+                        let front = if sorted {
+                            (k + 1 < n).then_some(k + 1)
+                        } else {
+                            physics::front_of(&self.cars, k)
+                        };
+                        physics::idm_acceleration(&c, front.map(|f| &self.cars[f]))
                     }
                 };
                 self.cars[k].acc = acc;

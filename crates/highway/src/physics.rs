@@ -143,6 +143,17 @@ pub fn front_of(cars: &[Car], me: usize) -> Option<usize> {
     best.map(|(k, _)| k)
 }
 
+/// True when every car is on the lane centre (y = 0, inside the lane's length) and the
+/// cars are strictly increasing in x in list order, the usual single-lane state. Then the
+/// front vehicle of car k is exactly car k + 1 (no ties, nobody off the lane), and the
+/// collision quick reject is monotone in j for a fixed i.
+#[inline]
+pub fn lane_sorted(cars: &[Car]) -> bool {
+    cars.iter()
+        .all(|c| c.y == 0.0 && -LENGTH <= c.x && c.x < LANE_LENGTH + LENGTH)
+        && cars.windows(2).all(|w| w[0].x < w[1].x)
+}
+
 /// `IDMVehicle.acceleration` followed by the ±ACC_MAX clip of `IDMVehicle.act`.
 #[inline]
 pub fn idm_acceleration(me: &Car, front: Option<&Car>) -> f64 {
@@ -303,15 +314,20 @@ pub fn is_colliding(a: &Car, b: &Car, dt: f64) -> CollisionTest {
 #[inline]
 pub fn handle_collisions(cars: &mut [Car], dt: f64) {
     let n = cars.len();
+    let sorted = lane_sorted(cars);
     for i in 0..n {
         for j in (i + 1)..n {
             let (a, b) = (&cars[i], &cars[j]);
-            if !(a.check_collisions || b.check_collisions) {
+            // The common case (cars on the lane centre, far apart) rejected inline with the
+            // same predicate `is_colliding` starts with. With the cars sorted, b.x - a.x only
+            // grows with j (rounding is monotone), so every later j is rejected as well.
+            if a.y == b.y && (b.x - a.x).abs() > half_diagonal_sum() + a.v * dt {
+                if sorted {
+                    break;
+                }
                 continue;
             }
-            // The common case (cars on the lane centre, far apart) rejected inline with the
-            // same predicate `is_colliding` starts with.
-            if a.y == b.y && (b.x - a.x).abs() > half_diagonal_sum() + a.v * dt {
+            if !(a.check_collisions || b.check_collisions) {
                 continue;
             }
             let (intersecting, _will, translation) = is_colliding(&cars[i], &cars[j], dt);
@@ -356,6 +372,54 @@ mod tests {
                 let expect = (gap - (vr - vf) * dt).abs();
                 assert!((tx.abs() - expect).abs() < 1e-12);
             }
+        }
+    }
+
+    /// The fast paths taken for sorted lanes give exactly the general results.
+    #[test]
+    fn sorted_lane_fast_paths_agree_with_the_general_search() {
+        let mut rng = crate::rng::Pcg64::from_seed(5);
+        for _ in 0..2000 {
+            let n = 1 + (rng.next_u64() % 7) as usize;
+            let mut x = rng.uniform(-4.0, 100.0);
+            let mut cars = Vec::new();
+            for k in 0..n {
+                let mut c = car(x, rng.uniform(-5.0, 45.0));
+                c.check_collisions = k == 0 || rng.next_f64() < 0.5;
+                cars.push(c);
+                // Gaps from overlapping to far apart, including exact ties now and then.
+                x += if rng.next_f64() < 0.05 {
+                    0.0
+                } else {
+                    rng.uniform(0.0, 12.0)
+                };
+            }
+            let dt = 1.0 / [5.0, 15.0, 100.0][(rng.next_u64() % 3) as usize];
+            if lane_sorted(&cars) {
+                for k in 0..n {
+                    assert_eq!(front_of(&cars, k), (k + 1 < n).then_some(k + 1));
+                }
+            }
+            let mut fast = cars.clone();
+            handle_collisions(&mut fast, dt);
+            let mut slow = cars.clone();
+            for i in 0..n {
+                for j in (i + 1)..n {
+                    if !(slow[i].check_collisions || slow[j].check_collisions) {
+                        continue;
+                    }
+                    let (inter, _, tr) = is_colliding(&slow[i], &slow[j], dt);
+                    if let Some([tx, ty]) = tr {
+                        slow[i].impact = Some([tx / 2.0, ty / 2.0]);
+                        slow[j].impact = Some([-tx / 2.0, -ty / 2.0]);
+                    }
+                    if inter {
+                        slow[i].crashed = true;
+                        slow[j].crashed = true;
+                    }
+                }
+            }
+            assert_eq!(fast, slow);
         }
     }
 
