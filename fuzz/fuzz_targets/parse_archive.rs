@@ -8,6 +8,9 @@ fuzz_target!(|data: &[u8]| {
     let Ok(src) = std::str::from_utf8(data) else {
         return;
     };
+    if let Err(d) = logic::archive::parse_archive_legacy("fuzz.kyx", src) {
+        assert!(d.span.end <= src.len());
+    }
     match logic::parse_archive("fuzz.kyx", src) {
         Ok(a) => {
             for e in &a.entries {

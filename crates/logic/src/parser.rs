@@ -20,8 +20,10 @@ use crate::lexer::{tokenize, Tok, Token};
 use num_bigint::BigInt;
 use num_traits::{One, Zero};
 
-/// Maximum nesting depth (each parenthesis, unary operator or modality level counts about two).
-pub const MAX_DEPTH: usize = 256;
+/// Maximum nesting depth (a parenthesis level counts about two, `!`, `-` and modalities one).
+/// 128 keeps every consumer of the tree (check, expansion, printer, derived `==`) within a
+/// 2 MiB thread stack even in debug builds (tested), and is far beyond real models.
+pub const MAX_DEPTH: usize = 128;
 
 /// A parse failure. `Backtrack` lets an enclosing ordered choice try its next alternative; the
 /// details live in the parser's furthest-failure record. `Fatal` aborts the whole parse.

@@ -363,3 +363,35 @@ fn legacy_syntax_mode() {
     assert_eq!(l.entries[0].tactics[0].text, "implyR(1); QE");
     assert_eq!(l.entries[0].kind, EntryKind::Lemma);
 }
+
+/// Trees as deep as the parser accepts can be checked, expanded, printed and compared on an
+/// ordinary (2 MiB) test thread.
+#[test]
+fn deepest_accepted_trees_are_processed() {
+    let wrap = |kind: &str, n: usize| match kind {
+        "!" => format!("{}(x > 0)", "!".repeat(n)),
+        "-" => format!("{}x > 0", "-".repeat(n)),
+        "(" => format!("{}x{} > 0", "(".repeat(n), ")".repeat(n)),
+        _ => format!("{}x > 0", "[x:=1;]".repeat(n)),
+    };
+    for kind in ["!", "-", "(", "["] {
+        // The deepest nesting of this kind that still parses.
+        let n = (1..400)
+            .take_while(|&n| logic::parse_formula(&wrap(kind, n)).is_ok())
+            .last()
+            .unwrap();
+        assert!(n >= 50, "{kind}: only {n} levels accepted");
+        let src = format!(
+            "ArchiveEntry \"deep\"\nProgramVariables Real x; End.\nProblem {} End.\nEnd.",
+            wrap(kind, n)
+        );
+        let a = parse_archive("deep.kyx", &src).unwrap_or_else(|e| panic!("{}", e.render()));
+        let e = &a.entries[0];
+        e.check().unwrap();
+        let x = e.expanded_problem().unwrap();
+        assert_eq!(x, e.problem);
+        let printed = print_archive(&a);
+        assert_eq!(parse_archive("p.kyx", &printed).unwrap(), a, "{kind}");
+        let _ = logic::vars::free_vars(&x);
+    }
+}

@@ -177,6 +177,7 @@ proptest! {
         let s = String::from_utf8_lossy(&bytes);
         let _ = parse_formula(&s);
         let _ = parse_archive("fuzz.kyx", &s);
+        let _ = logic::archive::parse_archive_legacy("fuzz.kyx", &s);
     }
 
     #[test]
@@ -187,6 +188,9 @@ proptest! {
         let _ = parse_term(&s);
         // Errors must point inside the input.
         if let Err(e) = parse_archive("soup.kyx", &s) {
+            prop_assert!(e.span.end <= s.len());
+        }
+        if let Err(e) = logic::archive::parse_archive_legacy("soup.kyx", &s) {
             prop_assert!(e.span.end <= s.len());
         }
     }
