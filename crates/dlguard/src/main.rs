@@ -30,8 +30,12 @@ enum Command {
     Sim(cmd::sim::SimCommand),
     /// Verify a ReLU network against a VNN-LIB or NCubeV specification.
     Verify(cmd::verify::Args),
+    /// Prove archive entries (loop invariants, ODE solutions, refinement; Z3, optionally cross-checked by cvc5).
+    Prove(cmd::prove::Args),
     /// Synthesise a ModelPlex monitor from a model (and check it against a given formula).
     Monitor(cmd::monitor::Args),
+    /// The paper's Table 1: the network alone, monitored (VeriPhy) and shielded (JSC).
+    Evaluate(cmd::evaluate::Args),
 }
 
 fn main() {
@@ -42,7 +46,9 @@ fn main() {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Verify(a) => cmd::verify::run(a),
+        Command::Prove(a) => cmd::prove::run(a),
         Command::Monitor(a) => cmd::monitor::run(a),
+        Command::Evaluate(a) => cmd::evaluate::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -2,8 +2,10 @@
 
 pub mod check;
 pub mod eval;
+pub mod evaluate;
 pub mod monitor;
 pub mod parse;
+pub mod prove;
 pub mod sim;
 pub mod spec;
 pub mod verify;
@@ -38,3 +40,21 @@ pub fn read_file(path: &std::path::Path) -> Result<String, Failure> {
 }
 
 pub type CmdResult = Result<i32, Failure>;
+
+/// The bundled highway model, so that commands have a default model on a fresh clone and from
+/// any working directory.
+pub const BUNDLED_MODEL: &str = include_str!("../../../../models/highway/abz25.kyx");
+
+/// Parses `path`, or the bundled model when `path` is `None`.
+pub fn load_model(path: Option<&std::path::Path>) -> Result<logic::Archive, Failure> {
+    match path {
+        Some(p) => {
+            let src = read_file(p)?;
+            Ok(logic::parse_archive(&p.display().to_string(), &src)?)
+        }
+        None => Ok(logic::parse_archive(
+            "models/highway/abz25.kyx",
+            BUNDLED_MODEL,
+        )?),
+    }
+}

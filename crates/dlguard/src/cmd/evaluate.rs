@@ -1,0 +1,158 @@
+//! `dlguard evaluate`: the paper's Table 1 on this project's simulator.
+
+use super::{load_model, CmdResult, Failure};
+use shield::{evaluate, ActionMonitor, Controller, EvalConfig, EvalEnv, MonitorConstants, QPolicy};
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EnvArg {
+    /// IDM traffic (highway-env's default); the ego brakes at -5.
+    Idm,
+    /// The car ahead performs an emergency brake.
+    FrontBrake,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    Nn,
+    Monitor,
+    Shield,
+}
+
+#[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard evaluate --net ../shared/abz25/nets/highspeed-rew-1-adjusted.onnx --env front-brake --controller shield\n  dlguard evaluate --net NET.onnx --table --json\n\nThe monitor and shield are synthesised by ModelPlex from the model's NNctrl (entry\n\"ABZ/NN controller step\"), not written by hand."
+)]
+pub struct Args {
+    /// The network (ONNX, 25 inputs, 3 Q-values: brake, idle, accelerate).
+    #[arg(long)]
+    pub net: PathBuf,
+    #[arg(long, value_enum, default_value = "idm")]
+    pub env: EnvArg,
+    #[arg(long, value_enum, default_value = "nn")]
+    pub controller: ControllerArg,
+    /// All three controllers in both environments (the whole Table 1).
+    #[arg(long)]
+    pub table: bool,
+    #[arg(long, default_value_t = 1000)]
+    pub episodes: usize,
+    #[arg(long, default_value_t = 15)]
+    pub sim_freq: u32,
+    /// The dL constant Bmin the monitor, shield and initial-state invariant assume.
+    #[arg(long, default_value_t = 5.0)]
+    pub bmin: f64,
+    /// Speed bound of the shield's invariant check (the paper relaxes V = 40 to 40.5 because the
+    /// simulator overshoots V slightly).
+    #[arg(long, default_value_t = 40.5)]
+    pub invariant_vmax: f64,
+    /// First reset seed of the initial-state sampler.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The model (default: the bundled models/highway/abz25.kyx).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> CmdResult {
+    if !(args.bmin.is_finite() && args.bmin > 0.0 && args.bmin <= 5.0) {
+        return Err(Failure::input(format!(
+            "error: --bmin must be in (0, 5] (Bmin <= Bmax = 5), got {}",
+            args.bmin
+        )));
+    }
+    if args.episodes == 0 {
+        return Err(Failure::input("error: --episodes must be positive"));
+    }
+    let archive = load_model(args.model.as_deref())?;
+    let entry = archive
+        .entries
+        .iter()
+        .find(|e| e.name == "ABZ/NN controller step")
+        .ok_or_else(|| {
+            Failure::input("error: the model has no entry \"ABZ/NN controller step\"")
+        })?;
+    let monitor = ActionMonitor::from_entry(
+        entry,
+        MonitorConstants::paper(args.bmin),
+        args.invariant_vmax,
+    )
+    .map_err(|e| Failure::input(format!("error: {e}")))?;
+    let net = nn::onnx::load(&args.net)
+        .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
+    let policy = QPolicy::new(net).map_err(|e| Failure::input(format!("error: {e}")))?;
+    let mut runs = Vec::new();
+    let envs = if args.table {
+        vec![EnvArg::Idm, EnvArg::FrontBrake]
+    } else {
+        vec![args.env]
+    };
+    let controllers = if args.table {
+        vec![
+            ControllerArg::Nn,
+            ControllerArg::Monitor,
+            ControllerArg::Shield,
+        ]
+    } else {
+        vec![args.controller]
+    };
+    for &e in &envs {
+        for &c in &controllers {
+            let cfg = EvalConfig {
+                env: match e {
+                    EnvArg::Idm => EvalEnv::Idm,
+                    EnvArg::FrontBrake => EvalEnv::FrontBrake,
+                },
+                controller: match c {
+                    ControllerArg::Nn => Controller::Nn,
+                    ControllerArg::Monitor => Controller::Monitor,
+                    ControllerArg::Shield => Controller::Shield,
+                },
+                episodes: args.episodes,
+                sim_freq: args.sim_freq,
+                seed: args.seed,
+                b_min: args.bmin,
+            };
+            let r = evaluate(&policy, &monitor, &cfg)
+                .map_err(|e| Failure::input(format!("error: {e}")))?;
+            runs.push((cfg, r));
+        }
+    }
+    if args.json {
+        let v: Vec<serde_json::Value> = runs
+            .iter()
+            .map(|(c, r)| {
+                let mut j = serde_json::to_value(r).expect("json");
+                j["env"] = serde_json::to_value(c.env).expect("json");
+                j["controller"] = serde_json::to_value(c.controller).expect("json");
+                j
+            })
+            .collect();
+        let out = if args.table {
+            serde_json::json!({ "runs": v })
+        } else {
+            v.into_iter().next().expect("one run")
+        };
+        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+    } else {
+        println!(
+            "{:<12} {:<8} {:>16} {:>8} {:>22} {:>13} {:>7}",
+            "env", "control", "reward", "crashes", "actions (b/i/a)", "interventions", "time"
+        );
+        for (c, r) in &runs {
+            println!(
+                "{:<12} {:<8} {:>9.2} ± {:<4.2} {:>7.1}% {:>22} {:>13} {:>6.2}s",
+                format!("{:?}", c.env),
+                format!("{:?}", c.controller),
+                r.reward_mean,
+                r.reward_std,
+                100.0 * r.crash_rate,
+                format!("{}/{}/{}", r.actions[0], r.actions[1], r.actions[2]),
+                r.interventions,
+                r.time_s
+            );
+        }
+    }
+    Ok(0)
+}

@@ -1,0 +1,177 @@
+//! The paper's Table 1: the network alone, monitored (VeriPhy) and shielded (JSC), from initial
+//! states inside the dL invariant, with IDM traffic or a front car that brakes.
+//!
+//! Set-up as the artifact's `monitoring_evaluation.py`: single-lane highway-fast-v0 with
+//! `DiscreteAction` [-5, 5], the ABZ reward, vehicle density 0.5, 30 policy steps, initial states
+//! by rejection sampling of highway-env scenes for consecutive seeds until `episodes` of them
+//! satisfy the invariant (Hback and the ordering of cars 3-5, decided exactly).
+
+use crate::monitor::ActionMonitor;
+use crate::policy::{Controller, QPolicy};
+use highway::invariant::{rejection_sample, DlConstants};
+use highway::{ActionConfig, EnvConfig, HighwayEnv, RewardConfig};
+use rayon::prelude::*;
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum EvalEnv {
+    /// highway-env's IDM traffic; the ego brakes at -5.
+    Idm,
+    /// The car ahead performs an emergency brake (-5 m/s^2, never below 0).
+    FrontBrake,
+}
+
+#[derive(Clone, Debug)]
+pub struct EvalConfig {
+    pub env: EvalEnv,
+    pub controller: Controller,
+    pub episodes: usize,
+    pub sim_freq: u32,
+    /// The first reset seed tried by the initial-state sampler.
+    pub seed: u64,
+    /// Bmin of the monitor and of the initial-state invariant.
+    pub b_min: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalReport {
+    pub episodes: usize,
+    pub reward_mean: f64,
+    pub reward_std: f64,
+    pub crash_rate: f64,
+    pub crashes: usize,
+    /// Counts of brake, idle, accelerate over all steps.
+    pub actions: [u64; 3],
+    /// Steps where the monitor or shield changed the network's action.
+    pub interventions: u64,
+    /// Reset seeds tried to find the initial states inside the invariant.
+    pub sampled_scenes: u64,
+    pub time_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Env(#[from] highway::EnvError),
+    #[error("{0}")]
+    Setup(String),
+}
+
+/// The environment configuration of the evaluation.
+pub fn env_config(cfg: &EvalConfig) -> Result<EnvConfig, EvalError> {
+    if cfg.env == EvalEnv::FrontBrake && cfg.b_min != 5.0 {
+        // The ego's brake action would have to decelerate at Bmin: highway-env's DiscreteAction
+        // maps 0/1/2 to lo/mid/hi of one range, so [-Bmin, 5] would also move "idle" off 0.
+        return Err(EvalError::Setup(format!(
+            "front-brake with --bmin {} needs an asymmetric action space (brake -Bmin, idle 0, accelerate 5), which the simulator does not offer yet; use --bmin 5",
+            cfg.b_min
+        )));
+    }
+    let mut e = EnvConfig::highway_fast_v0();
+    e.vehicles_density = 0.5;
+    e.duration = 30.0;
+    e.simulation_frequency = cfg.sim_freq;
+    e.action = ActionConfig::Discrete {
+        acceleration_range: (-5.0, 5.0),
+    };
+    e.reward = RewardConfig::abz();
+    e.traffic.front_brake = cfg.env == EvalEnv::FrontBrake;
+    e.validate()
+        .map_err(|c| EvalError::Env(highway::EnvError::Config(c)))?;
+    Ok(e)
+}
+
+struct Episode {
+    reward: f64,
+    crashed: bool,
+    actions: [u64; 3],
+    interventions: u64,
+}
+
+/// Runs the evaluation. Episodes run in parallel; each depends only on its seed, so the report
+/// is the same for every thread count.
+pub fn evaluate(
+    policy: &QPolicy,
+    monitor: &ActionMonitor,
+    cfg: &EvalConfig,
+) -> Result<EvalReport, EvalError> {
+    let started = std::time::Instant::now();
+    let env_cfg = env_config(cfg)?;
+    let consts = DlConstants::paper(cfg.b_min);
+    let (initial, stats) = rejection_sample(
+        &env_cfg,
+        &consts,
+        cfg.seed,
+        cfg.episodes,
+        (cfg.episodes as u64).saturating_mul(1000).max(10_000),
+    )?;
+    if initial.len() < cfg.episodes {
+        return Err(EvalError::Setup(format!(
+            "only {} of {} initial states inside the invariant after {} scenes",
+            initial.len(),
+            cfg.episodes,
+            stats.proposals
+        )));
+    }
+    let steps = (env_cfg.duration * env_cfg.policy_frequency as f64) as usize;
+    let results: Vec<Result<Episode, EvalError>> = initial
+        .par_iter()
+        .map_init(
+            || HighwayEnv::new(env_cfg.clone()),
+            |env, init| {
+                let env = env.as_mut().map_err(|e| EvalError::Env(e.clone()))?;
+                let mut obs = env.reset(init.seed);
+                let mut ep = Episode {
+                    reward: 0.0,
+                    crashed: false,
+                    actions: [0; 3],
+                    interventions: 0,
+                };
+                for _ in 0..steps {
+                    let q = policy.q_values(&obs);
+                    let d = cfg.controller.decide(&q, &obs, monitor);
+                    ep.actions[d.action] += 1;
+                    ep.interventions += u64::from(d.intervened);
+                    let r = env.step(d.action)?;
+                    ep.reward += r.reward;
+                    obs = r.obs;
+                    if r.info.crashed {
+                        ep.crashed = true;
+                    }
+                    if r.terminated || r.truncated {
+                        break;
+                    }
+                }
+                Ok(ep)
+            },
+        )
+        .collect();
+    let mut rewards = Vec::with_capacity(results.len());
+    let mut actions = [0u64; 3];
+    let mut interventions = 0;
+    let mut crashes = 0;
+    for r in results {
+        let ep = r?;
+        rewards.push(ep.reward);
+        for a in 0..3 {
+            actions[a] += ep.actions[a];
+        }
+        interventions += ep.interventions;
+        crashes += usize::from(ep.crashed);
+    }
+    let n = rewards.len() as f64;
+    let mean = rewards.iter().sum::<f64>() / n;
+    // Population standard deviation (numpy's default `np.std`, as the artifact reports it).
+    let std = (rewards.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
+    Ok(EvalReport {
+        episodes: rewards.len(),
+        reward_mean: mean,
+        reward_std: std,
+        crash_rate: crashes as f64 / n,
+        crashes,
+        actions,
+        interventions,
+        sampled_scenes: stats.proposals,
+        time_s: started.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,211 @@
+//! The NN controller monitor, specialised per action, evaluated in intervals.
+
+use logic::ast::{Formula, Program, Term};
+use logic::eval::{eval_formula_interval, Tri};
+use logic::interval::Interval;
+use logic::{Entry, Rational};
+use modelplex::{bound_vars, synthesize, MonitorKind};
+use std::collections::BTreeMap;
+
+/// The dL constants the monitor is instantiated with.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct MonitorConstants {
+    pub v_max: f64,
+    pub t: f64,
+    pub l: f64,
+    pub a_max: f64,
+    pub a_min: f64,
+    pub b_max: f64,
+    pub b_min: f64,
+}
+
+impl MonitorConstants {
+    /// The paper's constants (V=40, T=1, L=5, Amax=Amin=5, Bmax=5) with the given Bmin.
+    pub fn paper(b_min: f64) -> Self {
+        MonitorConstants {
+            v_max: 40.0,
+            t: 1.0,
+            l: 5.0,
+            a_max: 5.0,
+            a_min: 5.0,
+            b_max: 5.0,
+            b_min,
+        }
+    }
+
+    fn map(&self) -> Result<BTreeMap<String, Term>, MonitorBuildError> {
+        let mut m = BTreeMap::new();
+        for (k, v) in [
+            ("V", self.v_max),
+            ("T", self.t),
+            ("L", self.l),
+            ("Amax", self.a_max),
+            ("Amin", self.a_min),
+            ("Bmax", self.b_max),
+            ("Bmin", self.b_min),
+        ] {
+            let r = Rational::from_float(v)
+                .ok_or_else(|| MonitorBuildError(format!("constant {k} = {v} is not finite")))?;
+            m.insert(k.to_string(), Term::Number(r));
+        }
+        Ok(m)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("cannot build the action monitor: {0}")]
+pub struct MonitorBuildError(pub String);
+
+/// The physical state the monitor reads, as intervals enclosing the exact values (the
+/// observation is float32; de-normalising it in f64 rounds, so every product is enclosed).
+#[derive(Clone, Copy, Debug)]
+pub struct PhysicalState {
+    pub xf: Interval,
+    pub vf: Interval,
+    pub xl: Interval,
+    pub vl: Interval,
+}
+
+impl PhysicalState {
+    /// The ego (row 0) and the car in row 1 of the normalised Kinematics observation:
+    /// `xf = 200 x0`, `vf = 80 v0`, `xl = 200 (x1 + x0)`, `vl = 80 (v1 + v0)` (the NCubeV
+    /// de-normalisation of the paper's specification). `None` if row 1 is absent.
+    pub fn from_observation(obs: &[f32; 25]) -> Option<Self> {
+        if obs[5] == 0.0 {
+            return None;
+        }
+        let p = |x: f32| Interval::point(x as f64);
+        let (x0, v0, x1, v1) = (p(obs[1])?, p(obs[3])?, p(obs[6])?, p(obs[8])?);
+        let c200 = Interval::point(200.0)?;
+        let c80 = Interval::point(80.0)?;
+        Some(PhysicalState {
+            xf: c200.mul(&x0),
+            vf: c80.mul(&v0),
+            xl: c200.mul(&x1.add(&x0)),
+            vl: c80.mul(&v1.add(&v0)),
+        })
+    }
+
+    fn valuation(&self) -> BTreeMap<String, Interval> {
+        [
+            ("xf", self.xf),
+            ("vf", self.vf),
+            ("xl", self.xl),
+            ("vl", self.vl),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
+
+/// The ModelPlex controller monitor of `NNctrl`, one residual formula per action over
+/// `xf, vf, xl, vl`, plus the invariant region in which the proof applies.
+#[derive(Clone, Debug)]
+pub struct ActionMonitor {
+    /// `allowed[a]`: the monitor with the outputs set so that action `a` wins the argmax, the
+    /// acceleration the software sets for it, the clock bookkeeping and the constants substituted.
+    pub allowed: [Formula; 3],
+    /// The (simplified) loop invariant over the observation: `0 <= v <= V`, `xf + L <= xl`, Hback.
+    pub invariant: Formula,
+    pub constants: MonitorConstants,
+}
+
+/// Accelerations the software sets per action for the monitor: brake at the dL minimum
+/// braking `-Bmin` (any value in `[-Bmax, -Bmin]` is admissible), idle 0, accelerate `Amax`.
+fn action_acceleration(a: usize, c: &MonitorConstants) -> f64 {
+    [-c.b_min, 0.0, c.a_max][a]
+}
+
+impl ActionMonitor {
+    /// Synthesises the monitor from `entry` (which must define `NNctrl`), instantiated with `c`.
+    /// `invariant_v_max` is the speed bound of the invariant check (the paper relaxes it to
+    /// 40.5 because the simulator overshoots V; that only affects where the shield applies).
+    pub fn from_entry(
+        entry: &Entry,
+        c: MonitorConstants,
+        invariant_v_max: f64,
+    ) -> Result<Self, MonitorBuildError> {
+        let err = |e: String| MonitorBuildError(e);
+        let prog = entry
+            .expand_program(&Program::Const("NNctrl".into()))
+            .map_err(|d| err(d.to_string()))?;
+        let vars: Vec<String> = bound_vars(&prog).into_iter().collect();
+        let m =
+            synthesize(&prog, &vars, MonitorKind::Controller).map_err(|e| err(e.to_string()))?;
+        let consts = c.map()?;
+        let num = |x: f64| {
+            Rational::from_float(x)
+                .map(Term::Number)
+                .ok_or_else(|| err(format!("{x} is not finite")))
+        };
+        let mut allowed = Vec::new();
+        for a in 0..3 {
+            let mut s = consts.clone();
+            for (k, name) in ["y1post", "y2post", "y3post"].iter().enumerate() {
+                s.insert(name.to_string(), Term::int(i64::from(k == a)));
+            }
+            s.insert("afpost".into(), num(action_acceleration(a, &c))?);
+            // The software sets t0 := t; the monitor only compares them.
+            s.insert("t".into(), Term::int(0));
+            s.insert("t0post".into(), Term::int(0));
+            allowed.push(specialise(&m.formula, &s)?);
+        }
+        let mut inv_consts = consts;
+        inv_consts.insert("V".into(), num(invariant_v_max)?);
+        // The invariant in the observed variables: E(vf, vl) & Hback(xf, vf, xl, vl).
+        let obs_vars = ["xf", "vf", "xl", "vl"].map(Term::var);
+        let inv_call = Formula::And(
+            Box::new(Formula::Pred(
+                "E".into(),
+                Some(vec![Term::var("vf"), Term::var("vl")]),
+            )),
+            Box::new(Formula::Pred("Hback".into(), Some(obs_vars.to_vec()))),
+        );
+        let inv = entry
+            .expand_formula(&inv_call)
+            .map_err(|d| err(d.to_string()))?;
+        let invariant = specialise(&inv, &inv_consts)?;
+        Ok(ActionMonitor {
+            allowed: allowed.try_into().expect("three actions"),
+            invariant,
+            constants: c,
+        })
+    }
+
+    /// Is `action` definitely allowed in `state`? Undecided (rounding) counts as not allowed.
+    pub fn allows(&self, action: usize, state: &PhysicalState) -> bool {
+        matches!(
+            eval_formula_interval(&self.allowed[action], &state.valuation()),
+            Ok(Tri::True)
+        )
+    }
+
+    /// Is the state definitely inside the invariant region where the proof applies?
+    pub fn inside_invariant(&self, state: &PhysicalState) -> bool {
+        matches!(
+            eval_formula_interval(&self.invariant, &state.valuation()),
+            Ok(Tri::True)
+        )
+    }
+}
+
+fn specialise(f: &Formula, s: &BTreeMap<String, Term>) -> Result<Formula, MonitorBuildError> {
+    let sub = logic::subst::Subst {
+        vars: s.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
+        ..Default::default()
+    };
+    let g = logic::subst::subst_formula(f, &sub)
+        .map_err(|c| MonitorBuildError(format!("substitution clash on {}", c.var)))?;
+    let g = modelplex::simplify::simplify(g);
+    let free = modelplex::free_vars(&g);
+    if let Some(v) = free
+        .iter()
+        .find(|v| !["xf", "vf", "xl", "vl"].contains(&v.as_str()))
+    {
+        return Err(MonitorBuildError(format!(
+            "the specialised monitor still mentions `{v}`"
+        )));
+    }
+    Ok(g)
+}

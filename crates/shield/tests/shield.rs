@@ -1,0 +1,169 @@
+//! The run-time monitor and shield, checked against independent formulations and in closed loop.
+
+use highway::invariant::{DirectSampler, DlConstants};
+use logic::eval::eval_formula_exact;
+use logic::Rational;
+use nn::{Layer, Network};
+use shield::{
+    evaluate, ActionMonitor, Controller, EvalConfig, EvalEnv, MonitorConstants, PhysicalState,
+    QPolicy,
+};
+use std::collections::BTreeMap;
+
+fn model_entry() -> logic::Entry {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/highway/abz25.kyx"
+    );
+    let src = std::fs::read_to_string(path).unwrap();
+    let a = logic::parse_archive(path, &src).unwrap();
+    a.entries
+        .into_iter()
+        .find(|e| e.name == "ABZ/NN controller step")
+        .unwrap()
+}
+
+fn monitor(b_min: f64) -> ActionMonitor {
+    ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(b_min), 40.0).unwrap()
+}
+
+/// The artifact's hand-written shield conditions (research notes, §11), as an independent
+/// reference: idle iff xf + vf²/(2Bmin) + T vf + L < xl + vl²/(2Bmax); accelerate iff
+/// xf + vf²/(2Bmin) + (Amax/Bmin + 1)(Amax T²/2 + T vf) + L < xl + vl²/(2Bmax).
+fn reference(action: usize, b_min: f64) -> logic::Formula {
+    let b = b_min;
+    let text = match action {
+        0 => "xf <= xl".to_string(),
+        1 => format!("xf + vf^2/(2*{b}) + 1*vf + 5 < xl + vl^2/(2*5)"),
+        _ => format!("xf + vf^2/(2*{b}) + (5/{b} + 1)*(5/2*1^2 + 1*vf) + 5 < xl + vl^2/(2*5)"),
+    };
+    logic::parse_formula(&text).unwrap()
+}
+
+fn obs32(o: &[f64; 25]) -> [f32; 25] {
+    o.map(|v| v as f32)
+}
+
+fn exact_state(o: &[f32; 25]) -> BTreeMap<String, Rational> {
+    let q = |v: f32| Rational::from_float(v as f64).unwrap();
+    let c = |n: i64| Rational::from_integer(n.into());
+    [
+        ("xf", c(200) * q(o[1])),
+        ("vf", c(80) * q(o[3])),
+        ("xl", c(200) * (q(o[6]) + q(o[1]))),
+        ("vl", c(80) * (q(o[8]) + q(o[3]))),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+#[test]
+fn monitor_agrees_with_the_artifacts_shield_inside_the_invariant() {
+    for b_min in [3.0, 5.0] {
+        let m = monitor(b_min);
+        let mut sampler = DirectSampler::new(7, DlConstants::paper(b_min));
+        let (mut allowed, mut total) = ([0usize; 3], 0);
+        for _ in 0..3000 {
+            let o = obs32(&sampler.sample());
+            let s = PhysicalState::from_observation(&o).unwrap();
+            let exact = exact_state(&o);
+            total += 1;
+            for a in 0..3 {
+                let mine = m.allows(a, &s);
+                let theirs = eval_formula_exact(&reference(a, b_min), &exact).unwrap();
+                // Soundness: never allowed where the exact condition fails.
+                assert!(
+                    !mine || theirs,
+                    "action {a} allowed but unsafe at {exact:?}"
+                );
+                // Precision: the interval evaluation may only be undecided right at the boundary.
+                if theirs && !mine {
+                    let m_exact = eval_formula_exact(&m.allowed[a], &exact).unwrap();
+                    assert!(
+                        m_exact,
+                        "monitor and reference disagree at {exact:?} for {a}"
+                    );
+                }
+                allowed[a] += usize::from(mine);
+            }
+            assert!(
+                m.inside_invariant(&s),
+                "sampled state outside the invariant"
+            );
+        }
+        // Brake is always allowed inside the invariant; idle and accelerate only sometimes.
+        assert_eq!(allowed[0], total);
+        assert!(allowed[1] > 0 && allowed[1] < total, "{allowed:?}");
+        assert!(allowed[2] > 0 && allowed[2] < allowed[1], "{allowed:?}");
+    }
+}
+
+/// A 25-3 network with constant Q-values (zero weights).
+fn constant_net(q: [f64; 3]) -> QPolicy {
+    let l = Layer::from_f64(25, 3, vec![0.0; 75], q.to_vec(), false).unwrap();
+    QPolicy::new(Network::new(vec![l]).unwrap()).unwrap()
+}
+
+fn run(policy: &QPolicy, env: EvalEnv, controller: Controller) -> shield::EvalReport {
+    run_at(policy, env, controller, 15)
+}
+
+fn run_at(
+    policy: &QPolicy,
+    env: EvalEnv,
+    controller: Controller,
+    sim_freq: u32,
+) -> shield::EvalReport {
+    let cfg = EvalConfig {
+        env,
+        controller,
+        episodes: 60,
+        sim_freq,
+        seed: 0,
+        b_min: 5.0,
+    };
+    evaluate(policy, &monitor(5.0), &cfg).unwrap()
+}
+
+#[test]
+fn always_accelerating_crashes_unless_monitored() {
+    // At 100 Hz the simulator is close to the continuous dL model; at 15 Hz Euler integration and
+    // the simulator's look-ahead collision test (gap < L + dv/f) produce a few "Euler crashes",
+    // as the paper observed.
+    let gas = constant_net([0.0, 0.5, 1.0]);
+    let nn = run_at(&gas, EvalEnv::FrontBrake, Controller::Nn, 100);
+    assert!(nn.crashes > 30, "{nn:?}");
+    let r = run_at(&gas, EvalEnv::FrontBrake, Controller::Monitor, 100);
+    assert_eq!(r.crashes, 0, "{r:?}");
+    assert!(r.interventions > 0 && r.actions[2] > 0, "{r:?}");
+    let coarse = run(&gas, EvalEnv::FrontBrake, Controller::Monitor);
+    assert!(coarse.crashes < nn.crashes / 10, "{coarse:?}");
+}
+
+#[test]
+fn the_shield_prefers_the_second_best_safe_action_the_monitor_brakes() {
+    // Accelerate first, idle second: where accelerating is unsafe but idling is safe, the
+    // shield idles while the VeriPhy monitor falls back to braking.
+    let gas = constant_net([0.0, 0.5, 1.0]);
+    let m = run(&gas, EvalEnv::Idm, Controller::Monitor);
+    let s = run(&gas, EvalEnv::Idm, Controller::Shield);
+    assert_eq!(m.actions[1], 0, "{m:?}");
+    assert!(s.actions[1] > 0, "{s:?}");
+    assert!(s.reward_mean >= m.reward_mean - 1e-9, "{s:?} vs {m:?}");
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let gas = constant_net([0.0, 0.5, 1.0]);
+    let a = run(&gas, EvalEnv::FrontBrake, Controller::Shield);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let b = pool.install(|| run(&gas, EvalEnv::FrontBrake, Controller::Shield));
+    assert_eq!(
+        (a.reward_mean, a.crashes, a.actions, a.interventions),
+        (b.reward_mean, b.crashes, b.actions, b.interventions)
+    );
+}
