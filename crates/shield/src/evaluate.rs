@@ -46,6 +46,7 @@ pub struct EvalReport {
     pub interventions: u64,
     /// Reset seeds tried to find the initial states inside the invariant.
     pub sampled_scenes: u64,
+    /// Wall time of the episodes (plus the initial-state sampling for [`evaluate`]).
     pub time_s: f64,
 }
 
@@ -95,6 +96,22 @@ pub fn evaluate(
     monitor: &ActionMonitor,
     cfg: &EvalConfig,
 ) -> Result<EvalReport, EvalError> {
+    let init = initial_states(cfg)?;
+    let mut r = evaluate_from(policy, monitor, cfg, &init)?;
+    r.time_s += init.time_s;
+    Ok(r)
+}
+
+/// The initial states of an evaluation: they depend only on the scene generator (seed, density,
+/// simulation settings) and the invariant's Bmin, not on the controller or the front car's
+/// behaviour, so one set serves every row of the table.
+pub struct InitialStates {
+    pub states: Vec<highway::invariant::InitialState>,
+    pub scenes: u64,
+    pub time_s: f64,
+}
+
+pub fn initial_states(cfg: &EvalConfig) -> Result<InitialStates, EvalError> {
     let started = std::time::Instant::now();
     let env_cfg = env_config(cfg)?;
     let consts = DlConstants::paper(cfg.b_min);
@@ -113,6 +130,23 @@ pub fn evaluate(
             stats.proposals
         )));
     }
+    Ok(InitialStates {
+        states: initial,
+        scenes: stats.proposals,
+        time_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// [`evaluate`] from initial states sampled before (with the same seed, density and Bmin).
+pub fn evaluate_from(
+    policy: &QPolicy,
+    monitor: &ActionMonitor,
+    cfg: &EvalConfig,
+    init: &InitialStates,
+) -> Result<EvalReport, EvalError> {
+    let started = std::time::Instant::now();
+    let env_cfg = env_config(cfg)?;
+    let initial = &init.states[..cfg.episodes.min(init.states.len())];
     let steps = (env_cfg.duration * env_cfg.policy_frequency as f64) as usize;
     let results: Vec<Result<Episode, EvalError>> = initial
         .par_iter()
@@ -171,7 +205,7 @@ pub fn evaluate(
         crashes,
         actions,
         interventions,
-        sampled_scenes: stats.proposals,
+        sampled_scenes: init.scenes,
         time_s: started.elapsed().as_secs_f64(),
     })
 }

@@ -13,6 +13,8 @@ pub mod evaluate;
 pub mod monitor;
 pub mod policy;
 
-pub use evaluate::{evaluate, EvalConfig, EvalEnv, EvalReport};
+pub use evaluate::{
+    evaluate, evaluate_from, initial_states, EvalConfig, EvalEnv, EvalReport, InitialStates,
+};
 pub use monitor::{ActionMonitor, MonitorConstants, PhysicalState};
 pub use policy::{argmax_brake_first, Controller, Decision, QPolicy};

@@ -86,16 +86,15 @@ impl PhysicalState {
         })
     }
 
-    fn valuation(&self) -> BTreeMap<String, Interval> {
-        [
-            ("xf", self.xf),
-            ("vf", self.vf),
-            ("xl", self.xl),
-            ("vl", self.vl),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
+    /// The valuation of the four observed variables (no allocation: evaluation runs per step).
+    fn value(&self, name: &str) -> Option<Interval> {
+        match name {
+            "xf" => Some(self.xf),
+            "vf" => Some(self.vf),
+            "xl" => Some(self.xl),
+            "vl" => Some(self.vl),
+            _ => None,
+        }
     }
 }
 
@@ -176,7 +175,7 @@ impl ActionMonitor {
     /// Is `action` definitely allowed in `state`? Undecided (rounding) counts as not allowed.
     pub fn allows(&self, action: usize, state: &PhysicalState) -> bool {
         matches!(
-            eval_formula_interval(&self.allowed[action], &state.valuation()),
+            eval_formula_interval(&self.allowed[action], &|n: &str| state.value(n)),
             Ok(Tri::True)
         )
     }
@@ -184,7 +183,7 @@ impl ActionMonitor {
     /// Is the state definitely inside the invariant region where the proof applies?
     pub fn inside_invariant(&self, state: &PhysicalState) -> bool {
         matches!(
-            eval_formula_interval(&self.invariant, &state.valuation()),
+            eval_formula_interval(&self.invariant, &|n: &str| state.value(n)),
             Ok(Tri::True)
         )
     }

@@ -28,11 +28,32 @@ impl QPolicy {
     }
 
     /// Q-values in f64 (the observation is widened exactly from f32). The decision is a ranking
-    /// heuristic; safety comes from the monitor, so f64 rounding here is harmless.
+    /// heuristic; safety comes from the monitor, so f64 rounding here is harmless. Uses
+    /// per-thread scratch buffers: this runs once per simulated step.
     pub fn q_values(&self, obs: &[f32; 25]) -> [f64; 3] {
-        let x: Vec<f64> = obs.iter().map(|&v| v as f64).collect();
-        let y = self.net.forward_f64(&x);
-        [y[0], y[1], y[2]]
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
+                const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+        }
+        SCRATCH.with(|cell| {
+            let (cur, next) = &mut *cell.borrow_mut();
+            cur.clear();
+            cur.extend(obs.iter().map(|&v| v as f64));
+            for layer in &self.net.layers {
+                next.clear();
+                next.resize(layer.outputs, 0.0);
+                for (o, out) in next.iter_mut().enumerate() {
+                    let row = &layer.w[o * layer.inputs..(o + 1) * layer.inputs];
+                    let mut acc = layer.b[o];
+                    for (w, x) in row.iter().zip(cur.iter()) {
+                        acc += w * x;
+                    }
+                    *out = if layer.relu && acc < 0.0 { 0.0 } else { acc };
+                }
+                std::mem::swap(cur, next);
+            }
+            [cur[0], cur[1], cur[2]]
+        })
     }
 }
 

@@ -1,7 +1,10 @@
 //! `dlguard evaluate`: the paper's Table 1 on this project's simulator.
 
 use super::{load_model, CmdResult, Failure};
-use shield::{evaluate, ActionMonitor, Controller, EvalConfig, EvalEnv, MonitorConstants, QPolicy};
+use shield::{
+    evaluate_from, initial_states, ActionMonitor, Controller, EvalConfig, EvalEnv,
+    MonitorConstants, QPolicy,
+};
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -97,6 +100,8 @@ pub fn run(args: Args) -> CmdResult {
     } else {
         vec![args.controller]
     };
+    let started = std::time::Instant::now();
+    let mut init = None;
     for &e in &envs {
         for &c in &controllers {
             let cfg = EvalConfig {
@@ -114,7 +119,13 @@ pub fn run(args: Args) -> CmdResult {
                 seed: args.seed,
                 b_min: args.bmin,
             };
-            let r = evaluate(&policy, &monitor, &cfg)
+            // One set of initial states serves every row (see shield::initial_states).
+            if init.is_none() {
+                init =
+                    Some(initial_states(&cfg).map_err(|e| Failure::input(format!("error: {e}")))?);
+            }
+            let states = init.as_ref().expect("sampled above");
+            let r = evaluate_from(&policy, &monitor, &cfg, states)
                 .map_err(|e| Failure::input(format!("error: {e}")))?;
             runs.push((cfg, r));
         }
@@ -129,10 +140,14 @@ pub fn run(args: Args) -> CmdResult {
                 j
             })
             .collect();
+        let total = started.elapsed().as_secs_f64();
+        let sampling = init.as_ref().map_or(0.0, |i| i.time_s);
         let out = if args.table {
-            serde_json::json!({ "runs": v })
+            serde_json::json!({ "runs": v, "sampling_s": sampling, "time_s": total })
         } else {
-            v.into_iter().next().expect("one run")
+            let mut one = v.into_iter().next().expect("one run");
+            one["time_s"] = serde_json::json!(total);
+            one
         };
         println!("{}", serde_json::to_string_pretty(&out).expect("json"));
     } else {
@@ -153,6 +168,11 @@ pub fn run(args: Args) -> CmdResult {
                 r.time_s
             );
         }
+        println!(
+            "total {:.2}s (initial-state sampling {:.2}s)",
+            started.elapsed().as_secs_f64(),
+            init.as_ref().map_or(0.0, |i| i.time_s)
+        );
     }
     Ok(0)
 }
