@@ -147,6 +147,8 @@ pub struct EnvConfig {
     pub reward: RewardConfig,
     pub physics: Physics,
     pub traffic: TrafficConfig,
+    /// `Vehicle.MIN_SPEED` for every car (highway-env: -40; the artifact's evaluation sets 0).
+    pub min_speed: f64,
 }
 
 /// A configuration that cannot be simulated, with the offending key.
@@ -183,6 +185,7 @@ impl EnvConfig {
             reward: RewardConfig::highway_env_default(),
             physics: Physics::HighwayEnv,
             traffic: TrafficConfig::default(),
+            min_speed: crate::physics::MIN_SPEED,
         }
     }
 
@@ -244,6 +247,12 @@ impl EnvConfig {
         }
         if !(self.duration.is_finite() && self.duration >= 0.0) {
             return Err(bad("duration", "must be finite and >= 0"));
+        }
+        if !self.min_speed.is_finite() || self.min_speed > 0.0 {
+            return Err(bad(
+                "min_speed",
+                format!("must be finite and <= 0, got {}", self.min_speed),
+            ));
         }
         if self.simulation_frequency == 0 || self.policy_frequency == 0 {
             return Err(bad(

@@ -220,6 +220,9 @@ impl HighwayEnv {
             let ego = &mut self.cars[0];
             ego.target_speed = target_speeds[speed_to_index(target_speeds, ego.target_speed)];
         }
+        for c in &mut self.cars {
+            c.min_speed = self.cfg.min_speed;
+        }
         if self.cfg.traffic.front_brake && self.cars.len() > 1 {
             self.cars[1].braking = true;
         }

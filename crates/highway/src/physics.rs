@@ -57,6 +57,10 @@ pub struct Car {
     pub target_speed: f64,
     /// IDM acceleration exponent, randomised to U(3.5, 4.5).
     pub delta: f64,
+    /// `Vehicle.MIN_SPEED` of this car: highway-env's -40, or 0 where the ABZ'25 artifact's
+    /// evaluation patches it (a soft floor: like highway-env's clip, the speed may still dip
+    /// below it by up to `a*dt` within a sub-step).
+    pub min_speed: f64,
 }
 
 impl Car {
@@ -73,6 +77,7 @@ impl Car {
             braking: false,
             target_speed: v,
             delta: 4.0,
+            min_speed: MIN_SPEED,
         }
     }
 }
@@ -183,8 +188,8 @@ pub fn vehicle_step(c: &mut Car, dt: f64) {
     }
     if c.v > MAX_SPEED {
         c.acc = py_min(c.acc, 1.0 * (MAX_SPEED - c.v));
-    } else if c.v < MIN_SPEED {
-        c.acc = py_max(c.acc, 1.0 * (MIN_SPEED - c.v));
+    } else if c.v < c.min_speed {
+        c.acc = py_max(c.acc, 1.0 * (c.min_speed - c.v));
     }
     c.x += c.v * dt;
     if let Some([ix, iy]) = c.impact.take() {
