@@ -6,6 +6,7 @@ use crate::clear;
 use crate::kernel::{self, KernelError, Provable, Sequent};
 use crate::syntax::{self, Names};
 use logic::ast::{Annotation, CmpOp, Formula, Program, Term};
+use logic::eval::Tri;
 use logic::poly::Poly;
 use smt::{ArithOracle, QueryOptions, Validity};
 use std::collections::{BTreeMap, HashMap};
@@ -97,10 +98,10 @@ impl<'a> Prover<'a> {
         let reason = match e {
             KernelError::Shape { rule, why } => FailReason::Unsupported(format!("{rule}: {why}")),
             KernelError::NotValid(v) => match *v {
-                Validity::Invalid(cex) => FailReason::Counterexample {
-                    confirmed: confirm(goal, &cex.values),
-                    values: cex.values,
-                },
+                Validity::Invalid(cex) => {
+                    let (values, confirmed) = rationalize(goal, cex.values);
+                    FailReason::Counterexample { values, confirmed }
+                }
                 other => FailReason::Unknown(format!("{other:?}")),
             },
             KernelError::Unknown(r) => FailReason::Unknown(r),
@@ -322,8 +323,25 @@ impl<'a> Prover<'a> {
             let p = self.prove(Sequent::new(ante, succ), path)?;
             return self.k(path, &goal, kernel::eq_subst(&goal, i, &p));
         }
-        // Split antecedent disjunctions into cases.
-        if let Some(i) = goal.ante.iter().position(|f| matches!(f, Formula::Or(..))) {
+        // Split antecedent disjunctions into cases, but only when the goal resists as a whole
+        // (the solver handles propositional structure itself; splitting multiplies goals).
+        // Split the most relevant disjunction first: the one with the fewest variables that the
+        // goal does not mention (facts about overwritten values come last).
+        let succ_vars = syntax::free_vars(&goal.succ);
+        let best = goal
+            .ante
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| matches!(f, Formula::Or(..)))
+            .min_by_key(|(_, f)| syntax::free_vars(f).difference(&succ_vars).count())
+            .map(|(i, _)| i);
+        if let Some(i) = best {
+            let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_millis(1000)));
+            match self.close_leaf(goal.clone(), &quick) {
+                Ok(p) => return Ok(p),
+                Err(f) if !f.is_unknown() => return Err(f),
+                Err(_) => {}
+            }
             let Formula::Or(a, b) = &goal.ante[i] else { unreachable!() };
             let mut rest = goal.ante.clone();
             rest.remove(i);
@@ -428,6 +446,18 @@ impl<'a> Prover<'a> {
         let opts = QueryOptions { timeout: Some(path.timeout) };
         let r = kernel::close_arith(goal, &oracles, &opts);
         self.arith_nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        if std::env::var_os("PROVER_TRACE").is_some() {
+            eprintln!(
+                "[prover] {:.3}s {} {}",
+                start.elapsed().as_secs_f64(),
+                match &r {
+                    Ok(_) => "valid",
+                    Err(KernelError::NotValid(_)) => "INVALID",
+                    Err(_) => "unknown",
+                },
+                path.steps.join(" / ")
+            );
+        }
         r.map_err(|e| self.fail(path, original, e))
     }
 
@@ -480,6 +510,33 @@ fn atom_degree(f: &Formula) -> u32 {
     }
 }
 
+/// Exact re-check of a counterexample. Irrational (algebraic) values are replaced by rationals
+/// next to their floating-point approximations; the rounded state is kept only if exact
+/// evaluation confirms that it still violates the goal.
+fn rationalize(
+    goal: &Sequent,
+    values: BTreeMap<String, smt::ModelValue>,
+) -> (BTreeMap<String, smt::ModelValue>, Option<bool>) {
+    let direct = confirm(goal, &values);
+    if direct.is_some() {
+        return (values, direct);
+    }
+    let rounded: Option<BTreeMap<String, smt::ModelValue>> = values
+        .iter()
+        .map(|(k, v)| {
+            let r = match v {
+                smt::ModelValue::Rational(r) => r.clone(),
+                smt::ModelValue::Algebraic { approx, .. } => logic::Rational::from_float(*approx)?,
+            };
+            Some((k.clone(), smt::ModelValue::Rational(r)))
+        })
+        .collect();
+    match rounded {
+        Some(r) if confirm(goal, &r) == Some(true) => (r, Some(true)),
+        _ => (values, None),
+    }
+}
+
 /// Re-checks a counterexample by exact rational evaluation of the goal `∧Γ → φ`: `Some(true)`
 /// when the goal is really false there.
 pub fn confirm(goal: &Sequent, values: &BTreeMap<String, smt::ModelValue>) -> Option<bool> {
@@ -496,7 +553,31 @@ pub fn confirm(goal: &Sequent, values: &BTreeMap<String, smt::ModelValue>) -> Op
     for n in goal.names() {
         env.entry(n).or_insert_with(|| logic::Rational::from_integer(0.into()));
     }
-    logic::eval::eval_formula_exact(&goal.as_formula(), &env).ok().map(|holds| !holds)
+    match kleene(&goal.as_formula(), &env) {
+        Tri::False => Some(true),
+        Tri::True => Some(false),
+        Tri::Unknown => None,
+    }
+}
+
+/// Kleene evaluation: an atom that cannot be evaluated exactly (division by zero) is unknown,
+/// so a `False` verdict holds for every reading of division by zero.
+fn kleene(f: &Formula, env: &BTreeMap<String, logic::Rational>) -> Tri {
+    match f {
+        Formula::True => Tri::True,
+        Formula::False => Tri::False,
+        Formula::Cmp(..) => match logic::eval::eval_formula_exact(f, env) {
+            Ok(true) => Tri::True,
+            Ok(false) => Tri::False,
+            Err(_) => Tri::Unknown,
+        },
+        Formula::Not(a) => !kleene(a, env),
+        Formula::And(a, b) => kleene(a, env).and(kleene(b, env)),
+        Formula::Or(a, b) => kleene(a, env).or(kleene(b, env)),
+        Formula::Imply(a, b) => kleene(a, env).imply(kleene(b, env)),
+        Formula::Equiv(a, b) => kleene(a, env).equiv(kleene(b, env)),
+        _ => Tri::Unknown,
+    }
 }
 
 fn find_equation(ante: &[Formula]) -> Option<(usize, String, Term)> {

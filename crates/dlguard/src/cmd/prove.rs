@@ -1,0 +1,125 @@
+//! `dlguard prove`: prove archive entries with the `prover` crate (kernel + Z3, optionally
+//! cross-checked by a second solver process).
+
+use super::{CmdResult, Failure};
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard prove models/highway/abz25.kyx\n  dlguard prove models/highway/abz25.kyx --entry \"ABZ/Safety - Back\" --json\n  dlguard prove models/highway/abz25.kyx --cross-check\n  dlguard prove car.kyx --invariant \"Stopping car=v>=0 & x+v^2/(2*b)<=S\"\n\nTactic blocks in archives are not used: invariants come from @invariant annotations or --invariant."
+)]
+pub struct Args {
+    /// The .kyx archive.
+    pub file: PathBuf,
+    /// Prove only the entry with this name (repeatable).
+    #[arg(long)]
+    pub entry: Vec<String>,
+    /// Re-prove every arithmetic goal with a second solver process (cvc5, else the z3 binary) and
+    /// fail when the solvers disagree.
+    #[arg(long)]
+    pub cross_check: bool,
+    /// Seconds per arithmetic goal.
+    #[arg(long, default_value_t = 30.0)]
+    pub timeout: f64,
+    /// Loop invariant for an entry, `NAME=FORMULA` (replaces its @invariant; definitions allowed).
+    #[arg(long, value_name = "NAME=FORMULA")]
+    pub invariant: Vec<String>,
+    /// Print machine-readable JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> CmdResult {
+    if !(args.timeout.is_finite() && args.timeout > 0.0) {
+        return Err(Failure::input(format!(
+            "error: --timeout must be a positive number of seconds, got {}",
+            args.timeout
+        )));
+    }
+    let src = super::read_file(&args.file)?;
+    let file = args.file.display().to_string();
+    let archive = logic::parse_archive(&file, &src)?;
+    for name in &args.entry {
+        if !archive.entries.iter().any(|e| &e.name == name) {
+            let names: Vec<&str> = archive.entries.iter().map(|e| e.name.as_str()).collect();
+            return Err(Failure::input(format!(
+                "error: {file}: no entry named {name:?} (entries: {})",
+                names.join(", ")
+            )));
+        }
+    }
+    let mut overrides = Vec::new();
+    for spec in &args.invariant {
+        let Some((name, formula)) = spec.split_once('=') else {
+            return Err(Failure::input(format!(
+                "error: --invariant {spec:?}: expected NAME=FORMULA"
+            )));
+        };
+        let Some(entry) = archive.entries.iter().find(|e| e.name == name) else {
+            return Err(Failure::input(format!(
+                "error: --invariant: no entry named {name:?}"
+            )));
+        };
+        let f = logic::parser::parse_formula_in("--invariant", formula)?;
+        let f = entry.expand_formula(&f)?;
+        overrides.push((name.to_string(), f));
+    }
+    let selected: Vec<&logic::Entry> = archive
+        .entries
+        .iter()
+        .filter(|e| args.entry.is_empty() || args.entry.contains(&e.name))
+        .collect();
+    let bar = indicatif::ProgressBar::new(selected.len() as u64);
+    if args.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let mut reports = Vec::new();
+    let mut all_proved = true;
+    let mut text = String::new();
+    for e in selected {
+        bar.set_message(e.name.clone());
+        let opts = prover::ProveOptions {
+            timeout: Duration::from_secs_f64(args.timeout),
+            cross_check: args.cross_check,
+            invariant: overrides
+                .iter()
+                .find(|(n, _)| *n == e.name)
+                .map(|(_, f)| f.clone()),
+        };
+        let r = prover::prove_entry(e, &opts).map_err(Failure::input)?;
+        bar.inc(1);
+        all_proved &= r.status == prover::Status::Proved;
+        let status = match r.status {
+            prover::Status::Proved => "proved",
+            prover::Status::NotProved => "NOT PROVED",
+            prover::Status::Unknown => "UNKNOWN",
+        };
+        text.push_str(&format!(
+            "{status:>10}  {}  ({:.2} s, {} arithmetic goals, {:.2} s in arithmetic{})\n",
+            r.name,
+            r.time_s,
+            r.goals,
+            r.arith_s,
+            r.note
+                .as_ref()
+                .map(|n| format!("; {n}"))
+                .unwrap_or_default()
+        ));
+        if let Some(f) = &r.failure {
+            text.push_str(&prover::entry::describe_failure(f));
+        }
+        reports.push(r);
+    }
+    bar.finish_and_clear();
+    if args.json {
+        let v = serde_json::json!({ "entries": reports });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).expect("serializable")
+        );
+    } else {
+        print!("{text}");
+    }
+    Ok(if all_proved { 0 } else { 1 })
+}
