@@ -215,3 +215,27 @@ fn direct_samples_replay_as_scenes() {
         );
     }
 }
+
+#[test]
+fn min_speed_zero_stops_braking_cars_from_reversing() {
+    // highway-env's MIN_SPEED is -40, so braking at a standstill reverses; the ABZ'25 artifact's
+    // evaluation patches it to 0, a soft floor that the speed undercuts by at most a*dt.
+    let run = |min_speed: f64| {
+        let mut cfg = EnvConfig::probe(15);
+        cfg.min_speed = min_speed;
+        let mut env = HighwayEnv::new(cfg).unwrap();
+        env.reset(3);
+        let mut lowest = f64::INFINITY;
+        for _ in 0..12 {
+            env.step(0).unwrap();
+            lowest = lowest.min(env.cars()[0].v);
+        }
+        lowest
+    };
+    assert!(run(-40.0) < -10.0, "stock highway-env reverses");
+    let floored = run(0.0);
+    assert!(floored >= -5.0 / 15.0 - 1e-12 && floored < 0.0, "{floored}");
+    let mut bad = EnvConfig::probe(15);
+    bad.min_speed = 1.0;
+    assert!(HighwayEnv::new(bad).is_err());
+}

@@ -2,7 +2,8 @@
 //! states inside the dL invariant, with IDM traffic or a front car that brakes.
 //!
 //! Set-up as the artifact's `monitoring_evaluation.py`: single-lane highway-fast-v0 with
-//! `DiscreteAction` [-5, 5], the ABZ reward, vehicle density 0.5, 30 policy steps, initial states
+//! `DiscreteAction` [-5, 5], the ABZ reward, vehicle density 0.5, 30 policy steps, speeds floored
+//! at 0 (`Vehicle.MIN_SPEED = 0`, a soft floor as in highway-env's clip), initial states
 //! by rejection sampling of highway-env scenes for consecutive seeds until `episodes` of them
 //! satisfy the invariant (Hback and the ordering of cars 3-5, decided exactly).
 
@@ -77,6 +78,8 @@ pub fn env_config(cfg: &EvalConfig) -> Result<EnvConfig, EvalError> {
     };
     e.reward = RewardConfig::abz();
     e.traffic.front_brake = cfg.env == EvalEnv::FrontBrake;
+    // The artifact's evaluation patches `Vehicle.MIN_SPEED = 0` so that braking never reverses.
+    e.min_speed = 0.0;
     e.validate()
         .map_err(|c| EvalError::Env(highway::EnvError::Config(c)))?;
     Ok(e)

@@ -1,6 +1,6 @@
 //! The NN controller monitor, specialised per action, evaluated in intervals.
 
-use logic::ast::{Formula, Program, Term};
+use logic::ast::{CmpOp, Formula, Program, Term};
 use logic::eval::{eval_formula_interval, Tri};
 use logic::interval::Interval;
 use logic::{Entry, Rational};
@@ -118,12 +118,14 @@ fn action_acceleration(a: usize, c: &MonitorConstants) -> f64 {
 
 impl ActionMonitor {
     /// Synthesises the monitor from `entry` (which must define `NNctrl`), instantiated with `c`.
-    /// `invariant_v_max` is the speed bound of the invariant check (the paper relaxes it to
-    /// 40.5 because the simulator overshoots V; that only affects where the shield applies).
+    /// `invariant_speeds` are the speed bounds of the invariant check, `[0, V]` in the model; the
+    /// paper relaxes them (e.g. to `[-0.5, 40.5]`) because the simulator's soft speed clip
+    /// overshoots both ends. That only moves the border of the region where the shield applies;
+    /// the per-action monitor conditions are the model's.
     pub fn from_entry(
         entry: &Entry,
         c: MonitorConstants,
-        invariant_v_max: f64,
+        invariant_speeds: (f64, f64),
     ) -> Result<Self, MonitorBuildError> {
         let err = |e: String| MonitorBuildError(e);
         let prog = entry
@@ -150,20 +152,26 @@ impl ActionMonitor {
             s.insert("t0post".into(), Term::int(0));
             allowed.push(specialise(&m.formula, &s)?);
         }
-        let mut inv_consts = consts;
-        inv_consts.insert("V".into(), num(invariant_v_max)?);
-        // The invariant in the observed variables: E(vf, vl) & Hback(xf, vf, xl, vl).
-        let obs_vars = ["xf", "vf", "xl", "vl"].map(Term::var);
-        let inv_call = Formula::And(
-            Box::new(Formula::Pred(
-                "E".into(),
-                Some(vec![Term::var("vf"), Term::var("vl")]),
-            )),
-            Box::new(Formula::Pred("Hback".into(), Some(obs_vars.to_vec()))),
-        );
-        let inv = entry
-            .expand_formula(&inv_call)
+        // The invariant in the observed variables: speed bounds & Hback(xf, vf, xl, vl).
+        let (lo, hi) = invariant_speeds;
+        let (lo, hi) = (num(lo)?, num(hi)?);
+        let bound = |v: &str| {
+            Formula::And(
+                Box::new(Formula::Cmp(CmpOp::Le, lo.clone(), Term::var(v))),
+                Box::new(Formula::Cmp(CmpOp::Le, Term::var(v), hi.clone())),
+            )
+        };
+        let hback = entry
+            .expand_formula(&Formula::Pred(
+                "Hback".into(),
+                Some(["xf", "vf", "xl", "vl"].map(Term::var).to_vec()),
+            ))
             .map_err(|d| err(d.to_string()))?;
+        let inv = Formula::And(
+            Box::new(Formula::And(Box::new(bound("vf")), Box::new(bound("vl")))),
+            Box::new(hback),
+        );
+        let inv_consts = consts;
         let invariant = specialise(&inv, &inv_consts)?;
         Ok(ActionMonitor {
             allowed: allowed.try_into().expect("three actions"),

@@ -24,7 +24,7 @@ fn model_entry() -> logic::Entry {
 }
 
 fn monitor(b_min: f64) -> ActionMonitor {
-    ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(b_min), 40.0).unwrap()
+    ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(b_min), (0.0, 40.0)).unwrap()
 }
 
 /// The artifact's hand-written shield conditions (research notes, §11), as an independent

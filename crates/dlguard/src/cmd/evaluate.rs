@@ -44,10 +44,10 @@ pub struct Args {
     /// The dL constant Bmin the monitor, shield and initial-state invariant assume.
     #[arg(long, default_value_t = 5.0)]
     pub bmin: f64,
-    /// Speed bound of the shield's invariant check (the paper relaxes V = 40 to 40.5 because the
-    /// simulator overshoots V slightly).
-    #[arg(long, default_value_t = 40.5)]
-    pub invariant_vmax: f64,
+    /// Speed bounds of the shield's invariant check, `[0, 40]` in the model; the paper relaxes
+    /// them because the simulator's soft speed clip overshoots both ends (default -0.5,40.5).
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [-0.5, 40.5])]
+    pub invariant_speeds: Vec<f64>,
     /// First reset seed of the initial-state sampler.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -79,7 +79,7 @@ pub fn run(args: Args) -> CmdResult {
     let monitor = ActionMonitor::from_entry(
         entry,
         MonitorConstants::paper(args.bmin),
-        args.invariant_vmax,
+        (args.invariant_speeds[0], args.invariant_speeds[1]),
     )
     .map_err(|e| Failure::input(format!("error: {e}")))?;
     let net = nn::onnx::load(&args.net)
