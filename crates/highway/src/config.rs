@@ -11,6 +11,10 @@ pub const DEFAULT_TARGET_SPEEDS: [f64; 3] = [20.0, 25.0, 30.0];
 pub enum ActionConfig {
     /// `DiscreteAction`, longitudinal only, 3 actions: index 0/1/2 = lo / mid / hi of the range.
     Discrete { acceleration_range: (f64, f64) },
+    /// The LS-Lab artifact's `AsymmetricDiscreteAction`: 3 actions with accelerations
+    /// `brake` / 0 / `accelerate` (e.g. an ego that brakes at only -Bmin but idles at exactly 0,
+    /// which a `DiscreteAction` range such as [-3, 5] cannot express: its middle is 1).
+    Asymmetric { brake: f64, accelerate: f64 },
     /// `DiscreteMetaAction`: 5 actions (LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER) when
     /// `lateral`, else 3 (SLOWER, IDLE, FASTER). The ego is an `MDPVehicle`.
     Meta {
@@ -22,7 +26,7 @@ pub enum ActionConfig {
 impl ActionConfig {
     pub fn n_actions(&self) -> usize {
         match self {
-            ActionConfig::Discrete { .. } => 3,
+            ActionConfig::Discrete { .. } | ActionConfig::Asymmetric { .. } => 3,
             ActionConfig::Meta { lateral: true, .. } => 5,
             ActionConfig::Meta { lateral: false, .. } => 3,
         }
@@ -277,6 +281,18 @@ impl EnvConfig {
                     return Err(bad("acceleration_range", "must be finite"));
                 }
             }
+            ActionConfig::Asymmetric { brake, accelerate } => {
+                if !(brake.is_finite()
+                    && accelerate.is_finite()
+                    && *brake <= 0.0
+                    && *accelerate >= 0.0)
+                {
+                    return Err(bad(
+                        "action",
+                        "asymmetric accelerations must be finite with brake <= 0 <= accelerate",
+                    ));
+                }
+            }
             ActionConfig::Meta { target_speeds, .. } => {
                 if target_speeds.len() < 2 {
                     return Err(bad("target_speeds", "need at least 2 target speeds"));
@@ -312,7 +328,10 @@ impl EnvConfig {
             return Err(bad("brake_deceleration", "must be finite and >= 0"));
         }
         if let Physics::Spec(s) = &self.physics {
-            if !matches!(self.action, ActionConfig::Discrete { .. }) {
+            if !matches!(
+                self.action,
+                ActionConfig::Discrete { .. } | ActionConfig::Asymmetric { .. }
+            ) {
                 return Err(bad(
                     "action",
                     "the ABZ-spec physics drives the 3-action DiscreteAction controller (brake/idle/accelerate)",

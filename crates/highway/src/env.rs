@@ -107,6 +107,7 @@ impl HighwayEnv {
             ActionConfig::Discrete { acceleration_range } => {
                 [0, 1, 2].map(|i| discrete_acceleration(i, *acceleration_range))
             }
+            ActionConfig::Asymmetric { brake, accelerate } => [*brake, 0.0, *accelerate],
             ActionConfig::Meta { .. } => [0.0; 3],
         };
         let n = cfg.vehicles_count + 1;
@@ -293,7 +294,9 @@ impl HighwayEnv {
 
     fn apply_ego_action(&mut self, action: usize) {
         match &self.cfg.action {
-            ActionConfig::Discrete { .. } => self.cars[0].acc = self.accel_table[action],
+            ActionConfig::Discrete { .. } | ActionConfig::Asymmetric { .. } => {
+                self.cars[0].acc = self.accel_table[action]
+            }
             ActionConfig::Meta {
                 target_speeds,
                 lateral,

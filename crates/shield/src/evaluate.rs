@@ -61,20 +61,20 @@ pub enum EvalError {
 
 /// The environment configuration of the evaluation.
 pub fn env_config(cfg: &EvalConfig) -> Result<EnvConfig, EvalError> {
-    if cfg.env == EvalEnv::FrontBrake && cfg.b_min != 5.0 {
-        // The ego's brake action would have to decelerate at Bmin: highway-env's DiscreteAction
-        // maps 0/1/2 to lo/mid/hi of one range, so [-Bmin, 5] would also move "idle" off 0.
-        return Err(EvalError::Setup(format!(
-            "front-brake with --bmin {} needs an asymmetric action space (brake -Bmin, idle 0, accelerate 5), which the simulator does not offer yet; use --bmin 5",
-            cfg.b_min
-        )));
-    }
     let mut e = EnvConfig::highway_fast_v0();
     e.vehicles_density = 0.5;
     e.duration = 30.0;
     e.simulation_frequency = cfg.sim_freq;
-    e.action = ActionConfig::Discrete {
-        acceleration_range: (-5.0, 5.0),
+    e.action = match cfg.env {
+        // highway-env's DiscreteAction [-5, 5]: brake -5, idle 0, accelerate 5.
+        EvalEnv::Idm => ActionConfig::Discrete {
+            acceleration_range: (-5.0, 5.0),
+        },
+        // The worst case the model allows: the ego's brake achieves only -Bmin.
+        EvalEnv::FrontBrake => ActionConfig::Asymmetric {
+            brake: -cfg.b_min,
+            accelerate: 5.0,
+        },
     };
     e.reward = RewardConfig::abz();
     e.traffic.front_brake = cfg.env == EvalEnv::FrontBrake;

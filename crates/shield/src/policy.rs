@@ -44,10 +44,7 @@ impl QPolicy {
                 next.resize(layer.outputs, 0.0);
                 for (o, out) in next.iter_mut().enumerate() {
                     let row = &layer.w[o * layer.inputs..(o + 1) * layer.inputs];
-                    let mut acc = layer.b[o];
-                    for (w, x) in row.iter().zip(cur.iter()) {
-                        acc += w * x;
-                    }
+                    let acc = layer.b[o] + dot(row, cur);
                     *out = if layer.relu && acc < 0.0 { 0.0 } else { acc };
                 }
                 std::mem::swap(cur, next);
@@ -55,6 +52,24 @@ impl QPolicy {
             [cur[0], cur[1], cur[2]]
         })
     }
+}
+
+/// A dot product with eight independent partial sums, which the compiler turns into SIMD code
+/// (a single running sum cannot be vectorised without reassociating it).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            lanes[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    lanes.iter().sum::<f64>() + tail
 }
 
 /// The action with the largest Q-value; ties go to the lowest index, i.e. the lowest speed
@@ -139,6 +154,32 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn q_values_match_the_network_forward_pass() {
+        // 25-30-3 with varied weights: the SIMD dot product equals the plain forward pass up
+        // to reassociation error.
+        let w1: Vec<f64> = (0..750)
+            .map(|i| ((i * 37 % 101) as f64 - 50.0) / 77.0)
+            .collect();
+        let b1: Vec<f64> = (0..30).map(|i| (i as f64 - 15.0) / 9.0).collect();
+        let w2: Vec<f64> = (0..90)
+            .map(|i| ((i * 53 % 89) as f64 - 44.0) / 31.0)
+            .collect();
+        let l1 = nn::Layer::from_f64(25, 30, w1, b1, true).unwrap();
+        let l2 = nn::Layer::from_f64(30, 3, w2, vec![0.1, -0.2, 0.3], false).unwrap();
+        let net = Network::new(vec![l1, l2]).unwrap();
+        let obs: [f32; 25] = std::array::from_fn(|i| (i as f32 - 12.0) / 13.0);
+        let x: Vec<f64> = obs.iter().map(|&v| v as f64).collect();
+        let want = net.forward_f64(&x);
+        let got = QPolicy::new(net).unwrap().q_values(&obs);
+        for k in 0..3 {
+            assert!(
+                (want[k] - got[k]).abs() <= 1e-9 * (1.0 + want[k].abs()),
+                "{want:?} {got:?}"
+            );
+        }
+    }
 
     #[test]
     fn ties_go_to_the_lowest_speed() {
