@@ -65,7 +65,7 @@ fn reproduces_the_reference_trace_bit_for_bit() {
             chk("ego_heading", 0.0);
             let target = match env.config().action {
                 ActionConfig::Meta { .. } => ego.target_speed,
-                ActionConfig::Discrete { .. } => f64::NAN,
+                ActionConfig::Discrete { .. } | ActionConfig::Asymmetric { .. } => f64::NAN,
             };
             chk("ego_target_speed", target);
             let front = front_of(cars, 0);
