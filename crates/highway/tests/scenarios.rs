@@ -234,7 +234,7 @@ fn min_speed_zero_stops_braking_cars_from_reversing() {
     };
     assert!(run(-40.0) < -10.0, "stock highway-env reverses");
     let floored = run(0.0);
-    assert!(floored >= -5.0 / 15.0 - 1e-12 && floored < 0.0, "{floored}");
+    assert!((-5.0 / 15.0 - 1e-12..0.0).contains(&floored), "{floored}");
     let mut bad = EnvConfig::probe(15);
     bad.min_speed = 1.0;
     assert!(HighwayEnv::new(bad).is_err());
