@@ -190,8 +190,8 @@ pub fn evaluate_from(
     for r in results {
         let ep = r?;
         rewards.push(ep.reward);
-        for a in 0..3 {
-            actions[a] += ep.actions[a];
+        for (total, n) in actions.iter_mut().zip(ep.actions) {
+            *total += n;
         }
         interventions += ep.interventions;
         crashes += usize::from(ep.crashed);
