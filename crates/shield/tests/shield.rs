@@ -69,7 +69,7 @@ fn monitor_agrees_with_the_artifacts_shield_inside_the_invariant() {
             let s = PhysicalState::from_observation(&o).unwrap();
             let exact = exact_state(&o);
             total += 1;
-            for a in 0..3 {
+            for (a, count) in allowed.iter_mut().enumerate() {
                 let mine = m.allows(a, &s);
                 let theirs = eval_formula_exact(&reference(a, b_min), &exact).unwrap();
                 // Soundness: never allowed where the exact condition fails.
@@ -85,7 +85,7 @@ fn monitor_agrees_with_the_artifacts_shield_inside_the_invariant() {
                         "monitor and reference disagree at {exact:?} for {a}"
                     );
                 }
-                allowed[a] += usize::from(mine);
+                *count += usize::from(mine);
             }
             assert!(
                 m.inside_invariant(&s),
