@@ -517,6 +517,24 @@ pub fn box_seq(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
     ok(c)
 }
 
+/// Monotonicity with an intermediate condition: `Γ ⊢ [a1;a2]P` from `Γ ⊢ [a1]C` and
+/// `Γc, C ⊢ [a2]P`, where the sequence is split after its first `k` parts (`;` is associative)
+/// and `Γc` are the facts `a1` cannot change. After any run of `a1`, `C` and `Γc` hold, so every
+/// run of `a2` from there ends in `P`.
+pub fn box_seq_cut(c: &Sequent, k: usize, mid: &Formula, p1: &Provable, p2: &Provable) -> Result<Provable, KernelError> {
+    let Some((prog @ Program::Seq(..), post)) = box_parts(c) else { return shape("[;]cut", "not [a;b]P") };
+    let parts = syntax::flatten_seq(prog);
+    if k == 0 || k >= parts.len() {
+        return shape("[;]cut", "split point out of range");
+    }
+    let a1 = syntax::seq_of(&parts[..k]).expect("non-empty");
+    let a2 = syntax::seq_of(&parts[k..]).expect("non-empty");
+    let Some(gc) = constant_context(&c.ante, &a1) else { return shape("[;]cut", "unexpanded constant") };
+    need("[;]cut", p1, &c.ante, &Formula::Box(Box::new(a1), Box::new(mid.clone())))?;
+    need("[;]cut", p2, &with(&gc, [mid.clone()]), &Formula::Box(Box::new(a2), Box::new(post.clone())))?;
+    ok(c)
+}
+
 /// `[if (Q) a else b]P` from `Γ, Q ⊢ [a]P` and `Γ, ¬Q ⊢ [b]P` (`Γ, ¬Q ⊢ P` without `else`).
 pub fn box_if(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
     let Some((Program::If(q, a, b), post)) = box_parts(c) else { return shape("[if]", "not [if..]P") };

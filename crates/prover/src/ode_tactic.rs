@@ -177,8 +177,31 @@ fn prove_split(
     path: &Path,
 ) -> Result<Provable, Failure> {
     let Some(d) = lie_term(ode, &leaves[i]) else {
-        return attempt(pr, ode, sol, goal, leaves, lemmas, i, None, path);
+        return attempt(pr, ode, sol, goal, leaves, lemmas, i, &[], path);
     };
+    split_on(pr, ode, sol, goal, leaves, lemmas, i, d, Vec::new(), 0, path)
+}
+
+/// Case split on the sign of `d` at `τ` (and, once more, on the sign of its own time derivative,
+/// which decides whether the goal's distance to its bound is convex or concave along the flow).
+#[allow(clippy::too_many_arguments)]
+fn split_on(
+    pr: &Prover,
+    ode: &OdeSystem,
+    sol: &BTreeMap<String, Term>,
+    goal: &Sequent,
+    leaves: &[Formula],
+    lemmas: &[(usize, Provable)],
+    i: usize,
+    d: Term,
+    extras: Vec<Formula>,
+    depth: usize,
+    path: &Path,
+) -> Result<Provable, Failure> {
+    if Poly::from_term(&d).ok().and_then(|p| p.as_constant()).is_some() {
+        return attempt(pr, ode, sol, goal, leaves, lemmas, i, &extras, path);
+    }
+    let next = lie_term(ode, &Formula::Cmp(CmpOp::Ge, d.clone(), Term::int(0)));
     let up = Formula::Cmp(CmpOp::Ge, d.clone(), Term::int(0));
     let down = Formula::Cmp(CmpOp::Lt, d, Term::int(0));
     let inst = |f: &Formula| crate::syntax::subst_formula(f, sol).unwrap();
@@ -186,16 +209,25 @@ fn prove_split(
     let split = Formula::Or(Box::new(up_t.clone()), Box::new(down_t.clone()));
     let p_split = pr.prove(Sequent::new(Vec::new(), split.clone()), path)?;
     let with_split = Sequent::new(with(&goal.ante, split.clone()), goal.succ.clone());
-    let (ra, rb) = rayon::join(
-        || {
-            let g = Sequent::new(with(&goal.ante, up_t.clone()), goal.succ.clone());
-            attempt(pr, ode, sol, &g, leaves, lemmas, i, Some(&up), &push(path, "time derivative at τ ≥ 0".into()))
-        },
-        || {
-            let g = Sequent::new(with(&goal.ante, down_t.clone()), goal.succ.clone());
-            attempt(pr, ode, sol, &g, leaves, lemmas, i, Some(&down), &push(path, "time derivative at τ < 0".into()))
-        },
-    );
+    let branch = |extra: &Formula, extra_t: &Formula, label: &str| {
+        let g = Sequent::new(with(&goal.ante, extra_t.clone()), goal.succ.clone());
+        let mut ex = extras.clone();
+        ex.push(extra.clone());
+        let cx = push(path, format!("{label} derivative at τ {}", if extra == &up { "≥ 0" } else { "< 0" }));
+        match (&next, depth) {
+            (Some(n), 0) => {
+                // Try without the second split first.
+                let quick = cx.with_timeout(cx.timeout.min(std::time::Duration::from_secs(2)));
+                if let Ok(p) = attempt(pr, ode, sol, &g, leaves, lemmas, i, &ex, &quick) {
+                    return Ok(p);
+                }
+                split_on(pr, ode, sol, &g, leaves, lemmas, i, n.clone(), ex, depth + 1, &cx)
+            }
+            _ => attempt(pr, ode, sol, &g, leaves, lemmas, i, &ex, &cx),
+        }
+    };
+    let label = if depth == 0 { "time" } else { "second time" };
+    let (ra, rb) = rayon::join(|| branch(&up, &up_t, label), || branch(&down, &down_t, label));
     let (pa, pb) = (ra?, rb?);
     let idx = with_split.ante.len() - 1;
     let p_or = kernel::or_l(&with_split, idx, &pa, &pb).map_err(|e| pr.fail(path, &with_split, e))?;
@@ -212,7 +244,7 @@ fn attempt(
     leaves: &[Formula],
     lemmas: &[(usize, Provable)],
     i: usize,
-    extra: Option<&Formula>,
+    extra: &[Formula],
     path: &Path,
 ) -> Result<Provable, Failure> {
     let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_secs(2)));
@@ -236,7 +268,7 @@ fn generalized(
     leaves: &[Formula],
     lemmas: &[(usize, Provable)],
     i: usize,
-    extra: Option<&Formula>,
+    extra: &[Formula],
     path: &Path,
 ) -> Option<Provable> {
     let mut names = goal.names();
@@ -271,7 +303,7 @@ fn generalized(
     for (j, _) in lemmas {
         ante.push(abs(&leaves[*j])?);
     }
-    if let Some(e) = extra {
+    for e in extra {
         ante.push(abs(e)?);
     }
     let succ = abs(&leaves[i])?;

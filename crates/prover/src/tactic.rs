@@ -186,6 +186,17 @@ impl<'a> Prover<'a> {
         }
     }
 
+    /// `prove`, remembering whole proofs of identical goals.
+    fn prove_memo(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
+        let key = (goal.clone(), u128::MAX - path.timeout.as_millis());
+        if let Some(hit) = self.cache.lock().unwrap().get(&key).cloned() {
+            return hit;
+        }
+        let r = self.prove(goal, path);
+        self.cache.lock().unwrap().insert(key, r.clone());
+        r
+    }
+
     pub(crate) fn unsupported(&self, path: &Path, goal: &Sequent, why: &str) -> Failure {
         Failure {
             path: path.steps.clone(),
@@ -229,6 +240,22 @@ impl<'a> Prover<'a> {
                 self.k(path, goal, kernel::box_choice(goal, &pa, &pb))
             }
             Program::Seq(l, r) => {
+                // A program ending in an ODE, with a first-order postcondition: first try to show
+                // that the discrete part re-establishes the postcondition and that the ODE keeps
+                // it (the ODE lemma is the same for every branch, so it is proved once).
+                let parts = syntax::flatten_seq(a);
+                if parts.len() >= 2 && matches!(parts.last(), Some(Program::Ode(_))) && syntax::is_first_order(post) {
+                    let front = syntax::seq_of(&parts[..parts.len() - 1]).unwrap();
+                    let ode = parts.last().unwrap().clone();
+                    if let Some(gc) = kernel::constant_context(&goal.ante, &front) {
+                        let lemma = Sequent::new(with(&gc, post.clone()), sub(&ode, post));
+                        if let Ok(p2) = self.prove_memo(lemma, &push(path, "ODE keeps the postcondition".into())) {
+                            let g1 = Sequent::new(goal.ante.clone(), sub(&front, post));
+                            let p1 = self.prove(g1, &push(path, "discrete part re-establishes the postcondition".into()))?;
+                            return self.k(path, goal, kernel::box_seq_cut(goal, parts.len() - 1, post, &p1, &p2));
+                        }
+                    }
+                }
                 let inner = sub(l, &sub(r, post));
                 let p = self.prove(Sequent::new(goal.ante.clone(), inner), path)?;
                 self.k(path, goal, kernel::box_seq(goal, &p))
@@ -490,8 +517,8 @@ impl<'a> Prover<'a> {
             let r = kernel::close_arith(&s, &oracles, &short_opts);
             self.arith_nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             if let Ok(p) = r {
-                let full = Sequent::new(goal.ante.clone(), p.conclusion().succ.clone());
-                result = kernel::weaken(&full, &p).ok();
+                // Its context is a subset of the goal's, which is all `clear_div` asks for.
+                result = Some(p);
                 break;
             }
         }
