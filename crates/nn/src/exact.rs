@@ -55,13 +55,8 @@ pub struct ExactVector {
 
 impl ExactVector {
     pub fn from_rationals(v: &[Rational]) -> ExactVector {
-        let den = v
-            .iter()
-            .fold(BigInt::one(), |acc, r| acc.lcm(r.denom()));
-        let nums = v
-            .iter()
-            .map(|r| r.numer() * (&den / r.denom()))
-            .collect();
+        let den = v.iter().fold(BigInt::one(), |acc, r| acc.lcm(r.denom()));
+        let nums = v.iter().map(|r| r.numer() * (&den / r.denom())).collect();
         ExactVector { nums, den }
     }
 

@@ -26,16 +26,29 @@ impl Interval {
         self.lo <= x && x <= self.hi
     }
 
-    /// Outward-rounded sum.
-    pub fn add(self, o: Interval) -> Interval {
+    pub fn relu(self) -> Interval {
+        Interval {
+            lo: self.lo.max(0.0),
+            hi: self.hi.max(0.0),
+        }
+    }
+}
+
+/// Outward-rounded sum.
+impl std::ops::Add for Interval {
+    type Output = Interval;
+    fn add(self, o: Interval) -> Interval {
         Interval {
             lo: down(self.lo + o.lo),
             hi: up(self.hi + o.hi),
         }
     }
+}
 
-    /// Outward-rounded product.
-    pub fn mul(self, o: Interval) -> Interval {
+/// Outward-rounded product.
+impl std::ops::Mul for Interval {
+    type Output = Interval;
+    fn mul(self, o: Interval) -> Interval {
         let c = [
             self.lo * o.lo,
             self.lo * o.hi,
@@ -47,13 +60,6 @@ impl Interval {
         Interval {
             lo: down(lo),
             hi: up(hi),
-        }
-    }
-
-    pub fn relu(self) -> Interval {
-        Interval {
-            lo: self.lo.max(0.0),
-            hi: self.hi.max(0.0),
         }
     }
 }
@@ -100,7 +106,7 @@ pub fn forward(net: &Network, x: &[Interval]) -> Vec<Interval> {
             };
             let mut acc = bias;
             for (w, xv) in weights.iter().zip(&v) {
-                acc = acc.add(w.mul(*xv));
+                acc = acc + *w * *xv;
             }
             out.push(if layer.relu { acc.relu() } else { acc });
         }

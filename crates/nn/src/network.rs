@@ -100,7 +100,8 @@ impl Layer {
             )));
         }
         let mut exact = true;
-        let mut approx = |v: &[Rational]| -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), NetworkError> {
+        type Approx = (Vec<f64>, Vec<f64>, Vec<f64>);
+        let mut approx = |v: &[Rational]| -> Result<Approx, NetworkError> {
             let mut mid = Vec::with_capacity(v.len());
             let mut lo = Vec::with_capacity(v.len());
             let mut hi = Vec::with_capacity(v.len());
@@ -182,7 +183,9 @@ impl Network {
     /// Builds a network, checking that consecutive layer dimensions agree.
     pub fn new(layers: Vec<Layer>) -> Result<Network, NetworkError> {
         if layers.is_empty() {
-            return Err(NetworkError::Shape("a network needs at least one layer".into()));
+            return Err(NetworkError::Shape(
+                "a network needs at least one layer".into(),
+            ));
         }
         for (k, pair) in layers.windows(2).enumerate() {
             if pair[0].outputs != pair[1].inputs {
@@ -250,8 +253,7 @@ impl Network {
     /// A copy whose weights are rounded to `f32` (for export to tools that only read floats).
     pub fn is_f32_exact(&self) -> bool {
         self.layers.iter().all(|l| {
-            l.enclosure.is_none()
-                && l.w.iter().chain(&l.b).all(|&v| (v as f32) as f64 == v)
+            l.enclosure.is_none() && l.w.iter().chain(&l.b).all(|&v| (v as f32) as f64 == v)
         })
     }
 
@@ -263,4 +265,3 @@ impl Network {
             .fold(0.0f64, |m, v| m.max(v.abs()))
     }
 }
-

@@ -7,7 +7,9 @@ use num_traits::ToPrimitive;
 use std::path::{Path, PathBuf};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn shared() -> Option<PathBuf> {
@@ -27,7 +29,13 @@ fn vecs(v: &serde_json::Value) -> Vec<Vec<f64>> {
     v.as_array()
         .unwrap()
         .iter()
-        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .map(|r| {
+            r.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
         .collect()
 }
 
@@ -39,19 +47,33 @@ fn check_point(net: &Network, x: &[f64], expected: &[f64], what: &str) {
     let ye = net.forward_exact(&xr);
     let yi = net.forward_interval(&x.iter().map(|&v| Interval::point(v)).collect::<Vec<_>>());
     for k in 0..y.len() {
-        assert!(close(y[k], expected[k]), "{what}: f64 output {k}: {} vs reference {}", y[k], expected[k]);
+        assert!(
+            close(y[k], expected[k]),
+            "{what}: f64 output {k}: {} vs reference {}",
+            y[k],
+            expected[k]
+        );
         let e = ye[k].to_f64().unwrap();
-        assert!(close(e, expected[k]), "{what}: exact output {k}: {e} vs {}", expected[k]);
+        assert!(
+            close(e, expected[k]),
+            "{what}: exact output {k}: {e} vs {}",
+            expected[k]
+        );
         let lo = Rational::from_float(yi[k].lo).unwrap();
         let hi = Rational::from_float(yi[k].hi).unwrap();
-        assert!(lo <= ye[k] && ye[k] <= hi, "{what}: interval {:?} misses exact output {k}", yi[k]);
+        assert!(
+            lo <= ye[k] && ye[k] <= hi,
+            "{what}: interval {:?} misses exact output {k}",
+            yi[k]
+        );
     }
 }
 
 #[test]
 fn fixtures_match_reference_evaluator() {
     for name in ["gemm_relu", "matmul_norm", "sb3_argmax", "column_form"] {
-        let net = onnx::load(&data(&format!("{name}.onnx"))).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let net =
+            onnx::load(&data(&format!("{name}.onnx"))).unwrap_or_else(|e| panic!("{name}: {e}"));
         let j = load_json(&format!("{name}.json"));
         let xs = vecs(&j["inputs"]);
         let ys = vecs(&j["outputs"]);
@@ -63,7 +85,9 @@ fn fixtures_match_reference_evaluator() {
             assert!(net.argmax_stripped, "{name}: ArgMax should be stripped");
             for (x, a) in xs.iter().zip(am.as_array().unwrap()) {
                 let y = net.forward_f64(x);
-                let best = (0..y.len()).max_by(|&i, &k| y[i].total_cmp(&y[k]).then(k.cmp(&i))).unwrap();
+                let best = (0..y.len())
+                    .max_by(|&i, &k| y[i].total_cmp(&y[k]).then(k.cmp(&i)))
+                    .unwrap();
                 assert_eq!(best as u64, a.as_u64().unwrap(), "{name}: argmax");
             }
         } else {
@@ -76,7 +100,10 @@ fn fixtures_match_reference_evaluator() {
 fn fixture_shapes() {
     let net = onnx::load(&data("sb3_argmax.onnx")).unwrap();
     assert_eq!(net.input_shape, vec![2, 3]);
-    assert_eq!((net.input_dim(), net.output_dim(), net.layers.len()), (6, 3, 3));
+    assert_eq!(
+        (net.input_dim(), net.output_dim(), net.layers.len()),
+        (6, 3, 3)
+    );
     // Division by 3, 6.28.. and 1100 folds into inexact f64 weights: enclosures must be present.
     let net = onnx::load(&data("matmul_norm.onnx")).unwrap();
     assert!(net.layers[0].enclosure.is_some());
@@ -85,11 +112,15 @@ fn fixture_shapes() {
 
 #[test]
 fn unsupported_op_names_node_and_op() {
-    let err = onnx::load(&data("unsupported_sigmoid.onnx")).unwrap_err().to_string();
+    let err = onnx::load(&data("unsupported_sigmoid.onnx"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("squash") && err.contains("Sigmoid"), "{err}");
     let err = onnx::from_bytes(b"\xff\xff\xff").unwrap_err().to_string();
     assert!(err.contains("not a valid ONNX"), "{err}");
-    let err = onnx::load(Path::new("/nonexistent/x.onnx")).unwrap_err().to_string();
+    let err = onnx::load(Path::new("/nonexistent/x.onnx"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("/nonexistent/x.onnx"), "{err}");
 }
 
@@ -109,7 +140,9 @@ fn shared_networks_load_and_match_reference() {
         for (x, y) in xs.iter().zip(&ys) {
             if net.argmax_stripped {
                 let out = net.forward_f64(x);
-                let best = (0..out.len()).max_by(|&i, &k| out[i].total_cmp(&out[k]).then(k.cmp(&i))).unwrap();
+                let best = (0..out.len())
+                    .max_by(|&i, &k| out[i].total_cmp(&out[k]).then(k.cmp(&i)))
+                    .unwrap();
                 assert_eq!(best as f64, y[0], "{rel}: argmax");
             } else {
                 check_point(&net, x, y, rel);
@@ -121,7 +154,10 @@ fn shared_networks_load_and_match_reference() {
 fn same_exact_weights(a: &Network, b: &Network) {
     assert_eq!(a.layers.len(), b.layers.len());
     for (la, lb) in a.layers.iter().zip(&b.layers) {
-        assert_eq!((la.inputs, la.outputs, la.relu), (lb.inputs, lb.outputs, lb.relu));
+        assert_eq!(
+            (la.inputs, la.outputs, la.relu),
+            (lb.inputs, lb.outputs, lb.relu)
+        );
         assert_eq!(la.w, lb.w);
         assert_eq!(la.b, lb.b);
     }
@@ -135,7 +171,11 @@ fn export_round_trips() {
         // Left in the temp dir so `tools/make_onnx_fixtures.py --check` can validate it.
         let tmp = std::env::temp_dir().join(format!("dlguard_export_{name}.onnx"));
         onnx::save(&net, &tmp, ExportPrecision::Auto).unwrap();
-        for prec in [ExportPrecision::F32, ExportPrecision::F64, ExportPrecision::Auto] {
+        for prec in [
+            ExportPrecision::F32,
+            ExportPrecision::F64,
+            ExportPrecision::Auto,
+        ] {
             let back = onnx::from_bytes(&onnx::to_bytes(&net, prec)).unwrap();
             same_exact_weights(&net, &back);
         }

@@ -19,6 +19,9 @@
 //!   is `certain` (and only certain witnesses give `sat`); a feasible leaf whose witnesses fail
 //!   is reported `uncertain` and makes an otherwise clean search answer `unknown`.
 
+// Index loops over parallel coefficient arrays read more clearly than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
 use crate::lp::{Lp, LpOutcome, LpSolver, Row};
 use crate::query::{exact_check, GroupDisjunct, InputGroup};
 use crate::region::{Region, RegionStatus};
@@ -59,9 +62,36 @@ struct Star {
     lo: Vec<f64>,
     hi: Vec<f64>,
     rows: Vec<Row>,
-    witness: Option<Vec<f64>>,
+    /// Points of the (relaxed) polytope: LP solutions and inherited witnesses. A neuron with
+    /// points on both sides of zero is split without any LP.
+    points: Vec<Vec<f64>>,
     /// Indices (into the group's disjuncts) not yet excluded for this subtree.
     live: Vec<usize>,
+    /// Linear bounds of the next layer's pre-activations, updated incrementally per decision.
+    next_bounds: Option<std::sync::Arc<NextLayerBounds>>,
+}
+
+/// How a neuron of the star's layer enters the next layer's linear bounds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Relax {
+    /// `h = z` on the star (active, or decided inactive with a zeroed row).
+    Exact,
+    Zero,
+    /// Unstable over the box with pre-activation range `[l, u]`.
+    Triangle(f64, f64),
+}
+
+/// Lower/upper linear functions (over the input, `n + 1` coefficients per neuron) of the
+/// pre-activations of layer `layer + 1`, as the sum of contributions of layer `layer`'s neurons.
+#[derive(Clone, Debug)]
+struct NextLayerBounds {
+    layer: usize,
+    /// The star's layer map when the sums were built (rows of later-zeroed neurons included).
+    m0: Vec<f64>,
+    c0: Vec<f64>,
+    states: Vec<Relax>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
 }
 
 /// Found counterexample (exact).
@@ -84,6 +114,21 @@ pub struct Search<'a> {
     pub timed_out: &'a AtomicBool,
     pub found: &'a Mutex<Option<Found>>,
     pub on_region: &'a (dyn Fn(Region) + Sync),
+    /// Per layer: the weights split into positive and negative parts (row-major).
+    pub split_weights: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+/// Positive and negative parts of every layer's weights (for symbolic interval products).
+pub fn split_weights(net: &Network) -> Vec<(Vec<f64>, Vec<f64>)> {
+    net.layers
+        .iter()
+        .map(|l| {
+            (
+                l.w.iter().map(|v| v.max(0.0)).collect(),
+                l.w.iter().map(|v| v.min(0.0)).collect(),
+            )
+        })
+        .collect()
 }
 
 enum Step {
@@ -170,8 +215,9 @@ impl Search<'_> {
             lo: self.group.lo.clone(),
             hi: self.group.hi.clone(),
             rows: self.group.rows.clone(),
-            witness: None,
+            points: Vec::new(),
             live: (0..self.group.disjuncts.len()).collect(),
+            next_bounds: None,
         }
     }
 
@@ -183,7 +229,7 @@ impl Search<'_> {
         let rrows = self.relaxed(&root.rows);
         match self.solve(&rlo, &rhi, &rrows, &vec![0.0; self.n_in()]) {
             LpOutcome::Infeasible => return,
-            LpOutcome::Optimal { x, .. } => root.witness = Some(x),
+            LpOutcome::Optimal { x, .. } => root.points.push(x),
             LpOutcome::Failed(_) => {}
         }
         if self.mode == Mode::FirstCounterexample && self.sample(&root) {
@@ -206,10 +252,12 @@ impl Search<'_> {
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         let mut points: Vec<Vec<f64>> = Vec::new();
-        if let Some(w) = &root.witness {
-            points.push(w.clone());
-        }
-        points.push((0..n).map(|i| 0.5 * (g.inner_lo[i] + g.inner_hi[i])).collect());
+        points.extend(root.points.iter().cloned());
+        points.push(
+            (0..n)
+                .map(|i| 0.5 * (g.inner_lo[i] + g.inner_hi[i]))
+                .collect(),
+        );
         for _ in 0..self.settings.sample_first {
             points.push(
                 (0..n)
@@ -335,64 +383,62 @@ impl Search<'_> {
                 return Step::Continue;
             }
         }
-        let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
-        let rrows = self.relaxed(&star.rows);
-        let wv = star.witness.as_ref().map(|w| dot(&row, w) + ci);
+        let vals: Vec<f64> = star.points.iter().map(|p| dot(&row, p) + ci).collect();
+        let has_pos = vals.iter().any(|&v| v > 0.0);
+        let has_neg = vals.iter().any(|&v| v < 0.0);
         let neg: Vec<f64> = row.iter().map(|v| -v).collect();
-        // (need_min, need_max)
-        let (need_min, need_max) = match wv {
-            Some(v) if self.settings.witness_one_sided && v > 0.0 => (true, false),
-            Some(v) if self.settings.witness_one_sided && v < 0.0 => (false, true),
+        let one_sided = self.settings.witness_one_sided;
+        let (need_min, need_max) = match (has_pos, has_neg) {
+            (true, true) if one_sided => (false, false),
+            (true, false) if one_sided => (true, false),
+            (false, true) if one_sided => (false, true),
             _ => (true, true),
         };
-        let mut min_pt = None;
-        let mut max_pt = None;
-        if need_min {
-            match self.solve(&rlo, &rhi, &rrows, &row) {
-                LpOutcome::Infeasible => return Step::Prune,
-                LpOutcome::Optimal { x, value } => {
-                    if value + ci >= margin {
-                        // Positive on the whole (relaxed) star: active.
-                        star.neuron += 1;
-                        return Step::Continue;
+        if need_min || need_max {
+            let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
+            let rrows = self.relaxed(&star.rows);
+            if need_min {
+                match self.solve(&rlo, &rhi, &rrows, &row) {
+                    LpOutcome::Infeasible => return Step::Prune,
+                    LpOutcome::Optimal { x, value } => {
+                        if value + ci >= margin {
+                            // Positive on the whole (relaxed) star: active.
+                            star.neuron += 1;
+                            return Step::Continue;
+                        }
+                        self.add_point(star, x);
                     }
-                    min_pt = Some(x);
+                    LpOutcome::Failed(_) => {}
                 }
-                LpOutcome::Failed(_) => {}
             }
-        }
-        if need_max {
-            match self.solve(&rlo, &rhi, &rrows, &neg) {
-                LpOutcome::Infeasible => return Step::Prune,
-                LpOutcome::Optimal { x, value } => {
-                    if -value + ci <= -margin {
-                        Self::zero_neuron(star, i, n);
-                        star.neuron += 1;
-                        return Step::Continue;
+            if need_max {
+                match self.solve(&rlo, &rhi, &rrows, &neg) {
+                    LpOutcome::Infeasible => return Step::Prune,
+                    LpOutcome::Optimal { x, value } => {
+                        if -value + ci <= -margin {
+                            Self::zero_neuron(star, i, n);
+                            star.neuron += 1;
+                            return Step::Continue;
+                        }
+                        self.add_point(star, x);
                     }
-                    max_pt = Some(x);
+                    LpOutcome::Failed(_) => {}
                 }
-                LpOutcome::Failed(_) => {}
             }
         }
         // Split: `star` becomes the active half, `other` the inactive half.
         let mut other = star.clone();
-        star.rows.push(Row { a: neg.clone(), b: ci });
+        star.rows.push(Row {
+            a: neg.clone(),
+            b: ci,
+        });
         other.rows.push(Row {
             a: row.clone(),
             b: -ci,
         });
         Self::zero_neuron(&mut other, i, n);
-        let w_pos = match wv {
-            Some(v) if v > 0.0 => star.witness.clone(),
-            _ => max_pt,
-        };
-        let w_neg = match wv {
-            Some(v) if v < 0.0 => star.witness.clone(),
-            _ => min_pt,
-        };
-        star.witness = w_pos;
-        other.witness = w_neg;
+        star.points.retain(|p| dot(&row, p) + ci >= 0.0);
+        other.points.retain(|p| dot(&row, p) + ci <= 0.0);
         star.neuron += 1;
         other.neuron += 1;
         if self.settings.contract_box {
@@ -413,6 +459,13 @@ impl Search<'_> {
             }
         }
         Step::Split(Box::new(other))
+    }
+
+    fn add_point(&self, star: &mut Star, x: Vec<f64>) {
+        if star.points.len() >= self.settings.point_pool.max(1) {
+            star.points.remove(0);
+        }
+        star.points.push(x);
     }
 
     /// Tightens the star's box by LPs (outward by the margin, so it stays an over-approximation).
@@ -441,111 +494,34 @@ impl Search<'_> {
         }
     }
 
-    /// Symbolic-interval over-approximation from the star to the outputs. Drops the disjuncts
-    /// it excludes from `star.live`; returns false if none is left.
+    /// Over-approximation from the star to the outputs: symbolic intervals (linear lower and
+    /// upper functions of the input) give pre-activation bounds of the remaining layers, and each
+    /// output row of a live disjunct is bounded below by back-substitution through the ReLU
+    /// relaxations (which keeps the correlation between outputs, e.g. for `Y_1 - Y_0`). Drops the
+    /// disjuncts it excludes from `star.live`; returns false if none is left.
     fn overapprox_keep(&self, star: &mut Star) -> bool {
         if star.live.is_empty() {
             return false;
         }
         let n = self.n_in();
-        let s = n + 1; // stride: n coefficients + constant
-        let layers = &self.net.layers;
-        let layer = &layers[star.layer];
-        let n_cur = layer.outputs;
-        let lo = &star.lo;
-        let hi = &star.hi;
-        let range = |f: &[f64]| box_range(&f[..n], f[n], lo, hi);
-        // Post-activation bounds of the current layer.
-        let mut lower = vec![0.0; n_cur * s];
-        let mut upper = vec![0.0; n_cur * s];
-        for j in 0..n_cur {
-            let mut z = star.m[j * n..(j + 1) * n].to_vec();
-            z.push(star.c[j]);
-            let (zl, zu) = range(&z);
-            let fixed = !layer.relu || j < star.neuron || zl >= 0.0;
-            if fixed {
-                lower[j * s..(j + 1) * s].copy_from_slice(&z);
-                upper[j * s..(j + 1) * s].copy_from_slice(&z);
-            } else if zu <= 0.0 {
-                // zero
-            } else {
-                let k = zu / (zu - zl);
-                for t in 0..s {
-                    upper[j * s + t] = k * z[t];
-                }
-                upper[j * s + n] -= k * zl;
-                if zu > -zl {
-                    lower[j * s..(j + 1) * s].copy_from_slice(&z);
-                }
-            }
-        }
-        for next in &layers[star.layer + 1..] {
-            let mut nl = vec![0.0; next.outputs * s];
-            let mut nu = vec![0.0; next.outputs * s];
-            for o in 0..next.outputs {
-                let (lrow, urow) = (&mut nl[o * s..(o + 1) * s], &mut nu[o * s..(o + 1) * s]);
-                lrow[n] = next.b[o];
-                urow[n] = next.b[o];
-                for (k, &w) in next.row(o).iter().enumerate() {
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let (pl, pu) = if w > 0.0 {
-                        (&lower[k * s..(k + 1) * s], &upper[k * s..(k + 1) * s])
-                    } else {
-                        (&upper[k * s..(k + 1) * s], &lower[k * s..(k + 1) * s])
-                    };
-                    for t in 0..s {
-                        lrow[t] += w * pl[t];
-                        urow[t] += w * pu[t];
-                    }
-                }
-            }
-            if next.relu {
-                for o in 0..next.outputs {
-                    let (l, _) = range(&nl[o * s..(o + 1) * s]);
-                    let (_, u) = range(&nu[o * s..(o + 1) * s]);
-                    if l >= 0.0 {
-                        continue;
-                    }
-                    if u <= 0.0 {
-                        nl[o * s..(o + 1) * s].iter_mut().for_each(|v| *v = 0.0);
-                        nu[o * s..(o + 1) * s].iter_mut().for_each(|v| *v = 0.0);
-                        continue;
-                    }
-                    let k = u / (u - l);
-                    for t in 0..s {
-                        nu[o * s + t] *= k;
-                    }
-                    nu[o * s + n] -= k * l;
-                    if u <= -l {
-                        nl[o * s..(o + 1) * s].iter_mut().for_each(|v| *v = 0.0);
-                    }
-                }
-            }
-            lower = nl;
-            upper = nu;
-        }
-        // For each live disjunct: lower linear bound of each row's left side, minus rhs.
+        let bounds = if self.settings.backsub_bounds {
+            self.backsub_bounds(star)
+        } else {
+            self.forward_bounds(star)
+        };
         let tol = self.settings.tolerance;
+        let (lo, hi) = (&star.lo, &star.hi);
         let mut keep = Vec::with_capacity(star.live.len());
         for &di in &star.live {
             let d = &self.group.disjuncts[di];
             let mut lp_rows = Vec::with_capacity(d.rows.len());
             let mut excluded = false;
             for r in &d.rows {
-                let mut f = r.a_x.clone();
-                f.push(0.0);
-                for (j, &a) in r.a_y.iter().enumerate() {
-                    if a == 0.0 {
-                        continue;
-                    }
-                    let src = if a > 0.0 { &lower } else { &upper };
-                    for t in 0..s {
-                        f[t] += a * src[j * s + t];
-                    }
+                let mut f = self.back_substitute(star, &bounds, &r.a_y);
+                for t in 0..n {
+                    f[t] += r.a_x[t];
                 }
-                let (fl, _) = range(&f);
+                let (fl, _) = box_range(&f[..n], f[n], lo, hi);
                 let margin = slack(tol, &f[..n], f[n] - r.rhs) + r.coeff_err;
                 if fl - r.rhs > margin {
                     excluded = true;
@@ -570,6 +546,436 @@ impl Search<'_> {
         }
         star.live = keep;
         !star.live.is_empty()
+    }
+
+    /// Pre-activation bounds `(lo, hi)` of every layer from the star's layer on, by forward
+    /// symbolic intervals. For the star's own layer, decided neurons get exact bounds.
+    /// Linear functions are stored coefficient-major (`s = n + 1` vectors over the neurons) so
+    /// the layer products are contiguous dot products.
+    fn forward_bounds(&self, star: &Star) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let n = self.n_in();
+        let s = n + 1;
+        let layers = &self.net.layers;
+        let layer = &layers[star.layer];
+        let n_cur = layer.outputs;
+        let (lo, hi) = (&star.lo, &star.hi);
+        let mut out = Vec::with_capacity(layers.len() - star.layer);
+        // lower[t][j], upper[t][j]: coefficient t of neuron j's post-activation bound.
+        let mut lower = vec![vec![0.0; n_cur]; s];
+        let mut upper = vec![vec![0.0; n_cur]; s];
+        let (mut bl, mut bu) = (vec![0.0; n_cur], vec![0.0; n_cur]);
+        for j in 0..n_cur {
+            let z = &star.m[j * n..(j + 1) * n];
+            let (zl, zu) = box_range(z, star.c[j], lo, hi);
+            bl[j] = zl;
+            bu[j] = zu;
+            let exact = !layer.relu || j < star.neuron || zl >= 0.0;
+            let coef = |t: usize| if t < n { z[t] } else { star.c[j] };
+            if exact {
+                for t in 0..s {
+                    lower[t][j] = coef(t);
+                    upper[t][j] = coef(t);
+                }
+            } else if zu > 0.0 {
+                let k = zu / (zu - zl);
+                for t in 0..s {
+                    upper[t][j] = k * coef(t);
+                }
+                upper[n][j] -= k * zl;
+                if zu > -zl {
+                    for t in 0..s {
+                        lower[t][j] = coef(t);
+                    }
+                }
+            }
+        }
+        out.push((bl, bu));
+        let rest = &layers[star.layer + 1..];
+        for (idx, next) in rest.iter().enumerate() {
+            let (wp, wn) = &self.split_weights[star.layer + 1 + idx];
+            let no = next.outputs;
+            let ni = next.inputs;
+            let mut nl = vec![vec![0.0; no]; s];
+            let mut nu = vec![vec![0.0; no]; s];
+            for t in 0..s {
+                let (lt, ut) = (&lower[t], &upper[t]);
+                for o in 0..no {
+                    let p = &wp[o * ni..(o + 1) * ni];
+                    let q = &wn[o * ni..(o + 1) * ni];
+                    let (mut a, mut b) = (0.0, 0.0);
+                    for k in 0..ni {
+                        a += p[k] * lt[k] + q[k] * ut[k];
+                        b += p[k] * ut[k] + q[k] * lt[k];
+                    }
+                    nl[t][o] = a;
+                    nu[t][o] = b;
+                }
+            }
+            for o in 0..no {
+                nl[n][o] += next.b[o];
+                nu[n][o] += next.b[o];
+            }
+            let (mut bl, mut bu) = (vec![0.0; no], vec![0.0; no]);
+            for o in 0..no {
+                let (mut l, mut u) = (nl[n][o], nu[n][o]);
+                for t in 0..n {
+                    let (a, b) = (nl[t][o], nu[t][o]);
+                    l += (a * lo[t]).min(a * hi[t]);
+                    u += (b * lo[t]).max(b * hi[t]);
+                }
+                bl[o] = l;
+                bu[o] = u;
+            }
+            let is_last = idx + 1 == rest.len();
+            if next.relu && !is_last {
+                for o in 0..no {
+                    let (l, u) = (bl[o], bu[o]);
+                    if l >= 0.0 {
+                        continue;
+                    }
+                    if u <= 0.0 {
+                        for t in 0..s {
+                            nl[t][o] = 0.0;
+                            nu[t][o] = 0.0;
+                        }
+                        continue;
+                    }
+                    let k = u / (u - l);
+                    for col in nu.iter_mut() {
+                        col[o] *= k;
+                    }
+                    nu[n][o] -= k * l;
+                    if u <= -l {
+                        for col in nl.iter_mut() {
+                            col[o] = 0.0;
+                        }
+                    }
+                }
+            }
+            out.push((bl, bu));
+            lower = nl;
+            upper = nu;
+        }
+        out
+    }
+
+    /// Pre-activation bounds of every layer from the star's layer on, each neuron bounded by
+    /// back-substitution through the relaxations of the layers before it (CROWN/DeepPoly style
+    /// with the star's exact affine map at the bottom).
+    fn backsub_bounds(&self, star: &mut Star) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let n = self.n_in();
+        let layers = &self.net.layers;
+        let k0 = star.layer;
+        let n_cur = layers[k0].outputs;
+        let (mut bl, mut bu) = (vec![0.0; n_cur], vec![0.0; n_cur]);
+        for j in 0..n_cur {
+            let (l, u) = box_range(&star.m[j * n..(j + 1) * n], star.c[j], &star.lo, &star.hi);
+            bl[j] = l;
+            bu[j] = u;
+        }
+        let mut out = vec![(bl, bu)];
+        if k0 + 1 < layers.len() {
+            let nb = self.next_layer_bounds(star, &out[0]);
+            let next = &layers[k0 + 1];
+            let s = n + 1;
+            let (mut bl, mut bu) = (vec![0.0; next.outputs], vec![0.0; next.outputs]);
+            for o in 0..next.outputs {
+                let fl = &nb.lower[o * s..(o + 1) * s];
+                let fu = &nb.upper[o * s..(o + 1) * s];
+                bl[o] = box_range(&fl[..n], fl[n] + next.b[o], &star.lo, &star.hi).0;
+                bu[o] = box_range(&fu[..n], fu[n] + next.b[o], &star.lo, &star.hi).1;
+                if bl[o] > bu[o] {
+                    std::mem::swap(&mut bl[o], &mut bu[o]);
+                }
+            }
+            out.push((bl, bu));
+        }
+        let (lo, hi) = (&star.lo, &star.hi);
+        for t in k0 + 2..layers.len() {
+            let layer = &layers[t];
+            let needed = layer.relu || t + 1 < layers.len();
+            let (mut bl, mut bu) = (vec![0.0; layer.outputs], vec![0.0; layer.outputs]);
+            if needed {
+                for o in 0..layer.outputs {
+                    let row = layer.row(o);
+                    let f = self.back_substitute_from(star, &out, t, row, layer.b[o]);
+                    bl[o] = box_range(&f[..n], f[n], lo, hi).0;
+                    let neg: Vec<f64> = row.iter().map(|v| -v).collect();
+                    let f = self.back_substitute_from(star, &out, t, &neg, -layer.b[o]);
+                    bu[o] = -box_range(&f[..n], f[n], lo, hi).0;
+                    if bl[o] > bu[o] {
+                        // Float noise on a (near) constant neuron.
+                        std::mem::swap(&mut bl[o], &mut bu[o]);
+                    }
+                }
+            }
+            out.push((bl, bu));
+        }
+        out
+    }
+
+    /// The relaxation state of neuron `j` of the star's layer.
+    fn relax_state(
+        star: &Star,
+        layer_relu: bool,
+        j: usize,
+        bounds: &(Vec<f64>, Vec<f64>),
+    ) -> Relax {
+        if !layer_relu || j < star.neuron {
+            return Relax::Exact;
+        }
+        let (l, u) = (bounds.0[j], bounds.1[j]);
+        if l >= 0.0 {
+            Relax::Exact
+        } else if u <= 0.0 {
+            Relax::Zero
+        } else {
+            Relax::Triangle(l, u)
+        }
+    }
+
+    /// Adds `sign *` the contribution of neuron `j` of layer `k0` (relaxation `st`, map row
+    /// `row`, offset `c`) to the linear bounds of every neuron of layer `k0 + 1`.
+    #[allow(clippy::too_many_arguments)]
+    fn add_contribution(
+        &self,
+        k0: usize,
+        lower: &mut [f64],
+        upper: &mut [f64],
+        j: usize,
+        st: Relax,
+        row: &[f64],
+        c: f64,
+        sign: f64,
+    ) {
+        let n = self.n_in();
+        let s = n + 1;
+        let next = &self.net.layers[k0 + 1];
+        let ni = next.inputs;
+        for o in 0..next.outputs {
+            let w = next.w[o * ni + j];
+            if w == 0.0 {
+                continue;
+            }
+            // Slopes and offsets of the lower and upper bound of `w * relu(z_j)` in `z_j`.
+            let ((sl, ol), (su, ou)) = match st {
+                Relax::Exact => ((w, 0.0), (w, 0.0)),
+                Relax::Zero => continue,
+                Relax::Triangle(l, u) => {
+                    let k = u / (u - l);
+                    let lam = if u > -l { 1.0 } else { 0.0 };
+                    // relu(z) >= lam z and relu(z) <= k (z - l).
+                    if w >= 0.0 {
+                        ((w * lam, 0.0), (w * k, -w * k * l))
+                    } else {
+                        ((w * k, -w * k * l), (w * lam, 0.0))
+                    }
+                }
+            };
+            let (fl, fu) = (
+                &mut lower[o * s..(o + 1) * s],
+                &mut upper[o * s..(o + 1) * s],
+            );
+            for t in 0..n {
+                fl[t] += sign * sl * row[t];
+                fu[t] += sign * su * row[t];
+            }
+            fl[n] += sign * (sl * c + ol);
+            fu[n] += sign * (su * c + ou);
+        }
+    }
+
+    /// The next layer's linear bounds for the star, reusing (and updating) the parent's.
+    fn next_layer_bounds(
+        &self,
+        star: &mut Star,
+        cur: &(Vec<f64>, Vec<f64>),
+    ) -> std::sync::Arc<NextLayerBounds> {
+        let n = self.n_in();
+        let k0 = star.layer;
+        let layer = &self.net.layers[k0];
+        let n_cur = layer.outputs;
+        let s = n + 1;
+        let n_next = self.net.layers[k0 + 1].outputs;
+        let fresh = star.next_bounds.as_ref().is_none_or(|nb| nb.layer != k0);
+        if fresh {
+            let mut nb = NextLayerBounds {
+                layer: k0,
+                m0: star.m.clone(),
+                c0: star.c.clone(),
+                states: Vec::with_capacity(n_cur),
+                lower: vec![0.0; n_next * s],
+                upper: vec![0.0; n_next * s],
+            };
+            for j in 0..n_cur {
+                let st = Self::relax_state(star, layer.relu, j, cur);
+                let row = &star.m[j * n..(j + 1) * n];
+                self.add_contribution(k0, &mut nb.lower, &mut nb.upper, j, st, row, star.c[j], 1.0);
+                nb.states.push(st);
+            }
+            let nb = std::sync::Arc::new(nb);
+            star.next_bounds = Some(nb.clone());
+            return nb;
+        }
+        let old = star.next_bounds.as_ref().expect("cached");
+        let changed: Vec<usize> = (0..n_cur)
+            .filter(|&j| {
+                let st = Self::relax_state(star, layer.relu, j, cur);
+                st != old.states[j]
+                    || star.m[j * n..(j + 1) * n] != old.m0[j * n..(j + 1) * n]
+                    || star.c[j] != old.c0[j]
+            })
+            .collect();
+        if changed.is_empty() {
+            return old.clone();
+        }
+        let mut nb = (**old).clone();
+        for j in changed {
+            let st = Self::relax_state(star, layer.relu, j, cur);
+            let old_row = nb.m0[j * n..(j + 1) * n].to_vec();
+            let old_c = nb.c0[j];
+            self.add_contribution(
+                k0,
+                &mut nb.lower,
+                &mut nb.upper,
+                j,
+                nb.states[j],
+                &old_row,
+                old_c,
+                -1.0,
+            );
+            let row = star.m[j * n..(j + 1) * n].to_vec();
+            self.add_contribution(
+                k0,
+                &mut nb.lower,
+                &mut nb.upper,
+                j,
+                st,
+                &row,
+                star.c[j],
+                1.0,
+            );
+            nb.states[j] = st;
+            nb.m0[j * n..(j + 1) * n].copy_from_slice(&row);
+            nb.c0[j] = star.c[j];
+        }
+        let nb = std::sync::Arc::new(nb);
+        star.next_bounds = Some(nb.clone());
+        nb
+    }
+
+    /// Coefficients (over the input, plus constant) of a linear lower bound of
+    /// `a_h · h^(t-1) + konst`, where `h^(t-1)` is the post-activation of layer `t - 1`, on the star.
+    fn back_substitute_from(
+        &self,
+        star: &Star,
+        bounds: &[(Vec<f64>, Vec<f64>)],
+        t: usize,
+        a_h: &[f64],
+        konst: f64,
+    ) -> Vec<f64> {
+        let mut konst = konst;
+        let mut a = self.relax_back(star, bounds, t - 1, a_h, &mut konst);
+        for r in (star.layer + 1..t).rev() {
+            let layer = &self.net.layers[r];
+            konst += dot(&a, &layer.b);
+            let mut a_h = vec![0.0; layer.inputs];
+            for (o, &ao) in a.iter().enumerate() {
+                if ao == 0.0 {
+                    continue;
+                }
+                for (j, &w) in layer.row(o).iter().enumerate() {
+                    a_h[j] += ao * w;
+                }
+            }
+            a = self.relax_back(star, bounds, r - 1, &a_h, &mut konst);
+        }
+        self.to_input(star, &a, konst)
+    }
+
+    /// Coefficients over `z^(t)` bounding `c · relu(z^(t))` from below (ReLU relaxation chosen
+    /// by the sign of each coefficient); adds the relaxation offsets to `konst`.
+    fn relax_back(
+        &self,
+        star: &Star,
+        bounds: &[(Vec<f64>, Vec<f64>)],
+        t: usize,
+        a_h: &[f64],
+        konst: &mut f64,
+    ) -> Vec<f64> {
+        let layer = &self.net.layers[t];
+        let (bl, bu) = &bounds[t - star.layer];
+        a_h.iter()
+            .enumerate()
+            .map(|(j, &c)| {
+                if !layer.relu || (t == star.layer && j < star.neuron) {
+                    return c;
+                }
+                let (l, u) = (bl[j], bu[j]);
+                if l >= 0.0 {
+                    c
+                } else if u <= 0.0 {
+                    0.0
+                } else if c >= 0.0 {
+                    if u > -l {
+                        c
+                    } else {
+                        0.0
+                    }
+                } else {
+                    let k = u / (u - l);
+                    *konst -= c * k * l;
+                    c * k
+                }
+            })
+            .collect()
+    }
+
+    /// Substitutes the star's map `z^(k0) = M x + c` into coefficients over `z^(k0)`.
+    fn to_input(&self, star: &Star, a: &[f64], konst: f64) -> Vec<f64> {
+        let n = self.n_in();
+        let mut f = vec![0.0; n + 1];
+        let mut konst = konst;
+        for (j, &aj) in a.iter().enumerate() {
+            if aj == 0.0 {
+                continue;
+            }
+            let row = &star.m[j * n..(j + 1) * n];
+            for t in 0..n {
+                f[t] += aj * row[t];
+            }
+            konst += aj * star.c[j];
+        }
+        f[n] = konst;
+        f
+    }
+
+    /// A linear lower bound (over the input, plus constant) of `g · y` on the star, where `y`
+    /// is the network output.
+    fn back_substitute(&self, star: &Star, bounds: &[(Vec<f64>, Vec<f64>)], g: &[f64]) -> Vec<f64> {
+        let layers = &self.net.layers;
+        let last = layers.len() - 1;
+        let mut konst = 0.0;
+        let a = if layers[last].relu {
+            self.relax_back(star, bounds, last, g, &mut konst)
+        } else {
+            g.to_vec()
+        };
+        if last == star.layer {
+            return self.to_input(star, &a, konst);
+        }
+        let layer = &layers[last];
+        konst += dot(&a, &layer.b);
+        let mut a_h = vec![0.0; layer.inputs];
+        for (o, &ao) in a.iter().enumerate() {
+            if ao == 0.0 {
+                continue;
+            }
+            for (j, &w) in layer.row(o).iter().enumerate() {
+                a_h[j] += ao * w;
+            }
+        }
+        self.back_substitute_from(star, bounds, last, &a_h, konst)
     }
 
     /// Output constraints of a disjunct as rows over `x` on the star's output map.
@@ -649,7 +1055,16 @@ impl Search<'_> {
                     self.progress.regions_uncertain.fetch_add(1, Relaxed);
                 }
             }
-            let region = Region::new(star_polytope(star, n), &star.m, &star.c, n, &xr, &yr, d.index, status);
+            let region = Region::new(
+                star_polytope(star, n),
+                &star.m,
+                &star.c,
+                n,
+                &xr,
+                &yr,
+                d.index,
+                status,
+            );
             (self.on_region)(region);
             if status == RegionStatus::Certain {
                 self.record_found(xr, yr);

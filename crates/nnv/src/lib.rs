@@ -110,6 +110,7 @@ pub fn verify(
     if options.threads > 0 {
         builder = builder.num_threads(options.threads);
     }
+    let split_weights = engine::split_weights(net);
     let pool = builder
         .build()
         .map_err(|e| VerifyError::Threads(e.to_string()))?;
@@ -130,6 +131,7 @@ pub fn verify(
                 timed_out: &timed_out,
                 found: &found,
                 on_region,
+                split_weights: split_weights.clone(),
             }
             .run();
         }

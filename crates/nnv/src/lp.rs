@@ -28,7 +28,10 @@ pub struct Lp<'a> {
 /// Outcome of an LP solve.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LpOutcome {
-    Optimal { x: Vec<f64>, value: f64 },
+    Optimal {
+        x: Vec<f64>,
+        value: f64,
+    },
     Infeasible,
     /// Numerical trouble or a solver error: callers must treat it as "don't know".
     Failed(String),
@@ -89,6 +92,58 @@ impl LpSolver for GoodLp {
                 LpOutcome::Optimal { x, value }
             }
             Err(ResolutionError::Infeasible) => LpOutcome::Infeasible,
+            Err(e) => LpOutcome::Failed(e.to_string()),
+        }
+    }
+}
+
+/// `microlp` called directly (no `good_lp` expression building): the same simplex with less
+/// allocation. The default in the CLI; tests cross-check it against [`GoodLp`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MicroLp;
+
+impl LpSolver for MicroLp {
+    fn name(&self) -> &'static str {
+        "microlp"
+    }
+
+    fn minimise(&self, lp: &Lp) -> LpOutcome {
+        let n = lp.lo.len();
+        if (0..n).any(|j| lp.lo[j] > lp.hi[j]) {
+            return LpOutcome::Infeasible;
+        }
+        let mut p = microlp::Problem::new(microlp::OptimizationDirection::Minimize);
+        let vars: Vec<microlp::Variable> = (0..n)
+            .map(|j| p.add_var(lp.objective[j], (lp.lo[j], lp.hi[j])))
+            .collect();
+        for r in lp.rows {
+            let terms: Vec<(microlp::Variable, f64)> = vars
+                .iter()
+                .zip(&r.a)
+                .filter(|(_, &c)| c != 0.0)
+                .map(|(v, &c)| (*v, c))
+                .collect();
+            if terms.is_empty() {
+                if r.b < 0.0 {
+                    return LpOutcome::Infeasible;
+                }
+                continue;
+            }
+            p.add_constraint(terms.as_slice(), microlp::ComparisonOp::Le, r.b);
+        }
+        match p.solve() {
+            Ok(outcome) => match outcome.into_solution() {
+                Ok(sol) => {
+                    let x: Vec<f64> = vars.iter().map(|v| sol.var_value(*v)).collect();
+                    if x.iter().any(|v| !v.is_finite()) {
+                        return LpOutcome::Failed("non-finite solution".into());
+                    }
+                    let value = x.iter().zip(lp.objective).map(|(a, b)| a * b).sum();
+                    LpOutcome::Optimal { x, value }
+                }
+                Err(_) => LpOutcome::Failed("interrupted".into()),
+            },
+            Err(microlp::Error::Infeasible) => LpOutcome::Infeasible,
             Err(e) => LpOutcome::Failed(e.to_string()),
         }
     }

@@ -70,7 +70,11 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
     for (k, d) in disjuncts.into_iter().enumerate() {
         let gd = GroupDisjunct {
             index: k,
-            rows: d.output_atoms.iter().map(|a| a.to_f64_row(n_in, n_out)).collect(),
+            rows: d
+                .output_atoms
+                .iter()
+                .map(|a| a.to_f64_row(n_in, n_out))
+                .collect(),
             atoms: d.output_atoms,
         };
         if let Some(g) = out.iter_mut().find(|g| g.input_atoms == d.input_atoms) {
@@ -83,7 +87,9 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
         for a in &d.input_atoms {
             if a.expr.terms.len() == 1 {
                 let (&v, c) = a.expr.terms.iter().next().expect("one term");
-                let Var::Input(i) = v else { unreachable!("input atom") };
+                let Var::Input(i) = v else {
+                    unreachable!("input atom")
+                };
                 // c x + k <= 0  =>  x <= -k/c (c > 0) or x >= -k/c (c < 0).
                 let bound = -a.expr.constant.clone() / c;
                 if c.is_positive() {
@@ -128,6 +134,9 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
     Ok(out)
 }
 
+/// An exact input and the exact network output there.
+pub type ExactPoint = (Vec<Rational>, Vec<Rational>);
+
 /// Exact check: does `x` (clamped into the inner box) satisfy the group's input atoms and the
 /// disjunct's output atoms on the exact network? Returns the exact input and output if so.
 pub fn exact_check(
@@ -135,7 +144,7 @@ pub fn exact_check(
     group: &InputGroup,
     disjunct: &GroupDisjunct,
     x: &[f64],
-) -> Result<(Vec<Rational>, Vec<Rational>), (Vec<Rational>, Vec<Rational>)> {
+) -> Result<ExactPoint, ExactPoint> {
     let xs: Vec<f64> = clamp_inner(group, x);
     let xr: Vec<Rational> = xs
         .iter()
@@ -164,4 +173,3 @@ pub fn clamp_inner(group: &InputGroup, x: &[f64]) -> Vec<f64> {
         })
         .collect()
 }
-

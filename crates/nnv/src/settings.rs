@@ -10,10 +10,15 @@ pub struct Settings {
     /// Keep one concrete point (witness) per star: a neuron whose witness value is positive only
     /// needs the LP for its lower bound, and vice versa (halves the LPs).
     pub witness_one_sided: bool,
+    /// How many points (LP solutions) a star keeps as sign evidence for the one-sided test.
+    pub point_pool: usize,
     /// Before and during the splitting of a layer, bound the remaining layers with symbolic
     /// intervals (linear lower/upper functions of the input) and prune the subtree when no
     /// unsafe disjunct is reachable.
     pub overapprox: bool,
+    /// Bound the hidden neurons in the over-approximation by back-substitution (tighter,
+    /// quadratic in depth) instead of forward symbolic intervals.
+    pub backsub_bounds: bool,
     /// Run the over-approximation after every split, not only at layer starts.
     pub overapprox_every_split: bool,
     /// When the box test on the over-approximation is inconclusive, solve one LP over the star
@@ -39,8 +44,10 @@ impl Default for Settings {
         Settings {
             interval_fix: true,
             witness_one_sided: true,
+            point_pool: 8,
             overapprox: true,
             overapprox_every_split: true,
+            backsub_bounds: true,
             overapprox_lp: true,
             contract_box: false,
             sample_first: 64,
@@ -69,8 +76,14 @@ impl Settings {
                 "overapprox" => self.overapprox = b()?,
                 "overapprox_every_split" => self.overapprox_every_split = b()?,
                 "overapprox_lp" => self.overapprox_lp = b()?,
+                "backsub_bounds" => self.backsub_bounds = b()?,
                 "contract_box" => self.contract_box = b()?,
                 "interior_witness" => self.interior_witness = b()?,
+                "point_pool" => {
+                    self.point_pool = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
                 "sample_first" => {
                     self.sample_first = v
                         .parse()
@@ -81,7 +94,9 @@ impl Settings {
                         .parse::<f64>()
                         .ok()
                         .filter(|t| t.is_finite() && *t >= 0.0)
-                        .ok_or_else(|| format!("setting `{k}` needs a non-negative number, got `{v}`"))?
+                        .ok_or_else(|| {
+                            format!("setting `{k}` needs a non-negative number, got `{v}`")
+                        })?
                 }
                 "dnf_limit" => {
                     self.dnf_limit = v

@@ -53,7 +53,7 @@ impl LinearExpr {
         }
     }
 
-    pub fn add(mut self, other: &LinearExpr) -> LinearExpr {
+    pub fn plus(mut self, other: &LinearExpr) -> LinearExpr {
         for (v, c) in &other.terms {
             let e = self.terms.entry(*v).or_insert_with(Rational::zero);
             *e += c;
@@ -76,7 +76,7 @@ impl LinearExpr {
         self
     }
 
-    pub fn neg(self) -> LinearExpr {
+    pub fn negated(self) -> LinearExpr {
         self.scale(&Rational::from_integer((-1).into()))
     }
 
@@ -143,7 +143,7 @@ impl LinearAtom {
     /// The negation (`!(e <= 0)` is `-e < 0`).
     pub fn negate(&self) -> LinearAtom {
         LinearAtom {
-            expr: self.expr.clone().neg(),
+            expr: self.expr.clone().negated(),
             rel: match self.rel {
                 Rel::Le => Rel::Lt,
                 Rel::Lt => Rel::Le,

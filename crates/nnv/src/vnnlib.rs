@@ -106,7 +106,11 @@ pub fn parse_number(s: &str) -> Option<Rational> {
     if int_part.is_empty() && frac_part.is_empty() {
         return None;
     }
-    if !int_part.bytes().chain(frac_part.bytes()).all(|b| b.is_ascii_digit()) {
+    if !int_part
+        .bytes()
+        .chain(frac_part.bytes())
+        .all(|b| b.is_ascii_digit())
+    {
         return None;
     }
     let digits = format!("{int_part}{frac_part}");
@@ -158,9 +162,16 @@ pub fn parse(file: &str, src: &str) -> Result<Spec, Diagnostic> {
                     .strip_prefix("X_")
                     .and_then(|i| i.parse().ok())
                     .map(Var::Input)
-                    .or_else(|| name.strip_prefix("Y_").and_then(|j| j.parse().ok()).map(Var::Output))
+                    .or_else(|| {
+                        name.strip_prefix("Y_")
+                            .and_then(|j| j.parse().ok())
+                            .map(Var::Output)
+                    })
                     .ok_or_else(|| {
-                        rd.err(nspan.clone(), format!("variable `{name}` is not of the form X_i or Y_j"))
+                        rd.err(
+                            nspan.clone(),
+                            format!("variable `{name}` is not of the form X_i or Y_j"),
+                        )
                     })?;
                 if vars.insert(name.clone(), var).is_some() {
                     return Err(rd.err(nspan, format!("`{name}` is declared twice")));
@@ -188,12 +199,18 @@ pub fn parse(file: &str, src: &str) -> Result<Spec, Diagnostic> {
     // Every index below the maximum must be declared (VNN-LIB numbers them densely).
     for i in 0..n_in {
         if !vars.values().any(|v| *v == Var::Input(i)) {
-            return Err(rd.err(0..0, format!("X_{i} is not declared although X_{} is", n_in - 1)));
+            return Err(rd.err(
+                0..0,
+                format!("X_{i} is not declared although X_{} is", n_in - 1),
+            ));
         }
     }
     for j in 0..n_out {
         if !vars.values().any(|v| *v == Var::Output(j)) {
-            return Err(rd.err(0..0, format!("Y_{j} is not declared although Y_{} is", n_out - 1)));
+            return Err(rd.err(
+                0..0,
+                format!("Y_{j} is not declared although Y_{} is", n_out - 1),
+            ));
         }
     }
     Ok(Spec {
@@ -225,16 +242,21 @@ fn formula(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<Formula
         "not" if args.len() == 1 => Ok(Formula::Not(Box::new(formula(rd, vars, &args[0])?))),
         "<=" | ">=" | "<" | ">" | "=" => {
             if args.len() < 2 {
-                return Err(rd.err(span.clone(), format!("`{head}` needs at least two arguments")));
+                return Err(rd.err(
+                    span.clone(),
+                    format!("`{head}` needs at least two arguments"),
+                ));
             }
-            let terms: Vec<LinearExpr> =
-                args.iter().map(|a| term(rd, vars, a)).collect::<Result<_, _>>()?;
+            let terms: Vec<LinearExpr> = args
+                .iter()
+                .map(|a| term(rd, vars, a))
+                .collect::<Result<_, _>>()?;
             // Chains `(<= a b c)` mean a <= b and b <= c.
             let mut atoms = Vec::new();
             for pair in terms.windows(2) {
                 let (a, b) = (&pair[0], &pair[1]);
-                let a_minus_b = a.clone().add(&b.clone().neg());
-                let b_minus_a = a_minus_b.clone().neg();
+                let a_minus_b = a.clone().plus(&b.clone().negated());
+                let b_minus_a = a_minus_b.clone().negated();
                 let mk = |expr, rel| Formula::Atom(Atom::Linear(LinearAtom { expr, rel }));
                 match head {
                     "<=" => atoms.push(mk(a_minus_b, Rel::Le)),
@@ -253,7 +275,10 @@ fn formula(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<Formula
                 Formula::And(atoms)
             })
         }
-        _ => Err(rd.err(items[0].span(), format!("unsupported formula operator `{head}`"))),
+        _ => Err(rd.err(
+            items[0].span(),
+            format!("unsupported formula operator `{head}`"),
+        )),
     }
 }
 
@@ -263,23 +288,30 @@ fn term(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<LinearExpr
             if let Some(v) = vars.get(a) {
                 return Ok(LinearExpr::var(*v));
             }
-            parse_number(a)
-                .map(LinearExpr::constant)
-                .ok_or_else(|| rd.err(span.clone(), format!("unknown name or malformed number `{a}`")))
+            parse_number(a).map(LinearExpr::constant).ok_or_else(|| {
+                rd.err(
+                    span.clone(),
+                    format!("unknown name or malformed number `{a}`"),
+                )
+            })
         }
         Sexp::List(items, span) => {
             let head = match items.first() {
                 Some(Sexp::Atom(h, _)) => h.as_str(),
                 _ => return Err(rd.err(span.clone(), "expected an arithmetic operator")),
             };
-            let args: Vec<LinearExpr> =
-                items[1..].iter().map(|a| term(rd, vars, a)).collect::<Result<_, _>>()?;
+            let args: Vec<LinearExpr> = items[1..]
+                .iter()
+                .map(|a| term(rd, vars, a))
+                .collect::<Result<_, _>>()?;
             match head {
-                "+" => Ok(args.iter().fold(LinearExpr::default(), |acc, t| acc.add(t))),
-                "-" if args.len() == 1 => Ok(args[0].clone().neg()),
+                "+" => Ok(args
+                    .iter()
+                    .fold(LinearExpr::default(), |acc, t| acc.plus(t))),
+                "-" if args.len() == 1 => Ok(args[0].clone().negated()),
                 "-" if !args.is_empty() => Ok(args[1..]
                     .iter()
-                    .fold(args[0].clone(), |acc, t| acc.add(&t.clone().neg()))),
+                    .fold(args[0].clone(), |acc, t| acc.plus(&t.clone().negated()))),
                 "*" => {
                     let mut acc = LinearExpr::constant(Rational::one());
                     for t in &args {
@@ -288,7 +320,9 @@ fn term(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<LinearExpr
                         } else if let Some(k) = acc.as_constant().cloned() {
                             t.clone().scale(&k)
                         } else {
-                            return Err(rd.err(span.clone(), "product of two variables is not linear"));
+                            return Err(
+                                rd.err(span.clone(), "product of two variables is not linear")
+                            );
                         };
                     }
                     Ok(acc)
@@ -298,9 +332,89 @@ fn term(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<LinearExpr
                     Some(_) => Err(rd.err(span.clone(), "division by zero")),
                     None => Err(rd.err(span.clone(), "division by a variable is not linear")),
                 },
-                _ => Err(rd.err(items[0].span(), format!("unsupported term operator `{head}`"))),
+                _ => Err(rd.err(
+                    items[0].span(),
+                    format!("unsupported term operator `{head}`"),
+                )),
             }
         }
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(s: &str) -> Rational {
+        s.parse().unwrap()
+    }
+
+    #[test]
+    fn numbers_are_exact() {
+        assert_eq!(parse_number("-0.25"), Some(q("-1/4")));
+        assert_eq!(parse_number("1.5e-3"), Some(q("3/2000")));
+        assert_eq!(parse_number("+2E2"), Some(q("200")));
+        assert_eq!(parse_number("0.1"), Some(q("1/10")));
+        assert_eq!(parse_number(".5"), Some(q("1/2")));
+        assert_eq!(parse_number("1e"), None);
+        assert_eq!(parse_number("x1"), None);
+        assert_eq!(parse_number("-"), None);
+    }
+
+    #[test]
+    fn parses_boxes_and_output_dnf() {
+        let src = "; comment\n(declare-const X_0 Real)\n(declare-const X_1 Real)\n(declare-const Y_0 Real)\n\
+                   (declare-const Y_1 Real)\n(assert (<= X_0 0.5))\n(assert (>= X_0 -0.5))\n\
+                   (assert (<= X_1 1))(assert (>= X_1 0))\n\
+                   (assert (or (and (<= Y_0 Y_1)) (and (>= (+ Y_0 (* 2 Y_1)) 3))))";
+        let spec = parse("t.vnnlib", src).unwrap();
+        assert_eq!((spec.n_inputs, spec.n_outputs), (2, 2));
+        let d = spec.disjuncts(100).unwrap();
+        assert_eq!(d.len(), 2);
+        assert_eq!(d[0].input_atoms.len(), 4);
+        assert_eq!(d[0].output_atoms.len(), 1);
+        let x = [q("0"), q("1/2")];
+        assert!(spec.unsafe_set.eval(&x, &[q("1"), q("2")]));
+        assert!(spec.unsafe_set.eval(&x, &[q("1"), q("1")])); // 1 + 2 >= 3
+        assert!(!spec.unsafe_set.eval(&x, &[q("2"), q("1/4")]));
+        assert!(!spec.unsafe_set.eval(&[q("1"), q("0")], &[q("0"), q("1")])); // X_0 out of box
+    }
+
+    #[test]
+    fn errors_are_located() {
+        let e = parse(
+            "p.vnnlib",
+            "(declare-const X_0 Real)\n(assert (<= X_0 foo))",
+        )
+        .unwrap_err();
+        assert_eq!(e.line_col(), (2, 17));
+        assert!(e.message.contains("foo"), "{}", e.message);
+        let e = parse("p.vnnlib", "(declare-const Z Real)").unwrap_err();
+        assert!(e.message.contains("X_i or Y_j"));
+        let e = parse("p.vnnlib", "(assert (<= 1 2)").unwrap_err();
+        assert!(e.message.contains("unclosed"));
+        let e = parse(
+            "p.vnnlib",
+            "(declare-const X_0 Real)(assert (<= (* X_0 X_0) 1))",
+        )
+        .unwrap_err();
+        assert!(e.message.contains("not linear"));
+        let e = parse("p.vnnlib", "(declare-const X_1 Real)").unwrap_err();
+        assert!(e.message.contains("X_0 is not declared"));
+    }
+
+    #[test]
+    fn negation_and_strictness() {
+        let spec = parse(
+            "n.vnnlib",
+            "(declare-const X_0 Real)(declare-const Y_0 Real)(assert (not (< Y_0 1)))(assert (= X_0 0))",
+        )
+        .unwrap();
+        assert!(spec.unsafe_set.eval(&[q("0")], &[q("1")]));
+        assert!(!spec.unsafe_set.eval(&[q("0")], &[q("99/100")]));
+        assert!(!spec.unsafe_set.eval(&[q("1/2")], &[q("2")]));
+        let d = spec.disjuncts(10).unwrap();
+        assert_eq!(d.len(), 1);
+        assert_eq!(d[0].input_atoms.len(), 2); // X_0 <= 0 and X_0 >= 0
+    }
+}

@@ -53,7 +53,10 @@ fn le(expr: LinearExpr) -> Formula {
 }
 
 /// Box `lo <= x <= hi` and an output DNF of `g·y <= h` atoms.
-fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Vec<(Vec<f64>, f64)>>) {
+/// Output atoms `g · y <= h` of one disjunct.
+type Atoms = Vec<(Vec<f64>, f64)>;
+
+fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Atoms>) {
     let n_in = net.input_dim();
     let n_out = net.output_dim();
     let boxes: Vec<(f64, f64)> = (0..n_in)
@@ -77,19 +80,28 @@ fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Vec<
         let mut atoms = Vec::new();
         for _ in 0..n_atoms {
             let g: Vec<f64> = (0..n_out).map(|_| rng.coarse(-1.0, 1.0)).collect();
-            let vals: Vec<f64> = samples.iter().map(|y| g.iter().zip(y).map(|(a, b)| a * b).sum()).collect();
+            let vals: Vec<f64> = samples
+                .iter()
+                .map(|y| g.iter().zip(y).map(|(a, b)| a * b).sum())
+                .collect();
             let min = vals.iter().cloned().fold(f64::INFINITY, f64::min);
             let max = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             // Below the sampled minimum half the time: often unsat, sometimes barely sat.
-            let h = (rng.range(min - 0.3 * (max - min + 0.1), min + 0.3 * (max - min)) * 64.0).round() / 64.0;
+            let h = (rng.range(min - 0.3 * (max - min + 0.1), min + 0.3 * (max - min)) * 64.0)
+                .round()
+                / 64.0;
             atoms.push((g, h));
         }
         disjuncts.push(atoms);
     }
     let mut conj = Vec::new();
     for (i, &(l, h)) in boxes.iter().enumerate() {
-        conj.push(le(LinearExpr::var(Var::Input(i)).add(&LinearExpr::constant(-q(h)))));
-        conj.push(le(LinearExpr::constant(q(l)).add(&LinearExpr::var(Var::Input(i)).neg())));
+        conj.push(le(
+            LinearExpr::var(Var::Input(i)).plus(&LinearExpr::constant(-q(h)))
+        ));
+        conj.push(le(
+            LinearExpr::constant(q(l)).plus(&LinearExpr::var(Var::Input(i)).negated())
+        ));
     }
     let disj = disjuncts
         .iter()
@@ -100,7 +112,7 @@ fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Vec<
                     .map(|(g, h)| {
                         let mut e = LinearExpr::constant(-q(*h));
                         for (j, &gj) in g.iter().enumerate() {
-                            e = e.add(&LinearExpr::var(Var::Output(j)).scale(&q(gj)));
+                            e = e.plus(&LinearExpr::var(Var::Output(j)).scale(&q(gj)));
                         }
                         le(e)
                     })
@@ -120,7 +132,10 @@ fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Vec<
 /// MILP: minimal `t` such that some input makes every atom of the disjunct hold up to `t`.
 fn milp_min_violation(net: &Network, boxes: &[(f64, f64)], atoms: &[(Vec<f64>, f64)]) -> f64 {
     let mut vars = ProblemVariables::new();
-    let x: Vec<_> = boxes.iter().map(|&(l, h)| vars.add(variable().min(l).max(h))).collect();
+    let x: Vec<_> = boxes
+        .iter()
+        .map(|&(l, h)| vars.add(variable().min(l).max(h)))
+        .collect();
     let t = vars.add(variable().min(-1e4).max(1e4));
     let mut cons = Vec::new();
     // Interval bounds (outward-rounded, hence valid big-M constants).
@@ -134,7 +149,7 @@ fn milp_min_violation(net: &Network, boxes: &[(f64, f64)], atoms: &[(Vec<f64>, f
             let mut zb = Interval::point(layer.b[i]);
             for (j, &w) in layer.row(i).iter().enumerate() {
                 z += w * cur[j].clone();
-                zb = zb.add(Interval::point(w).mul(bounds[j]));
+                zb = zb + Interval::point(w) * bounds[j];
             }
             if !layer.relu {
                 next.push(z);
@@ -180,7 +195,9 @@ fn random_networks_agree_with_milp() {
     let (mut sat, mut unsat, mut skipped) = (0, 0, 0);
     for case in 0..120 {
         let n_in = 1 + case % 3;
-        let hidden: Vec<usize> = (0..1 + case % 2).map(|_| 2 + (rng.next() * 4.0) as usize).collect();
+        let hidden: Vec<usize> = (0..1 + case % 2)
+            .map(|_| 2 + (rng.next() * 4.0) as usize)
+            .collect();
         let n_out = 1 + (rng.next() * 3.0) as usize;
         let net = random_net(&mut rng, n_in, &hidden, n_out);
         let (spec, boxes, disjuncts) = random_spec(&mut rng, &net);
@@ -189,15 +206,37 @@ fn random_networks_agree_with_milp() {
             .map(|d| milp_min_violation(&net, &boxes, d))
             .fold(f64::INFINITY, f64::min);
         let (o, _) = run(&net, &spec, Mode::FirstCounterexample, 1);
+        // The good_lp backend (reference) must give the same verdict.
+        let opts = nnv::Options {
+            threads: 1,
+            ..Default::default()
+        };
+        let (o2, _) = run_lp(&net, &spec, &opts, &nnv::lp::GoodLp);
+        assert_eq!(
+            o.verdict, o2.verdict,
+            "case {case}: microlp vs good_lp backends"
+        );
         if let Some(c) = &o.counterexample {
-            assert!(check_counterexample(&net, &spec, &c.input), "case {case}: counterexample fails");
+            assert!(
+                check_counterexample(&net, &spec, &c.input),
+                "case {case}: counterexample fails"
+            );
         }
         if t.abs() < 1e-6 {
             skipped += 1;
             continue;
         }
-        let expected = if t < 0.0 { Verdict::Sat } else { Verdict::Unsat };
-        assert_eq!(o.verdict, expected, "case {case}: MILP min violation {t}, net {:?}", net.layers.iter().map(|l| (&l.w, &l.b)).collect::<Vec<_>>());
+        let expected = if t < 0.0 {
+            Verdict::Sat
+        } else {
+            Verdict::Unsat
+        };
+        assert_eq!(
+            o.verdict,
+            expected,
+            "case {case}: MILP min violation {t}, net {:?}",
+            net.layers.iter().map(|l| (&l.w, &l.b)).collect::<Vec<_>>()
+        );
         if t < 0.0 {
             sat += 1;
         } else {
@@ -205,7 +244,10 @@ fn random_networks_agree_with_milp() {
         }
     }
     eprintln!("differential: {sat} sat, {unsat} unsat, {skipped} borderline skipped");
-    assert!(sat >= 15 && unsat >= 15, "too one-sided: {sat} sat / {unsat} unsat");
+    assert!(
+        sat >= 15 && unsat >= 15,
+        "too one-sided: {sat} sat / {unsat} unsat"
+    );
 }
 
 #[test]
@@ -219,9 +261,16 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
         let (o, regions) = run(&net, &spec, Mode::AllRegions, 2);
         assert_ne!(o.verdict, Verdict::Unknown("timeout".into()), "case {case}");
         for r in &regions {
-            let x: Vec<Rational> = r.witness_input_exact.iter().map(|s| parse_exact(s)).collect();
+            let x: Vec<Rational> = r
+                .witness_input_exact
+                .iter()
+                .map(|s| parse_exact(s))
+                .collect();
             if r.status == nnv::RegionStatus::Certain {
-                assert!(check_counterexample(&net, &spec, &x), "case {case}: region witness is not unsafe");
+                assert!(
+                    check_counterexample(&net, &spec, &x),
+                    "case {case}: region witness is not unsafe"
+                );
             }
             // The witness lies in the region's polytope, and the map agrees with the network there.
             let xf: Vec<f64> = r.witness_input.clone();
@@ -232,7 +281,10 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
             let y = net.forward_f64(&xf);
             for (j, row) in r.m.iter().enumerate() {
                 let v: f64 = row.iter().zip(&xf).map(|(p, q)| p * q).sum::<f64>() + r.c[j];
-                assert!((v - y[j]).abs() <= 1e-6 * (1.0 + y[j].abs()), "case {case}: map disagrees");
+                assert!(
+                    (v - y[j]).abs() <= 1e-6 * (1.0 + y[j].abs()),
+                    "case {case}: map disagrees"
+                );
             }
         }
         regions_seen += regions.len();
@@ -244,11 +296,20 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
                 continue;
             }
             let inside = regions.iter().any(|r| {
-                r.a.iter().zip(&r.b).all(|(a, b)| a.iter().zip(&x).map(|(p, q)| p * q).sum::<f64>() <= b + 1e-9)
+                r.a.iter()
+                    .zip(&r.b)
+                    .all(|(a, b)| a.iter().zip(&x).map(|(p, q)| p * q).sum::<f64>() <= b + 1e-9)
             });
-            assert!(inside, "case {case}: unsafe point {x:?} not in any of {} regions", regions.len());
+            assert!(
+                inside,
+                "case {case}: unsafe point {x:?} not in any of {} regions",
+                regions.len()
+            );
             assert_eq!(o.verdict, Verdict::Sat, "case {case}");
         }
     }
-    assert!(regions_seen > 20, "only {regions_seen} regions over all cases");
+    assert!(
+        regions_seen > 20,
+        "only {regions_seen} regions over all cases"
+    );
 }

@@ -18,11 +18,23 @@ fn vnncomp_test_set() {
     for line in csv.lines().filter(|l| !l.trim().is_empty()) {
         let f: Vec<&str> = line.split(',').collect();
         // test_sat.onnx is expected sat; the others (test_unsat, nano, tiny, small) hold.
-        let expected = if f[0].contains("_sat") { Verdict::Sat } else { Verdict::Unsat };
-        let (o, _, net, spec) = run_files(&dir.join(f[0]), &dir.join(f[1]), Mode::FirstCounterexample, 2);
+        let expected = if f[0].contains("_sat") {
+            Verdict::Sat
+        } else {
+            Verdict::Unsat
+        };
+        let (o, _, net, spec) = run_files(
+            &dir.join(f[0]),
+            &dir.join(f[1]),
+            Mode::FirstCounterexample,
+            2,
+        );
         assert_eq!(o.verdict, expected, "{line}");
         if let Some(c) = &o.counterexample {
-            assert!(check_counterexample(&net, &spec, &c.input), "{line}: counterexample fails");
+            assert!(
+                check_counterexample(&net, &spec, &c.input),
+                "{line}: counterexample fails"
+            );
         }
         n += 1;
     }
@@ -64,7 +76,9 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
     assert_eq!(nnenum.len(), 297);
     // Debug builds are ~30x slower: run every 15th instance there, all of them in release.
     let step = if cfg!(debug_assertions) {
-        eprintln!("SKIP: debug build runs every 15th rl_benchmarks instance; use --release for all 297");
+        eprintln!(
+            "SKIP: debug build runs every 15th rl_benchmarks instance; use --release for all 297"
+        );
         15
     } else {
         1
@@ -83,23 +97,40 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
         let spec = nnv::vnnlib::parse(f[1], &text).unwrap();
         let (o, _) = run(net, &spec, Mode::FirstCounterexample, 2);
         let ours = o.verdict.as_str();
-        let (a, b) = (nnenum.get(&name).map(String::as_str), abc.get(&name).map(String::as_str));
+        let (a, b) = (
+            nnenum.get(&name).map(String::as_str),
+            abc.get(&name).map(String::as_str),
+        );
         // Never contradict a tool that found a counterexample or proved the property.
         for tool in [a, b].into_iter().flatten() {
             if tool == "sat" || tool == "unsat" {
-                assert!(ours == tool || ours == "unknown", "{name}: ours {ours}, a tool says {tool}");
+                assert!(
+                    ours == tool || ours == "unknown",
+                    "{name}: ours {ours}, a tool says {tool}"
+                );
             }
         }
         if a == b && matches!(a, Some("sat") | Some("unsat")) {
-            assert_eq!(Some(ours), a, "{name}: both tools say {a:?}, ours {ours} ({:?})", o.verdict);
+            assert_eq!(
+                Some(ours),
+                a,
+                "{name}: both tools say {a:?}, ours {ours} ({:?})",
+                o.verdict
+            );
             compared += 1;
         } else {
             // Tools disagree (nnenum timed out): the other tool's verdict must still be matched.
-            let decided = [a, b].into_iter().flatten().find(|v| *v == "sat" || *v == "unsat");
+            let decided = [a, b]
+                .into_iter()
+                .flatten()
+                .find(|v| *v == "sat" || *v == "unsat");
             assert_eq!(Some(ours), decided, "{name}");
         }
         if let Some(c) = &o.counterexample {
-            assert!(check_counterexample(net, &spec, &c.input), "{name}: counterexample fails");
+            assert!(
+                check_counterexample(net, &spec, &c.input),
+                "{name}: counterexample fails"
+            );
         }
         let dt = t0.elapsed().as_secs_f64();
         slowest = slowest.max(dt);

@@ -39,9 +39,18 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// LP backend: `microlp` (direct) or `good_lp` (microlp through good_lp, the reference).
+    #[arg(long, value_enum, default_value_t = LpBackend::Microlp)]
+    pub lp: LpBackend,
     /// Search setting overrides, e.g. `overapprox=false,sample_first=0` (see nnv::Settings).
     #[arg(long, value_name = "NAME=VALUE,...")]
     pub setting: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum LpBackend {
+    Microlp,
+    GoodLp,
 }
 
 /// Where the specification comes from.
@@ -72,14 +81,22 @@ pub fn run(args: Args) -> CmdResult {
     }
     let timeout = match args.timeout {
         Some(t) if t.is_finite() && t >= 0.0 => Some(Duration::from_secs_f64(t)),
-        Some(t) => return Err(Failure::input(format!("error: --timeout {t}: need seconds >= 0"))),
+        Some(t) => {
+            return Err(Failure::input(format!(
+                "error: --timeout {t}: need seconds >= 0"
+            )))
+        }
         None => None,
     };
     let net = nn::onnx::load(&args.net)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
     let source = match &args.vnnlib {
         Some(p) => SpecSource::VnnLib(p),
-        None => return Err(Failure::input("error: a property is required (--vnnlib PROP.vnnlib)")),
+        None => {
+            return Err(Failure::input(
+                "error: a property is required (--vnnlib PROP.vnnlib)",
+            ))
+        }
     };
     let spec = load_spec(source)?;
     let options = Options {
@@ -93,9 +110,11 @@ pub fn run(args: Args) -> CmdResult {
         settings,
     };
     let writer = match &args.regions {
-        Some(p) => Some(Mutex::new(std::io::BufWriter::new(std::fs::File::create(p).map_err(
-            |e| Failure::input(format!("error: cannot create {}: {e}", p.display())),
-        )?))),
+        Some(p) => Some(Mutex::new(std::io::BufWriter::new(
+            std::fs::File::create(p).map_err(|e| {
+                Failure::input(format!("error: cannot create {}: {e}", p.display()))
+            })?,
+        ))),
         None => None,
     };
     let write_error = Mutex::new(None::<String>);
@@ -104,7 +123,10 @@ pub fn run(args: Args) -> CmdResult {
             let line = serde_json::to_string(&r).expect("regions serialise");
             let mut w = w.lock().expect("lock");
             if let Err(e) = writeln!(w, "{line}") {
-                write_error.lock().expect("lock").get_or_insert(e.to_string());
+                write_error
+                    .lock()
+                    .expect("lock")
+                    .get_or_insert(e.to_string());
             }
         }
     };
@@ -115,7 +137,17 @@ pub fn run(args: Args) -> CmdResult {
         if show_bar {
             scope.spawn(|| draw_progress(&progress, &done));
         }
-        let r = nnv::verify(&net, &spec, &options, &nnv::lp::GoodLp, &progress, &on_region);
+        let r = nnv::verify(
+            &net,
+            &spec,
+            &options,
+            match args.lp {
+                LpBackend::Microlp => &nnv::lp::MicroLp as &dyn nnv::lp::LpSolver,
+                LpBackend::GoodLp => &nnv::lp::GoodLp,
+            },
+            &progress,
+            &on_region,
+        );
         done.store(true, Relaxed);
         r
     })
@@ -158,8 +190,14 @@ fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
 fn print_outcome(o: &Outcome, json: bool) {
     let cex = o.counterexample.as_ref().map(|c| {
         (
-            c.input.iter().map(nnv::region::to_f64).collect::<Vec<f64>>(),
-            c.output.iter().map(nnv::region::to_f64).collect::<Vec<f64>>(),
+            c.input
+                .iter()
+                .map(nnv::region::to_f64)
+                .collect::<Vec<f64>>(),
+            c.output
+                .iter()
+                .map(nnv::region::to_f64)
+                .collect::<Vec<f64>>(),
         )
     });
     if json {
@@ -184,7 +222,11 @@ fn print_outcome(o: &Outcome, json: bool) {
             .enumerate()
             .map(|(i, v)| format!("(X_{i} {})", format_f64(*v)))
             .collect();
-        parts.extend(y.iter().enumerate().map(|(j, v)| format!("(Y_{j} {})", format_f64(*v))));
+        parts.extend(
+            y.iter()
+                .enumerate()
+                .map(|(j, v)| format!("(Y_{j} {})", format_f64(*v))),
+        );
         println!("({})", parts.join("\n "));
     }
     if let Verdict::Unknown(reason) = &o.verdict {

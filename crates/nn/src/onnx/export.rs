@@ -1,11 +1,11 @@
 //! ONNX export of a [`Network`] as a plain `Gemm`/`Relu` chain with input `[1, n]` and output
 //! `[1, m]` (the form nnenum and NCubeV read).
 
+use super::proto::attribute_type;
 use super::proto::{
     data_type, AttributeProto, Dimension, GraphProto, ModelProto, NodeProto, OperatorSetIdProto,
     TensorProto, TensorShapeProto, TypeProto, TypeProtoTensor, ValueInfoProto,
 };
-use super::proto::attribute_type;
 use crate::network::Network;
 use prost::Message;
 
@@ -31,7 +31,11 @@ fn tensor(name: &str, dims: &[usize], vals: &[f64], f64_data: bool) -> TensorPro
     }
     TensorProto {
         dims: dims.iter().map(|&d| d as i64).collect(),
-        data_type: if f64_data { data_type::DOUBLE } else { data_type::FLOAT },
+        data_type: if f64_data {
+            data_type::DOUBLE
+        } else {
+            data_type::FLOAT
+        },
         name: name.to_string(),
         raw_data: raw,
         ..Default::default()
@@ -66,14 +70,23 @@ pub fn to_bytes(net: &Network, precision: ExportPrecision) -> Vec<u8> {
         ExportPrecision::F64 => true,
         ExportPrecision::Auto => !net.is_f32_exact(),
     };
-    let elem = if use_f64 { data_type::DOUBLE } else { data_type::FLOAT };
+    let elem = if use_f64 {
+        data_type::DOUBLE
+    } else {
+        data_type::FLOAT
+    };
     let mut nodes = Vec::new();
     let mut inits = Vec::new();
     let mut cur = "input".to_string();
     let last = net.layers.len() - 1;
     for (k, layer) in net.layers.iter().enumerate() {
         let (wn, bn) = (format!("layer{k}.weight"), format!("layer{k}.bias"));
-        inits.push(tensor(&wn, &[layer.outputs, layer.inputs], &layer.w, use_f64));
+        inits.push(tensor(
+            &wn,
+            &[layer.outputs, layer.inputs],
+            &layer.w,
+            use_f64,
+        ));
         inits.push(tensor(&bn, &[layer.outputs], &layer.b, use_f64));
         let gemm_out = if k == last && !layer.relu {
             "output".to_string()
@@ -132,6 +145,10 @@ pub fn to_bytes(net: &Network, precision: ExportPrecision) -> Vec<u8> {
 }
 
 /// Writes the network to an ONNX file.
-pub fn save(net: &Network, path: &std::path::Path, precision: ExportPrecision) -> std::io::Result<()> {
+pub fn save(
+    net: &Network,
+    path: &std::path::Path,
+    precision: ExportPrecision,
+) -> std::io::Result<()> {
     std::fs::write(path, to_bytes(net, precision))
 }

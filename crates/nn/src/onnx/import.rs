@@ -92,11 +92,9 @@ impl Sym {
         }
         let lin = match &self.lin {
             Linear::Identity => Linear::Dense(w.to_vec()),
-            Linear::Diag(d) => Linear::Dense(
-                (0..rows * k)
-                    .map(|idx| &w[idx] * &d[idx % k])
-                    .collect(),
-            ),
+            Linear::Diag(d) => {
+                Linear::Dense((0..rows * k).map(|idx| &w[idx] * &d[idx % k]).collect())
+            }
             Linear::Dense(l) => {
                 let mut out = vec![Rational::zero(); rows * m];
                 for i in 0..rows {
@@ -200,7 +198,8 @@ impl Ctx<'_> {
 }
 
 fn rat(x: f64, ctx: &dyn Fn() -> String) -> Result<Rational, OnnxError> {
-    Rational::from_float(x).ok_or_else(|| OnnxError::Graph(format!("non-finite value {x} in {}", ctx())))
+    Rational::from_float(x)
+        .ok_or_else(|| OnnxError::Graph(format!("non-finite value {x} in {}", ctx())))
 }
 
 /// Decodes a tensor's data into exact rationals.
@@ -253,7 +252,9 @@ fn tensor_values(t: &TensorProto) -> Result<Const, OnnxError> {
             } else {
                 t.int64_data.clone()
             };
-            v.into_iter().map(|x| Rational::from_integer(x.into())).collect()
+            v.into_iter()
+                .map(|x| Rational::from_integer(x.into()))
+                .collect()
         }
         data_type::INT32 => {
             let v: Vec<i32> = if !raw.is_empty() {
@@ -263,7 +264,9 @@ fn tensor_values(t: &TensorProto) -> Result<Const, OnnxError> {
             } else {
                 t.int32_data.clone()
             };
-            v.into_iter().map(|x| Rational::from_integer(x.into())).collect()
+            v.into_iter()
+                .map(|x| Rational::from_integer(x.into()))
+                .collect()
         }
         other => {
             return Err(OnnxError::Graph(format!(
@@ -365,7 +368,10 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Network, OnnxError> {
                 .collect()
         })
         .ok_or_else(|| OnnxError::Graph(format!("input {:?} has no tensor shape", input.name)))?;
-    vals.insert(input.name.clone(), Val::Sym(Sym::identity(input_shape.clone())));
+    vals.insert(
+        input.name.clone(),
+        Val::Sym(Sym::identity(input_shape.clone())),
+    );
 
     let mut layers: Vec<Layer> = Vec::new();
     for (index, node) in graph.node.iter().enumerate() {
@@ -400,9 +406,13 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Network, OnnxError> {
                 "output {out_name:?} does not depend on the input"
             )))
         }
-        None => return Err(OnnxError::Graph(format!("output {out_name:?} is never computed"))),
+        None => {
+            return Err(OnnxError::Graph(format!(
+                "output {out_name:?} is never computed"
+            )))
+        }
     };
-    if !(sym.is_identity() && !layers.is_empty()) {
+    if !sym.is_identity() || layers.is_empty() {
         push_layer(&mut layers, sym, false).map_err(OnnxError::Graph)?;
     }
     let mut net = Network::new(layers).map_err(|e| OnnxError::Graph(e.to_string()))?;
@@ -418,7 +428,8 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Network, OnnxError> {
 
 fn push_layer(layers: &mut Vec<Layer>, sym: Sym, relu: bool) -> Result<(), String> {
     let w = sym.dense();
-    let layer = Layer::from_exact(sym.n_in, sym.len(), w, sym.b, relu).map_err(|e| e.to_string())?;
+    let layer =
+        Layer::from_exact(sym.n_in, sym.len(), w, sym.b, relu).map_err(|e| e.to_string())?;
     layers.push(layer);
     Ok(())
 }
@@ -428,7 +439,9 @@ fn as_usize_list(c: &Const, ctx: &Ctx) -> Result<Vec<i64>, OnnxError> {
         .iter()
         .map(|v| {
             if v.is_integer() {
-                v.to_integer().to_i64().ok_or_else(|| ctx.err("shape value out of range"))
+                v.to_integer()
+                    .to_i64()
+                    .ok_or_else(|| ctx.err("shape value out of range"))
             } else {
                 Err(ctx.err("shape values must be integers"))
             }
@@ -448,20 +461,26 @@ fn reshape_target(shape: &[usize], spec: &[i64], ctx: &Ctx) -> Result<Vec<usize>
                 }
                 out.push(1);
             }
-            0 => out.push(*shape.get(k).ok_or_else(|| ctx.err("0 in shape beyond input rank"))?),
+            0 => out.push(
+                *shape
+                    .get(k)
+                    .ok_or_else(|| ctx.err("0 in shape beyond input rank"))?,
+            ),
             d if d > 0 => out.push(d as usize),
             _ => return Err(ctx.err(format!("invalid target dimension {d}"))),
         }
     }
     let known: usize = out.iter().product();
     if let Some(k) = infer {
-        if known == 0 || n % known != 0 {
+        if n.checked_rem(known) != Some(0) {
             return Err(ctx.err(format!("cannot reshape {shape:?} to {spec:?}")));
         }
         out[k] = n / known;
     }
     if out.iter().product::<usize>() != n {
-        return Err(ctx.err(format!("cannot reshape {shape:?} ({n} elements) to {spec:?}")));
+        return Err(ctx.err(format!(
+            "cannot reshape {shape:?} ({n} elements) to {spec:?}"
+        )));
     }
     Ok(out)
 }
@@ -469,10 +488,7 @@ fn reshape_target(shape: &[usize], spec: &[i64], ctx: &Ctx) -> Result<Vec<usize>
 /// Shape change of any value (symbolic, argmax or constant).
 fn with_shape(v: &Val, shape: Vec<usize>) -> Val {
     match v {
-        Val::Sym(s) => Val::Sym(Sym {
-            shape,
-            ..s.clone()
-        }),
+        Val::Sym(s) => Val::Sym(Sym { shape, ..s.clone() }),
         Val::ArgMax(s) => Val::ArgMax(s.clone()),
         Val::Const(c) => Val::Const(Const {
             dims: shape,
@@ -496,7 +512,10 @@ fn apply<'v>(
 ) -> Result<Val, OnnxError> {
     let op = ctx.node.op_type.as_str();
     if !ctx.node.domain.is_empty() && ctx.node.domain != "ai.onnx" {
-        return Err(ctx.err(format!("operator domain {:?} is not supported", ctx.node.domain)));
+        return Err(ctx.err(format!(
+            "operator domain {:?} is not supported",
+            ctx.node.domain
+        )));
     }
     match op {
         "Identity" | "Dropout" => Ok(get(0)?.clone()),
@@ -647,7 +666,10 @@ fn row_vector_len(shape: &[usize]) -> Option<usize> {
     (shape[..shape.len() - 1].iter().product::<usize>() == 1).then_some(last)
 }
 
-fn gemm<'v>(ctx: &Ctx, get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>) -> Result<Val, OnnxError> {
+fn gemm<'v>(
+    ctx: &Ctx,
+    get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>,
+) -> Result<Val, OnnxError> {
     let alpha = ctx.attr_f("alpha").unwrap_or(1.0) as f64;
     let beta = ctx.attr_f("beta").unwrap_or(1.0) as f64;
     let ta = ctx.attr_i("transA").unwrap_or(0) != 0;
@@ -681,7 +703,11 @@ fn gemm<'v>(ctx: &Ctx, get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>) -> Res
                 return Err(ctx.err(format!("inner dimensions differ: {k} vs {bk}")));
             }
             // W[n][k] = op(B)[k][n]
-            let w = if tb { bc.vals.clone() } else { transpose(&bc.vals, r, c) };
+            let w = if tb {
+                bc.vals.clone()
+            } else {
+                transpose(&bc.vals, r, c)
+            };
             (x, w, n, vec![1, n])
         }
         (Val::Const(ac), Val::Sym(x)) => {
@@ -695,7 +721,11 @@ fn gemm<'v>(ctx: &Ctx, get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>) -> Res
             if ak != k {
                 return Err(ctx.err(format!("inner dimensions differ: {ak} vs {k}")));
             }
-            let w = if ta { transpose(&ac.vals, r, c) } else { ac.vals.clone() };
+            let w = if ta {
+                transpose(&ac.vals, r, c)
+            } else {
+                ac.vals.clone()
+            };
             (x, w, m, vec![m, 1])
         }
         _ => return Err(ctx.err("exactly one of A and B must be a constant")),
@@ -705,7 +735,12 @@ fn gemm<'v>(ctx: &Ctx, get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>) -> Res
         Some(_) => {
             let c = need_const(get(2)?, ctx, "C")?;
             broadcast_to(c, &cols_out_shape)
-                .ok_or_else(|| ctx.err(format!("C dims {:?} do not broadcast to {cols_out_shape:?}", c.dims)))?
+                .ok_or_else(|| {
+                    ctx.err(format!(
+                        "C dims {:?} do not broadcast to {cols_out_shape:?}",
+                        c.dims
+                    ))
+                })?
                 .into_iter()
                 .map(|v| v * &beta)
                 .collect()
@@ -717,10 +752,14 @@ fn gemm<'v>(ctx: &Ctx, get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>) -> Res
     Ok(Val::Sym(out))
 }
 
-fn matmul<'v>(ctx: &Ctx, get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>) -> Result<Val, OnnxError> {
+fn matmul<'v>(
+    ctx: &Ctx,
+    get: &dyn Fn(usize) -> Result<&'v Val, OnnxError>,
+) -> Result<Val, OnnxError> {
     match (get(0)?, get(1)?) {
         (Val::Sym(x), Val::Const(wc)) => {
-            let k = row_vector_len(&x.shape).ok_or_else(|| ctx.err("input must be a row vector [..,1,K]"))?;
+            let k = row_vector_len(&x.shape)
+                .ok_or_else(|| ctx.err("input must be a row vector [..,1,K]"))?;
             let (r, n) = match wc.dims.as_slice() {
                 [r, n] => (*r, *n),
                 [r] => (*r, 1),
@@ -764,18 +803,17 @@ fn elementwise<'v>(
     op: &str,
 ) -> Result<Val, OnnxError> {
     let (a, b) = (get(0)?, get(1)?);
-    let (x, c, sym_first) = match (a, b) {
-        (Val::Sym(x), Val::Const(c)) => (x, c, true),
-        (Val::Const(c), Val::Sym(x)) => (x, c, false),
-        (Val::Const(_), Val::Const(_)) => {
-            return Err(ctx.err("arithmetic on two constants is not supported"))
-        }
-        _ => {
-            return Err(ctx.err(
+    let (x, c, sym_first) =
+        match (a, b) {
+            (Val::Sym(x), Val::Const(c)) => (x, c, true),
+            (Val::Const(c), Val::Sym(x)) => (x, c, false),
+            (Val::Const(_), Val::Const(_)) => {
+                return Err(ctx.err("arithmetic on two constants is not supported"))
+            }
+            _ => return Err(ctx.err(
                 "both operands depend on the input (only operations with constants are supported)",
-            ))
-        }
-    };
+            )),
+        };
     let cv = broadcast_to(c, &x.shape).ok_or_else(|| {
         ctx.err(format!(
             "constant dims {:?} would broadcast the input shape {:?}",
@@ -808,9 +846,7 @@ fn elementwise<'v>(
             let inv: Vec<Rational> = cv.iter().map(|v| v.recip()).collect();
             out.scale(&inv);
         }
-        ("Div", false) => {
-            return Err(ctx.err("division by an input-dependent value is not linear"))
-        }
+        ("Div", false) => return Err(ctx.err("division by an input-dependent value is not linear")),
         _ => unreachable!("elementwise op"),
     }
     Ok(Val::Sym(out))
