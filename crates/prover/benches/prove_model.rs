@@ -3,7 +3,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::time::Duration;
 
 fn model() -> Option<logic::Archive> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/highway/abz25.kyx");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/highway/abz25.kyx"
+    );
     let src = std::fs::read_to_string(path).ok()?;
     logic::parse_archive(path, &src).ok()
 }
@@ -15,7 +18,11 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("prove");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
-    for e in archive.entries.iter().filter(|e| e.name != "ABZ/Simplified NN property") {
+    for e in archive
+        .entries
+        .iter()
+        .filter(|e| e.name != "ABZ/Simplified NN property")
+    {
         g.bench_function(&e.name, |b| {
             b.iter(|| {
                 let r = prover::prove_entry(e, &prover::ProveOptions::default()).unwrap();

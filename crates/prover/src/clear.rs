@@ -44,10 +44,7 @@ fn quotient(t: &Term) -> Option<Quotient> {
         },
         Term::Neg(a) => {
             let q = quotient(a)?;
-            Quotient {
-                num: -q.num,
-                ..q
-            }
+            Quotient { num: -q.num, ..q }
         }
         Term::Add(a, b) | Term::Sub(a, b) => {
             let qa = quotient(a)?;
@@ -194,7 +191,11 @@ pub fn clear_formula(f: &Formula, signs: &[(Poly, Sign)]) -> Formula {
         Formula::Forall(vs, a) | Formula::Exists(vs, a) => {
             let kept: Vec<(Poly, Sign)> = signs
                 .iter()
-                .filter(|(p, _)| p.symbols().iter().all(|s| !vs.iter().any(|v| v == s.name())))
+                .filter(|(p, _)| {
+                    p.symbols()
+                        .iter()
+                        .all(|s| !vs.iter().any(|v| v == s.name()))
+                })
                 .cloned()
                 .collect();
             let body = Box::new(clear_formula(a, &kept));

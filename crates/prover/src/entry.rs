@@ -2,8 +2,8 @@
 
 use crate::external::ProcessOracle;
 use crate::tactic::{FailReason, Failure, Prover};
-use logic::ast::Formula;
 use logic::archive::Entry;
+use logic::ast::Formula;
 use serde::Serialize;
 use smt::{ArithOracle, QueryOptions, Z3Oracle};
 use std::fmt::Write;
@@ -52,10 +52,17 @@ pub struct EntryReport {
 }
 
 /// Proves an already expanded problem.
-pub fn prove_problem(name: &str, problem: &Formula, opts: &ProveOptions) -> Result<EntryReport, String> {
+pub fn prove_problem(
+    name: &str,
+    problem: &Formula,
+    opts: &ProveOptions,
+) -> Result<EntryReport, String> {
     let z3 = Z3Oracle::new();
     let second = if opts.cross_check {
-        Some(ProcessOracle::detect().ok_or("cross-check needs cvc5 (or the z3 binary) on the PATH")?)
+        Some(
+            ProcessOracle::detect()
+                .ok_or("cross-check needs cvc5 (or the z3 binary) on the PATH")?,
+        )
     } else {
         None
     };
@@ -63,7 +70,12 @@ pub fn prove_problem(name: &str, problem: &Formula, opts: &ProveOptions) -> Resu
     if let Some(s) = &second {
         oracles.push((s.name(), s));
     }
-    let mut prover = Prover::new(oracles, QueryOptions { timeout: Some(opts.timeout) });
+    let mut prover = Prover::new(
+        oracles,
+        QueryOptions {
+            timeout: Some(opts.timeout),
+        },
+    );
     prover.invariant_override = opts.invariant.clone();
     let start = Instant::now();
     let result = prover.prove_formula(problem);
@@ -74,13 +86,22 @@ pub fn prove_problem(name: &str, problem: &Formula, opts: &ProveOptions) -> Resu
             debug_assert!(p.conclusion().ante.is_empty() && p.conclusion().succ == *problem);
             (Status::Proved, None)
         }
-        Err(f) => (if f.is_unknown() { Status::Unknown } else { Status::NotProved }, Some(f)),
+        Err(f) => (
+            if f.is_unknown() {
+                Status::Unknown
+            } else {
+                Status::NotProved
+            },
+            Some(f),
+        ),
     };
     Ok(EntryReport {
         name: name.to_string(),
         status,
         time_s,
-        goals: prover.arith_goals.load(std::sync::atomic::Ordering::Relaxed),
+        goals: prover
+            .arith_goals
+            .load(std::sync::atomic::Ordering::Relaxed),
         arith_s: prover.arith_seconds(),
         note: None,
         failure,
@@ -109,17 +130,27 @@ pub fn describe_failure(f: &Failure) -> String {
         let _ = writeln!(s, "    {}", logic::printer::print_formula(a));
     }
     let _ = writeln!(s, "    ⊢ {}", logic::printer::print_formula(&f.goal.succ));
-    match &f.reason {
+    match &*f.reason {
         FailReason::Counterexample { values, confirmed } => {
-            let _ = writeln!(s, "  counterexample ({}):", match confirmed {
-                Some(true) => "re-checked by exact evaluation: the goal is false there",
-                Some(false) => "WARNING: exact evaluation does not confirm it",
-                None => "not re-checked: irrational or undefined values",
-            });
+            let _ = writeln!(
+                s,
+                "  counterexample ({}):",
+                match confirmed {
+                    Some(true) => "re-checked by exact evaluation: the goal is false there",
+                    Some(false) => "WARNING: exact evaluation does not confirm it",
+                    None => "not re-checked: irrational or undefined values",
+                }
+            );
             for (k, v) in values {
                 let shown = match v {
-                    smt::ModelValue::Rational(r) => format!("{} (≈ {:.6})", logic::printer::print_number(r), v.approx_f64()),
-                    smt::ModelValue::Algebraic { text, approx } => format!("{text} (≈ {approx:.6})"),
+                    smt::ModelValue::Rational(r) => format!(
+                        "{} (≈ {:.6})",
+                        logic::printer::print_number(r),
+                        v.approx_f64()
+                    ),
+                    smt::ModelValue::Algebraic { text, approx } => {
+                        format!("{text} (≈ {approx:.6})")
+                    }
                 };
                 let _ = writeln!(s, "    {k} = {shown}");
             }

@@ -58,10 +58,8 @@ impl ArithOracle for ProcessOracle {
         match self.kind {
             SolverKind::Cvc5 => {
                 cmd.args(["--lang", "smt2"]);
-                if !quantified {
-                    // Cylindrical algebraic coverings: complete for quantifier-free NRA.
-                    cmd.arg("--nl-cov");
-                }
+                // Debian's cvc5 1.0.3 is built without libpoly, so `--nl-cov` (coverings) is
+                // unavailable; its default nonlinear procedure is incremental linearization.
                 if let Some(ms) = ms {
                     cmd.arg(format!("--tlimit={ms}"));
                 }
@@ -90,18 +88,33 @@ impl ArithOracle for ProcessOracle {
             .wait_with_output()
             .map_err(|e| SmtError::Solver(format!("{}: {e}", self.binary)))?;
         let stdout = String::from_utf8_lossy(&out.stdout);
-        let first = stdout.lines().map(str::trim).find(|l| !l.is_empty()).unwrap_or("");
+        let first = stdout
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty())
+            .unwrap_or("");
         Ok(match first {
             "unsat" => Validity::Valid,
             // The process oracle only confirms verdicts; its models are not parsed (the in-process
             // Z3 supplies counterexamples).
-            "sat" => Validity::Invalid(Counterexample { values: BTreeMap::new() }),
+            "sat" => Validity::Invalid(Counterexample {
+                values: BTreeMap::new(),
+            }),
             "unknown" | "timeout" | "" => Validity::Unknown(format!(
                 "{}: {}",
                 self.binary,
-                if first.is_empty() { String::from_utf8_lossy(&out.stderr).trim().to_string() } else { first.to_string() }
+                if first.is_empty() {
+                    String::from_utf8_lossy(&out.stderr).trim().to_string()
+                } else {
+                    first.to_string()
+                }
             )),
-            other => return Err(SmtError::Solver(format!("{}: unexpected answer {other}", self.binary))),
+            other => {
+                return Err(SmtError::Solver(format!(
+                    "{}: unexpected answer {other}",
+                    self.binary
+                )))
+            }
         })
     }
 }

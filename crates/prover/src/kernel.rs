@@ -41,7 +41,10 @@ impl Sequent {
         if self.ante.is_empty() {
             self.succ.clone()
         } else {
-            Formula::Imply(Box::new(syntax::conj(self.ante.iter().cloned())), Box::new(self.succ.clone()))
+            Formula::Imply(
+                Box::new(syntax::conj(self.ante.iter().cloned())),
+                Box::new(self.succ.clone()),
+            )
         }
     }
 }
@@ -74,7 +77,10 @@ pub enum KernelError {
 }
 
 fn shape<T>(rule: &'static str, why: impl Into<String>) -> Result<T, KernelError> {
-    Err(KernelError::Shape { rule, why: why.into() })
+    Err(KernelError::Shape {
+        rule,
+        why: why.into(),
+    })
 }
 
 fn ok(conclusion: &Sequent) -> Result<Provable, KernelError> {
@@ -88,7 +94,12 @@ fn establishes(p: &Provable, allowed: &[Formula], succ: &Formula) -> bool {
     p.conclusion.succ == *succ && p.conclusion.ante.iter().all(|f| allowed.contains(f))
 }
 
-fn need(rule: &'static str, p: &Provable, allowed: &[Formula], succ: &Formula) -> Result<(), KernelError> {
+fn need(
+    rule: &'static str,
+    p: &Provable,
+    allowed: &[Formula],
+    succ: &Formula,
+) -> Result<(), KernelError> {
     if establishes(p, allowed, succ) {
         Ok(())
     } else {
@@ -121,21 +132,27 @@ pub fn weaken(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
 
 /// `Γ ⊢ A → B` from `Γ, A ⊢ B`.
 pub fn imply_r(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Imply(a, b) = &c.succ else { return shape("→R", "not an implication") };
+    let Formula::Imply(a, b) = &c.succ else {
+        return shape("→R", "not an implication");
+    };
     need("→R", p, &with(&c.ante, [(**a).clone()]), b)?;
     ok(c)
 }
 
 /// `Γ ⊢ ¬A` from `Γ, A ⊢ false`.
 pub fn not_r(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Not(a) = &c.succ else { return shape("¬R", "not a negation") };
+    let Formula::Not(a) = &c.succ else {
+        return shape("¬R", "not a negation");
+    };
     need("¬R", p, &with(&c.ante, [(**a).clone()]), &Formula::False)?;
     ok(c)
 }
 
 /// `Γ ⊢ A ∧ B` from `Γ ⊢ A` and `Γ ⊢ B`.
 pub fn and_r(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Formula::And(a, b) = &c.succ else { return shape("∧R", "not a conjunction") };
+    let Formula::And(a, b) = &c.succ else {
+        return shape("∧R", "not a conjunction");
+    };
     need("∧R", pa, &c.ante, a)?;
     need("∧R", pb, &c.ante, b)?;
     ok(c)
@@ -143,7 +160,9 @@ pub fn and_r(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, Kern
 
 /// `Γ ⊢ A ↔ B` from `Γ, A ⊢ B` and `Γ, B ⊢ A`.
 pub fn equiv_r(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Equiv(a, b) = &c.succ else { return shape("↔R", "not an equivalence") };
+    let Formula::Equiv(a, b) = &c.succ else {
+        return shape("↔R", "not an equivalence");
+    };
     need("↔R", pa, &with(&c.ante, [(**a).clone()]), b)?;
     need("↔R", pb, &with(&c.ante, [(**b).clone()]), a)?;
     ok(c)
@@ -151,28 +170,49 @@ pub fn equiv_r(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, Ke
 
 /// `Γ ⊢ A ∨ B` from `Γ ⊢ A` (left) or `Γ ⊢ B`.
 pub fn or_r(c: &Sequent, left: bool, p: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Or(a, b) = &c.succ else { return shape("∨R", "not a disjunction") };
+    let Formula::Or(a, b) = &c.succ else {
+        return shape("∨R", "not a disjunction");
+    };
     need("∨R", p, &c.ante, if left { a } else { b })?;
     ok(c)
 }
 
 /// `Γ, A ∧ B ⊢ φ` from `Γ, A, B ⊢ φ`.
 pub fn and_l(c: &Sequent, idx: usize, p: &Provable) -> Result<Provable, KernelError> {
-    let Some(Formula::And(a, b)) = c.ante.get(idx) else { return shape("∧L", "not a conjunction") };
-    need("∧L", p, &with(&c.ante, [(**a).clone(), (**b).clone()]), &c.succ)?;
+    let Some(Formula::And(a, b)) = c.ante.get(idx) else {
+        return shape("∧L", "not a conjunction");
+    };
+    need(
+        "∧L",
+        p,
+        &with(&c.ante, [(**a).clone(), (**b).clone()]),
+        &c.succ,
+    )?;
     ok(c)
 }
 
 /// `Γ, A ∨ B ⊢ φ` from `Γ, A ⊢ φ` and `Γ, B ⊢ φ`.
-pub fn or_l(c: &Sequent, idx: usize, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Some(Formula::Or(a, b)) = c.ante.get(idx) else { return shape("∨L", "not a disjunction") };
+pub fn or_l(
+    c: &Sequent,
+    idx: usize,
+    pa: &Provable,
+    pb: &Provable,
+) -> Result<Provable, KernelError> {
+    let Some(Formula::Or(a, b)) = c.ante.get(idx) else {
+        return shape("∨L", "not a disjunction");
+    };
     need("∨L", pa, &with(&c.ante, [(**a).clone()]), &c.succ)?;
     need("∨L", pb, &with(&c.ante, [(**b).clone()]), &c.succ)?;
     ok(c)
 }
 
 /// Cut: `Γ ⊢ φ` from `Γ ⊢ C` and `Γ, C ⊢ φ`.
-pub fn cut(c: &Sequent, cut_formula: &Formula, pc: &Provable, p: &Provable) -> Result<Provable, KernelError> {
+pub fn cut(
+    c: &Sequent,
+    cut_formula: &Formula,
+    pc: &Provable,
+    p: &Provable,
+) -> Result<Provable, KernelError> {
     need("cut", pc, &c.ante, cut_formula)?;
     need("cut", p, &with(&c.ante, [cut_formula.clone()]), &c.succ)?;
     ok(c)
@@ -181,9 +221,17 @@ pub fn cut(c: &Sequent, cut_formula: &Formula, pc: &Provable, p: &Provable) -> R
 /// `Γ ⊢ ∀x P` from `Γ ⊢ P[x:=y]`, `y` not free in `Γ` and (if `y ≠ x`) occurring nowhere in `P`.
 /// Quantifiers over several names are opened one name at a time (the first).
 pub fn forall_r(c: &Sequent, y: &str, p: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Forall(vs, body) = &c.succ else { return shape("∀R", "not a universal") };
-    let Some((x, rest)) = vs.split_first() else { return shape("∀R", "empty binder") };
-    let inner = if rest.is_empty() { (**body).clone() } else { Formula::Forall(rest.to_vec(), body.clone()) };
+    let Formula::Forall(vs, body) = &c.succ else {
+        return shape("∀R", "not a universal");
+    };
+    let Some((x, rest)) = vs.split_first() else {
+        return shape("∀R", "empty binder");
+    };
+    let inner = if rest.is_empty() {
+        (**body).clone()
+    } else {
+        Formula::Forall(rest.to_vec(), body.clone())
+    };
     if c.ante.iter().any(|f| syntax::free_vars(f).contains(y)) {
         return shape("∀R", format!("{y} is free in the context"));
     }
@@ -206,7 +254,9 @@ pub fn forall_r(c: &Sequent, y: &str, p: &Provable) -> Result<Provable, KernelEr
 
 /// `Γ ⊢ ∃x1..xn P` from `Γ ⊢ P[x1..xn := w1..wn]` (admissible substitution).
 pub fn exists_r(c: &Sequent, witnesses: &[Term], p: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Exists(vs, body) = &c.succ else { return shape("∃R", "not an existential") };
+    let Formula::Exists(vs, body) = &c.succ else {
+        return shape("∃R", "not an existential");
+    };
     if vs.len() != witnesses.len() {
         return shape("∃R", "wrong number of witnesses");
     }
@@ -214,7 +264,9 @@ pub fn exists_r(c: &Sequent, witnesses: &[Term], p: &Provable) -> Result<Provabl
     if map.len() != vs.len() {
         return shape("∃R", "repeated bound name");
     }
-    let Some(instance) = syntax::subst_formula(body, &map) else { return shape("∃R", "substitution not admissible") };
+    let Some(instance) = syntax::subst_formula(body, &map) else {
+        return shape("∃R", "substitution not admissible");
+    };
     need("∃R", p, &c.ante, &instance)?;
     ok(c)
 }
@@ -223,7 +275,9 @@ pub fn exists_r(c: &Sequent, witnesses: &[Term], p: &Provable) -> Result<Provabl
 /// `x` not occurring in `e`; all formulas first-order). In every state where `x = e` holds,
 /// each formula and its substitution instance have the same truth value.
 pub fn eq_subst(c: &Sequent, idx: usize, p: &Provable) -> Result<Provable, KernelError> {
-    let Some(Formula::Cmp(CmpOp::Eq, l, r)) = c.ante.get(idx) else { return shape("=L", "not an equation") };
+    let Some(Formula::Cmp(CmpOp::Eq, l, r)) = c.ante.get(idx) else {
+        return shape("=L", "not an equation");
+    };
     let (x, e) = match (l, r) {
         (Term::Var(x), e) if !syntax::term_free_vars(e).contains(x) => (x, e),
         (e, Term::Var(x)) if !syntax::term_free_vars(e).contains(x) => (x, e),
@@ -233,10 +287,17 @@ pub fn eq_subst(c: &Sequent, idx: usize, p: &Provable) -> Result<Provable, Kerne
     for f in &c.ante {
         match syntax::subst1(f, x, e) {
             Some(g) => allowed.push(g),
-            None => return shape("=L", "context not first-order or substitution not admissible"),
+            None => {
+                return shape(
+                    "=L",
+                    "context not first-order or substitution not admissible",
+                )
+            }
         }
     }
-    let Some(succ) = syntax::subst1(&c.succ, x, e) else { return shape("=L", "goal not first-order") };
+    let Some(succ) = syntax::subst1(&c.succ, x, e) else {
+        return shape("=L", "goal not first-order");
+    };
     need("=L", p, &allowed, &succ)?;
     ok(c)
 }
@@ -245,7 +306,11 @@ pub fn eq_subst(c: &Sequent, idx: usize, p: &Provable) -> Result<Provable, Kerne
 /// `φ'σ = φ` and every `ψσ` (ψ ∈ Γ') is in `Γ`, for an admissible substitution `σ` of terms for
 /// variables in first-order formulas. Valid first-order sequents stay valid under substitution:
 /// a state `ω` satisfies `ψσ` iff the state `ω` updated with the values of `σ` satisfies `ψ`.
-pub fn instantiate(c: &Sequent, sigma: &BTreeMap<String, Term>, p: &Provable) -> Result<Provable, KernelError> {
+pub fn instantiate(
+    c: &Sequent,
+    sigma: &BTreeMap<String, Term>,
+    p: &Provable,
+) -> Result<Provable, KernelError> {
     let pc = &p.conclusion;
     if !pc.ante.iter().all(syntax::is_first_order) || !syntax::is_first_order(&pc.succ) {
         return shape("inst", "not first-order");
@@ -277,7 +342,9 @@ pub fn abstraction(c: &Sequent) -> Option<Sequent> {
 
 fn canonical_atom(op: CmpOp, l: &Term, r: &Term) -> Result<(CmpOp, Term), bool> {
     let diff = Term::Sub(Box::new(l.clone()), Box::new(r.clone()));
-    let Ok(p) = Poly::from_term(&diff) else { return Ok((op, diff)) };
+    let Ok(p) = Poly::from_term(&diff) else {
+        return Ok((op, diff));
+    };
     if let Some(c) = p.as_constant() {
         use num_traits::{Signed, Zero};
         return Err(match op {
@@ -289,7 +356,11 @@ fn canonical_atom(op: CmpOp, l: &Term, r: &Term) -> Result<(CmpOp, Term), bool> 
             CmpOp::Ge => !c.is_negative(),
         });
     }
-    let lead = p.terms().next().map(|(_, c)| c.clone()).expect("non-constant");
+    let lead = p
+        .terms()
+        .next()
+        .map(|(_, c)| c.clone())
+        .expect("non-constant");
     use num_traits::Signed;
     let op = if lead.is_negative() {
         match op {
@@ -306,7 +377,11 @@ fn canonical_atom(op: CmpOp, l: &Term, r: &Term) -> Result<(CmpOp, Term), bool> 
     Ok((op, p.scale(&lead.recip()).to_term()))
 }
 
-fn abstract_formula(f: &Formula, names: &mut Names, table: &mut Vec<(Term, String)>) -> Option<Formula> {
+fn abstract_formula(
+    f: &Formula,
+    names: &mut Names,
+    table: &mut Vec<(Term, String)>,
+) -> Option<Formula> {
     let mut r = |a: &Formula| abstract_formula(a, names, table).map(Box::new);
     Some(match f {
         Formula::True | Formula::False => f.clone(),
@@ -340,7 +415,9 @@ fn abstract_formula(f: &Formula, names: &mut Names, table: &mut Vec<(Term, Strin
 /// for: `l ~ r` holds iff `l - r ~ 0` iff (after scaling by the leading coefficient, flipping for a
 /// negative one) the canonical form compares to 0 as the abstract atom says.
 pub fn close_by_abstraction(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Some(a) = abstraction(c) else { return shape("abstract", "quantified or non-arithmetic") };
+    let Some(a) = abstraction(c) else {
+        return shape("abstract", "quantified or non-arithmetic");
+    };
     need("abstract", p, &a.ante, &a.succ)?;
     ok(c)
 }
@@ -355,24 +432,37 @@ pub fn clear_div(c: &Sequent, facts: &[Provable], p: &Provable) -> Result<Provab
             return shape("clearDiv", "a sign fact has a different context");
         }
         let (q, s) = match &f.conclusion.succ {
-            Formula::Cmp(CmpOp::Gt, q, z) | Formula::Cmp(CmpOp::Lt, z, q) if is_zero(z) => (q, Sign::Positive),
-            Formula::Cmp(CmpOp::Lt, q, z) | Formula::Cmp(CmpOp::Gt, z, q) if is_zero(z) => (q, Sign::Negative),
+            Formula::Cmp(CmpOp::Gt, q, z) | Formula::Cmp(CmpOp::Lt, z, q) if is_zero(z) => {
+                (q, Sign::Positive)
+            }
+            Formula::Cmp(CmpOp::Lt, q, z) | Formula::Cmp(CmpOp::Gt, z, q) if is_zero(z) => {
+                (q, Sign::Negative)
+            }
             _ => return shape("clearDiv", "a sign fact is not q > 0 or q < 0"),
         };
-        let Ok(poly) = Poly::from_term(q) else { return shape("clearDiv", "sign fact not polynomial") };
+        let Ok(poly) = Poly::from_term(q) else {
+            return shape("clearDiv", "sign fact not polynomial");
+        };
         signs.push((poly, s));
     }
     if !c.ante.iter().all(syntax::is_first_order) || !syntax::is_first_order(&c.succ) {
         return shape("clearDiv", "not first-order");
     }
-    let allowed: Vec<Formula> = c.ante.iter().map(|f| clear::clear_formula(f, &signs)).collect();
+    let allowed: Vec<Formula> = c
+        .ante
+        .iter()
+        .map(|f| clear::clear_formula(f, &signs))
+        .collect();
     let succ = clear::clear_formula(&c.succ, &signs);
     need("clearDiv", p, &allowed, &succ)?;
     ok(c)
 }
 
 fn is_zero(t: &Term) -> bool {
-    Poly::from_term(t).ok().and_then(|p| p.as_constant()).is_some_and(|c| num_traits::Zero::is_zero(&c))
+    Poly::from_term(t)
+        .ok()
+        .and_then(|p| p.as_constant())
+        .is_some_and(|c| num_traits::Zero::is_zero(&c))
 }
 
 /// The outcome of an arithmetic query to one oracle (for statistics and failure reports).
@@ -398,22 +488,42 @@ pub fn close_arith(
     let goal = c.as_formula();
     let mut answers = Vec::new();
     for (name, o) in oracles {
-        let v = o.valid(&goal, opts).map_err(|e| KernelError::Solver(format!("{name}: {e}")))?;
+        let v = o
+            .valid(&goal, opts)
+            .map_err(|e| KernelError::Solver(format!("{name}: {e}")))?;
         answers.push((name.to_string(), v));
     }
-    let valid = answers.iter().filter(|(_, v)| *v == Validity::Valid).count();
-    let invalid = answers.iter().filter(|(_, v)| matches!(v, Validity::Invalid(_))).count();
+    let valid = answers
+        .iter()
+        .filter(|(_, v)| *v == Validity::Valid)
+        .count();
+    let invalid = answers
+        .iter()
+        .filter(|(_, v)| matches!(v, Validity::Invalid(_)))
+        .count();
     if valid > 0 && invalid > 0 {
         let names: Vec<String> = answers
             .iter()
-            .map(|(n, v)| format!("{n}: {}", if *v == Validity::Valid { "valid" } else { "not valid" }))
+            .map(|(n, v)| {
+                format!(
+                    "{n}: {}",
+                    if *v == Validity::Valid {
+                        "valid"
+                    } else {
+                        "not valid"
+                    }
+                )
+            })
             .collect();
         return Err(KernelError::Disagree(names.join(", ")));
     }
     if valid == answers.len() {
         return ok(c);
     }
-    if let Some((_, v)) = answers.iter().find(|(_, v)| matches!(v, Validity::Invalid(_))) {
+    if let Some((_, v)) = answers
+        .iter()
+        .find(|(_, v)| matches!(v, Validity::Invalid(_)))
+    {
         return Err(KernelError::NotValid(Box::new(v.clone())));
     }
     let reasons: Vec<String> = answers
@@ -437,16 +547,32 @@ fn box_parts(c: &Sequent) -> Option<(&Program, &Formula)> {
 
 /// `Γ ⊢ [a](P ∧ Q)` from `Γ ⊢ [a]P` and `Γ ⊢ [a]Q` (the box distributes over ∧).
 pub fn box_and(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Some((a, Formula::And(p, q))) = box_parts(c) else { return shape("[]∧", "not [a](P∧Q)") };
-    need("[]∧", pa, &c.ante, &Formula::Box(Box::new(a.clone()), p.clone()))?;
-    need("[]∧", pb, &c.ante, &Formula::Box(Box::new(a.clone()), q.clone()))?;
+    let Some((a, Formula::And(p, q))) = box_parts(c) else {
+        return shape("[]∧", "not [a](P∧Q)");
+    };
+    need(
+        "[]∧",
+        pa,
+        &c.ante,
+        &Formula::Box(Box::new(a.clone()), p.clone()),
+    )?;
+    need(
+        "[]∧",
+        pb,
+        &c.ante,
+        &Formula::Box(Box::new(a.clone()), q.clone()),
+    )?;
     ok(c)
 }
 
 /// `[x:=e]` by substitution: `Γ ⊢ [x:=e]P` from `Γ ⊢ P[x:=e]` (P first-order, admissible).
 pub fn box_assign(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Assign(x, e), post)) = box_parts(c) else { return shape("[:=]", "not [x:=e]P") };
-    let Some(inst) = syntax::subst1(post, x, e) else { return shape("[:=]", "substitution not admissible") };
+    let Some((Program::Assign(x, e), post)) = box_parts(c) else {
+        return shape("[:=]", "not [x:=e]P");
+    };
+    let Some(inst) = syntax::subst1(post, x, e) else {
+        return shape("[:=]", "substitution not admissible");
+    };
     need("[:=]", p, &c.ante, &inst)?;
     ok(c)
 }
@@ -472,47 +598,78 @@ fn rename_context(ante: &[Formula], x: &str, x0: &str) -> Option<Vec<Formula>> {
 /// conclusion. The state after the assignment, extended by `x0` = the old value of `x`, satisfies
 /// the premise's antecedent; `P` does not mention `x0`, so it holds after the assignment.
 pub fn box_assign_eq(c: &Sequent, x0: &str, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Assign(x, e), post)) = box_parts(c) else { return shape("[:=]=", "not [x:=e]P") };
+    let Some((Program::Assign(x, e), post)) = box_parts(c) else {
+        return shape("[:=]=", "not [x:=e]P");
+    };
     if c.names().contains(x0) {
         return shape("[:=]=", format!("{x0} is not fresh"));
     }
-    let Some(mut allowed) = rename_context(&c.ante, x, x0) else { return shape("[:=]=", "context cannot be renamed") };
+    let Some(mut allowed) = rename_context(&c.ante, x, x0) else {
+        return shape("[:=]=", "context cannot be renamed");
+    };
     let old = BTreeMap::from([(x.clone(), Term::Var(x0.to_string()))]);
-    allowed.push(Formula::Cmp(CmpOp::Eq, Term::Var(x.clone()), syntax::subst_term(e, &old)));
+    allowed.push(Formula::Cmp(
+        CmpOp::Eq,
+        Term::Var(x.clone()),
+        syntax::subst_term(e, &old),
+    ));
     need("[:=]=", p, &allowed, post)?;
     ok(c)
 }
 
 /// `[x:=*]`: `Γ ⊢ [x:=*]P` from `Γ[x:=x0] ⊢ P`, `x0` fresh (P must hold for every new value of x).
 pub fn box_havoc(c: &Sequent, x0: &str, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::AssignAny(x), post)) = box_parts(c) else { return shape("[:*]", "not [x:=*]P") };
+    let Some((Program::AssignAny(x), post)) = box_parts(c) else {
+        return shape("[:*]", "not [x:=*]P");
+    };
     if c.names().contains(x0) {
         return shape("[:*]", format!("{x0} is not fresh"));
     }
-    let Some(allowed) = rename_context(&c.ante, x, x0) else { return shape("[:*]", "context cannot be renamed") };
+    let Some(allowed) = rename_context(&c.ante, x, x0) else {
+        return shape("[:*]", "context cannot be renamed");
+    };
     need("[:*]", p, &allowed, post)?;
     ok(c)
 }
 
 /// `[?Q]P` from `Γ, Q ⊢ P`.
 pub fn box_test(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Test(q), post)) = box_parts(c) else { return shape("[?]", "not [?Q]P") };
+    let Some((Program::Test(q), post)) = box_parts(c) else {
+        return shape("[?]", "not [?Q]P");
+    };
     need("[?]", p, &with(&c.ante, [q.clone()]), post)?;
     ok(c)
 }
 
 /// `[a ++ b]P` from `[a]P` and `[b]P`.
 pub fn box_choice(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Choice(a, b), post)) = box_parts(c) else { return shape("[++]", "not [a++b]P") };
-    need("[++]", pa, &c.ante, &Formula::Box(a.clone(), Box::new(post.clone())))?;
-    need("[++]", pb, &c.ante, &Formula::Box(b.clone(), Box::new(post.clone())))?;
+    let Some((Program::Choice(a, b), post)) = box_parts(c) else {
+        return shape("[++]", "not [a++b]P");
+    };
+    need(
+        "[++]",
+        pa,
+        &c.ante,
+        &Formula::Box(a.clone(), Box::new(post.clone())),
+    )?;
+    need(
+        "[++]",
+        pb,
+        &c.ante,
+        &Formula::Box(b.clone(), Box::new(post.clone())),
+    )?;
     ok(c)
 }
 
 /// `[a;b]P` from `[a][b]P`.
 pub fn box_seq(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Seq(a, b), post)) = box_parts(c) else { return shape("[;]", "not [a;b]P") };
-    let inner = Formula::Box(a.clone(), Box::new(Formula::Box(b.clone(), Box::new(post.clone()))));
+    let Some((Program::Seq(a, b), post)) = box_parts(c) else {
+        return shape("[;]", "not [a;b]P");
+    };
+    let inner = Formula::Box(
+        a.clone(),
+        Box::new(Formula::Box(b.clone(), Box::new(post.clone()))),
+    );
     need("[;]", p, &c.ante, &inner)?;
     ok(c)
 }
@@ -521,29 +678,61 @@ pub fn box_seq(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
 /// `Γc, C ⊢ [a2]P`, where the sequence is split after its first `k` parts (`;` is associative)
 /// and `Γc` are the facts `a1` cannot change. After any run of `a1`, `C` and `Γc` hold, so every
 /// run of `a2` from there ends in `P`.
-pub fn box_seq_cut(c: &Sequent, k: usize, mid: &Formula, p1: &Provable, p2: &Provable) -> Result<Provable, KernelError> {
-    let Some((prog @ Program::Seq(..), post)) = box_parts(c) else { return shape("[;]cut", "not [a;b]P") };
+pub fn box_seq_cut(
+    c: &Sequent,
+    k: usize,
+    mid: &Formula,
+    p1: &Provable,
+    p2: &Provable,
+) -> Result<Provable, KernelError> {
+    let Some((prog @ Program::Seq(..), post)) = box_parts(c) else {
+        return shape("[;]cut", "not [a;b]P");
+    };
     let parts = syntax::flatten_seq(prog);
     if k == 0 || k >= parts.len() {
         return shape("[;]cut", "split point out of range");
     }
     let a1 = syntax::seq_of(&parts[..k]).expect("non-empty");
     let a2 = syntax::seq_of(&parts[k..]).expect("non-empty");
-    let Some(gc) = constant_context(&c.ante, &a1) else { return shape("[;]cut", "unexpanded constant") };
-    need("[;]cut", p1, &c.ante, &Formula::Box(Box::new(a1), Box::new(mid.clone())))?;
-    need("[;]cut", p2, &with(&gc, [mid.clone()]), &Formula::Box(Box::new(a2), Box::new(post.clone())))?;
+    let Some(gc) = constant_context(&c.ante, &a1) else {
+        return shape("[;]cut", "unexpanded constant");
+    };
+    need(
+        "[;]cut",
+        p1,
+        &c.ante,
+        &Formula::Box(Box::new(a1), Box::new(mid.clone())),
+    )?;
+    need(
+        "[;]cut",
+        p2,
+        &with(&gc, [mid.clone()]),
+        &Formula::Box(Box::new(a2), Box::new(post.clone())),
+    )?;
     ok(c)
 }
 
 /// `[if (Q) a else b]P` from `Γ, Q ⊢ [a]P` and `Γ, ¬Q ⊢ [b]P` (`Γ, ¬Q ⊢ P` without `else`).
 pub fn box_if(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::If(q, a, b), post)) = box_parts(c) else { return shape("[if]", "not [if..]P") };
-    need("[if]", pa, &with(&c.ante, [q.clone()]), &Formula::Box(a.clone(), Box::new(post.clone())))?;
+    let Some((Program::If(q, a, b), post)) = box_parts(c) else {
+        return shape("[if]", "not [if..]P");
+    };
+    need(
+        "[if]",
+        pa,
+        &with(&c.ante, [q.clone()]),
+        &Formula::Box(a.clone(), Box::new(post.clone())),
+    )?;
     let else_goal = match b {
         Some(b) => Formula::Box(b.clone(), Box::new(post.clone())),
         None => post.clone(),
     };
-    need("[if]", pb, &with(&c.ante, [Formula::Not(Box::new(q.clone()))]), &else_goal)?;
+    need(
+        "[if]",
+        pb,
+        &with(&c.ante, [Formula::Not(Box::new(q.clone()))]),
+        &else_goal,
+    )?;
     ok(c)
 }
 
@@ -551,17 +740,37 @@ pub fn box_if(c: &Sequent, pa: &Provable, pb: &Provable) -> Result<Provable, Ker
 /// avoid the program's bound variables.
 pub fn constant_context(ante: &[Formula], a: &Program) -> Option<Vec<Formula>> {
     let bv = syntax::bound_vars(a)?;
-    Some(ante.iter().filter(|f| syntax::free_vars(f).is_disjoint(&bv)).cloned().collect())
+    Some(
+        ante.iter()
+            .filter(|f| syntax::free_vars(f).is_disjoint(&bv))
+            .cloned()
+            .collect(),
+    )
 }
 
 /// Loop induction (KeYmaera X's `loop(J)`): `Γ ⊢ [a*]P` from `Γ ⊢ J` (init), `J, Γc ⊢ [a]J`
 /// (step) and `J, Γc ⊢ P` (use), where `Γc` are the facts of `Γ` that `a` cannot change.
-pub fn loop_inv(c: &Sequent, j: &Formula, init: &Provable, step: &Provable, use_: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Loop(a, _), post)) = box_parts(c) else { return shape("loop", "not [a*]P") };
-    let Some(gc) = constant_context(&c.ante, a) else { return shape("loop", "unexpanded program constant") };
+pub fn loop_inv(
+    c: &Sequent,
+    j: &Formula,
+    init: &Provable,
+    step: &Provable,
+    use_: &Provable,
+) -> Result<Provable, KernelError> {
+    let Some((Program::Loop(a, _), post)) = box_parts(c) else {
+        return shape("loop", "not [a*]P");
+    };
+    let Some(gc) = constant_context(&c.ante, a) else {
+        return shape("loop", "unexpanded program constant");
+    };
     let inner = with(&gc, [j.clone()]);
     need("loop init", init, &c.ante, j)?;
-    need("loop step", step, &inner, &Formula::Box(a.clone(), Box::new(j.clone())))?;
+    need(
+        "loop step",
+        step,
+        &inner,
+        &Formula::Box(a.clone(), Box::new(j.clone())),
+    )?;
     need("loop use", use_, &inner, post)?;
     ok(c)
 }
@@ -583,7 +792,9 @@ fn domain_affine(q: &Formula, sol_s: &BTreeMap<String, Poly>, s: &str) -> bool {
         Formula::True => true,
         Formula::And(a, b) => domain_affine(a, sol_s, s) && domain_affine(b, sol_s, s),
         Formula::Cmp(op, l, r) if *op != CmpOp::Ne => {
-            let (Ok(pl), Ok(pr)) = (Poly::from_term(l), Poly::from_term(r)) else { return false };
+            let (Ok(pl), Ok(pr)) = (Poly::from_term(l), Poly::from_term(r)) else {
+                return false;
+            };
             let along = ode::substitute(&(pl - pr), sol_s);
             ode::degree_in(&along, s) <= 1
         }
@@ -594,8 +805,14 @@ fn domain_affine(q: &Formula, sol_s: &BTreeMap<String, Poly>, s: &str) -> bool {
 /// The premise the solution axiom demands for `Γ ⊢ [{x'=e & Q}]P` with the fresh time `tau`
 /// (and `s`, used only when the domain must be checked along the flow): the antecedent extension
 /// and the new goal. Shared by the rule and by tactics that want to know the premise.
-pub fn ode_solve_premise(c: &Sequent, tau: &str, s: &str) -> Result<(Vec<Formula>, Formula), KernelError> {
-    let Some((Program::Ode(ode), post)) = box_parts(c) else { return shape("solve", "not [ODE]P") };
+pub fn ode_solve_premise(
+    c: &Sequent,
+    tau: &str,
+    s: &str,
+) -> Result<(Vec<Formula>, Formula), KernelError> {
+    let Some((Program::Ode(ode), post)) = box_parts(c) else {
+        return shape("solve", "not [ODE]P");
+    };
     let names = c.names();
     if names.contains(tau) || names.contains(s) || tau == s {
         return shape("solve", "time names not fresh");
@@ -603,31 +820,53 @@ pub fn ode_solve_premise(c: &Sequent, tau: &str, s: &str) -> Result<(Vec<Formula
     if !syntax::is_first_order(post) {
         return shape("solve", "postcondition not first-order");
     }
-    let sol_tau = ode_solution(ode, tau).map_err(|w| KernelError::Shape { rule: "solve", why: w })?;
-    let sol_s_poly = ode::solve(&ode.equations, s).map_err(|w| KernelError::Shape { rule: "solve", why: w })?;
-    let sol_s: BTreeMap<String, Term> = sol_s_poly.iter().map(|(x, p)| (x.clone(), p.to_term())).collect();
+    let sol_tau = ode_solution(ode, tau).map_err(|w| KernelError::Shape {
+        rule: "solve",
+        why: w,
+    })?;
+    let sol_s_poly = ode::solve(&ode.equations, s).map_err(|w| KernelError::Shape {
+        rule: "solve",
+        why: w,
+    })?;
+    let sol_s: BTreeMap<String, Term> = sol_s_poly
+        .iter()
+        .map(|(x, p)| (x.clone(), p.to_term()))
+        .collect();
     let q = ode.domain.clone().unwrap_or(Formula::True);
     if !syntax::is_first_order(&q) {
         return shape("solve", "domain not first-order");
     }
-    let Some(post_tau) = syntax::subst_formula(post, &sol_tau) else { return shape("solve", "substitution into P not admissible") };
-    let Some(q_tau) = syntax::subst_formula(&q, &sol_tau) else { return shape("solve", "substitution into Q not admissible") };
+    let Some(post_tau) = syntax::subst_formula(post, &sol_tau) else {
+        return shape("solve", "substitution into P not admissible");
+    };
+    let Some(q_tau) = syntax::subst_formula(&q, &sol_tau) else {
+        return shape("solve", "substitution into Q not admissible");
+    };
     let zero = Term::int(0);
-    let mut extra = vec![Formula::Cmp(CmpOp::Ge, Term::Var(tau.to_string()), zero.clone())];
+    let mut extra = vec![Formula::Cmp(
+        CmpOp::Ge,
+        Term::Var(tau.to_string()),
+        zero.clone(),
+    )];
     if domain_affine(&q, &sol_s_poly, s) {
         // Convexity (see `domain_affine`): the domain at both ends of the flow.
         extra.push(q.clone());
         extra.push(q_tau);
     } else {
         // The general solution axiom: the domain at every intermediate time.
-        let Some(q_s) = syntax::subst_formula(&q, &sol_s) else { return shape("solve", "substitution into Q not admissible") };
+        let Some(q_s) = syntax::subst_formula(&q, &sol_s) else {
+            return shape("solve", "substitution into Q not admissible");
+        };
         let sv = Term::Var(s.to_string());
         let range = Formula::And(
             Box::new(Formula::Cmp(CmpOp::Le, zero, sv.clone())),
             Box::new(Formula::Cmp(CmpOp::Le, sv, Term::Var(tau.to_string()))),
         );
         extra.push(q.clone());
-        extra.push(Formula::Forall(vec![s.to_string()], Box::new(Formula::Imply(Box::new(range), Box::new(q_s)))));
+        extra.push(Formula::Forall(
+            vec![s.to_string()],
+            Box::new(Formula::Imply(Box::new(range), Box::new(q_s))),
+        ));
     }
     Ok((with(&c.ante, extra), post_tau))
 }
@@ -644,7 +883,9 @@ pub fn ode_solve(c: &Sequent, tau: &str, s: &str, p: &Provable) -> Result<Provab
 
 /// Differential weakening: `Γ ⊢ [{x'=e & Q}]P` from `Γc, Q ⊢ P` (Γc: facts the ODE cannot change).
 pub fn ode_weaken(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((prog @ Program::Ode(ode), post)) = box_parts(c) else { return shape("dW", "not [ODE]P") };
+    let Some((prog @ Program::Ode(ode), post)) = box_parts(c) else {
+        return shape("dW", "not [ODE]P");
+    };
     let gc = constant_context(&c.ante, prog).unwrap_or_default();
     let q = ode.domain.clone().unwrap_or(Formula::True);
     need("dW", p, &with(&gc, [q]), post)?;
@@ -652,13 +893,30 @@ pub fn ode_weaken(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
 }
 
 /// Differential cut: `Γ ⊢ [{x'=e & Q}]P` from `Γ ⊢ [{x'=e & Q}]C` and `Γ ⊢ [{x'=e & Q ∧ C}]P`.
-pub fn ode_cut(c: &Sequent, cut_f: &Formula, pc: &Provable, p: &Provable) -> Result<Provable, KernelError> {
-    let Some((Program::Ode(ode), post)) = box_parts(c) else { return shape("dC", "not [ODE]P") };
+pub fn ode_cut(
+    c: &Sequent,
+    cut_f: &Formula,
+    pc: &Provable,
+    p: &Provable,
+) -> Result<Provable, KernelError> {
+    let Some((Program::Ode(ode), post)) = box_parts(c) else {
+        return shape("dC", "not [ODE]P");
+    };
     let q = ode.domain.clone().unwrap_or(Formula::True);
     let mut stronger = ode.clone();
     stronger.domain = Some(Formula::And(Box::new(q), Box::new(cut_f.clone())));
-    need("dC", pc, &c.ante, &Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(cut_f.clone())))?;
-    need("dC", p, &c.ante, &Formula::Box(Box::new(Program::Ode(stronger)), Box::new(post.clone())))?;
+    need(
+        "dC",
+        pc,
+        &c.ante,
+        &Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(cut_f.clone())),
+    )?;
+    need(
+        "dC",
+        p,
+        &c.ante,
+        &Formula::Box(Box::new(Program::Ode(stronger)), Box::new(post.clone())),
+    )?;
     ok(c)
 }
 
@@ -675,8 +933,11 @@ fn lie(p: &Poly, ode: &OdeSystem) -> Result<Poly, String> {
 /// The premise of a differential invariant for the atom `l ~ r` (`~` among ≥, >, ≤, <, =):
 /// the derivative condition `Q ⊢ (l - r)' ~' 0` where `~'` is `≥` for ≥/>, `≤` for ≤/<, `=` for =.
 pub fn ode_dinv_condition(ode: &OdeSystem, post: &Formula) -> Result<Formula, String> {
-    let Formula::Cmp(op, l, r) = post else { return Err("a differential invariant must be an atom".into()) };
-    let p = Poly::from_term(l).map_err(|e| format!("{e}"))? - Poly::from_term(r).map_err(|e| format!("{e}"))?;
+    let Formula::Cmp(op, l, r) = post else {
+        return Err("a differential invariant must be an atom".into());
+    };
+    let p = Poly::from_term(l).map_err(|e| format!("{e}"))?
+        - Poly::from_term(r).map_err(|e| format!("{e}"))?;
     let d = lie(&p, ode)?;
     let op2 = match op {
         CmpOp::Ge | CmpOp::Gt => CmpOp::Ge,
@@ -692,8 +953,11 @@ pub fn ode_dinv_condition(ode: &OdeSystem, post: &Formula) -> Result<Formula, St
 /// `e`). For `>`/`<` the non-strict derivative condition suffices: a function that starts
 /// positive and never decreases stays positive.
 pub fn ode_dinv(c: &Sequent, pinit: &Provable, pderiv: &Provable) -> Result<Provable, KernelError> {
-    let Some((prog @ Program::Ode(ode), post)) = box_parts(c) else { return shape("dI", "not [ODE]P") };
-    let cond = ode_dinv_condition(ode, post).map_err(|w| KernelError::Shape { rule: "dI", why: w })?;
+    let Some((prog @ Program::Ode(ode), post)) = box_parts(c) else {
+        return shape("dI", "not [ODE]P");
+    };
+    let cond =
+        ode_dinv_condition(ode, post).map_err(|w| KernelError::Shape { rule: "dI", why: w })?;
     let gc = constant_context(&c.ante, prog).unwrap_or_default();
     let q = ode.domain.clone().unwrap_or(Formula::True);
     need("dI init", pinit, &c.ante, post)?;

@@ -18,7 +18,8 @@ pub fn solve(equations: &[(String, Term)], s: &str) -> Result<BTreeMap<String, P
     let ode_vars: Vec<&String> = equations.iter().map(|(x, _)| x).collect();
     let mut rhs = Vec::new();
     for (x, e) in equations {
-        let p = Poly::from_term(e).map_err(|err| format!("right-hand side of {x}' is not a polynomial: {err}"))?;
+        let p = Poly::from_term(e)
+            .map_err(|err| format!("right-hand side of {x}' is not a polynomial: {err}"))?;
         for sym in p.symbols() {
             if sym.name() == s {
                 return Err(format!("the time name {s} occurs in the ODE"));
@@ -55,7 +56,10 @@ pub fn substitute(p: &Poly, map: &BTreeMap<String, Poly>) -> Poly {
         let mut term = Poly::constant(c.clone());
         for (sym, k) in m.factors() {
             let base = match sym {
-                Symbol::Var(v) => map.get(v).cloned().unwrap_or_else(|| Poly::symbol(sym.clone())),
+                Symbol::Var(v) => map
+                    .get(v)
+                    .cloned()
+                    .unwrap_or_else(|| Poly::symbol(sym.clone())),
                 Symbol::Const(_) => Poly::symbol(sym.clone()),
             };
             term = &term * &base.pow(k);

@@ -22,22 +22,52 @@ pub fn prove_by_dinv(
         r.map_err(|e| pr.unsupported(path, g, &e.to_string()))
     };
     let Some((first, rest)) = invs.split_first() else {
-        let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
+        let gc =
+            kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
         let q = ode.domain.clone().unwrap_or(Formula::True);
-        let p = pr.prove(Sequent::new(with(&gc, q), post.clone()), &push(path, "dW".into()))?;
+        let p = pr.prove(
+            Sequent::new(with(&gc, q), post.clone()),
+            &push(path, "dW".into()),
+        )?;
         return k(goal, kernel::ode_weaken(goal, &p));
     };
-    let cut_goal = Sequent::new(goal.ante.clone(), Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(first.clone())));
-    let pc = prove_dinv(pr, &cut_goal, ode, first, &push(path, format!("dC {}", crate::tactic::short(first))))?;
+    let cut_goal = Sequent::new(
+        goal.ante.clone(),
+        Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(first.clone())),
+    );
+    let pc = prove_dinv(
+        pr,
+        &cut_goal,
+        ode,
+        first,
+        &push(path, format!("dC {}", crate::tactic::short(first))),
+    )?;
     let mut stronger = ode.clone();
-    stronger.domain = Some(Formula::And(Box::new(ode.domain.clone().unwrap_or(Formula::True)), Box::new(first.clone())));
-    let next = Sequent::new(goal.ante.clone(), Formula::Box(Box::new(Program::Ode(stronger.clone())), Box::new(post.clone())));
+    stronger.domain = Some(Formula::And(
+        Box::new(ode.domain.clone().unwrap_or(Formula::True)),
+        Box::new(first.clone()),
+    ));
+    let next = Sequent::new(
+        goal.ante.clone(),
+        Formula::Box(
+            Box::new(Program::Ode(stronger.clone())),
+            Box::new(post.clone()),
+        ),
+    );
     let pn = prove_by_dinv(pr, &next, &stronger, rest, post, path)?;
     k(goal, kernel::ode_cut(goal, first, &pc, &pn))
 }
 
-fn prove_dinv(pr: &Prover, goal: &Sequent, ode: &OdeSystem, f: &Formula, path: &Path) -> Result<Provable, Failure> {
-    let k = |r: Result<Provable, kernel::KernelError>| r.map_err(|e| pr.unsupported(path, goal, &e.to_string()));
+fn prove_dinv(
+    pr: &Prover,
+    goal: &Sequent,
+    ode: &OdeSystem,
+    f: &Formula,
+    path: &Path,
+) -> Result<Provable, Failure> {
+    let k = |r: Result<Provable, kernel::KernelError>| {
+        r.map_err(|e| pr.unsupported(path, goal, &e.to_string()))
+    };
     let bx = |g: &Formula| Formula::Box(Box::new(Program::Ode(ode.clone())), Box::new(g.clone()));
     if let Formula::And(a, b) = f {
         let pa = prove_dinv(pr, &Sequent::new(goal.ante.clone(), bx(a)), ode, a, path)?;
@@ -47,8 +77,14 @@ fn prove_dinv(pr: &Prover, goal: &Sequent, ode: &OdeSystem, f: &Formula, path: &
     let cond = kernel::ode_dinv_condition(ode, f).map_err(|w| pr.unsupported(path, goal, &w))?;
     let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
     let q = ode.domain.clone().unwrap_or(Formula::True);
-    let pinit = pr.prove(Sequent::new(goal.ante.clone(), f.clone()), &push(path, "dI init".into()))?;
-    let pder = pr.prove(Sequent::new(with(&gc, q), cond), &push(path, "dI derivative".into()))?;
+    let pinit = pr.prove(
+        Sequent::new(goal.ante.clone(), f.clone()),
+        &push(path, "dI init".into()),
+    )?;
+    let pder = pr.prove(
+        Sequent::new(with(&gc, q), cond),
+        &push(path, "dI derivative".into()),
+    )?;
     k(kernel::ode_dinv(goal, &pinit, &pder))
 }
 
@@ -59,7 +95,14 @@ fn prove_dinv(pr: &Prover, goal: &Sequent, ode: &OdeSystem, f: &Formula, path: &
 /// `τ`, and (where the trajectory does not matter) *generalized*: the state at `τ` is replaced by
 /// fresh variables and the goal is proved from what is known about that state alone (the domain,
 /// the lemmas, the derivative sign), then instantiated back by the kernel's substitution rule.
-pub fn prove_solved(pr: &Prover, ode: &OdeSystem, post: &Formula, tau: &str, prem: Sequent, path: &Path) -> Result<Provable, Failure> {
+pub fn prove_solved(
+    pr: &Prover,
+    ode: &OdeSystem,
+    post: &Formula,
+    tau: &str,
+    prem: Sequent,
+    path: &Path,
+) -> Result<Provable, Failure> {
     use rayon::prelude::*;
     let sol = kernel::ode_solution(ode, tau).map_err(|w| pr.unsupported(path, &prem, &w))?;
     let mut leaves = Vec::new();
@@ -74,11 +117,22 @@ pub fn prove_solved(pr: &Prover, ode: &OdeSystem, post: &Formula, tau: &str, pre
         .par_iter()
         .enumerate()
         .map(|(i, g)| {
-            let cx = push(&quick, format!("postcondition conjunct {} of {}: {}", i + 1, leaves.len(), crate::tactic::short(&leaves[i])));
+            let cx = push(
+                &quick,
+                format!(
+                    "postcondition conjunct {} of {}: {}",
+                    i + 1,
+                    leaves.len(),
+                    crate::tactic::short(&leaves[i])
+                ),
+            );
             pr.prove(Sequent::new(prem.ante.clone(), g.clone()), &cx)
         })
         .collect();
-    if let Some(Err(f)) = first.iter().find(|r| matches!(r, Err(f) if !f.is_unknown())) {
+    if let Some(Err(f)) = first
+        .iter()
+        .find(|r| matches!(r, Err(f) if !f.is_unknown()))
+    {
         return Err(f.clone());
     }
     let lemmas: Vec<(usize, Provable)> = first
@@ -92,7 +146,15 @@ pub fn prove_solved(pr: &Prover, ode: &OdeSystem, post: &Formula, tau: &str, pre
         .map(|(i, r)| match r {
             Ok(p) => Ok(p),
             Err(_) => {
-                let cx = push(path, format!("postcondition conjunct {} of {}: {}", i + 1, leaves.len(), crate::tactic::short(&leaves[i])));
+                let cx = push(
+                    path,
+                    format!(
+                        "postcondition conjunct {} of {}: {}",
+                        i + 1,
+                        leaves.len(),
+                        crate::tactic::short(&leaves[i])
+                    ),
+                );
                 prove_hard(pr, ode, &sol, &prem, &leaves, &tau_leaves, i, &lemmas, &cx)
             }
         })
@@ -113,7 +175,13 @@ fn split_and(f: &Formula, out: &mut Vec<Formula>) {
 }
 
 /// Rebuilds the conjunction (same tree shape as `split_and` flattened) with ∧R.
-fn assemble(pr: &Prover, ante: &[Formula], f: &Formula, it: &mut impl Iterator<Item = Provable>, path: &Path) -> Result<Provable, Failure> {
+fn assemble(
+    pr: &Prover,
+    ante: &[Formula],
+    f: &Formula,
+    it: &mut impl Iterator<Item = Provable>,
+    path: &Path,
+) -> Result<Provable, Failure> {
     let goal = Sequent::new(ante.to_vec(), f.clone());
     match f {
         Formula::And(a, b) => {
@@ -121,7 +189,9 @@ fn assemble(pr: &Prover, ante: &[Formula], f: &Formula, it: &mut impl Iterator<I
             let pb = assemble(pr, ante, b, it, path)?;
             kernel::and_r(&goal, &pa, &pb).map_err(|e| pr.fail(path, &goal, e))
         }
-        _ => it.next().ok_or_else(|| pr.unsupported(path, &goal, "conjunct count")),
+        _ => it
+            .next()
+            .ok_or_else(|| pr.unsupported(path, &goal, "conjunct count")),
     }
 }
 
@@ -141,7 +211,16 @@ fn prove_hard(
     let lemma_fs: Vec<Formula> = lemmas.iter().map(|(j, _)| tau_leaves[*j].clone()).collect();
     let mut ante2 = prem.ante.clone();
     ante2.extend(lemma_fs.iter().cloned());
-    let inner = prove_split(pr, ode, sol, &Sequent::new(ante2, goal_f.clone()), leaves, lemmas, i, path)?;
+    let inner = prove_split(
+        pr,
+        ode,
+        sol,
+        &Sequent::new(ante2, goal_f.clone()),
+        leaves,
+        lemmas,
+        i,
+        path,
+    )?;
     // Cut the lemmas back out, last first.
     let mut p = inner;
     for k in (0..lemmas.len()).rev() {
@@ -155,7 +234,9 @@ fn prove_hard(
 
 /// The Lie derivative of an atom's difference `l - r` along the ODE, as a polynomial term.
 fn lie_term(ode: &OdeSystem, f: &Formula) -> Option<Term> {
-    let Formula::Cmp(_, l, r) = f else { return None };
+    let Formula::Cmp(_, l, r) = f else {
+        return None;
+    };
     let p = Poly::from_term(l).ok()? - Poly::from_term(r).ok()?;
     let mut acc = Poly::zero();
     for (x, e) in &ode.equations {
@@ -179,7 +260,19 @@ fn prove_split(
     let Some(d) = lie_term(ode, &leaves[i]) else {
         return attempt(pr, ode, sol, goal, leaves, lemmas, i, &[], path);
     };
-    split_on(pr, ode, sol, goal, leaves, lemmas, i, d, Vec::new(), 0, path)
+    split_on(
+        pr,
+        ode,
+        sol,
+        goal,
+        leaves,
+        lemmas,
+        i,
+        d,
+        Vec::new(),
+        0,
+        path,
+    )
 }
 
 /// Case split on the sign of `d` at `τ` (and, once more, on the sign of its own time derivative,
@@ -198,7 +291,11 @@ fn split_on(
     depth: usize,
     path: &Path,
 ) -> Result<Provable, Failure> {
-    if Poly::from_term(&d).ok().and_then(|p| p.as_constant()).is_some() {
+    if Poly::from_term(&d)
+        .ok()
+        .and_then(|p| p.as_constant())
+        .is_some()
+    {
         return attempt(pr, ode, sol, goal, leaves, lemmas, i, &extras, path);
     }
     let next = lie_term(ode, &Formula::Cmp(CmpOp::Ge, d.clone(), Term::int(0)));
@@ -213,7 +310,13 @@ fn split_on(
         let g = Sequent::new(with(&goal.ante, extra_t.clone()), goal.succ.clone());
         let mut ex = extras.clone();
         ex.push(extra.clone());
-        let cx = push(path, format!("{label} derivative at τ {}", if extra == &up { "≥ 0" } else { "< 0" }));
+        let cx = push(
+            path,
+            format!(
+                "{label} derivative at τ {}",
+                if extra == &up { "≥ 0" } else { "< 0" }
+            ),
+        );
         match (&next, depth) {
             (Some(n), 0) => {
                 // Try without the second split first.
@@ -221,16 +324,32 @@ fn split_on(
                 if let Ok(p) = attempt(pr, ode, sol, &g, leaves, lemmas, i, &ex, &quick) {
                     return Ok(p);
                 }
-                split_on(pr, ode, sol, &g, leaves, lemmas, i, n.clone(), ex, depth + 1, &cx)
+                split_on(
+                    pr,
+                    ode,
+                    sol,
+                    &g,
+                    leaves,
+                    lemmas,
+                    i,
+                    n.clone(),
+                    ex,
+                    depth + 1,
+                    &cx,
+                )
             }
             _ => attempt(pr, ode, sol, &g, leaves, lemmas, i, &ex, &cx),
         }
     };
     let label = if depth == 0 { "time" } else { "second time" };
-    let (ra, rb) = rayon::join(|| branch(&up, &up_t, label), || branch(&down, &down_t, label));
+    let (ra, rb) = rayon::join(
+        || branch(&up, &up_t, label),
+        || branch(&down, &down_t, label),
+    );
     let (pa, pb) = (ra?, rb?);
     let idx = with_split.ante.len() - 1;
-    let p_or = kernel::or_l(&with_split, idx, &pa, &pb).map_err(|e| pr.fail(path, &with_split, e))?;
+    let p_or =
+        kernel::or_l(&with_split, idx, &pa, &pb).map_err(|e| pr.fail(path, &with_split, e))?;
     kernel::cut(goal, &split, &p_split, &p_or).map_err(|e| pr.fail(path, goal, e))
 }
 
@@ -282,18 +401,20 @@ fn generalized(
     }
     let abs = |f: &Formula| crate::syntax::subst_formula(f, &rename);
     let ode_vars: Vec<&String> = ode.equations.iter().map(|(x, _)| x).collect();
-    let tau_names: Vec<String> = sol.values().flat_map(|t| crate::syntax::term_free_vars(t)).filter(|v| !ode_vars.contains(&v)).collect();
-    let _ = tau_names;
+    // The flow time: names in the solution that are neither ODE variables nor constants of it.
+    let time_names: Vec<String> = sol
+        .values()
+        .flat_map(crate::syntax::term_free_vars)
+        .filter(|v| !ode_vars.contains(&v) && !is_constant_of(v, ode))
+        .collect();
+    // Facts about neither the ODE's variables nor the flow time (unchanged by σ).
     let mut ante: Vec<Formula> = goal
         .ante
         .iter()
         .filter(|f| {
-            let fv = crate::syntax::free_vars(f);
-            // Facts about neither the ODE's variables nor the flow time.
-            fv.iter().all(|v| !ode_vars.contains(&v) && !sigma.values().any(|t| {
-                let tv = crate::syntax::term_free_vars(t);
-                tv.contains(v) && !ode_vars.iter().any(|x| *x == v) && !is_constant_of(v, ode)
-            }))
+            crate::syntax::free_vars(f)
+                .iter()
+                .all(|v| !ode_vars.contains(&v) && !time_names.contains(v))
         })
         .cloned()
         .collect();
@@ -308,12 +429,17 @@ fn generalized(
     }
     let succ = abs(&leaves[i])?;
     let g = Sequent::new(ante, succ);
-    let p = pr.prove(g, &push(path, "generalized to the state at τ".into())).ok()?;
+    let p = pr
+        .prove(g, &push(path, "generalized to the state at τ".into()))
+        .ok()?;
     kernel::instantiate(goal, &sigma, &p).ok()
 }
 
 /// Symbols in the ODE's right-hand sides that it does not change (constants along the flow).
 fn is_constant_of(v: &str, ode: &OdeSystem) -> bool {
     ode.equations.iter().all(|(x, _)| x != v)
-        && ode.equations.iter().any(|(_, e)| crate::syntax::term_free_vars(e).contains(v))
+        && ode
+            .equations
+            .iter()
+            .any(|(_, e)| crate::syntax::term_free_vars(e).contains(v))
 }

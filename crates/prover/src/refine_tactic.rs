@@ -12,14 +12,17 @@ use logic::ast::{Formula, Program, Term};
 use std::collections::BTreeMap;
 
 pub fn prove_refinement(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
-    let Formula::Refines(a, b) = &goal.succ else { unreachable!() };
+    let Formula::Refines(a, b) = &goal.succ else {
+        unreachable!()
+    };
     if let Ok(p) = kernel::refine_refl(goal) {
         return Ok(p);
     }
     let k = |r| pr_k(pr, path, goal, r);
     // Loops.
     if let (Program::Loop(ab, _), Program::Loop(bb, _)) = (&**a, &**b) {
-        let gc = kernel::constant_context(&goal.ante, ab).ok_or_else(|| pr.unsupported(path, goal, "unexpanded constant"))?;
+        let gc = kernel::constant_context(&goal.ante, ab)
+            .ok_or_else(|| pr.unsupported(path, goal, "unexpanded constant"))?;
         let inner = Sequent::new(gc, Formula::Refines(ab.clone(), bb.clone()));
         let p = prove_refinement(pr, &inner, &push(path, "loop monotonicity".into()))?;
         return k(kernel::refine_loop(goal, &p));
@@ -31,11 +34,22 @@ pub fn prove_refinement(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Prov
             let mut body = fb[..k_h].to_vec();
             body.extend(syntax::flatten_seq(bb));
             let mid = Program::Loop(Box::new(syntax::seq_of(&body).unwrap()), anns.clone());
-            let hoist = Sequent::new(goal.ante.clone(), Formula::Refines(Box::new(mid.clone()), b.clone()));
-            let p2 = kernel::refine_hoist(&hoist).map_err(|e| pr.unsupported(path, goal, &e.to_string()))?;
+            let hoist = Sequent::new(
+                goal.ante.clone(),
+                Formula::Refines(Box::new(mid.clone()), b.clone()),
+            );
+            let p2 = kernel::refine_hoist(&hoist)
+                .map_err(|e| pr.unsupported(path, goal, &e.to_string()))?;
             let _ = ab;
-            let left = Sequent::new(goal.ante.clone(), Formula::Refines(a.clone(), Box::new(mid.clone())));
-            let p1 = prove_refinement(pr, &left, &push(path, "havoc hoisted out of the loop".into()))?;
+            let left = Sequent::new(
+                goal.ante.clone(),
+                Formula::Refines(a.clone(), Box::new(mid.clone())),
+            );
+            let p1 = prove_refinement(
+                pr,
+                &left,
+                &push(path, "havoc hoisted out of the loop".into()),
+            )?;
             return k(kernel::refine_trans(goal, &mid, &p1, &p2));
         }
     }
@@ -43,25 +57,46 @@ pub fn prove_refinement(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Prov
     let fa = syntax::flatten_seq(a);
     if fa.len() > 1 && fb.len() > 1 {
         let same = |x: &Program, y: &Program| {
-            kernel::refine_refl(&Sequent::new(Vec::new(), Formula::Refines(Box::new(x.clone()), Box::new(y.clone())))).is_ok()
+            kernel::refine_refl(&Sequent::new(
+                Vec::new(),
+                Formula::Refines(Box::new(x.clone()), Box::new(y.clone())),
+            ))
+            .is_ok()
         };
         if same(fa.last().unwrap(), fb.last().unwrap()) {
             let (kl, kr) = (fa.len() - 1, fb.len() - 1);
             let a1 = syntax::seq_of(&fa[..kl]).unwrap();
             let b1 = syntax::seq_of(&fb[..kr]).unwrap();
-            let p1 = prove_refinement(pr, &Sequent::new(goal.ante.clone(), Formula::Refines(Box::new(a1.clone()), Box::new(b1))), path)?;
+            let p1 = prove_refinement(
+                pr,
+                &Sequent::new(
+                    goal.ante.clone(),
+                    Formula::Refines(Box::new(a1.clone()), Box::new(b1)),
+                ),
+                path,
+            )?;
             let gc = kernel::constant_context(&goal.ante, &a1).unwrap_or_default();
             let a2 = syntax::seq_of(&fa[kl..]).unwrap();
             let b2 = syntax::seq_of(&fb[kr..]).unwrap();
-            let p2 = k(kernel::refine_refl(&Sequent::new(gc, Formula::Refines(Box::new(a2), Box::new(b2)))))?;
+            let p2 = k(kernel::refine_refl(&Sequent::new(
+                gc,
+                Formula::Refines(Box::new(a2), Box::new(b2)),
+            )))?;
             return k(kernel::refine_seq(goal, kl, kr, &p1, &p2));
         }
         if same(&fa[0], &fb[0]) && !is_discrete(a) {
-            let p1 = k(kernel::refine_refl(&Sequent::new(goal.ante.clone(), Formula::Refines(Box::new(fa[0].clone()), Box::new(fb[0].clone())))))?;
+            let p1 = k(kernel::refine_refl(&Sequent::new(
+                goal.ante.clone(),
+                Formula::Refines(Box::new(fa[0].clone()), Box::new(fb[0].clone())),
+            )))?;
             let gc = kernel::constant_context(&goal.ante, &fa[0]).unwrap_or_default();
             let a2 = syntax::seq_of(&fa[1..]).unwrap();
             let b2 = syntax::seq_of(&fb[1..]).unwrap();
-            let p2 = prove_refinement(pr, &Sequent::new(gc, Formula::Refines(Box::new(a2), Box::new(b2))), path)?;
+            let p2 = prove_refinement(
+                pr,
+                &Sequent::new(gc, Formula::Refines(Box::new(a2), Box::new(b2))),
+                path,
+            )?;
             return k(kernel::refine_seq(goal, 1, 1, &p1, &p2));
         }
     }
@@ -77,18 +112,24 @@ fn is_discrete(p: &Program) -> bool {
     }
 }
 
-fn pr_k(pr: &Prover, path: &Path, goal: &Sequent, r: Result<Provable, kernel::KernelError>) -> Result<Provable, Failure> {
+fn pr_k(
+    pr: &Prover,
+    path: &Path,
+    goal: &Sequent,
+    r: Result<Provable, kernel::KernelError>,
+) -> Result<Provable, Failure> {
     let _ = pr;
     r.map_err(|e| Failure {
         path: path.steps.clone(),
-        goal: goal.clone(),
-        reason: crate::tactic::FailReason::Unsupported(e.to_string()),
+        goal: Box::new(goal.clone()),
+        reason: Box::new(crate::tactic::FailReason::Unsupported(e.to_string())),
     })
 }
 
 /// The discrete path VC, with the right program's choices witnessed per left path.
 fn prove_discrete(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
-    let vc = kernel::discrete_refinement_vc(goal).map_err(|e| pr.unsupported(path, goal, &e.to_string()))?;
+    let vc = kernel::discrete_refinement_vc(goal)
+        .map_err(|e| pr.unsupported(path, goal, &e.to_string()))?;
     let conjuncts = split_conj(&vc.vc);
     if conjuncts.len() != vc.left.len() {
         return Err(pr.unsupported(path, goal, "unexpected VC shape"));
@@ -100,7 +141,14 @@ fn prove_discrete(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Provable, 
             .par_iter()
             .map(|(i, f)| {
                 let lp = &vc.left[*i];
-                let p = prove_path(pr, &goal.ante, f, lp, &vc.right_choices, &push(path, format!("left path {} of {}", i + 1, vc.left.len())))?;
+                let p = prove_path(
+                    pr,
+                    &goal.ante,
+                    f,
+                    lp,
+                    &vc.right_choices,
+                    &push(path, format!("left path {} of {}", i + 1, vc.left.len())),
+                )?;
                 Ok((f.clone(), p))
             })
             .collect()
@@ -144,7 +192,10 @@ fn prove_path(
             // Choice names are fresh (not free in the context): open the binders with their names.
             let mut p = prove_path(pr, ante, body, lp, right_choices, path)?;
             for i in (0..vs.len()).rev() {
-                let s = Sequent::new(ante.to_vec(), Formula::Forall(vs[i..].to_vec(), body.clone()));
+                let s = Sequent::new(
+                    ante.to_vec(),
+                    Formula::Forall(vs[i..].to_vec(), body.clone()),
+                );
                 p = pr_k(pr, path, &goal, kernel::forall_r(&s, &vs[i], &p))?;
             }
             Ok(p)
@@ -158,12 +209,18 @@ fn prove_path(
             let witnesses: Vec<Term> = vs
                 .iter()
                 .map(|n| {
-                    let var = right_choices.iter().find(|(c, _)| c == n).map(|(_, v)| v.clone()).unwrap_or_default();
+                    let var = right_choices
+                        .iter()
+                        .find(|(c, _)| c == n)
+                        .map(|(_, v)| v.clone())
+                        .unwrap_or_default();
                     lp.state.get(&var).cloned().unwrap_or(Term::Var(var))
                 })
                 .collect();
-            let map: BTreeMap<String, Term> = vs.iter().cloned().zip(witnesses.iter().cloned()).collect();
-            let inst = syntax::subst_formula(body, &map).ok_or_else(|| pr.unsupported(path, &goal, "witness substitution"))?;
+            let map: BTreeMap<String, Term> =
+                vs.iter().cloned().zip(witnesses.iter().cloned()).collect();
+            let inst = syntax::subst_formula(body, &map)
+                .ok_or_else(|| pr.unsupported(path, &goal, "witness substitution"))?;
             let p = pr.prove(Sequent::new(ante.to_vec(), inst), path)?;
             pr_k(pr, path, &goal, kernel::exists_r(&goal, &witnesses, &p))
         }

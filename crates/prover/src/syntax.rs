@@ -148,9 +148,13 @@ fn collect_bound(p: &Program, out: &mut Names) -> bool {
             }
             true
         }
-        Program::Choice(a, b) | Program::Seq(a, b) => collect_bound(a, out) && collect_bound(b, out),
+        Program::Choice(a, b) | Program::Seq(a, b) => {
+            collect_bound(a, out) && collect_bound(b, out)
+        }
         Program::Loop(a, _) => collect_bound(a, out),
-        Program::If(_, a, b) => collect_bound(a, out) && b.as_ref().is_none_or(|b| collect_bound(b, out)),
+        Program::If(_, a, b) => {
+            collect_bound(a, out) && b.as_ref().is_none_or(|b| collect_bound(b, out))
+        }
         Program::Const(_) => false,
     }
 }
@@ -221,7 +225,9 @@ pub fn subst_term(t: &Term, map: &BTreeMap<String, Term>) -> Term {
     match t {
         Term::Var(x) => map.get(x).cloned().unwrap_or_else(|| t.clone()),
         Term::Number(_) | Term::Dot(_) | Term::DiffSymbol(_) => t.clone(),
-        Term::FuncApp(f, args) => Term::FuncApp(f.clone(), args.iter().map(|a| subst_term(a, map)).collect()),
+        Term::FuncApp(f, args) => {
+            Term::FuncApp(f.clone(), args.iter().map(|a| subst_term(a, map)).collect())
+        }
         Term::Neg(a) => Term::Neg(r(a)),
         Term::Differential(a) => Term::Differential(r(a)),
         Term::Add(a, b) => Term::Add(r(a), r(b)),
@@ -321,7 +327,9 @@ pub fn flatten_seq(p: &Program) -> Vec<Program> {
 /// Right-nested sequential composition of a non-empty list.
 pub fn seq_of(parts: &[Program]) -> Option<Program> {
     let (last, init) = parts.split_last()?;
-    Some(init.iter().rev().fold(last.clone(), |acc, p| Program::Seq(Box::new(p.clone()), Box::new(acc))))
+    Some(init.iter().rev().fold(last.clone(), |acc, p| {
+        Program::Seq(Box::new(p.clone()), Box::new(acc))
+    }))
 }
 
 /// The ODE without annotations (they do not affect the semantics).

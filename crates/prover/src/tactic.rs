@@ -24,10 +24,16 @@ pub struct Path {
 
 impl Path {
     pub fn root(timeout: std::time::Duration) -> Path {
-        Path { steps: Vec::new(), timeout }
+        Path {
+            steps: Vec::new(),
+            timeout,
+        }
     }
     pub fn with_timeout(&self, timeout: std::time::Duration) -> Path {
-        Path { steps: self.steps.clone(), timeout }
+        Path {
+            steps: self.steps.clone(),
+            timeout,
+        }
     }
 }
 
@@ -35,8 +41,8 @@ impl Path {
 #[derive(Clone, Debug)]
 pub struct Failure {
     pub path: Vec<String>,
-    pub goal: Sequent,
-    pub reason: FailReason,
+    pub goal: Box<Sequent>,
+    pub reason: Box<FailReason>,
 }
 
 #[derive(Clone, Debug)]
@@ -54,9 +60,12 @@ pub enum FailReason {
 
 impl Failure {
     pub fn is_unknown(&self) -> bool {
-        matches!(self.reason, FailReason::Unknown(_))
+        matches!(*self.reason, FailReason::Unknown(_))
     }
 }
+
+/// Certified signs of divisors, by (context used, divisor).
+type SignCache = HashMap<(Vec<Formula>, Poly), Option<Provable>>;
 
 /// Settings of one proof attempt.
 pub struct Prover<'a> {
@@ -65,7 +74,7 @@ pub struct Prover<'a> {
     /// Invariants to use instead of a loop's `@invariant` annotation.
     pub invariant_override: Option<Formula>,
     cache: Mutex<HashMap<(Sequent, u128), Result<Provable, Failure>>>,
-    sign_cache: Mutex<HashMap<(Vec<Formula>, Poly), Option<Provable>>>,
+    sign_cache: Mutex<SignCache>,
     pub arith_goals: AtomicUsize,
     pub cache_hits: AtomicUsize,
     arith_nanos: AtomicU64,
@@ -91,7 +100,14 @@ impl<'a> Prover<'a> {
 
     /// Proves `⊢ f`.
     pub fn prove_formula(&self, f: &Formula) -> Result<Provable, Failure> {
-        self.prove(Sequent::new(Vec::new(), f.clone()), &Path::root(self.opts.timeout.unwrap_or(std::time::Duration::from_secs(30))))
+        self.prove(
+            Sequent::new(Vec::new(), f.clone()),
+            &Path::root(
+                self.opts
+                    .timeout
+                    .unwrap_or(std::time::Duration::from_secs(30)),
+            ),
+        )
     }
 
     pub(crate) fn fail(&self, path: &Path, goal: &Sequent, e: KernelError) -> Failure {
@@ -110,12 +126,17 @@ impl<'a> Prover<'a> {
         };
         Failure {
             path: path.steps.clone(),
-            goal: goal.clone(),
-            reason,
+            goal: Box::new(goal.clone()),
+            reason: Box::new(reason),
         }
     }
 
-    fn k(&self, path: &Path, goal: &Sequent, r: Result<Provable, KernelError>) -> Result<Provable, Failure> {
+    fn k(
+        &self,
+        path: &Path,
+        goal: &Sequent,
+        r: Result<Provable, KernelError>,
+    ) -> Result<Provable, Failure> {
         r.map_err(|e| self.fail(path, goal, e))
     }
 
@@ -134,7 +155,9 @@ impl<'a> Prover<'a> {
         // Split antecedent conjunctions first: facts become individually usable (and keepable
         // across loops).
         if let Some(i) = goal.ante.iter().position(|f| matches!(f, Formula::And(..))) {
-            let Formula::And(a, b) = &goal.ante[i] else { unreachable!() };
+            let Formula::And(a, b) = &goal.ante[i] else {
+                unreachable!()
+            };
             let mut ante = goal.ante.clone();
             ante.remove(i);
             ante.push((**a).clone());
@@ -154,35 +177,62 @@ impl<'a> Prover<'a> {
             Formula::And(a, b) => {
                 let n = conjunct_count(&goal.succ);
                 let (pa, pb) = self.both(
-                    (Sequent::new(goal.ante.clone(), (**a).clone()), push(path, format!("∧R left part (of {n} conjuncts)"))),
-                    (Sequent::new(goal.ante.clone(), (**b).clone()), push(path, format!("∧R: {}", short(b)))),
+                    (
+                        Sequent::new(goal.ante.clone(), (**a).clone()),
+                        push(path, format!("∧R left part (of {n} conjuncts)")),
+                    ),
+                    (
+                        Sequent::new(goal.ante.clone(), (**b).clone()),
+                        push(path, format!("∧R: {}", short(b))),
+                    ),
                 )?;
                 self.k(path, &goal, kernel::and_r(&goal, &pa, &pb))
             }
             Formula::Equiv(a, b) => {
                 let (pa, pb) = self.both(
-                    (Sequent::new(with(&goal.ante, (**a).clone()), (**b).clone()), push(path, "↔R →".into())),
-                    (Sequent::new(with(&goal.ante, (**b).clone()), (**a).clone()), push(path, "↔R ←".into())),
+                    (
+                        Sequent::new(with(&goal.ante, (**a).clone()), (**b).clone()),
+                        push(path, "↔R →".into()),
+                    ),
+                    (
+                        Sequent::new(with(&goal.ante, (**b).clone()), (**a).clone()),
+                        push(path, "↔R ←".into()),
+                    ),
                 )?;
                 self.k(path, &goal, kernel::equiv_r(&goal, &pa, &pb))
             }
             Formula::Forall(vs, body) => {
                 let x = &vs[0];
                 let ctx_free: Names = goal.ante.iter().flat_map(syntax::free_vars).collect();
-                let y = if ctx_free.contains(x) { syntax::fresh_name(x, &goal.names()) } else { x.clone() };
-                let rest = if vs.len() > 1 { Formula::Forall(vs[1..].to_vec(), body.clone()) } else { (**body).clone() };
+                let y = if ctx_free.contains(x) {
+                    syntax::fresh_name(x, &goal.names())
+                } else {
+                    x.clone()
+                };
+                let rest = if vs.len() > 1 {
+                    Formula::Forall(vs[1..].to_vec(), body.clone())
+                } else {
+                    (**body).clone()
+                };
                 let inst = if &y == x {
                     rest
                 } else {
-                    syntax::subst1(&rest, x, &Term::Var(y.clone())).ok_or_else(|| self.unsupported(path, &goal, "∀R renaming"))?
+                    syntax::subst1(&rest, x, &Term::Var(y.clone()))
+                        .ok_or_else(|| self.unsupported(path, &goal, "∀R renaming"))?
                 };
                 let p = self.prove(Sequent::new(goal.ante.clone(), inst), path)?;
                 self.k(path, &goal, kernel::forall_r(&goal, &y, &p))
             }
             Formula::Box(a, post) => self.prove_box(&goal, a, post, path),
             Formula::Refines(..) => crate::refine_tactic::prove_refinement(self, &goal, path),
-            f if syntax::is_first_order(f) && goal.ante.iter().all(syntax::is_first_order) => self.prove_arith(goal, path),
-            _ => Err(self.unsupported(path, &goal, "formula outside the supported fragment (diamonds, predicates, differentials)")),
+            f if syntax::is_first_order(f) && goal.ante.iter().all(syntax::is_first_order) => {
+                self.prove_arith(goal, path)
+            }
+            _ => Err(self.unsupported(
+                path,
+                &goal,
+                "formula outside the supported fragment (diamonds, predicates, differentials)",
+            )),
         }
     }
 
@@ -200,13 +250,20 @@ impl<'a> Prover<'a> {
     pub(crate) fn unsupported(&self, path: &Path, goal: &Sequent, why: &str) -> Failure {
         Failure {
             path: path.steps.clone(),
-            goal: goal.clone(),
-            reason: FailReason::Unsupported(why.to_string()),
+            goal: Box::new(goal.clone()),
+            reason: Box::new(FailReason::Unsupported(why.to_string())),
         }
     }
 
-    fn prove_box(&self, goal: &Sequent, a: &Program, post: &Formula, path: &Path) -> Result<Provable, Failure> {
-        let sub = |prog: &Program, p: &Formula| Formula::Box(Box::new(prog.clone()), Box::new(p.clone()));
+    fn prove_box(
+        &self,
+        goal: &Sequent,
+        a: &Program,
+        post: &Formula,
+        path: &Path,
+    ) -> Result<Provable, Failure> {
+        let sub =
+            |prog: &Program, p: &Formula| Formula::Box(Box::new(prog.clone()), Box::new(p.clone()));
         match a {
             Program::Assign(x, e) => {
                 if syntax::is_first_order(post) {
@@ -216,7 +273,8 @@ impl<'a> Prover<'a> {
                     }
                 }
                 let x0 = syntax::fresh_name(x, &goal.names());
-                let ante = rename_ctx(&goal.ante, x, &x0).ok_or_else(|| self.unsupported(path, goal, "[:=] context"))?;
+                let ante = rename_ctx(&goal.ante, x, &x0)
+                    .ok_or_else(|| self.unsupported(path, goal, "[:=] context"))?;
                 let old = BTreeMap::from([(x.clone(), Term::Var(x0.clone()))]);
                 let eq = Formula::Cmp(CmpOp::Eq, Term::Var(x.clone()), syntax::subst_term(e, &old));
                 let p = self.prove(Sequent::new(with(&ante, eq), post.clone()), path)?;
@@ -224,18 +282,28 @@ impl<'a> Prover<'a> {
             }
             Program::AssignAny(x) => {
                 let x0 = syntax::fresh_name(x, &goal.names());
-                let ante = rename_ctx(&goal.ante, x, &x0).ok_or_else(|| self.unsupported(path, goal, "[:*] context"))?;
+                let ante = rename_ctx(&goal.ante, x, &x0)
+                    .ok_or_else(|| self.unsupported(path, goal, "[:*] context"))?;
                 let p = self.prove(Sequent::new(ante, post.clone()), path)?;
                 self.k(path, goal, kernel::box_havoc(goal, &x0, &p))
             }
             Program::Test(q) => {
-                let p = self.prove(Sequent::new(with(&goal.ante, q.clone()), post.clone()), path)?;
+                let p = self.prove(
+                    Sequent::new(with(&goal.ante, q.clone()), post.clone()),
+                    path,
+                )?;
                 self.k(path, goal, kernel::box_test(goal, &p))
             }
             Program::Choice(l, r) => {
                 let (pa, pb) = self.both(
-                    (Sequent::new(goal.ante.clone(), sub(l, post)), push(path, format!("[++] left: {}", short_prog(l)))),
-                    (Sequent::new(goal.ante.clone(), sub(r, post)), push(path, format!("[++] right: {}", short_prog(r)))),
+                    (
+                        Sequent::new(goal.ante.clone(), sub(l, post)),
+                        push(path, format!("[++] left: {}", short_prog(l))),
+                    ),
+                    (
+                        Sequent::new(goal.ante.clone(), sub(r, post)),
+                        push(path, format!("[++] right: {}", short_prog(r))),
+                    ),
                 )?;
                 self.k(path, goal, kernel::box_choice(goal, &pa, &pb))
             }
@@ -244,15 +312,30 @@ impl<'a> Prover<'a> {
                 // that the discrete part re-establishes the postcondition and that the ODE keeps
                 // it (the ODE lemma is the same for every branch, so it is proved once).
                 let parts = syntax::flatten_seq(a);
-                if parts.len() >= 2 && matches!(parts.last(), Some(Program::Ode(_))) && syntax::is_first_order(post) {
+                if parts.len() >= 2
+                    && matches!(parts.last(), Some(Program::Ode(_)))
+                    && syntax::is_first_order(post)
+                {
                     let front = syntax::seq_of(&parts[..parts.len() - 1]).unwrap();
                     let ode = parts.last().unwrap().clone();
                     if let Some(gc) = kernel::constant_context(&goal.ante, &front) {
                         let lemma = Sequent::new(with(&gc, post.clone()), sub(&ode, post));
-                        if let Ok(p2) = self.prove_memo(lemma, &push(path, "ODE keeps the postcondition".into())) {
+                        if let Ok(p2) = self
+                            .prove_memo(lemma, &push(path, "ODE keeps the postcondition".into()))
+                        {
                             let g1 = Sequent::new(goal.ante.clone(), sub(&front, post));
-                            let p1 = self.prove(g1, &push(path, "discrete part re-establishes the postcondition".into()))?;
-                            return self.k(path, goal, kernel::box_seq_cut(goal, parts.len() - 1, post, &p1, &p2));
+                            let p1 = self.prove(
+                                g1,
+                                &push(
+                                    path,
+                                    "discrete part re-establishes the postcondition".into(),
+                                ),
+                            )?;
+                            return self.k(
+                                path,
+                                goal,
+                                kernel::box_seq_cut(goal, parts.len() - 1, post, &p1, &p2),
+                            );
                         }
                     }
                 }
@@ -267,8 +350,14 @@ impl<'a> Prover<'a> {
                     None => post.clone(),
                 };
                 let (pa, pb) = self.both(
-                    (Sequent::new(with(&goal.ante, q.clone()), sub(l, post)), push(path, format!("[if] then, {}", short(q)))),
-                    (Sequent::new(with(&goal.ante, neg), else_goal), push(path, format!("[if] else, not {}", short(q)))),
+                    (
+                        Sequent::new(with(&goal.ante, q.clone()), sub(l, post)),
+                        push(path, format!("[if] then, {}", short(q))),
+                    ),
+                    (
+                        Sequent::new(with(&goal.ante, neg), else_goal),
+                        push(path, format!("[if] else, not {}", short(q))),
+                    ),
                 )?;
                 self.k(path, goal, kernel::box_if(goal, &pa, &pb))
             }
@@ -281,15 +370,27 @@ impl<'a> Prover<'a> {
                             Annotation::Invariant(fs) => Some(syntax::conj(fs.iter().cloned())),
                             Annotation::Variant(_) => None,
                         })
-                        .ok_or_else(|| self.unsupported(path, goal, "loop without @invariant (give --invariant)"))?,
+                        .ok_or_else(|| {
+                            self.unsupported(
+                                path,
+                                goal,
+                                "loop without @invariant (give --invariant)",
+                            )
+                        })?,
                 };
-                let gc = kernel::constant_context(&goal.ante, body).ok_or_else(|| self.unsupported(path, goal, "unexpanded program constant"))?;
+                let gc = kernel::constant_context(&goal.ante, body)
+                    .ok_or_else(|| self.unsupported(path, goal, "unexpanded program constant"))?;
                 let inner = with(&gc, j.clone());
                 let init = Sequent::new(goal.ante.clone(), j.clone());
                 let step = Sequent::new(inner.clone(), sub(body, &j));
                 let use_ = Sequent::new(inner, post.clone());
                 let (init_step, pu) = rayon::join(
-                    || self.both((init, push(path, "loop init".into())), (step, push(path, "loop step".into()))),
+                    || {
+                        self.both(
+                            (init, push(path, "loop init".into())),
+                            (step, push(path, "loop step".into())),
+                        )
+                    },
                     || self.prove(use_, &push(path, "loop use".into())),
                 );
                 let (pi, ps) = init_step?;
@@ -305,7 +406,14 @@ impl<'a> Prover<'a> {
                 match kernel::ode_solve_premise(goal, &tau, &s) {
                     Ok((ante, succ)) => {
                         let cx = push(path, "ODE solution".into());
-                        let p = crate::ode_tactic::prove_solved(self, ode, post, &tau, Sequent::new(ante, succ), &cx)?;
+                        let p = crate::ode_tactic::prove_solved(
+                            self,
+                            ode,
+                            post,
+                            &tau,
+                            Sequent::new(ante, succ),
+                            &cx,
+                        )?;
                         self.k(path, goal, kernel::ode_solve(goal, &tau, &s, &p))
                     }
                     Err(e) => {
@@ -325,7 +433,9 @@ impl<'a> Prover<'a> {
                     }
                 }
             }
-            Program::Const(n) => Err(self.unsupported(path, goal, &format!("unexpanded program constant {n}"))),
+            Program::Const(n) => {
+                Err(self.unsupported(path, goal, &format!("unexpanded program constant {n}")))
+            }
         }
     }
 
@@ -343,10 +453,14 @@ impl<'a> Prover<'a> {
             let mut ante = Vec::new();
             for (j, f) in goal.ante.iter().enumerate() {
                 if j != i {
-                    ante.push(syntax::subst1(f, &x, &e).ok_or_else(|| self.unsupported(path, &goal, "=L"))?);
+                    ante.push(
+                        syntax::subst1(f, &x, &e)
+                            .ok_or_else(|| self.unsupported(path, &goal, "=L"))?,
+                    );
                 }
             }
-            let succ = syntax::subst1(&goal.succ, &x, &e).ok_or_else(|| self.unsupported(path, &goal, "=L"))?;
+            let succ = syntax::subst1(&goal.succ, &x, &e)
+                .ok_or_else(|| self.unsupported(path, &goal, "=L"))?;
             let p = self.prove(Sequent::new(ante, succ), path)?;
             return self.k(path, &goal, kernel::eq_subst(&goal, i, &p));
         }
@@ -369,13 +483,21 @@ impl<'a> Prover<'a> {
                 Err(f) if !f.is_unknown() => return Err(f),
                 Err(_) => {}
             }
-            let Formula::Or(a, b) = &goal.ante[i] else { unreachable!() };
+            let Formula::Or(a, b) = &goal.ante[i] else {
+                unreachable!()
+            };
             let mut rest = goal.ante.clone();
             rest.remove(i);
             let total = disjunct_count(&goal.ante[i]);
             let (pa, pb) = self.both(
-                (Sequent::new(with(&rest, (**a).clone()), goal.succ.clone()), push(path, format!("∨L first {} of {total} cases", total - 1))),
-                (Sequent::new(with(&rest, (**b).clone()), goal.succ.clone()), push(path, format!("∨L case: {}", short(b)))),
+                (
+                    Sequent::new(with(&rest, (**a).clone()), goal.succ.clone()),
+                    push(path, format!("∨L first {} of {total} cases", total - 1)),
+                ),
+                (
+                    Sequent::new(with(&rest, (**b).clone()), goal.succ.clone()),
+                    push(path, format!("∨L case: {}", short(b))),
+                ),
             )?;
             return self.k(path, &goal, kernel::or_l(&goal, i, &pa, &pb));
         }
@@ -403,7 +525,8 @@ impl<'a> Prover<'a> {
         // Cheap first: is the goal valid by its Boolean-linear structure alone?
         if let Some(abs) = kernel::abstraction(goal) {
             if abs != *goal {
-                let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_millis(500)));
+                let quick =
+                    path.with_timeout(path.timeout.min(std::time::Duration::from_millis(2000)));
                 if let Ok(p) = self.ask(&abs, &quick, &abs) {
                     if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
                         return Ok(p);
@@ -414,7 +537,7 @@ impl<'a> Prover<'a> {
         // Cheap too: are the facts contradictory by themselves (an infeasible branch)?
         if goal.succ != Formula::False && !goal.ante.is_empty() {
             let contra = Sequent::new(goal.ante.clone(), Formula::False);
-            let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_millis(300)));
+            let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_millis(1000)));
             if let Ok(p) = self.close_quietly(&contra, &quick) {
                 let with_false = Sequent::new(with(&goal.ante, Formula::False), goal.succ.clone());
                 if let Ok(pf) = kernel::close(&with_false) {
@@ -438,12 +561,20 @@ impl<'a> Prover<'a> {
             let signs: Vec<(Poly, clear::Sign)> = facts
                 .iter()
                 .filter_map(|p| match &p.conclusion().succ {
-                    Formula::Cmp(CmpOp::Gt, q, _) => Some((Poly::from_term(q).ok()?, clear::Sign::Positive)),
-                    Formula::Cmp(CmpOp::Lt, q, _) => Some((Poly::from_term(q).ok()?, clear::Sign::Negative)),
+                    Formula::Cmp(CmpOp::Gt, q, _) => {
+                        Some((Poly::from_term(q).ok()?, clear::Sign::Positive))
+                    }
+                    Formula::Cmp(CmpOp::Lt, q, _) => {
+                        Some((Poly::from_term(q).ok()?, clear::Sign::Negative))
+                    }
                     _ => None,
                 })
                 .collect();
-            let ante: Vec<Formula> = goal.ante.iter().map(|f| clear::clear_formula(f, &signs)).collect();
+            let ante: Vec<Formula> = goal
+                .ante
+                .iter()
+                .map(|f| clear::clear_formula(f, &signs))
+                .collect();
             let succ = clear::clear_formula(&goal.succ, &signs);
             let cleared = Sequent::new(ante, succ);
             let p = self.ask(&cleared, path, goal)?;
@@ -467,12 +598,16 @@ impl<'a> Prover<'a> {
     /// One oracle call; failures are reported against `original` (the goal before clearing), and
     /// counterexamples are re-checked on it.
     fn ask(&self, goal: &Sequent, path: &Path, original: &Sequent) -> Result<Provable, Failure> {
-        let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> = self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
+        let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> =
+            self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
         self.arith_goals.fetch_add(1, Ordering::Relaxed);
         let start = Instant::now();
-        let opts = QueryOptions { timeout: Some(path.timeout) };
+        let opts = QueryOptions {
+            timeout: Some(path.timeout),
+        };
         let r = kernel::close_arith(goal, &oracles, &opts);
-        self.arith_nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        self.arith_nanos
+            .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
         if std::env::var_os("PROVER_TRACE").is_some() {
             eprintln!(
                 "[prover] {:.3}s {} {}",
@@ -505,9 +640,13 @@ impl<'a> Prover<'a> {
         if let Some(hit) = self.sign_cache.lock().unwrap().get(&key).cloned() {
             return hit;
         }
-        let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> = self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
+        let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> =
+            self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
         let short_opts = QueryOptions {
-            timeout: Some(std::time::Duration::from_millis(2000).min(self.opts.timeout.unwrap_or(std::time::Duration::MAX))),
+            timeout: Some(
+                std::time::Duration::from_millis(2000)
+                    .min(self.opts.timeout.unwrap_or(std::time::Duration::MAX)),
+            ),
         };
         let mut result = None;
         for op in [CmpOp::Gt, CmpOp::Lt] {
@@ -515,7 +654,8 @@ impl<'a> Prover<'a> {
             self.arith_goals.fetch_add(1, Ordering::Relaxed);
             let start = Instant::now();
             let r = kernel::close_arith(&s, &oracles, &short_opts);
-            self.arith_nanos.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            self.arith_nanos
+                .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             if let Ok(p) = r {
                 // Its context is a subset of the goal's, which is all `clear_div` asks for.
                 result = Some(p);
@@ -530,7 +670,9 @@ impl<'a> Prover<'a> {
 fn atom_degree(f: &Formula) -> u32 {
     match f {
         Formula::Cmp(_, a, b) => {
-            let (Ok(pa), Ok(pb)) = (Poly::from_term(a), Poly::from_term(b)) else { return u32::MAX };
+            let (Ok(pa), Ok(pb)) = (Poly::from_term(a), Poly::from_term(b)) else {
+                return u32::MAX;
+            };
             (pa - pb).degree()
         }
         _ => u32::MAX,
@@ -578,7 +720,8 @@ pub fn confirm(goal: &Sequent, values: &BTreeMap<String, smt::ModelValue>) -> Op
     }
     // Variables the solver left unconstrained do not matter; give them 0.
     for n in goal.names() {
-        env.entry(n).or_insert_with(|| logic::Rational::from_integer(0.into()));
+        env.entry(n)
+            .or_insert_with(|| logic::Rational::from_integer(0.into()));
     }
     match kleene(&goal.as_formula(), &env) {
         Tri::False => Some(true),

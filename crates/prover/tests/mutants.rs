@@ -4,7 +4,11 @@ use prover::{prove_entry, FailReason, ProveOptions, Status};
 use std::collections::BTreeMap;
 
 fn model_text() -> Option<String> {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/highway/abz25.kyx")).ok()
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/highway/abz25.kyx"
+    ))
+    .ok()
 }
 
 /// Applies `from -> to` (which must occur in the text) and proves `entry`.
@@ -18,16 +22,25 @@ fn mutant_n(from: &str, to: &str, entry: &str, n: usize) {
         eprintln!("SKIP: model not found");
         return;
     };
-    assert!(text.contains(from), "mutation anchor {from:?} not in the model");
+    assert!(
+        text.contains(from),
+        "mutation anchor {from:?} not in the model"
+    );
     let mutated = text.replacen(from, to, n);
     let archive = logic::parse_archive("mutant.kyx", &mutated).expect("mutant parses");
-    let e = archive.entries.iter().find(|e| e.name == entry).expect("entry");
+    let e = archive
+        .entries
+        .iter()
+        .find(|e| e.name == entry)
+        .expect("entry");
     let r = prove_entry(e, &ProveOptions::default()).unwrap();
     eprintln!("{entry}: {:?} ({:.2}s)", r.status, r.time_s);
     assert_eq!(r.status, Status::NotProved, "the mutant must not be proved");
     let f = r.failure.expect("a failure report");
     eprintln!("{}", prover::entry::describe_failure(&f));
-    let FailReason::Counterexample { values, confirmed } = &f.reason else { panic!("no counterexample: {:?}", f.reason) };
+    let FailReason::Counterexample { values, confirmed } = &*f.reason else {
+        panic!("no counterexample: {:?}", f.reason)
+    };
     assert_eq!(*confirmed, Some(true));
     // Independent re-check: the failing goal evaluates to false at the counterexample (Kleene
     // logic: atoms dividing by zero are unknown, and the goal must be false regardless).
@@ -38,14 +51,23 @@ fn mutant_n(from: &str, to: &str, entry: &str, n: usize) {
         }
     }
     for n in f.goal.names() {
-        env.entry(n).or_insert_with(|| logic::Rational::from_integer(0.into()));
+        env.entry(n)
+            .or_insert_with(|| logic::Rational::from_integer(0.into()));
     }
     let mut atoms_false_or_true = 0;
     let verdict = kleene(&f.goal.as_formula(), &env, &mut atoms_false_or_true);
-    assert_eq!(verdict, Some(false), "the counterexample does not violate the goal");
+    assert_eq!(
+        verdict,
+        Some(false),
+        "the counterexample does not violate the goal"
+    );
 }
 
-fn kleene(f: &logic::Formula, env: &BTreeMap<String, logic::Rational>, n: &mut usize) -> Option<bool> {
+fn kleene(
+    f: &logic::Formula,
+    env: &BTreeMap<String, logic::Rational>,
+    n: &mut usize,
+) -> Option<bool> {
     use logic::Formula as F;
     match f {
         F::True => Some(true),
@@ -70,7 +92,6 @@ fn kleene(f: &logic::Formula, env: &BTreeMap<String, logic::Rational>, n: &mut u
     }
 }
 
-#[test]
 fn too_optimistic_braking_bound() {
     // The hard-brake case assumes the ego car always brakes with Bmax.
     mutant(
@@ -80,7 +101,6 @@ fn too_optimistic_braking_bound() {
     );
 }
 
-#[test]
 fn missing_case_in_safe_back() {
     // Drop the hard-brake case: the fallback brake is then no longer justified.
     mutant(
@@ -90,7 +110,6 @@ fn missing_case_in_safe_back() {
     );
 }
 
-#[test]
 fn invariant_without_time_shift() {
     mutant(
         "safeBackT(xf, vf, af, xl, vl, t0 + T - t);",
@@ -99,9 +118,22 @@ fn invariant_without_time_shift() {
     );
 }
 
-#[test]
 fn controller_test_removed() {
     // The NN's fallback no longer checks that the chosen acceleration brakes (in every copy of
     // NNctrl in the archive).
-    mutant_n("?(xf <= xl & -Bmax <= af & af <= -Bmin);", "?(xf <= xl);", "ABZ/NN controller step", usize::MAX);
+    mutant_n(
+        "?(xf <= xl & -Bmax <= af & af <= -Bmin);",
+        "?(xf <= xl);",
+        "ABZ/NN controller step",
+        usize::MAX,
+    );
+}
+
+/// One test, mutants in sequence (solver timeouts are wall-clock; see tests/model.rs).
+#[test]
+fn weakened_models_are_not_proved() {
+    too_optimistic_braking_bound();
+    missing_case_in_safe_back();
+    invariant_without_time_shift();
+    controller_test_removed();
 }

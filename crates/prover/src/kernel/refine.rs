@@ -33,7 +33,10 @@ impl NameGen<'_> {
 }
 
 fn value(state: &BTreeMap<String, Term>, x: &str) -> Term {
-    state.get(x).cloned().unwrap_or_else(|| Term::Var(x.to_string()))
+    state
+        .get(x)
+        .cloned()
+        .unwrap_or_else(|| Term::Var(x.to_string()))
 }
 
 fn exec(p: &Program, paths: Vec<SymPath>, gen: &mut NameGen) -> Result<Vec<SymPath>, String> {
@@ -73,7 +76,8 @@ fn exec(p: &Program, paths: Vec<SymPath>, gen: &mut NameGen) -> Result<Vec<SymPa
             let mut yes = Vec::new();
             let mut no = Vec::new();
             for path in paths {
-                let g = syntax::subst_formula(q, &path.state).ok_or("an if condition is not first-order")?;
+                let g = syntax::subst_formula(q, &path.state)
+                    .ok_or("an if condition is not first-order")?;
                 let mut p1 = path.clone();
                 p1.guard.push(g.clone());
                 yes.push(p1);
@@ -115,10 +119,18 @@ pub struct RefinementVc {
 }
 
 pub fn discrete_refinement_vc(c: &Sequent) -> Result<RefinementVc, KernelError> {
-    let Formula::Refines(a, b) = &c.succ else { return shape("refine", "not a <= b") };
+    let Formula::Refines(a, b) = &c.succ else {
+        return shape("refine", "not a <= b");
+    };
     let mut taken = c.names();
-    let left = symbolic_paths(a, &mut taken).map_err(|w| KernelError::Shape { rule: "refine", why: w })?;
-    let right = symbolic_paths(b, &mut taken).map_err(|w| KernelError::Shape { rule: "refine", why: w })?;
+    let left = symbolic_paths(a, &mut taken).map_err(|w| KernelError::Shape {
+        rule: "refine",
+        why: w,
+    })?;
+    let right = symbolic_paths(b, &mut taken).map_err(|w| KernelError::Shape {
+        rule: "refine",
+        why: w,
+    })?;
     let (Some(mut vars), Some(vb)) = (syntax::bound_vars(a), syntax::bound_vars(b)) else {
         return shape("refine", "unexpanded program constant");
     };
@@ -136,17 +148,30 @@ pub fn discrete_refinement_vc(c: &Sequent) -> Result<RefinementVc, KernelError> 
         let disjuncts = right.iter().map(|q| {
             let mut parts = q.guard.clone();
             for v in &vars {
-                parts.push(Formula::Cmp(CmpOp::Eq, value(&p.state, v), value(&q.state, v)));
+                parts.push(Formula::Cmp(
+                    CmpOp::Eq,
+                    value(&p.state, v),
+                    value(&q.state, v),
+                ));
             }
             syntax::conj(parts)
         });
         let mut inner = syntax::disj(disjuncts);
         if !right_choices.is_empty() {
-            inner = Formula::Exists(right_choices.iter().map(|(n, _)| n.clone()).collect(), Box::new(inner));
+            inner = Formula::Exists(
+                right_choices.iter().map(|(n, _)| n.clone()).collect(),
+                Box::new(inner),
+            );
         }
-        let mut f = Formula::Imply(Box::new(syntax::conj(p.guard.iter().cloned())), Box::new(inner));
+        let mut f = Formula::Imply(
+            Box::new(syntax::conj(p.guard.iter().cloned())),
+            Box::new(inner),
+        );
         if !p.choices.is_empty() {
-            f = Formula::Forall(p.choices.iter().map(|(n, _)| n.clone()).collect(), Box::new(f));
+            f = Formula::Forall(
+                p.choices.iter().map(|(n, _)| n.clone()).collect(),
+                Box::new(f),
+            );
         }
         conjuncts.push(f);
     }
@@ -172,7 +197,11 @@ fn erase(p: &Program) -> Program {
         Program::Loop(a, _) => Program::Loop(Box::new(erase(a)), Vec::<Annotation>::new()),
         Program::Choice(a, b) => Program::Choice(Box::new(erase(a)), Box::new(erase(b))),
         Program::Seq(a, b) => Program::Seq(Box::new(erase(a)), Box::new(erase(b))),
-        Program::If(q, a, b) => Program::If(q.clone(), Box::new(erase(a)), b.as_ref().map(|b| Box::new(erase(b)))),
+        Program::If(q, a, b) => Program::If(
+            q.clone(),
+            Box::new(erase(a)),
+            b.as_ref().map(|b| Box::new(erase(b))),
+        ),
         other => other.clone(),
     }
 }
@@ -186,7 +215,9 @@ fn same_program(a: &Program, b: &Program) -> bool {
 
 /// Reflexivity: `Γ ⊢ a <= a`.
 pub fn refine_refl(c: &Sequent) -> Result<Provable, KernelError> {
-    let Formula::Refines(a, b) = &c.succ else { return shape("refl", "not a <= b") };
+    let Formula::Refines(a, b) = &c.succ else {
+        return shape("refl", "not a <= b");
+    };
     if same_program(a, b) {
         ok(c)
     } else {
@@ -195,37 +226,86 @@ pub fn refine_refl(c: &Sequent) -> Result<Provable, KernelError> {
 }
 
 /// Transitivity: `Γ ⊢ a <= c` from `Γ ⊢ a <= b` and `Γ ⊢ b <= c`.
-pub fn refine_trans(c: &Sequent, mid: &Program, p1: &Provable, p2: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Refines(a, cc) = &c.succ else { return shape("trans", "not a <= b") };
-    need("trans", p1, &c.ante, &Formula::Refines(a.clone(), Box::new(mid.clone())))?;
-    need("trans", p2, &c.ante, &Formula::Refines(Box::new(mid.clone()), cc.clone()))?;
+pub fn refine_trans(
+    c: &Sequent,
+    mid: &Program,
+    p1: &Provable,
+    p2: &Provable,
+) -> Result<Provable, KernelError> {
+    let Formula::Refines(a, cc) = &c.succ else {
+        return shape("trans", "not a <= b");
+    };
+    need(
+        "trans",
+        p1,
+        &c.ante,
+        &Formula::Refines(a.clone(), Box::new(mid.clone())),
+    )?;
+    need(
+        "trans",
+        p2,
+        &c.ante,
+        &Formula::Refines(Box::new(mid.clone()), cc.clone()),
+    )?;
     ok(c)
 }
 
 /// Sequential monotonicity: split both (flattened) sequences after `kl` resp. `kr` parts;
 /// `Γ ⊢ a1;a2 <= b1;b2` from `Γ ⊢ a1 <= b1` and `Γc ⊢ a2 <= b2`, where `Γc` are the facts `a1`
 /// cannot change (they hold in every intermediate state).
-pub fn refine_seq(c: &Sequent, kl: usize, kr: usize, p1: &Provable, p2: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Refines(a, b) = &c.succ else { return shape("seq", "not a <= b") };
+pub fn refine_seq(
+    c: &Sequent,
+    kl: usize,
+    kr: usize,
+    p1: &Provable,
+    p2: &Provable,
+) -> Result<Provable, KernelError> {
+    let Formula::Refines(a, b) = &c.succ else {
+        return shape("seq", "not a <= b");
+    };
     let fa = syntax::flatten_seq(a);
     let fb = syntax::flatten_seq(b);
     if kl == 0 || kr == 0 || kl >= fa.len() || kr >= fb.len() {
         return shape("seq", "split point out of range");
     }
-    let (a1, a2) = (syntax::seq_of(&fa[..kl]).unwrap(), syntax::seq_of(&fa[kl..]).unwrap());
-    let (b1, b2) = (syntax::seq_of(&fb[..kr]).unwrap(), syntax::seq_of(&fb[kr..]).unwrap());
-    let Some(gc) = super::constant_context(&c.ante, &a1) else { return shape("seq", "unexpanded constant") };
-    need("seq", p1, &c.ante, &Formula::Refines(Box::new(a1), Box::new(b1)))?;
-    need("seq", p2, &gc, &Formula::Refines(Box::new(a2), Box::new(b2)))?;
+    let (a1, a2) = (
+        syntax::seq_of(&fa[..kl]).unwrap(),
+        syntax::seq_of(&fa[kl..]).unwrap(),
+    );
+    let (b1, b2) = (
+        syntax::seq_of(&fb[..kr]).unwrap(),
+        syntax::seq_of(&fb[kr..]).unwrap(),
+    );
+    let Some(gc) = super::constant_context(&c.ante, &a1) else {
+        return shape("seq", "unexpanded constant");
+    };
+    need(
+        "seq",
+        p1,
+        &c.ante,
+        &Formula::Refines(Box::new(a1), Box::new(b1)),
+    )?;
+    need(
+        "seq",
+        p2,
+        &gc,
+        &Formula::Refines(Box::new(a2), Box::new(b2)),
+    )?;
     ok(c)
 }
 
 /// Loop monotonicity: `Γ ⊢ a* <= b*` from `Γc ⊢ a <= b` (Γc: facts `a` cannot change, which hold
 /// before every iteration of a run of `a*`).
 pub fn refine_loop(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Refines(la, lb) = &c.succ else { return shape("loop<=", "not a <= b") };
-    let (Program::Loop(a, _), Program::Loop(b, _)) = (&**la, &**lb) else { return shape("loop<=", "not a* <= b*") };
-    let Some(gc) = super::constant_context(&c.ante, a) else { return shape("loop<=", "unexpanded constant") };
+    let Formula::Refines(la, lb) = &c.succ else {
+        return shape("loop<=", "not a <= b");
+    };
+    let (Program::Loop(a, _), Program::Loop(b, _)) = (&**la, &**lb) else {
+        return shape("loop<=", "not a* <= b*");
+    };
+    let Some(gc) = super::constant_context(&c.ante, a) else {
+        return shape("loop<=", "unexpanded constant");
+    };
     need("loop<=", p, &gc, &Formula::Refines(a.clone(), b.clone()))?;
     ok(c)
 }
@@ -235,12 +315,20 @@ pub fn refine_loop(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
 /// chosen last (or the old ones after zero iterations) and `b` never reads or writes them, so
 /// choosing those values first and then running `b*` gives the same final state.
 pub fn refine_hoist(c: &Sequent) -> Result<Provable, KernelError> {
-    let Formula::Refines(l, r) = &c.succ else { return shape("hoist", "not a <= b") };
-    let Program::Loop(body, _) = &**l else { return shape("hoist", "left is not a loop") };
+    let Formula::Refines(l, r) = &c.succ else {
+        return shape("hoist", "not a <= b");
+    };
+    let Program::Loop(body, _) = &**l else {
+        return shape("hoist", "left is not a loop");
+    };
     let fl = syntax::flatten_seq(body);
     let fr = syntax::flatten_seq(r);
     let k = fr.len().saturating_sub(1);
-    if k == 0 || k >= fl.len() || fl[..k] != fr[..k] || !fr[..k].iter().all(|p| matches!(p, Program::AssignAny(_))) {
+    if k == 0
+        || k >= fl.len()
+        || fl[..k] != fr[..k]
+        || !fr[..k].iter().all(|p| matches!(p, Program::AssignAny(_)))
+    {
         return shape("hoist", "not {Y; b}* <= Y; b*");
     }
     let ys: Vec<&String> = fl[..k]
@@ -257,7 +345,9 @@ pub fn refine_hoist(c: &Sequent) -> Result<Provable, KernelError> {
         return shape("hoist", "repeated havoc");
     }
     let b = syntax::seq_of(&fl[k..]).unwrap();
-    let Program::Loop(rb, _) = &fr[k] else { return shape("hoist", "right does not end in a loop") };
+    let Program::Loop(rb, _) = &fr[k] else {
+        return shape("hoist", "right does not end in a loop");
+    };
     if !same_program(&b, rb) {
         return shape("hoist", "loop bodies differ");
     }
@@ -270,9 +360,26 @@ pub fn refine_hoist(c: &Sequent) -> Result<Provable, KernelError> {
 }
 
 /// Safety transfers along refinement: `Γ ⊢ [a]P` from `Γ ⊢ a <= b` and `Γ ⊢ [b]P`.
-pub fn box_refine(c: &Sequent, b: &Program, pr: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
-    let Formula::Box(a, post) = &c.succ else { return shape("[]<=", "not [a]P") };
-    need("[]<=", pr, &c.ante, &Formula::Refines(a.clone(), Box::new(b.clone())))?;
-    need("[]<=", pb, &c.ante, &Formula::Box(Box::new(b.clone()), post.clone()))?;
+pub fn box_refine(
+    c: &Sequent,
+    b: &Program,
+    pr: &Provable,
+    pb: &Provable,
+) -> Result<Provable, KernelError> {
+    let Formula::Box(a, post) = &c.succ else {
+        return shape("[]<=", "not [a]P");
+    };
+    need(
+        "[]<=",
+        pr,
+        &c.ante,
+        &Formula::Refines(a.clone(), Box::new(b.clone())),
+    )?;
+    need(
+        "[]<=",
+        pb,
+        &c.ante,
+        &Formula::Box(Box::new(b.clone()), post.clone()),
+    )?;
     ok(c)
 }
