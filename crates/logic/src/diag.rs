@@ -65,7 +65,10 @@ impl Diagnostic {
             .with_label(Label::new(span).with_message(label_text))
             .finish();
         if report
-            .write((self.file.as_str(), Source::from(self.source.as_str())), &mut out)
+            .write(
+                (self.file.as_str(), Source::from(self.source.as_str())),
+                &mut out,
+            )
             .is_err()
         {
             return format!("{}:{}:{}: {}", self.file, line, col, self.message);

@@ -8,7 +8,9 @@ use std::fmt::Write;
 /// Constructs that cannot be sent to a real-arithmetic solver.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SmtLibError {
-    #[error("not first-order real arithmetic: {0} (expand definitions and eliminate modalities first)")]
+    #[error(
+        "not first-order real arithmetic: {0} (expand definitions and eliminate modalities first)"
+    )]
     NotArithmetic(String),
     #[error("unsupported exponent in `{0}`: only integer literal exponents are supported")]
     Exponent(String),

@@ -62,9 +62,10 @@ impl Z3Oracle {
                         .eval(&c, true)
                         .ok_or_else(|| SmtError::Solver(format!("no model value for {v}")))?;
                     let text = val.to_string();
-                    let parsed = value::parse_z3_value(&text, val.approx_f64()).ok_or_else(|| {
-                        SmtError::Solver(format!("cannot read model value `{text}` for {v}"))
-                    })?;
+                    let parsed =
+                        value::parse_z3_value(&text, val.approx_f64()).ok_or_else(|| {
+                            SmtError::Solver(format!("cannot read model value `{text}` for {v}"))
+                        })?;
                     values.insert(v, parsed);
                 }
                 Ok(Some(Ok(Counterexample { values })))

@@ -36,7 +36,10 @@ fn braking_invariant_step_is_valid() {
     let b = v("B");
     let tau = v("tau");
     let two = Term::int(2);
-    let lhs_j = add(mul(mul(two.clone(), b.clone()), v("x")), mul(v("v"), v("v")));
+    let lhs_j = add(
+        mul(mul(two.clone(), b.clone()), v("x")),
+        mul(v("v"), v("v")),
+    );
     let rhs_j = mul(mul(two.clone(), b.clone()), v("m"));
     let j = cmp(CmpOp::Le, lhs_j, rhs_j.clone());
     let vt = Term::Sub(Box::new(v("v")), Box::new(mul(b.clone(), tau.clone())));
@@ -49,7 +52,10 @@ fn braking_invariant_step_is_valid() {
     );
     let post = cmp(
         CmpOp::Le,
-        add(mul(mul(two.clone(), b.clone()), xt), mul(vt.clone(), vt.clone())),
+        add(
+            mul(mul(two.clone(), b.clone()), xt),
+            mul(vt.clone(), vt.clone()),
+        ),
         rhs_j,
     );
     let hyp = and(
@@ -93,10 +99,7 @@ fn quantified_goals_use_the_quantifier_procedure() {
                 Term::int(0),
             )),
         ),
-        Formula::Exists(
-            vec!["y".into()],
-            Box::new(cmp(CmpOp::Gt, v("y"), v("a"))),
-        ),
+        Formula::Exists(vec!["y".into()], Box::new(cmp(CmpOp::Gt, v("y"), v("a")))),
     );
     let r = Z3Oracle::new().valid(&f, &QueryOptions::default()).unwrap();
     assert_eq!(r, Validity::Valid);
@@ -112,6 +115,9 @@ fn irrational_models_are_not_claimed_rational() {
         .unwrap()
         .expect("satisfiable")
         .expect("model");
-    assert!(matches!(r.values["x"], ModelValue::Algebraic { .. }), "{r:?}");
+    assert!(
+        matches!(r.values["x"], ModelValue::Algebraic { .. }),
+        "{r:?}"
+    );
     assert!(r.rational_valuation().is_none());
 }
