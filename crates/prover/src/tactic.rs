@@ -522,6 +522,36 @@ impl<'a> Prover<'a> {
     }
 
     fn close_leaf_uncached(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
+        match self.close_leaf_attempt(goal, path) {
+            Err(f) if f.is_unknown() => {
+                // The quick structural checks may have timed out on a loaded machine: retry them
+                // with the full timeout before giving up.
+                if let Some(abs) = kernel::abstraction(goal) {
+                    if let Ok(p) = self.ask(&abs, path, &abs) {
+                        if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
+                            return Ok(p);
+                        }
+                    }
+                }
+                if goal.succ != Formula::False && !goal.ante.is_empty() {
+                    let contra = Sequent::new(goal.ante.clone(), Formula::False);
+                    if let Ok(p) = self.ask(&contra, path, &contra) {
+                        let with_false =
+                            Sequent::new(with(&goal.ante, Formula::False), goal.succ.clone());
+                        if let Ok(pf) = kernel::close(&with_false) {
+                            if let Ok(p) = kernel::cut(goal, &Formula::False, &p, &pf) {
+                                return Ok(p);
+                            }
+                        }
+                    }
+                }
+                Err(f)
+            }
+            other => other,
+        }
+    }
+
+    fn close_leaf_attempt(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
         // Cheap first: is the goal valid by its Boolean-linear structure alone?
         if let Some(abs) = kernel::abstraction(goal) {
             if abs != *goal {
