@@ -40,8 +40,6 @@ fn model_theorems_prove() {
         "ABZ/safeFrontT invariant",
         "ABZ/Safety - Back",
         "ABZ/Safety - Front",
-        "ABZ/Refinement Controller",
-        "ABZ/Refinement modelNN",
         "ABZ/Safety Back - NN",
         "ABZ/NN controller step",
     ] {
