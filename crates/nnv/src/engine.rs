@@ -69,6 +69,9 @@ struct Star {
     live: Vec<usize>,
     /// Linear bounds of the next layer's pre-activations, updated incrementally per decision.
     next_bounds: Option<std::sync::Arc<NextLayerBounds>>,
+    /// ReLU phases decided so far, per layer (empty for layers without ReLU): 1 active,
+    /// 0 inactive, -1 not yet decided. Complete at a leaf.
+    pattern: Vec<Vec<i8>>,
 }
 
 /// How a neuron of the star's layer enters the next layer's linear bounds.
@@ -218,6 +221,18 @@ impl Search<'_> {
             points: Vec::new(),
             live: (0..self.group.disjuncts.len()).collect(),
             next_bounds: None,
+            pattern: self
+                .net
+                .layers
+                .iter()
+                .map(|l| {
+                    if l.relu {
+                        vec![-1; l.outputs]
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect(),
         }
     }
 
@@ -354,9 +369,16 @@ impl Search<'_> {
         self.decide_neuron(star)
     }
 
+    /// Decides neuron `i` of the star's layer inactive: its output is 0 on the star.
     fn zero_neuron(star: &mut Star, i: usize, n: usize) {
         star.m[i * n..(i + 1) * n].iter_mut().for_each(|v| *v = 0.0);
         star.c[i] = 0.0;
+        star.pattern[star.layer][i] = 0;
+    }
+
+    /// Decides neuron `i` of the star's layer active: its output is its pre-activation.
+    fn keep_neuron(star: &mut Star, i: usize) {
+        star.pattern[star.layer][i] = 1;
     }
 
     fn decide_neuron(&self, star: &mut Star) -> Step {
@@ -374,6 +396,7 @@ impl Search<'_> {
         if self.settings.interval_fix {
             let (l, u) = box_range(&row, ci, &star.lo, &star.hi);
             if l >= margin {
+                Self::keep_neuron(star, i);
                 star.neuron += 1;
                 return Step::Continue;
             }
@@ -403,6 +426,7 @@ impl Search<'_> {
                     LpOutcome::Optimal { x, value } => {
                         if value + ci >= margin {
                             // Positive on the whole (relaxed) star: active.
+                            Self::keep_neuron(star, i);
                             star.neuron += 1;
                             return Step::Continue;
                         }
@@ -437,6 +461,7 @@ impl Search<'_> {
             b: -ci,
         });
         Self::zero_neuron(&mut other, i, n);
+        Self::keep_neuron(star, i);
         star.points.retain(|p| dot(&row, p) + ci >= 0.0);
         other.points.retain(|p| dot(&row, p) + ci <= 0.0);
         star.neuron += 1;
@@ -1060,6 +1085,7 @@ impl Search<'_> {
                 &star.m,
                 &star.c,
                 n,
+                star.pattern.clone(),
                 &xr,
                 &yr,
                 d.index,

@@ -3,10 +3,12 @@
 //! * [`spec`]: the specification type (unsafe set over inputs/outputs, linear atoms).
 //! * [`vnnlib`]: VNN-LIB 1.0 reader.
 //! * [`engine`]: the star-set search (see its module comment for where floats enter).
+//! * [`exact`]: exact phase rows and affine map of a leaf region from its activation pattern.
 //! * [`lp`]: the LP trait and the `good_lp`/`microlp` backend.
 //! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
 
 pub mod engine;
+pub mod exact;
 pub mod lp;
 pub mod query;
 pub mod region;

@@ -31,6 +31,13 @@ pub struct Region {
     /// Index of the unsafe disjunct (conjunction of the unsafe set's DNF) it violates.
     pub disjunct: usize,
     pub status: RegionStatus,
+    /// ReLU activation pattern of the leaf, one vector per network layer (empty for layers
+    /// without ReLU, so usually the last one), one entry per neuron: 1 = active (`z >= 0`),
+    /// 0 = inactive (`z <= 0`), where `z` is the neuron's pre-activation. Every ReLU neuron has a
+    /// phase at a leaf, whether it was split or fixed by bounds. The exact region is the input
+    /// box of the group intersected with these phase constraints; see
+    /// [`crate::exact::region_constraints`] for its rows and the exact affine map.
+    pub pattern: Vec<Vec<i8>>,
 }
 
 impl Region {
@@ -40,6 +47,7 @@ impl Region {
         m: &[f64],
         c: &[f64],
         n_in: usize,
+        pattern: Vec<Vec<i8>>,
         x: &[Rational],
         y: &[Rational],
         disjunct: usize,
@@ -55,6 +63,7 @@ impl Region {
             witness_output: y.iter().map(to_f64).collect(),
             disjunct,
             status,
+            pattern,
         }
     }
 }

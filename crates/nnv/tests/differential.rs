@@ -288,7 +288,40 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
             }
         }
         regions_seen += regions.len();
-        // Dense sampling: every point clearly unsafe (exactly) lies in some region.
+        // The activation pattern rebuilds each region exactly: its exact map is the float map
+        // (to rounding), and at a witness inside the exact region the map is the network.
+        let exact_net = nnv::exact::ExactNetwork::new(&net);
+        let exact: Vec<nnv::exact::ExactRegion> = regions
+            .iter()
+            .map(|r| {
+                exact_net
+                    .region(&r.pattern)
+                    .expect("pattern fits the network")
+            })
+            .collect();
+        for (r, e) in regions.iter().zip(&exact) {
+            assert!(
+                r.pattern.iter().flatten().all(|&p| p == 0 || p == 1),
+                "case {case}: undecided neuron in a leaf pattern {:?}",
+                r.pattern
+            );
+            for (row_f, row_e) in r.m.iter().zip(&e.m) {
+                for (f, q) in row_f.iter().zip(row_e) {
+                    let qf = nnv::region::to_f64(q);
+                    assert!((f - qf).abs() <= 1e-9 * (1.0 + qf.abs()), "case {case}: M");
+                }
+            }
+            let x: Vec<Rational> = r
+                .witness_input_exact
+                .iter()
+                .map(|s| parse_exact(s))
+                .collect();
+            if e.contains(&x) {
+                assert_eq!(e.output(&x), net.forward_exact(&x), "case {case}");
+            }
+        }
+        // Dense sampling: every point clearly unsafe (exactly) lies in some region, and in the
+        // exact region rebuilt from some region's pattern.
         for _ in 0..400 {
             let x: Vec<f64> = boxes.iter().map(|&(l, h)| rng.range(l, h)).collect();
             let xr: Vec<Rational> = x.iter().map(|&v| q(v)).collect();
@@ -304,6 +337,10 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
                 inside,
                 "case {case}: unsafe point {x:?} not in any of {} regions",
                 regions.len()
+            );
+            assert!(
+                exact.iter().any(|e| e.contains(&xr)),
+                "case {case}: unsafe point {x:?} in no exact pattern region"
             );
             assert_eq!(o.verdict, Verdict::Sat, "case {case}");
         }
