@@ -40,6 +40,40 @@ pub struct Progress {
     pub lps: AtomicU64,
     pub regions_certain: AtomicU64,
     pub regions_uncertain: AtomicU64,
+    /// LPs per purpose, indexed by [`LpKind`].
+    pub lps_by_kind: [AtomicU64; LpKind::COUNT],
+}
+
+/// What an LP of the search is for (for the statistics in [`Progress::lps_by_kind`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LpKind {
+    /// Feasibility of the input region.
+    Root,
+    /// Lower bound of a neuron (fix active or find a negative point).
+    FixMin,
+    /// Upper bound of a neuron.
+    FixMax,
+    /// Box contraction.
+    Contract,
+    /// Over-approximation with relaxed output rows.
+    Overapprox,
+    /// Leaf: the star meets an unsafe disjunct.
+    Leaf,
+    /// Leaf: a maximally interior witness.
+    Interior,
+}
+
+impl LpKind {
+    pub const COUNT: usize = 7;
+    pub const ALL: [LpKind; LpKind::COUNT] = [
+        LpKind::Root,
+        LpKind::FixMin,
+        LpKind::FixMax,
+        LpKind::Contract,
+        LpKind::Overapprox,
+        LpKind::Leaf,
+        LpKind::Interior,
+    ];
 }
 
 /// What the search should produce.
@@ -72,6 +106,9 @@ struct Star {
     /// ReLU phases decided so far, per layer (empty for layers without ReLU): 1 active,
     /// 0 inactive, -1 not yet decided. Complete at a leaf.
     pattern: Vec<Vec<i8>>,
+    /// Order in which the current layer's undecided neurons are taken (by the split score of the
+    /// last over-approximation); `None`: index order.
+    order: Option<std::sync::Arc<Vec<usize>>>,
 }
 
 /// How a neuron of the star's layer enters the next layer's linear bounds.
@@ -197,8 +234,16 @@ impl Search<'_> {
         )
     }
 
-    fn solve(&self, lo: &[f64], hi: &[f64], rows: &[Row], objective: &[f64]) -> LpOutcome {
+    fn solve(
+        &self,
+        kind: LpKind,
+        lo: &[f64],
+        hi: &[f64],
+        rows: &[Row],
+        objective: &[f64],
+    ) -> LpOutcome {
         self.progress.lps.fetch_add(1, Relaxed);
+        self.progress.lps_by_kind[kind as usize].fetch_add(1, Relaxed);
         self.lp.minimise(&Lp {
             lo,
             hi,
@@ -221,6 +266,7 @@ impl Search<'_> {
             points: Vec::new(),
             live: (0..self.group.disjuncts.len()).collect(),
             next_bounds: None,
+            order: None,
             pattern: self
                 .net
                 .layers
@@ -242,7 +288,7 @@ impl Search<'_> {
         // The root needs a witness; an empty input region has no counterexample.
         let (rlo, rhi) = self.relaxed_box(&root.lo, &root.hi);
         let rrows = self.relaxed(&root.rows);
-        match self.solve(&rlo, &rhi, &rrows, &vec![0.0; self.n_in()]) {
+        match self.solve(LpKind::Root, &rlo, &rhi, &rrows, &vec![0.0; self.n_in()]) {
             LpOutcome::Infeasible => return,
             LpOutcome::Optimal { x, .. } => root.points.push(x),
             LpOutcome::Failed(_) => {}
@@ -332,7 +378,12 @@ impl Search<'_> {
         let layers = &self.net.layers;
         let layer = &layers[star.layer];
         let last = star.layer + 1 == layers.len();
-        let layer_done = !layer.relu || star.neuron >= layer.outputs;
+        let next_neuron = if layer.relu {
+            Self::next_neuron(star)
+        } else {
+            None
+        };
+        let layer_done = next_neuron.is_none();
         if layer_done {
             if last {
                 self.leaf(star);
@@ -361,12 +412,28 @@ impl Search<'_> {
             star.c = c;
             star.layer += 1;
             star.neuron = 0;
+            star.order = None;
             if self.settings.overapprox && !self.overapprox_keep(star) {
                 return Step::Prune;
             }
             return Step::Continue;
         }
+        star.neuron = next_neuron.expect("undecided neuron");
         self.decide_neuron(star)
+    }
+
+    /// The next undecided neuron of the star's (ReLU) layer in the star's order.
+    fn next_neuron(star: &Star) -> Option<usize> {
+        let p = &star.pattern[star.layer];
+        match &star.order {
+            Some(order) => order.iter().copied().find(|&j| p[j] == -1),
+            None => (0..p.len()).find(|&j| p[j] == -1),
+        }
+    }
+
+    /// Whether neuron `j` of the star's layer has a decided phase (the layer has ReLUs).
+    fn decided(star: &Star, j: usize) -> bool {
+        star.pattern[star.layer][j] != -1
     }
 
     /// Decides neuron `i` of the star's layer inactive: its output is 0 on the star.
@@ -397,12 +464,10 @@ impl Search<'_> {
             let (l, u) = box_range(&row, ci, &star.lo, &star.hi);
             if l >= margin {
                 Self::keep_neuron(star, i);
-                star.neuron += 1;
                 return Step::Continue;
             }
             if u <= -margin {
                 Self::zero_neuron(star, i, n);
-                star.neuron += 1;
                 return Step::Continue;
             }
         }
@@ -421,13 +486,12 @@ impl Search<'_> {
             let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
             let rrows = self.relaxed(&star.rows);
             if need_min {
-                match self.solve(&rlo, &rhi, &rrows, &row) {
+                match self.solve(LpKind::FixMin, &rlo, &rhi, &rrows, &row) {
                     LpOutcome::Infeasible => return Step::Prune,
                     LpOutcome::Optimal { x, value } => {
                         if value + ci >= margin {
                             // Positive on the whole (relaxed) star: active.
                             Self::keep_neuron(star, i);
-                            star.neuron += 1;
                             return Step::Continue;
                         }
                         self.add_point(star, x);
@@ -436,12 +500,11 @@ impl Search<'_> {
                 }
             }
             if need_max {
-                match self.solve(&rlo, &rhi, &rrows, &neg) {
+                match self.solve(LpKind::FixMax, &rlo, &rhi, &rrows, &neg) {
                     LpOutcome::Infeasible => return Step::Prune,
                     LpOutcome::Optimal { x, value } => {
                         if -value + ci <= -margin {
                             Self::zero_neuron(star, i, n);
-                            star.neuron += 1;
                             return Step::Continue;
                         }
                         self.add_point(star, x);
@@ -464,8 +527,6 @@ impl Search<'_> {
         Self::keep_neuron(star, i);
         star.points.retain(|p| dot(&row, p) + ci >= 0.0);
         other.points.retain(|p| dot(&row, p) + ci <= 0.0);
-        star.neuron += 1;
-        other.neuron += 1;
         if self.settings.contract_box {
             self.contract(star);
             self.contract(&mut other);
@@ -501,12 +562,16 @@ impl Search<'_> {
         for j in 0..n {
             let mut e = vec![0.0; n];
             e[j] = 1.0;
-            if let LpOutcome::Optimal { value, .. } = self.solve(&rlo, &rhi, &rrows, &e) {
+            if let LpOutcome::Optimal { value, .. } =
+                self.solve(LpKind::Contract, &rlo, &rhi, &rrows, &e)
+            {
                 let v = value - self.settings.tolerance * (1.0 + value.abs());
                 star.lo[j] = star.lo[j].max(v);
             }
             e[j] = -1.0;
-            if let LpOutcome::Optimal { value, .. } = self.solve(&rlo, &rhi, &rrows, &e) {
+            if let LpOutcome::Optimal { value, .. } =
+                self.solve(LpKind::Contract, &rlo, &rhi, &rrows, &e)
+            {
                 let v = -value + self.settings.tolerance * (1.0 + value.abs());
                 star.hi[j] = star.hi[j].min(v);
             }
@@ -537,12 +602,20 @@ impl Search<'_> {
         let tol = self.settings.tolerance;
         let (lo, hi) = (&star.lo, &star.hi);
         let mut keep = Vec::with_capacity(star.live.len());
+        let layer = &self.net.layers[star.layer];
+        let score = self.settings.split_by_score && layer.relu;
+        let mut scores = vec![0.0; if score { layer.outputs } else { 0 }];
+        let mut lambda = Vec::new();
         for &di in &star.live {
             let d = &self.group.disjuncts[di];
             let mut lp_rows = Vec::with_capacity(d.rows.len());
             let mut excluded = false;
+            // The row whose lower bound is closest to excluding the disjunct, and its
+            // sensitivities to the star layer's neurons.
+            let mut closest: (f64, Vec<f64>) = (f64::NEG_INFINITY, Vec::new());
             for r in &d.rows {
-                let mut f = self.back_substitute(star, &bounds, &r.a_y);
+                let mut f =
+                    self.back_substitute(star, &bounds, &r.a_y, score.then_some(&mut lambda));
                 for t in 0..n {
                     f[t] += r.a_x[t];
                 }
@@ -551,6 +624,9 @@ impl Search<'_> {
                 if fl - r.rhs > margin {
                     excluded = true;
                     break;
+                }
+                if score && fl - r.rhs > closest.0 {
+                    closest = (fl - r.rhs, std::mem::take(&mut lambda));
                 }
                 lp_rows.push(Row {
                     a: f[..n].to_vec(),
@@ -561,16 +637,47 @@ impl Search<'_> {
                 let (rlo, rhi) = self.relaxed_box(lo, hi);
                 let mut rows = self.relaxed(&star.rows);
                 rows.extend(lp_rows);
-                if self.solve(&rlo, &rhi, &rows, &vec![0.0; n]) == LpOutcome::Infeasible {
+                if self.solve(LpKind::Overapprox, &rlo, &rhi, &rows, &vec![0.0; n])
+                    == LpOutcome::Infeasible
+                {
                     excluded = true;
                 }
             }
             if !excluded {
                 keep.push(di);
+                if score && closest.1.len() == scores.len() {
+                    self.add_split_scores(star, &bounds[0], &closest.1, &mut scores);
+                }
             }
+        }
+        if score && !keep.is_empty() {
+            let mut order: Vec<usize> = (0..scores.len()).collect();
+            order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+            star.order = Some(std::sync::Arc::new(order));
         }
         star.live = keep;
         !star.live.is_empty()
+    }
+
+    /// Adds to `scores` how much splitting each undecided unstable neuron of the star's layer
+    /// could tighten a bound whose sensitivity to the neuron's output is `lambda_j`: the
+    /// triangle relaxation's worst gap `u (-l) / (u - l)` times `|lambda_j|` (BaBSR-like).
+    fn add_split_scores(
+        &self,
+        star: &Star,
+        bounds: &(Vec<f64>, Vec<f64>),
+        lambda: &[f64],
+        scores: &mut [f64],
+    ) {
+        for (j, s) in scores.iter_mut().enumerate() {
+            if Self::decided(star, j) {
+                continue;
+            }
+            let (l, u) = (bounds.0[j], bounds.1[j]);
+            if l < 0.0 && u > 0.0 {
+                *s += lambda[j].abs() * u * (-l) / (u - l);
+            }
+        }
     }
 
     /// Pre-activation bounds `(lo, hi)` of every layer from the star's layer on, by forward
@@ -594,7 +701,7 @@ impl Search<'_> {
             let (zl, zu) = box_range(z, star.c[j], lo, hi);
             bl[j] = zl;
             bu[j] = zu;
-            let exact = !layer.relu || j < star.neuron || zl >= 0.0;
+            let exact = !layer.relu || Self::decided(star, j) || zl >= 0.0;
             let coef = |t: usize| if t < n { z[t] } else { star.c[j] };
             if exact {
                 for t in 0..s {
@@ -723,10 +830,10 @@ impl Search<'_> {
             if needed {
                 for o in 0..layer.outputs {
                     let row = layer.row(o);
-                    let f = self.back_substitute_from(star, &out, t, row, layer.b[o]);
+                    let f = self.back_substitute_from(star, &out, t, row, layer.b[o], None);
                     bl[o] = box_range(&f[..n], f[n], lo, hi).0;
                     let neg: Vec<f64> = row.iter().map(|v| -v).collect();
-                    let f = self.back_substitute_from(star, &out, t, &neg, -layer.b[o]);
+                    let f = self.back_substitute_from(star, &out, t, &neg, -layer.b[o], None);
                     bu[o] = -box_range(&f[..n], f[n], lo, hi).0;
                     if bl[o] > bu[o] {
                         // Float noise on a (near) constant neuron.
@@ -746,7 +853,7 @@ impl Search<'_> {
         j: usize,
         bounds: &(Vec<f64>, Vec<f64>),
     ) -> Relax {
-        if !layer_relu || j < star.neuron {
+        if !layer_relu || Self::decided(star, j) {
             return Relax::Exact;
         }
         let (l, u) = (bounds.0[j], bounds.1[j]);
@@ -898,8 +1005,15 @@ impl Search<'_> {
         t: usize,
         a_h: &[f64],
         konst: f64,
+        mut lambda: Option<&mut Vec<f64>>,
     ) -> Vec<f64> {
         let mut konst = konst;
+        if t - 1 == star.layer {
+            if let Some(l) = lambda.as_deref_mut() {
+                l.clear();
+                l.extend_from_slice(a_h);
+            }
+        }
         let mut a = self.relax_back(star, bounds, t - 1, a_h, &mut konst);
         for r in (star.layer + 1..t).rev() {
             let layer = &self.net.layers[r];
@@ -911,6 +1025,12 @@ impl Search<'_> {
                 }
                 for (j, &w) in layer.row(o).iter().enumerate() {
                     a_h[j] += ao * w;
+                }
+            }
+            if r - 1 == star.layer {
+                if let Some(l) = lambda.as_deref_mut() {
+                    l.clear();
+                    l.extend_from_slice(&a_h);
                 }
             }
             a = self.relax_back(star, bounds, r - 1, &a_h, &mut konst);
@@ -933,7 +1053,7 @@ impl Search<'_> {
         a_h.iter()
             .enumerate()
             .map(|(j, &c)| {
-                if !layer.relu || (t == star.layer && j < star.neuron) {
+                if !layer.relu || (t == star.layer && Self::decided(star, j)) {
                     return c;
                 }
                 let (l, u) = (bl[j], bu[j]);
@@ -977,7 +1097,15 @@ impl Search<'_> {
 
     /// A linear lower bound (over the input, plus constant) of `g · y` on the star, where `y`
     /// is the network output.
-    fn back_substitute(&self, star: &Star, bounds: &[(Vec<f64>, Vec<f64>)], g: &[f64]) -> Vec<f64> {
+    /// When `lambda` is given, it receives the coefficients over the star layer's
+    /// post-activations (the sensitivity of the bound to each of its neurons).
+    fn back_substitute(
+        &self,
+        star: &Star,
+        bounds: &[(Vec<f64>, Vec<f64>)],
+        g: &[f64],
+        lambda: Option<&mut Vec<f64>>,
+    ) -> Vec<f64> {
         let layers = &self.net.layers;
         let last = layers.len() - 1;
         let mut konst = 0.0;
@@ -1000,7 +1128,7 @@ impl Search<'_> {
                 a_h[j] += ao * w;
             }
         }
-        self.back_substitute_from(star, bounds, last, &a_h, konst)
+        self.back_substitute_from(star, bounds, last, &a_h, konst, lambda)
     }
 
     /// Output constraints of a disjunct as rows over `x` on the star's output map.
@@ -1040,7 +1168,7 @@ impl Search<'_> {
             let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
             let mut rows = self.relaxed(&star.rows);
             rows.extend(self.output_rows(star, d, true));
-            let x = match self.solve(&rlo, &rhi, &rows, &vec![0.0; n]) {
+            let x = match self.solve(LpKind::Leaf, &rlo, &rhi, &rows, &vec![0.0; n]) {
                 LpOutcome::Infeasible => continue,
                 LpOutcome::Optimal { x, .. } => Some(x),
                 LpOutcome::Failed(_) => None,
@@ -1129,7 +1257,7 @@ impl Search<'_> {
             .collect();
         let mut obj = vec![0.0; n];
         obj.push(-1.0);
-        match self.solve(&lo, &hi, &lp_rows, &obj) {
+        match self.solve(LpKind::Interior, &lo, &hi, &lp_rows, &obj) {
             LpOutcome::Optimal { mut x, .. } => {
                 x.pop();
                 Some(x)

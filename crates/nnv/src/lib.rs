@@ -5,6 +5,7 @@
 //! * [`engine`]: the star-set search (see its module comment for where floats enter).
 //! * [`exact`]: exact phase rows and affine map of a leaf region from its activation pattern.
 //! * [`lp`]: the LP trait and the `good_lp`/`microlp` backend.
+//! * [`simplex`]: the dense dual simplex used by default (the library backend cross-checks it).
 //! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
 
 pub mod engine;
@@ -13,6 +14,7 @@ pub mod lp;
 pub mod query;
 pub mod region;
 pub mod settings;
+pub mod simplex;
 pub mod spec;
 pub mod vnnlib;
 

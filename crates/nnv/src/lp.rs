@@ -41,6 +41,14 @@ pub enum LpOutcome {
 pub trait LpSolver: Send + Sync {
     fn minimise(&self, lp: &Lp) -> LpOutcome;
     fn name(&self) -> &'static str;
+    /// As [`LpSolver::minimise`], plus one multiplier `y_i >= 0` per row when the solver has
+    /// them: at an optimum the dual solution (`c + A^T y` is then cancelled by the box), when
+    /// infeasible a Farkas ray (`min over the box of (y^T A) x > y^T b`). The search checks them
+    /// rigorously before it prunes; a solver without duals (`None`) never lets an LP prune when
+    /// certification is on.
+    fn minimise_with_duals(&self, lp: &Lp) -> (LpOutcome, Option<Vec<f64>>) {
+        (self.minimise(lp), None)
+    }
 }
 
 /// The default backend: `good_lp` with the pure-Rust `microlp` simplex.

@@ -24,6 +24,9 @@ pub struct Settings {
     /// When the box test on the over-approximation is inconclusive, solve one LP over the star
     /// with the relaxed output constraints.
     pub overapprox_lp: bool,
+    /// Take the neurons of a layer in the order of a split score from the over-approximation
+    /// (sensitivity of the closest output bound times the relaxation gap) instead of by index.
+    pub split_by_score: bool,
     /// Shrink the star's input box by LPs after a split (tighter interval bounds, more LPs).
     pub contract_box: bool,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
@@ -50,6 +53,7 @@ impl Default for Settings {
             backsub_bounds: true,
             overapprox_lp: true,
             contract_box: false,
+            split_by_score: true,
             sample_first: 64,
             interior_witness: true,
             tolerance: 1e-7,
@@ -78,6 +82,7 @@ impl Settings {
                 "overapprox_lp" => self.overapprox_lp = b()?,
                 "backsub_bounds" => self.backsub_bounds = b()?,
                 "contract_box" => self.contract_box = b()?,
+                "split_by_score" => self.split_by_score = b()?,
                 "interior_witness" => self.interior_witness = b()?,
                 "point_pool" => {
                     self.point_pool = v

@@ -40,7 +40,7 @@ pub fn run(
 }
 
 pub fn run_with(net: &nn::Network, spec: &nnv::Spec, options: &Options) -> (Outcome, Vec<Region>) {
-    run_lp(net, spec, options, &nnv::lp::MicroLp)
+    run_lp(net, spec, options, &nnv::simplex::DenseSimplex)
 }
 
 pub fn run_lp(

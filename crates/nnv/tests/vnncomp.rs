@@ -90,6 +90,9 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
     let mut timeouts: Vec<String> = Vec::new();
     let (mut total, mut slowest) = (0.0f64, 0.0f64);
     let mut nets: HashMap<String, nn::Network> = HashMap::new();
+    // Per family: (instances, total s, slowest s); per instance: (s, name, verdict, branches, LPs).
+    let mut families: HashMap<String, (usize, f64, f64)> = HashMap::new();
+    let mut times: Vec<(f64, String, String, u64, u64)> = Vec::new();
     for line in lines.iter().step_by(step) {
         let f: Vec<&str> = line.split(',').collect();
         let t0 = std::time::Instant::now();
@@ -138,6 +141,23 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
         let dt = t0.elapsed().as_secs_f64();
         slowest = slowest.max(dt);
         total += dt;
+        let family = name.split("_case").next().unwrap_or(&name).to_string();
+        let e = families.entry(family).or_insert((0, 0.0, 0.0));
+        e.0 += 1;
+        e.1 += dt;
+        e.2 = f64::max(e.2, dt);
+        times.push((dt, name.clone(), ours.to_string(), o.branches, o.lps));
+    }
+    let mut fams: Vec<_> = families.into_iter().collect();
+    fams.sort_by(|a, b| a.0.cmp(&b.0));
+    for (f, (k, t, m)) in fams {
+        eprintln!("rl_benchmarks: {f}: {k} instances, total {t:.2} s, slowest {m:.2} s");
+    }
+    times.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (dt, name, verdict, branches, lps) in times.iter().take(10) {
+        eprintln!(
+            "rl_benchmarks: slow: {name} {verdict} {dt:.3} s ({branches} branches, {lps} LPs)"
+        );
     }
     eprintln!(
         "rl_benchmarks: {} instances, {compared} agreed verdicts matched, total {total:.2} s, slowest {slowest:.2} s",
@@ -154,5 +174,69 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
     assert!(
         compared + timeouts.len() >= 295 / step,
         "compared {compared}"
+    );
+}
+
+/// One rl_benchmarks instance named by `NNV_INSTANCE` (e.g. `dubinsrejoin_case_unsafe_18`), for
+/// profiling: `NNV_INSTANCE=... cargo test --release -p nnv --test vnncomp one_instance -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn one_instance() {
+    let Some(root) = shared() else {
+        eprintln!("SKIP: ../shared not present");
+        return;
+    };
+    let Ok(name) = std::env::var("NNV_INSTANCE") else {
+        eprintln!("SKIP: NNV_INSTANCE not set");
+        return;
+    };
+    let dir = root.join("vnncomp/rl_benchmarks");
+    let onnx = name.split("_case").next().unwrap();
+    let threads = std::env::var("NNV_THREADS").map_or(1, |t| t.parse().unwrap());
+    let t0 = std::time::Instant::now();
+    let network = nn::onnx::load(&dir.join(format!("onnx/{onnx}.onnx"))).unwrap();
+    let text = std::fs::read_to_string(dir.join(format!("vnnlib/{name}.vnnlib"))).unwrap();
+    let spec = nnv::vnnlib::parse(&name, &text).unwrap();
+    let mut settings = nnv::Settings::default();
+    if let Ok(s) = std::env::var("NNV_SETTINGS") {
+        settings.apply_overrides(&s).unwrap();
+    }
+    let options = nnv::Options {
+        threads,
+        timeout: Some(std::time::Duration::from_secs(120)),
+        settings,
+        ..Default::default()
+    };
+    let progress = nnv::Progress::default();
+    let o = nnv::verify(
+        &network,
+        &spec,
+        &options,
+        &nnv::simplex::DenseSimplex,
+        &progress,
+        &|_| {},
+    )
+    .unwrap();
+    let net = network;
+    let kinds: Vec<String> = nnv::engine::LpKind::ALL
+        .iter()
+        .map(|k| {
+            format!(
+                "{k:?} {}",
+                progress.lps_by_kind[*k as usize].load(std::sync::atomic::Ordering::Relaxed)
+            )
+        })
+        .collect();
+    eprintln!("LPs: {}", kinds.join(", "));
+    eprintln!(
+        "{name} (layers {:?}): {} in {:.3} s, {} branches, {} LPs",
+        net.layers
+            .iter()
+            .map(|l| (l.inputs, l.outputs, l.relu))
+            .collect::<Vec<_>>(),
+        o.verdict.as_str(),
+        t0.elapsed().as_secs_f64(),
+        o.branches,
+        o.lps
     );
 }
