@@ -1,22 +1,28 @@
 //! Proving archive entries: options, per-entry reports, readable failure output.
 
-use crate::external::ProcessOracle;
-use crate::tactic::{FailReason, Failure, Prover};
+use crate::external::{CrossCheck, CrossCheckCounts, ProcessOracle};
+use crate::tactic::{FailReason, Failure, LemmaStore, Prover};
 use logic::archive::Entry;
 use logic::ast::Formula;
 use serde::Serialize;
 use smt::{ArithOracle, QueryOptions, Z3Oracle};
 use std::fmt::Write;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(Clone, Debug)]
 pub struct ProveOptions {
     /// Per arithmetic goal.
     pub timeout: Duration,
-    /// Re-prove every arithmetic goal with a second solver process.
+    /// Re-prove every arithmetic goal with second solver processes (cvc5, then z3's SMT core).
     pub cross_check: bool,
+    /// Per goal and second solver, in cross-check mode.
+    pub cross_check_timeout: Duration,
     /// Loop invariant to use instead of the entry's `@invariant` (already expanded).
     pub invariant: Option<Formula>,
+    /// Lemmas proved by earlier entries of the same run, reusable by weakening (and this entry's
+    /// lemmas are added). `None`: the entry is proved on its own.
+    pub lemmas: Option<Arc<LemmaStore>>,
 }
 
 impl Default for ProveOptions {
@@ -24,7 +30,9 @@ impl Default for ProveOptions {
         ProveOptions {
             timeout: Duration::from_secs(30),
             cross_check: false,
+            cross_check_timeout: Duration::from_secs(2),
             invariant: None,
+            lemmas: None,
         }
     }
 }
@@ -45,6 +53,12 @@ pub struct EntryReport {
     /// Arithmetic goals sent to the oracles (cache hits not counted).
     pub goals: usize,
     pub arith_s: f64,
+    /// Second opinions on the goals Z3 proved (cross-check mode only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cross_check: Option<CrossCheckCounts>,
+    /// Goals closed by lemmas of earlier entries in the same run.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub lemmas_reused: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
     #[serde(skip)]
@@ -59,16 +73,18 @@ pub fn prove_problem(
 ) -> Result<EntryReport, String> {
     let z3 = Z3Oracle::new();
     let second = if opts.cross_check {
-        Some(
-            ProcessOracle::detect()
-                .ok_or("cross-check needs cvc5 (or the z3 binary) on the PATH")?,
-        )
+        let chain = ProcessOracle::detect_all();
+        if chain.is_empty() {
+            return Err("cross-check needs cvc5 or the z3 binary on the PATH".into());
+        }
+        Some(CrossCheck::new(chain, opts.cross_check_timeout))
     } else {
         None
     };
+    let second_name = second.as_ref().map(CrossCheck::name).unwrap_or_default();
     let mut oracles: Vec<(&str, &(dyn ArithOracle + Sync))> = vec![("z3", &z3)];
     if let Some(s) = &second {
-        oracles.push((s.name(), s));
+        oracles.push((&second_name, s));
     }
     let mut prover = Prover::new(
         oracles,
@@ -77,6 +93,7 @@ pub fn prove_problem(
         },
     );
     prover.invariant_override = opts.invariant.clone();
+    prover.lemmas = opts.lemmas.clone();
     let start = Instant::now();
     let result = prover.prove_formula(problem);
     let time_s = start.elapsed().as_secs_f64();
@@ -103,9 +120,17 @@ pub fn prove_problem(
             .arith_goals
             .load(std::sync::atomic::Ordering::Relaxed),
         arith_s: prover.arith_seconds(),
+        cross_check: second.as_ref().map(CrossCheck::counts),
+        lemmas_reused: prover
+            .lemmas_reused
+            .load(std::sync::atomic::Ordering::Relaxed),
         note: None,
         failure,
     })
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// Proves one archive entry (definitions expanded; tactic blocks are not used).

@@ -8,8 +8,8 @@
 //! conclusion, and checks that the given proofs establish them. Premises may have *fewer*
 //! antecedent formulas than demanded (weakening is sound), never more or different ones.
 //!
-//! Arithmetic facts come only from [`close_arith`], which asks every oracle it is given (Z3 and, in
-//! cross-check mode, a second solver process) and succeeds only if all of them answer "valid".
+//! Arithmetic facts come only from [`close_arith`]: the in-process Z3 must answer "valid", and in
+//! cross-check mode no second solver process may answer "not valid".
 
 use crate::clear::{self, Sign};
 use crate::ode;
@@ -472,8 +472,12 @@ pub struct OracleAnswer {
     pub verdict: Validity,
 }
 
-/// Closes a first-order sequent by asking every oracle. Succeeds only when all say valid; a
-/// counterexample from the first one (or a disagreement) is reported.
+/// Closes a first-order sequent. The first oracle (the in-process Z3) decides; when it says valid,
+/// every further oracle (cross-check mode: second solver processes) is asked too, and a
+/// "not valid" from any of them rejects the goal as a disagreement. A second oracle that cannot
+/// decide does not block the goal (the second solvers are incomplete for nonlinear arithmetic;
+/// the cross-check records these answers). Without further oracles the verdict is the first
+/// oracle's alone.
 pub fn close_arith(
     c: &Sequent,
     oracles: &[(&str, &(dyn ArithOracle + Sync))],
@@ -482,58 +486,27 @@ pub fn close_arith(
     if !c.ante.iter().all(syntax::is_first_order) || !syntax::is_first_order(&c.succ) {
         return shape("QE", "not first-order real arithmetic");
     }
-    if oracles.is_empty() {
+    let Some(((primary_name, primary), others)) = oracles.split_first() else {
         return shape("QE", "no oracle");
-    }
+    };
     let goal = c.as_formula();
-    let mut answers = Vec::new();
-    for (name, o) in oracles {
-        let v = o
-            .valid(&goal, opts)
-            .map_err(|e| KernelError::Solver(format!("{name}: {e}")))?;
-        answers.push((name.to_string(), v));
+    let ask = |name: &str, o: &(dyn ArithOracle + Sync)| {
+        o.valid(&goal, opts)
+            .map_err(|e| KernelError::Solver(format!("{name}: {e}")))
+    };
+    match ask(primary_name, *primary)? {
+        Validity::Valid => {}
+        v @ Validity::Invalid(_) => return Err(KernelError::NotValid(Box::new(v))),
+        Validity::Unknown(r) => return Err(KernelError::Unknown(format!("{primary_name}: {r}"))),
     }
-    let valid = answers
-        .iter()
-        .filter(|(_, v)| *v == Validity::Valid)
-        .count();
-    let invalid = answers
-        .iter()
-        .filter(|(_, v)| matches!(v, Validity::Invalid(_)))
-        .count();
-    if valid > 0 && invalid > 0 {
-        let names: Vec<String> = answers
-            .iter()
-            .map(|(n, v)| {
-                format!(
-                    "{n}: {}",
-                    if *v == Validity::Valid {
-                        "valid"
-                    } else {
-                        "not valid"
-                    }
-                )
-            })
-            .collect();
-        return Err(KernelError::Disagree(names.join(", ")));
+    for (name, o) in others {
+        if let Validity::Invalid(_) = ask(name, *o)? {
+            return Err(KernelError::Disagree(format!(
+                "{primary_name}: valid, {name}: not valid"
+            )));
+        }
     }
-    if valid == answers.len() {
-        return ok(c);
-    }
-    if let Some((_, v)) = answers
-        .iter()
-        .find(|(_, v)| matches!(v, Validity::Invalid(_)))
-    {
-        return Err(KernelError::NotValid(Box::new(v.clone())));
-    }
-    let reasons: Vec<String> = answers
-        .iter()
-        .filter_map(|(n, v)| match v {
-            Validity::Unknown(r) => Some(format!("{n}: {r}")),
-            _ => None,
-        })
-        .collect();
-    Err(KernelError::Unknown(reasons.join("; ")))
+    ok(c)
 }
 
 // ---------------------------------------------------------------- hybrid programs

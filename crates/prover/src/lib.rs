@@ -20,4 +20,4 @@ pub mod tactic;
 
 pub use entry::{prove_entry, EntryReport, ProveOptions, Status};
 pub use kernel::{Provable, Sequent};
-pub use tactic::{FailReason, Failure, Prover};
+pub use tactic::{FailReason, Failure, LemmaStore, Prover};

@@ -112,7 +112,7 @@ pub fn prove_solved(
     for l in &leaves {
         tau_leaves.push(inst(l).ok_or_else(|| pr.unsupported(path, &prem, "substitution"))?);
     }
-    let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_secs(2)));
+    let quick = path.quick(2 * crate::tactic::QUICK_MS);
     let first: Vec<Result<Provable, Failure>> = tau_leaves
         .par_iter()
         .enumerate()
@@ -320,7 +320,7 @@ fn split_on(
         match (&next, depth) {
             (Some(n), 0) => {
                 // Try without the second split first.
-                let quick = cx.with_timeout(cx.timeout.min(std::time::Duration::from_secs(2)));
+                let quick = cx.quick(2 * crate::tactic::QUICK_MS);
                 if let Ok(p) = attempt(pr, ode, sol, &g, leaves, lemmas, i, &ex, &quick) {
                     return Ok(p);
                 }
@@ -366,7 +366,7 @@ fn attempt(
     extra: &[Formula],
     path: &Path,
 ) -> Result<Provable, Failure> {
-    let quick = path.with_timeout(path.timeout.min(std::time::Duration::from_secs(2)));
+    let quick = path.quick(2 * crate::tactic::QUICK_MS);
     match pr.prove(goal.clone(), &quick) {
         Ok(p) => return Ok(p),
         Err(f) if !f.is_unknown() => return Err(f),

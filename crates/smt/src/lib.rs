@@ -14,7 +14,7 @@ mod z3oracle;
 
 pub use smtlib::{to_smtlib_assertion, SmtLibError};
 pub use value::{parse_z3_value, ModelValue};
-pub use z3oracle::Z3Oracle;
+pub use z3oracle::{QueryCost, Z3Oracle};
 
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -73,8 +73,36 @@ impl Default for QueryOptions {
     }
 }
 
+/// A deterministic amount of solver work, in Z3's resource units (`rlimit`). Unlike a wall-clock
+/// timeout, a query limited by effort gets the same answer on an idle and on a loaded machine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Effort(pub u64);
+
+impl Effort {
+    /// Z3 resource units per second of nlsat work, measured on the 2-core development machine
+    /// (idle). Only used to express efforts in familiar units; nothing depends on its accuracy.
+    pub const UNITS_PER_SECOND: u64 = 2_000_000;
+
+    /// The effort that takes about `seconds` on the reference machine.
+    pub fn reference_seconds(seconds: f64) -> Effort {
+        Effort((seconds.max(0.0) * Self::UNITS_PER_SECOND as f64) as u64)
+    }
+}
+
 /// Decides validity of first-order real-arithmetic formulas.
 pub trait ArithOracle {
     /// Is `formula` true for every value of its free variables?
     fn valid(&self, formula: &logic::Formula, opts: &QueryOptions) -> Result<Validity, SmtError>;
+
+    /// [`ArithOracle::valid`], giving up after `effort` (when the oracle can measure work
+    /// deterministically; others ignore it and use only the wall-clock timeout).
+    fn valid_within(
+        &self,
+        formula: &logic::Formula,
+        opts: &QueryOptions,
+        effort: Option<Effort>,
+    ) -> Result<Validity, SmtError> {
+        let _ = effort;
+        self.valid(formula, opts)
+    }
 }

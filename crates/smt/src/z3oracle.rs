@@ -3,17 +3,35 @@
 //! Quantifier-free goals go to `qfnra-nlsat`, Z3's complete procedure for nonlinear real arithmetic;
 //! goals with quantifiers go to Z3's default solver (which runs `nlqsat` for quantified NRA).
 //! A verdict of `Valid` comes only from an `unsat` answer on the negated goal.
+//!
+//! Reproducibility. Every query runs in a *fresh* Z3 context. With the `z3` crate's shared
+//! thread-local context, the internal ids of the variables depend on everything the thread asked
+//! before, and nlsat's variable order and search heuristics depend on those ids: the same goal could
+//! take 10 ms in one process and time out in another (that was the "Refinement modelNN sometimes
+//! undecided" flakiness, together with wall-clock limits under load). Random seeds are Z3's fixed
+//! defaults and are also set explicitly. A query may carry an [`Effort`] (Z3's deterministic
+//! resource counter) instead of relying on wall-clock time, so that its outcome does not depend on
+//! the load of the machine.
 
-use crate::{smtlib, value, ArithOracle, Counterexample, QueryOptions, SmtError, Validity};
+use crate::{smtlib, value, ArithOracle, Counterexample, Effort, QueryOptions, SmtError, Validity};
 use logic::ast::Formula;
 use std::collections::BTreeMap;
 use z3::ast::Real;
-use z3::{Params, SatResult, Solver, Tactic};
+use z3::{Config, Params, SatResult, Solver, Tactic};
 
-/// Z3 behind the [`ArithOracle`] interface. The Z3 context of the `z3` crate is thread-local, so one
-/// oracle can be shared by reference across threads (each thread talks to its own context).
+/// Z3 behind the [`ArithOracle`] interface. Each query creates its own Z3 context, so one oracle can
+/// be shared by reference across threads.
 #[derive(Clone, Debug, Default)]
 pub struct Z3Oracle;
+
+/// What one Z3 query cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QueryCost {
+    /// Z3's resource counter (`rlimit count`) at the end of the query.
+    pub rlimit: u64,
+}
+
+type SatAnswer = Option<Result<Counterexample, String>>;
 
 impl Z3Oracle {
     pub fn new() -> Self {
@@ -26,52 +44,134 @@ impl Z3Oracle {
         formula: &Formula,
         opts: &QueryOptions,
     ) -> Result<Option<Result<Counterexample, String>>, SmtError> {
+        self.satisfiable_within(formula, opts, None).map(|(a, _)| a)
+    }
+
+    /// [`Z3Oracle::satisfiable`] with an optional deterministic work limit; also reports the work done.
+    pub fn satisfiable_within(
+        &self,
+        formula: &Formula,
+        opts: &QueryOptions,
+        effort: Option<Effort>,
+    ) -> Result<(SatAnswer, QueryCost), SmtError> {
         let (script, vars) = smtlib::to_smtlib_assertion(formula)?;
         let quantified = has_quantifier(formula);
-        let solver = if quantified {
-            let s = Solver::new();
-            if let Some(t) = opts.timeout {
-                let mut p = Params::new();
-                p.set_u32("timeout", t.as_millis().min(u32::MAX as u128) as u32);
-                s.set_params(&p);
-            }
-            s
-        } else {
-            let tactic = Tactic::new("qfnra-nlsat");
-            let tactic = match opts.timeout {
-                Some(t) => tactic.try_for(t),
-                None => tactic,
+        // A fresh context per query (see the module comment); its objects never leave the closure.
+        let start = std::time::Instant::now();
+        let r = z3::with_z3_config(&Config::new(), || {
+            run_query(&script, &vars, quantified, opts, effort)
+        });
+        // Profiling aid: `SMT_DUMP=DIR` writes every query as an SMT-LIB file named by its verdict.
+        if let (Some(dir), Ok((a, _))) = (std::env::var_os("SMT_DUMP"), &r) {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            script.hash(&mut h);
+            let tag = match a {
+                None => "unsat",
+                Some(Ok(_)) => "sat",
+                Some(Err(_)) => "unknown",
             };
-            tactic.solver()
-        };
-        solver.from_string(script);
-        match solver.check() {
-            SatResult::Unsat => Ok(None),
-            SatResult::Unknown => Ok(Some(Err(solver
-                .get_reason_unknown()
-                .unwrap_or_else(|| "unknown".to_string())))),
-            SatResult::Sat => {
-                let model = solver
-                    .get_model()
-                    .ok_or_else(|| SmtError::Solver("sat without a model".into()))?;
-                let mut values = BTreeMap::new();
-                for v in vars {
-                    // `|v|` in the script and `v` here name the same SMT-LIB symbol.
-                    let c = Real::new_const(v.as_str());
-                    let val = model
-                        .eval(&c, true)
-                        .ok_or_else(|| SmtError::Solver(format!("no model value for {v}")))?;
-                    let text = val.to_string();
-                    let parsed =
-                        value::parse_z3_value(&text, val.approx_f64()).ok_or_else(|| {
-                            SmtError::Solver(format!("cannot read model value `{text}` for {v}"))
-                        })?;
-                    values.insert(v, parsed);
-                }
-                Ok(Some(Ok(Counterexample { values })))
+            let file = std::path::Path::new(&dir).join(format!("{tag}-{:016x}.smt2", h.finish()));
+            let _ = std::fs::write(file, format!("{script}(check-sat)\n"));
+        }
+        // Profiling aid: `SMT_TRACE=1` prints wall time and work of every query.
+        if std::env::var_os("SMT_TRACE").is_some() {
+            if let Ok((a, c)) = &r {
+                eprintln!(
+                    "[smt] {:.4}s rlimit {} {} {} bytes",
+                    start.elapsed().as_secs_f64(),
+                    c.rlimit,
+                    match a {
+                        None => "unsat",
+                        Some(Ok(_)) => "sat",
+                        Some(Err(_)) => "unknown",
+                    },
+                    script.len()
+                );
             }
         }
+        r
     }
+}
+
+fn run_query(
+    script: &str,
+    vars: &[String],
+    quantified: bool,
+    opts: &QueryOptions,
+    effort: Option<Effort>,
+) -> Result<(SatAnswer, QueryCost), SmtError> {
+    let solver = if quantified {
+        Solver::new()
+    } else {
+        let mut tp = Params::new();
+        tp.set_u32("seed", 0);
+        Tactic::new("qfnra-nlsat").with(&tp).solver()
+    };
+    let mut p = Params::new();
+    if let Some(e) = effort {
+        p.set_u32("rlimit", e.0.clamp(1, u32::MAX as u64) as u32);
+    }
+    if quantified {
+        p.set_u32("random_seed", 0);
+    }
+    solver.set_params(&p);
+    solver.from_string(script.to_string());
+    // The wall-clock limit is enforced here by a watchdog thread that interrupts the context, not by
+    // Z3's own `timeout`: Debian's Z3 4.8.12 timer sometimes keeps a finished query waiting until
+    // the full timeout has passed (measured: unsat after 178 resource units, returned at 1.006 s
+    // of a 1 s limit), which made cheap checks cost their whole limit.
+    let ctx = z3::Context::thread_local();
+    let handle = ctx.handle();
+    let verdict = std::thread::scope(|scope| {
+        let (done, wait) = std::sync::mpsc::channel::<()>();
+        if let Some(limit) = opts.timeout {
+            scope.spawn(move || {
+                if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = wait.recv_timeout(limit) {
+                    handle.interrupt();
+                }
+            });
+        }
+        let v = solver.check();
+        drop(done);
+        v
+    });
+    let cost = QueryCost {
+        rlimit: solver
+            .get_statistics()
+            .value("rlimit count")
+            .and_then(|v| match v {
+                z3::StatisticsValue::UInt(n) => Some(n as u64),
+                z3::StatisticsValue::Double(d) => Some(d as u64),
+            })
+            .unwrap_or(0),
+    };
+    let answer = match verdict {
+        SatResult::Unsat => None,
+        SatResult::Unknown => Some(Err(solver
+            .get_reason_unknown()
+            .unwrap_or_else(|| "unknown".to_string()))),
+        SatResult::Sat => {
+            let model = solver
+                .get_model()
+                .ok_or_else(|| SmtError::Solver("sat without a model".into()))?;
+            let mut values = BTreeMap::new();
+            for v in vars {
+                // `|v|` in the script and `v` here name the same SMT-LIB symbol.
+                let c = Real::new_const(v.as_str());
+                let val = model
+                    .eval(&c, true)
+                    .ok_or_else(|| SmtError::Solver(format!("no model value for {v}")))?;
+                let text = val.to_string();
+                let parsed = value::parse_z3_value(&text, val.approx_f64()).ok_or_else(|| {
+                    SmtError::Solver(format!("cannot read model value `{text}` for {v}"))
+                })?;
+                values.insert(v.clone(), parsed);
+            }
+            Some(Ok(Counterexample { values }))
+        }
+    };
+    Ok((answer, cost))
 }
 
 fn has_quantifier(f: &Formula) -> bool {
@@ -85,13 +185,26 @@ fn has_quantifier(f: &Formula) -> bool {
     }
 }
 
+fn verdict(answer: SatAnswer) -> Validity {
+    match answer {
+        None => Validity::Valid,
+        Some(Ok(cex)) => Validity::Invalid(cex),
+        Some(Err(reason)) => Validity::Unknown(reason),
+    }
+}
+
 impl ArithOracle for Z3Oracle {
     fn valid(&self, formula: &Formula, opts: &QueryOptions) -> Result<Validity, SmtError> {
+        self.valid_within(formula, opts, None)
+    }
+
+    fn valid_within(
+        &self,
+        formula: &Formula,
+        opts: &QueryOptions,
+        effort: Option<Effort>,
+    ) -> Result<Validity, SmtError> {
         let negated = Formula::Not(Box::new(formula.clone()));
-        Ok(match self.satisfiable(&negated, opts)? {
-            None => Validity::Valid,
-            Some(Ok(cex)) => Validity::Invalid(cex),
-            Some(Err(reason)) => Validity::Unknown(reason),
-        })
+        Ok(verdict(self.satisfiable_within(&negated, opts, effort)?.0))
     }
 }

@@ -22,6 +22,13 @@ pub struct Args {
     /// Seconds per arithmetic goal.
     #[arg(long, default_value_t = 30.0)]
     pub timeout: f64,
+    /// Seconds per goal and second solver in --cross-check mode.
+    #[arg(long, default_value_t = 2.0)]
+    pub cross_check_timeout: f64,
+    /// Prove every entry on its own (by default, entries reuse modal lemmas proved by earlier
+    /// entries of the same run, e.g. the ODE invariance lemma).
+    #[arg(long)]
+    pub no_reuse: bool,
     /// Loop invariant for an entry, `NAME=FORMULA` (replaces its @invariant; definitions allowed).
     #[arg(long, value_name = "NAME=FORMULA")]
     pub invariant: Vec<String>,
@@ -31,11 +38,15 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> CmdResult {
-    if !(args.timeout.is_finite() && args.timeout > 0.0) {
-        return Err(Failure::input(format!(
-            "error: --timeout must be a positive number of seconds, got {}",
-            args.timeout
-        )));
+    for (flag, v) in [
+        ("--timeout", args.timeout),
+        ("--cross-check-timeout", args.cross_check_timeout),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v < 1e6) {
+            return Err(Failure::input(format!(
+                "error: {flag} must be a positive number of seconds, got {v}"
+            )));
+        }
     }
     let src = super::read_file(&args.file)?;
     let file = args.file.display().to_string();
@@ -74,6 +85,7 @@ pub fn run(args: Args) -> CmdResult {
     if args.json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
+    let lemmas = (!args.no_reuse).then(|| std::sync::Arc::new(prover::LemmaStore::new()));
     let mut reports = Vec::new();
     let mut all_proved = true;
     let mut text = String::new();
@@ -82,6 +94,8 @@ pub fn run(args: Args) -> CmdResult {
         let opts = prover::ProveOptions {
             timeout: Duration::from_secs_f64(args.timeout),
             cross_check: args.cross_check,
+            cross_check_timeout: Duration::from_secs_f64(args.cross_check_timeout),
+            lemmas: lemmas.clone(),
             invariant: overrides
                 .iter()
                 .find(|(n, _)| *n == e.name)
@@ -95,16 +109,22 @@ pub fn run(args: Args) -> CmdResult {
             prover::Status::NotProved => "NOT PROVED",
             prover::Status::Unknown => "UNKNOWN",
         };
+        let mut extra = String::new();
+        if r.lemmas_reused > 0 {
+            extra.push_str(&format!("; {} lemmas reused", r.lemmas_reused));
+        }
+        if let Some(c) = &r.cross_check {
+            extra.push_str(&format!(
+                "; cross-check: {} agree, {} second-solver unknown, {} disagree",
+                c.agree, c.unknown, c.disagree
+            ));
+        }
+        if let Some(n) = &r.note {
+            extra.push_str(&format!("; {n}"));
+        }
         text.push_str(&format!(
-            "{status:>10}  {}  ({:.2} s, {} arithmetic goals, {:.2} s in arithmetic{})\n",
-            r.name,
-            r.time_s,
-            r.goals,
-            r.arith_s,
-            r.note
-                .as_ref()
-                .map(|n| format!("; {n}"))
-                .unwrap_or_default()
+            "{status:>10}  {}  ({:.2} s, {} arithmetic goals, {:.2} s in arithmetic{extra})\n",
+            r.name, r.time_s, r.goals, r.arith_s,
         ));
         if let Some(f) = &r.failure {
             text.push_str(&prover::entry::describe_failure(f));
