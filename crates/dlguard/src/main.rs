@@ -36,6 +36,8 @@ enum Command {
     Monitor(cmd::monitor::Args),
     /// The paper's Table 1: the network alone, monitored (VeriPhy) and shielded (JSC).
     Evaluate(cmd::evaluate::Args),
+    /// Train a Q-network with DQN (the paper's regimes, optionally shielded) and export it to ONNX.
+    Train(cmd::train::Args),
 }
 
 fn main() {
@@ -49,6 +51,7 @@ fn main() {
         Command::Prove(a) => cmd::prove::run(a),
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
+        Command::Train(a) => cmd::train::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

@@ -6,22 +6,40 @@
 //! neuron whose sign is constant on `P` is fixed; otherwise the star splits into the two halves,
 //! so the leaves partition the input region into pieces on which the network is affine.
 //!
-//! Where floating point enters, and why the answers stay sound:
-//! * `M`, `c`, the split rows and all LPs are `f64`. Every *pruning* decision (dropping a set
-//!   because it is empty, fixing a neuron's phase, discarding a disjunct by over-approximation)
-//!   is taken only when the float result clears a relative margin (`Settings::tolerance`):
-//!   LPs that prune run on the polytope with every row relaxed by that margin, so an LP that is
-//!   wrong by less than the margin cannot remove a real point. Splitting instead of fixing is
-//!   always sound, so doubtful cases split. This is a float-guarded, not a certified, argument
-//!   for `unsat` (no exact Farkas certificate is checked).
+//! Where floating point enters, and why the answers stay sound (`Settings::certify` on, the
+//! default, with an LP backend that returns multipliers such as the dense simplex):
+//! * The star's map `M x + c` is `f64`. Each star carries, per neuron of its layer, a rigorous
+//!   bound `err` on the difference between the float map and the exact pre-activation (under
+//!   the star's decided phases) over its box: composition rounding by the dot-product bound
+//!   `γ_{K+n+4} Σ|W||.|`, propagated errors `Σ|W| err`, and the enclosures of inexact weights
+//!   (`Search::compose_error`). Split rows are `-(a·x) <= c + err` / `a·x <= -c + err`, rounded
+//!   up, so the float polytope of a star contains the exact region of its pattern.
+//! * LPs are `f64`. An LP that says "infeasible" prunes, and an LP optimum that says a neuron
+//!   is stable fixes it, only after its row multipliers are checked exactly (dyadic rationals,
+//!   `certify`): a Farkas ray for emptiness, a dual bound `c·x + offset >= 0` (with `err`) for
+//!   the phase. Any `y >= 0` is a valid multiplier vector, so only the conclusion is checked; a
+//!   failed check is counted (`Progress::certificate_failures`) and the branch is split or kept.
+//!   This covers the root, the neuron-fixing LPs, the leaf LPs and the over-approximation LP.
+//! * Fixing a neuron by the interval range of its row over the box uses a margin of
+//!   `tolerance · (1 + |c| + Σ|a| |x|max) + err`, which covers the rounding of the range
+//!   (`γ_{n+1}` times the same magnitude, far below `tolerance`).
+//! * Not certified: the over-approximation (`overapprox_keep`), i.e. the symbolic-interval /
+//!   back-substitution bounds and the rows it hands to its LP, is computed in `f64` with
+//!   round-to-nearest; it uses the rigorous `err` of the star map, and prunes only when the
+//!   bound clears the relative margin `tolerance`, but its own rounding is not bounded
+//!   rigorously. An `unsat` is therefore certified up to that float-guarded relaxation step.
+//!   `overapprox=false` gives a fully certified (and much slower) search.
 //! * Every counterexample is re-checked exactly: the witness is converted to rationals, run
 //!   through the exact rational network and the exact unsafe formula. Only a witness that passes
 //!   is `certain` (and only certain witnesses give `sat`); a feasible leaf whose witnesses fail
 //!   is reported `uncertain` and makes an otherwise clean search answer `unknown`.
+//! * With `certify=false` the LP answers are trusted after relaxing every row by the relative
+//!   margin `tolerance` (float-guarded, as before).
 
 // Index loops over parallel coefficient arrays read more clearly than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
+use crate::certify;
 use crate::lp::{Lp, LpOutcome, LpSolver, Row};
 use crate::query::{exact_check, GroupDisjunct, InputGroup};
 use crate::region::{Region, RegionStatus};
@@ -40,6 +58,9 @@ pub struct Progress {
     pub lps: AtomicU64,
     pub regions_certain: AtomicU64,
     pub regions_uncertain: AtomicU64,
+    /// LP answers that would have pruned but whose certificate did not check exactly (the
+    /// branch was kept instead).
+    pub certificate_failures: AtomicU64,
     /// LPs per purpose, indexed by [`LpKind`].
     pub lps_by_kind: [AtomicU64; LpKind::COUNT],
 }
@@ -93,6 +114,10 @@ struct Star {
     /// Row-major `n_cur x n_in`.
     m: Vec<f64>,
     c: Vec<f64>,
+    /// Per neuron of the current layer: a rigorous bound on `|z_exact(x) - (m x + c)|` over the
+    /// star's box, where `z_exact` is the exact pre-activation under the star's decided phases
+    /// (the float map's rounding and inexact weights; see [`Search::compose_error`]).
+    err: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
     rows: Vec<Row>,
@@ -181,6 +206,17 @@ fn slack(tol: f64, a: &[f64], b: f64) -> f64 {
     tol * (1.0 + b.abs() + a.iter().map(|v| v.abs()).sum::<f64>())
 }
 
+/// `Σ |a_i| x_i` for non-negative `x`.
+fn dot_abs(a: &[f64], x: &[f64]) -> f64 {
+    a.iter().zip(x).map(|(p, q)| p.abs() * q).sum()
+}
+
+/// A non-negative error bound computed in `f64`, enlarged to cover the rounding of its own
+/// computation (sums of at most a few thousand non-negative terms) and underflow.
+fn safe_up(e: f64) -> f64 {
+    (e * (1.0 + 1e-10) + 1e-300).next_up()
+}
+
 fn dot(a: &[f64], x: &[f64]) -> f64 {
     a.iter().zip(x).map(|(p, q)| p * q).sum()
 }
@@ -242,14 +278,135 @@ impl Search<'_> {
         rows: &[Row],
         objective: &[f64],
     ) -> LpOutcome {
+        self.solve_duals(kind, lo, hi, rows, objective).0
+    }
+
+    /// [`Search::solve`] with the solver's row multipliers (for certificates).
+    fn solve_duals(
+        &self,
+        kind: LpKind,
+        lo: &[f64],
+        hi: &[f64],
+        rows: &[Row],
+        objective: &[f64],
+    ) -> (LpOutcome, Option<Vec<f64>>) {
         self.progress.lps.fetch_add(1, Relaxed);
         self.progress.lps_by_kind[kind as usize].fetch_add(1, Relaxed);
-        self.lp.minimise(&Lp {
+        self.lp.minimise_with_duals(&Lp {
             lo,
             hi,
             rows,
             objective,
         })
+    }
+
+    /// May an LP's "infeasible" prune? Yes if certification is off or the multipliers prove
+    /// it exactly; a failed proof is counted and the branch is kept.
+    fn infeasible_proved(
+        &self,
+        lo: &[f64],
+        hi: &[f64],
+        rows: &[Row],
+        y: &Option<Vec<f64>>,
+    ) -> bool {
+        if !self.settings.certify {
+            return true;
+        }
+        let ok = y
+            .as_ref()
+            .is_some_and(|y| certify::certifies_infeasible(lo, hi, rows, y));
+        if !ok {
+            self.progress.certificate_failures.fetch_add(1, Relaxed);
+        }
+        ok
+    }
+
+    /// May an LP's optimum fix a neuron? Yes if certification is off or the multipliers prove
+    /// `objective · x + Σ offset >= 0` on the LP's polytope exactly; failures are counted.
+    #[allow(clippy::too_many_arguments)]
+    fn bound_proved(
+        &self,
+        lo: &[f64],
+        hi: &[f64],
+        rows: &[Row],
+        objective: &[f64],
+        offset: &[f64],
+        y: &Option<Vec<f64>>,
+    ) -> bool {
+        if !self.settings.certify {
+            return true;
+        }
+        let ok = y
+            .as_ref()
+            .is_some_and(|y| certify::certifies_lower_bound(lo, hi, rows, objective, offset, y));
+        if !ok {
+            self.progress.certificate_failures.fetch_add(1, Relaxed);
+        }
+        ok
+    }
+
+    /// Largest `|x_j|` over the star's box, per input.
+    fn box_abs_max(lo: &[f64], hi: &[f64]) -> Vec<f64> {
+        lo.iter()
+            .zip(hi)
+            .map(|(l, h)| l.abs().max(h.abs()))
+            .collect()
+    }
+
+    /// Error bound of the first layer's `f64` map (nonzero only for inexact weights).
+    fn first_layer_error(&self) -> Vec<f64> {
+        let l0 = &self.net.layers[0];
+        let Some(enc) = &l0.enclosure else {
+            return vec![0.0; l0.outputs];
+        };
+        let xmax = Self::box_abs_max(&self.group.lo, &self.group.hi);
+        (0..l0.outputs)
+            .map(|o| {
+                let w: f64 = (0..l0.inputs)
+                    .map(|j| (enc.w_hi[o * l0.inputs + j] - enc.w_lo[o * l0.inputs + j]) * xmax[j])
+                    .sum();
+                safe_up(w + (enc.b_hi[o] - enc.b_lo[o]))
+            })
+            .collect()
+    }
+
+    /// Error bound of the next layer's `f64` map `m' = W m`, `c' = W c + b` (computed by
+    /// [`Search::step`] in this order) from the current one's, over the box:
+    /// `err'_o = Σ_k |W_ok| err_k + γ (Σ_k |W_ok| s_k + |b_o|) + (inexact weights)`, with
+    /// `s_k >= |m_k x + c_k|` on the box and `γ` the dot-product rounding bound of length
+    /// `K + 1` (`K` neurons); inactive neurons contribute nothing (their output is exactly 0).
+    fn compose_error(&self, star: &Star) -> Vec<f64> {
+        let n = self.n_in();
+        let next = &self.net.layers[star.layer + 1];
+        let k = next.inputs;
+        let xmax = Self::box_abs_max(&star.lo, &star.hi);
+        let s: Vec<f64> = (0..k)
+            .map(|j| {
+                let row = &star.m[j * n..(j + 1) * n];
+                safe_up(dot_abs(row, &xmax) + star.c[j].abs())
+            })
+            .collect();
+        let gamma = (k as f64 + n as f64 + 4.0) * f64::EPSILON;
+        (0..next.outputs)
+            .map(|o| {
+                let w = next.row(o);
+                let mut prop = 0.0;
+                let mut mag = next.b[o].abs();
+                for j in 0..k {
+                    let a = w[j].abs();
+                    prop += a * star.err[j];
+                    mag += a * s[j];
+                }
+                let mut e = prop + gamma * mag;
+                if let Some(enc) = &next.enclosure {
+                    for j in 0..k {
+                        e += (enc.w_hi[o * k + j] - enc.w_lo[o * k + j]) * (s[j] + star.err[j]);
+                    }
+                    e += enc.b_hi[o] - enc.b_lo[o];
+                }
+                safe_up(e)
+            })
+            .collect()
     }
 
     /// Root star of the group.
@@ -260,6 +417,7 @@ impl Search<'_> {
             neuron: 0,
             m: l0.w.clone(),
             c: l0.b.clone(),
+            err: self.first_layer_error(),
             lo: self.group.lo.clone(),
             hi: self.group.hi.clone(),
             rows: self.group.rows.clone(),
@@ -288,10 +446,11 @@ impl Search<'_> {
         // The root needs a witness; an empty input region has no counterexample.
         let (rlo, rhi) = self.relaxed_box(&root.lo, &root.hi);
         let rrows = self.relaxed(&root.rows);
-        match self.solve(LpKind::Root, &rlo, &rhi, &rrows, &vec![0.0; self.n_in()]) {
-            LpOutcome::Infeasible => return,
+        let (out, y) = self.solve_duals(LpKind::Root, &rlo, &rhi, &rrows, &vec![0.0; self.n_in()]);
+        match out {
+            LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => return,
             LpOutcome::Optimal { x, .. } => root.points.push(x),
-            LpOutcome::Failed(_) => {}
+            _ => {}
         }
         if self.mode == Mode::FirstCounterexample && self.sample(&root) {
             return;
@@ -408,6 +567,7 @@ impl Search<'_> {
                     c[o] += wk * star.c[k];
                 }
             }
+            star.err = self.compose_error(star);
             star.m = m;
             star.c = c;
             star.layer += 1;
@@ -440,6 +600,7 @@ impl Search<'_> {
     fn zero_neuron(star: &mut Star, i: usize, n: usize) {
         star.m[i * n..(i + 1) * n].iter_mut().for_each(|v| *v = 0.0);
         star.c[i] = 0.0;
+        star.err[i] = 0.0;
         star.pattern[star.layer][i] = 0;
     }
 
@@ -459,7 +620,10 @@ impl Search<'_> {
             .zip(star.lo.iter().zip(&star.hi))
             .map(|(a, (l, h))| a.abs() * l.abs().max(h.abs()))
             .sum::<f64>();
-        let margin = tol * (1.0 + ci.abs() + scale);
+        // The float margin covers the rounding of `box_range` (far below `tol`); `err_i` covers
+        // the difference between the float map and the exact pre-activation.
+        let err_i = star.err[i];
+        let margin = tol * (1.0 + ci.abs() + scale) + err_i;
         if self.settings.interval_fix {
             let (l, u) = box_range(&row, ci, &star.lo, &star.hi);
             if l >= margin {
@@ -486,42 +650,56 @@ impl Search<'_> {
             let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
             let rrows = self.relaxed(&star.rows);
             if need_min {
-                match self.solve(LpKind::FixMin, &rlo, &rhi, &rrows, &row) {
-                    LpOutcome::Infeasible => return Step::Prune,
+                let (out, y) = self.solve_duals(LpKind::FixMin, &rlo, &rhi, &rrows, &row);
+                match out {
+                    LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => {
+                        return Step::Prune;
+                    }
                     LpOutcome::Optimal { x, value } => {
-                        if value + ci >= margin {
-                            // Positive on the whole (relaxed) star: active.
+                        // Positive on the whole (relaxed) star: active, once proved that
+                        // `row·x + ci - err_i >= 0` there.
+                        if value + ci >= margin
+                            && self.bound_proved(&rlo, &rhi, &rrows, &row, &[ci, -err_i], &y)
+                        {
                             Self::keep_neuron(star, i);
                             return Step::Continue;
                         }
                         self.add_point(star, x);
                     }
-                    LpOutcome::Failed(_) => {}
+                    _ => {}
                 }
             }
             if need_max {
-                match self.solve(LpKind::FixMax, &rlo, &rhi, &rrows, &neg) {
-                    LpOutcome::Infeasible => return Step::Prune,
+                let (out, y) = self.solve_duals(LpKind::FixMax, &rlo, &rhi, &rrows, &neg);
+                match out {
+                    LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => {
+                        return Step::Prune;
+                    }
                     LpOutcome::Optimal { x, value } => {
-                        if -value + ci <= -margin {
+                        // `-row·x - ci - err_i >= 0` proves the neuron inactive.
+                        if -value + ci <= -margin
+                            && self.bound_proved(&rlo, &rhi, &rrows, &neg, &[-ci, -err_i], &y)
+                        {
                             Self::zero_neuron(star, i, n);
                             return Step::Continue;
                         }
                         self.add_point(star, x);
                     }
-                    LpOutcome::Failed(_) => {}
+                    _ => {}
                 }
             }
         }
         // Split: `star` becomes the active half, `other` the inactive half.
+        // The exact phase `z >= 0` implies `-row·x <= ci + err_i` (and `z <= 0` implies
+        // `row·x <= -ci + err_i`), so the rows (rounded up) contain the exact halves.
         let mut other = star.clone();
         star.rows.push(Row {
             a: neg.clone(),
-            b: ci,
+            b: (ci + err_i).next_up(),
         });
         other.rows.push(Row {
             a: row.clone(),
-            b: -ci,
+            b: (-ci + err_i).next_up(),
         });
         Self::zero_neuron(&mut other, i, n);
         Self::keep_neuron(star, i);
@@ -605,7 +783,6 @@ impl Search<'_> {
         let layer = &self.net.layers[star.layer];
         let score = self.settings.split_by_score && layer.relu;
         let mut scores = vec![0.0; if score { layer.outputs } else { 0 }];
-        let mut lambda = Vec::new();
         for &di in &star.live {
             let d = &self.group.disjuncts[di];
             let mut lp_rows = Vec::with_capacity(d.rows.len());
@@ -613,9 +790,9 @@ impl Search<'_> {
             // The row whose lower bound is closest to excluding the disjunct, and its
             // sensitivities to the star layer's neurons.
             let mut closest: (f64, Vec<f64>) = (f64::NEG_INFINITY, Vec::new());
-            for r in &d.rows {
-                let mut f =
-                    self.back_substitute(star, &bounds, &r.a_y, score.then_some(&mut lambda));
+            let gs: Vec<&[f64]> = d.rows.iter().map(|r| r.a_y.as_slice()).collect();
+            let (fs, mut lambdas) = self.back_substitute_rows(star, &bounds, &gs, score);
+            for (ri, (r, mut f)) in d.rows.iter().zip(fs).enumerate() {
                 for t in 0..n {
                     f[t] += r.a_x[t];
                 }
@@ -626,7 +803,7 @@ impl Search<'_> {
                     break;
                 }
                 if score && fl - r.rhs > closest.0 {
-                    closest = (fl - r.rhs, std::mem::take(&mut lambda));
+                    closest = (fl - r.rhs, std::mem::take(&mut lambdas[ri]));
                 }
                 lp_rows.push(Row {
                     a: f[..n].to_vec(),
@@ -637,9 +814,9 @@ impl Search<'_> {
                 let (rlo, rhi) = self.relaxed_box(lo, hi);
                 let mut rows = self.relaxed(&star.rows);
                 rows.extend(lp_rows);
-                if self.solve(LpKind::Overapprox, &rlo, &rhi, &rows, &vec![0.0; n])
-                    == LpOutcome::Infeasible
-                {
+                let (out, y) =
+                    self.solve_duals(LpKind::Overapprox, &rlo, &rhi, &rows, &vec![0.0; n]);
+                if out == LpOutcome::Infeasible && self.infeasible_proved(&rlo, &rhi, &rows, &y) {
                     excluded = true;
                 }
             }
@@ -802,8 +979,8 @@ impl Search<'_> {
         let (mut bl, mut bu) = (vec![0.0; n_cur], vec![0.0; n_cur]);
         for j in 0..n_cur {
             let (l, u) = box_range(&star.m[j * n..(j + 1) * n], star.c[j], &star.lo, &star.hi);
-            bl[j] = l;
-            bu[j] = u;
+            bl[j] = l - star.err[j];
+            bu[j] = u + star.err[j];
         }
         let mut out = vec![(bl, bu)];
         if k0 + 1 < layers.len() {
@@ -830,10 +1007,10 @@ impl Search<'_> {
             if needed {
                 for o in 0..layer.outputs {
                     let row = layer.row(o);
-                    let f = self.back_substitute_from(star, &out, t, row, layer.b[o], None);
+                    let f = self.back_substitute_from(star, &out, t, row, layer.b[o]);
                     bl[o] = box_range(&f[..n], f[n], lo, hi).0;
                     let neg: Vec<f64> = row.iter().map(|v| -v).collect();
-                    let f = self.back_substitute_from(star, &out, t, &neg, -layer.b[o], None);
+                    let f = self.back_substitute_from(star, &out, t, &neg, -layer.b[o]);
                     bu[o] = -box_range(&f[..n], f[n], lo, hi).0;
                     if bl[o] > bu[o] {
                         // Float noise on a (near) constant neuron.
@@ -1005,15 +1182,8 @@ impl Search<'_> {
         t: usize,
         a_h: &[f64],
         konst: f64,
-        mut lambda: Option<&mut Vec<f64>>,
     ) -> Vec<f64> {
         let mut konst = konst;
-        if t - 1 == star.layer {
-            if let Some(l) = lambda.as_deref_mut() {
-                l.clear();
-                l.extend_from_slice(a_h);
-            }
-        }
         let mut a = self.relax_back(star, bounds, t - 1, a_h, &mut konst);
         for r in (star.layer + 1..t).rev() {
             let layer = &self.net.layers[r];
@@ -1025,12 +1195,6 @@ impl Search<'_> {
                 }
                 for (j, &w) in layer.row(o).iter().enumerate() {
                     a_h[j] += ao * w;
-                }
-            }
-            if r - 1 == star.layer {
-                if let Some(l) = lambda.as_deref_mut() {
-                    l.clear();
-                    l.extend_from_slice(&a_h);
                 }
             }
             a = self.relax_back(star, bounds, r - 1, &a_h, &mut konst);
@@ -1089,68 +1253,102 @@ impl Search<'_> {
             for t in 0..n {
                 f[t] += aj * row[t];
             }
-            konst += aj * star.c[j];
+            konst += aj * star.c[j] - aj.abs() * star.err[j];
         }
         f[n] = konst;
         f
     }
 
-    /// A linear lower bound (over the input, plus constant) of `g · y` on the star, where `y`
-    /// is the network output.
-    /// When `lambda` is given, it receives the coefficients over the star layer's
+    /// Linear lower bounds (over the input, plus constant) of `g · y` on the star for several
+    /// output rows `g` at once (each layer's weights are read once for all rows), where `y` is
+    /// the network output; with `want_lambda`, also each row's coefficients over the star layer's
     /// post-activations (the sensitivity of the bound to each of its neurons).
-    fn back_substitute(
+    fn back_substitute_rows(
         &self,
         star: &Star,
         bounds: &[(Vec<f64>, Vec<f64>)],
-        g: &[f64],
-        lambda: Option<&mut Vec<f64>>,
-    ) -> Vec<f64> {
+        gs: &[&[f64]],
+        want_lambda: bool,
+    ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
         let layers = &self.net.layers;
         let last = layers.len() - 1;
-        let mut konst = 0.0;
-        let a = if layers[last].relu {
-            self.relax_back(star, bounds, last, g, &mut konst)
-        } else {
-            g.to_vec()
-        };
-        if last == star.layer {
-            return self.to_input(star, &a, konst);
-        }
-        let layer = &layers[last];
-        konst += dot(&a, &layer.b);
-        let mut a_h = vec![0.0; layer.inputs];
-        for (o, &ao) in a.iter().enumerate() {
-            if ao == 0.0 {
-                continue;
+        let k = gs.len();
+        let mut konst = vec![0.0; k];
+        let mut lambdas = vec![Vec::new(); k];
+        let mut a: Vec<Vec<f64>> = gs
+            .iter()
+            .zip(konst.iter_mut())
+            .map(|(g, kc)| {
+                if layers[last].relu {
+                    self.relax_back(star, bounds, last, g, kc)
+                } else {
+                    g.to_vec()
+                }
+            })
+            .collect();
+        for r in (star.layer + 1..=last).rev() {
+            let layer = &layers[r];
+            let mut a_h = vec![vec![0.0; layer.inputs]; k];
+            for i in 0..k {
+                konst[i] += dot(&a[i], &layer.b);
             }
-            for (j, &w) in layer.row(o).iter().enumerate() {
-                a_h[j] += ao * w;
+            for o in 0..layer.outputs {
+                let w = layer.row(o);
+                for i in 0..k {
+                    let ao = a[i][o];
+                    if ao == 0.0 {
+                        continue;
+                    }
+                    for (acc, &wj) in a_h[i].iter_mut().zip(w) {
+                        *acc += ao * wj;
+                    }
+                }
             }
+            if r - 1 == star.layer && want_lambda {
+                lambdas.clone_from(&a_h);
+            }
+            a = a_h
+                .iter()
+                .zip(konst.iter_mut())
+                .map(|(ah, kc)| self.relax_back(star, bounds, r - 1, ah, kc))
+                .collect();
         }
-        self.back_substitute_from(star, bounds, last, &a_h, konst, lambda)
+        let fs = a
+            .iter()
+            .zip(&konst)
+            .map(|(ai, &kc)| self.to_input(star, ai, kc))
+            .collect();
+        (fs, lambdas)
     }
 
     /// Output constraints of a disjunct as rows over `x` on the star's output map.
     fn output_rows(&self, star: &Star, d: &GroupDisjunct, relax: bool) -> Vec<Row> {
         let n = self.n_in();
         let tol = self.settings.tolerance;
+        let xmax = Self::box_abs_max(&star.lo, &star.hi);
+        let gamma = (self.net.output_dim() as f64 + n as f64 + 4.0) * f64::EPSILON;
         d.rows
             .iter()
             .map(|r| {
                 let mut a = r.a_x.clone();
                 let mut b = r.rhs;
+                // Rigorous bound of the rounding in `a`, `b` over the box plus the map errors.
+                let mut mag = dot_abs(&r.a_x, &xmax) + r.rhs.abs();
+                let mut map_err = 0.0;
                 for (j, &ay) in r.a_y.iter().enumerate() {
                     if ay == 0.0 {
                         continue;
                     }
+                    let mj = &star.m[j * n..(j + 1) * n];
                     for t in 0..n {
-                        a[t] += ay * star.m[j * n + t];
+                        a[t] += ay * mj[t];
                     }
                     b -= ay * star.c[j];
+                    mag += ay.abs() * (dot_abs(mj, &xmax) + star.c[j].abs());
+                    map_err += ay.abs() * star.err[j];
                 }
                 if relax {
-                    b += slack(tol, &a, b) + r.coeff_err;
+                    b += slack(tol, &a, b) + r.coeff_err + safe_up(map_err + gamma * mag);
                 }
                 Row { a, b }
             })
@@ -1168,10 +1366,11 @@ impl Search<'_> {
             let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
             let mut rows = self.relaxed(&star.rows);
             rows.extend(self.output_rows(star, d, true));
-            let x = match self.solve(LpKind::Leaf, &rlo, &rhi, &rows, &vec![0.0; n]) {
-                LpOutcome::Infeasible => continue,
+            let (out, y) = self.solve_duals(LpKind::Leaf, &rlo, &rhi, &rows, &vec![0.0; n]);
+            let x = match out {
+                LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rows, &y) => continue,
                 LpOutcome::Optimal { x, .. } => Some(x),
-                LpOutcome::Failed(_) => None,
+                _ => None,
             };
             let mut certain = None;
             let mut last_try = x.clone();

@@ -2,12 +2,14 @@
 //!
 //! * [`spec`]: the specification type (unsafe set over inputs/outputs, linear atoms).
 //! * [`vnnlib`]: VNN-LIB 1.0 reader.
+//! * [`certify`]: exact checks of LP certificates before an LP answer prunes.
 //! * [`engine`]: the star-set search (see its module comment for where floats enter).
 //! * [`exact`]: exact phase rows and affine map of a leaf region from its activation pattern.
 //! * [`lp`]: the LP trait and the `good_lp`/`microlp` backend.
 //! * [`simplex`]: the dense dual simplex used by default (the library backend cross-checks it).
 //! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
 
+pub mod certify;
 pub mod engine;
 pub mod exact;
 pub mod lp;
@@ -79,6 +81,8 @@ pub struct Outcome {
     pub counterexample: Option<Found>,
     pub branches: u64,
     pub lps: u64,
+    /// LP answers that would have pruned but whose certificate failed (branch kept).
+    pub certificate_failures: u64,
     pub regions_certain: u64,
     pub regions_uncertain: u64,
     pub time_s: f64,
@@ -158,6 +162,7 @@ pub fn verify(
         counterexample,
         branches: progress.branches.load(Relaxed),
         lps: progress.lps.load(Relaxed),
+        certificate_failures: progress.certificate_failures.load(Relaxed),
         regions_certain: progress.regions_certain.load(Relaxed),
         regions_uncertain: uncertain,
         time_s: start.elapsed().as_secs_f64(),

@@ -35,6 +35,10 @@ pub struct Settings {
     /// When a leaf witness fails the exact re-check, look for a maximally interior point of the
     /// unsafe part (one more LP) and re-check that.
     pub interior_witness: bool,
+    /// Prune or fix a neuron by an LP only when the LP's multipliers prove it exactly (see
+    /// `certify`); otherwise the branch is kept. Needs an LP backend with duals (the dense
+    /// simplex); with one without, LPs never prune.
+    pub certify: bool,
     /// Relative margin for floating-point decisions: a neuron is fixed or a set pruned only when
     /// the float computation clears this margin.
     pub tolerance: f64,
@@ -56,6 +60,7 @@ impl Default for Settings {
             split_by_score: true,
             sample_first: 64,
             interior_witness: true,
+            certify: true,
             tolerance: 1e-7,
             dnf_limit: 100_000,
         }
@@ -84,6 +89,7 @@ impl Settings {
                 "contract_box" => self.contract_box = b()?,
                 "split_by_score" => self.split_by_score = b()?,
                 "interior_witness" => self.interior_witness = b()?,
+                "certify" => self.certify = b()?,
                 "point_pool" => {
                     self.point_pool = v
                         .parse()

@@ -206,15 +206,20 @@ fn random_networks_agree_with_milp() {
             .map(|d| milp_min_violation(&net, &boxes, d))
             .fold(f64::INFINITY, f64::min);
         let (o, _) = run(&net, &spec, Mode::FirstCounterexample, 1);
-        // The good_lp backend (reference) must give the same verdict.
+        // The good_lp backend (reference; it has no multipliers, so its LPs are trusted with
+        // certification off) must give the same verdict as the certified dense simplex.
         let opts = nnv::Options {
             threads: 1,
+            settings: nnv::Settings {
+                certify: false,
+                ..Default::default()
+            },
             ..Default::default()
         };
         let (o2, _) = run_lp(&net, &spec, &opts, &nnv::lp::GoodLp);
         assert_eq!(
             o.verdict, o2.verdict,
-            "case {case}: microlp vs good_lp backends"
+            "case {case}: dense simplex (certified) vs good_lp backends"
         );
         if let Some(c) = &o.counterexample {
             assert!(

@@ -89,6 +89,10 @@ proptest! {
             (LpOutcome::Infeasible, LpOutcome::Infeasible) => {
                 // Farkas: on the box, y^T A x >= box_min > y^T b, so no x satisfies the rows.
                 prop_assert!(box_min(&ya, &p.lo, &p.hi) > yb, "ray does not certify");
+                prop_assert!(
+                    nnv::certify::certifies_infeasible(&p.lo, &p.hi, &p.rows, &y),
+                    "ray fails the exact check"
+                );
             }
             (LpOutcome::Optimal { x, value }, LpOutcome::Optimal { value: v2, .. }) => {
                 prop_assert!((value - v2).abs() <= 1e-7 * (1.0 + v2.abs()), "{value} vs {v2}");
@@ -104,6 +108,17 @@ proptest! {
                 let cy: Vec<f64> = (0..n).map(|j| p.objective[j] + ya[j]).collect();
                 let bound = box_min(&cy, &p.lo, &p.hi) - yb;
                 prop_assert!((bound - value).abs() <= 1e-7 * (1.0 + value.abs()), "dual bound {bound} vs {value}");
+                // Exactly: c·x - (value - 1e-7 (1 + |value|)) >= 0 on the polytope.
+                let below = value - 1e-7 * (1.0 + value.abs());
+                prop_assert!(
+                    nnv::certify::certifies_lower_bound(&p.lo, &p.hi, &p.rows, &p.objective, &[-below], &y),
+                    "dual bound fails the exact check"
+                );
+                // ... and no bound above the optimum is certified.
+                let above = value + 1e-6 * (1.0 + value.abs());
+                prop_assert!(
+                    !nnv::certify::certifies_lower_bound(&p.lo, &p.hi, &p.rows, &p.objective, &[-above], &y)
+                );
             }
             (a, b) => prop_assert!(false, "dense simplex {a:?}, microlp {b:?}"),
         }

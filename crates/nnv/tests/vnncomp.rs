@@ -93,6 +93,7 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
     // Per family: (instances, total s, slowest s); per instance: (s, name, verdict, branches, LPs).
     let mut families: HashMap<String, (usize, f64, f64)> = HashMap::new();
     let mut times: Vec<(f64, String, String, u64, u64)> = Vec::new();
+    let mut cert_failures = 0u64;
     for line in lines.iter().step_by(step) {
         let f: Vec<&str> = line.split(',').collect();
         let t0 = std::time::Instant::now();
@@ -147,12 +148,14 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
         e.1 += dt;
         e.2 = f64::max(e.2, dt);
         times.push((dt, name.clone(), ours.to_string(), o.branches, o.lps));
+        cert_failures += o.certificate_failures;
     }
     let mut fams: Vec<_> = families.into_iter().collect();
     fams.sort_by(|a, b| a.0.cmp(&b.0));
     for (f, (k, t, m)) in fams {
         eprintln!("rl_benchmarks: {f}: {k} instances, total {t:.2} s, slowest {m:.2} s");
     }
+    eprintln!("rl_benchmarks: LP certificates that failed the exact check: {cert_failures}");
     times.sort_by(|a, b| b.0.total_cmp(&a.0));
     for (dt, name, verdict, branches, lps) in times.iter().take(10) {
         eprintln!(
@@ -227,7 +230,11 @@ fn one_instance() {
             )
         })
         .collect();
-    eprintln!("LPs: {}", kinds.join(", "));
+    eprintln!(
+        "LPs: {}; certificate failures {}",
+        kinds.join(", "),
+        o.certificate_failures
+    );
     eprintln!(
         "{name} (layers {:?}): {} in {:.3} s, {} branches, {} LPs",
         net.layers

@@ -8,6 +8,7 @@ pub mod parse;
 pub mod prove;
 pub mod sim;
 pub mod spec;
+pub mod train;
 pub mod verify;
 
 /// A failed command: the message goes to stderr, the code becomes the exit status.

@@ -1,0 +1,189 @@
+//! `dlguard train`: DQN training of a highway Q-network (crate `rl`) and its ONNX export.
+
+use super::{load_model, read_file, CmdResult, Failure};
+use rl::TrainConfig;
+use shield::{ActionMonitor, MonitorConstants};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard train --config configs/train/improved.toml --out nets/improved.onnx\n  dlguard train --config configs/train/improved.toml --out /tmp/s.onnx --shielded --json\n\nBeside OUT it writes OUT-stem.csv (log: one row per periodic evaluation), OUT-stem.png\n(learning curve: eval reward on top; eval crash rate thick, training crash rate thin) and\nOUT-stem.toml (the configuration actually used, seed and steps included)."
+)]
+pub struct Args {
+    /// The training configuration (TOML; see configs/train/).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Where the best network goes (ONNX: input [1,25], Gemm/Relu, 3 Q-values).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overrides the configuration's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Overrides the configuration's number of environment steps.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Train through the JSC shield: the agent's actions pass through the ModelPlex monitor.
+    #[arg(long)]
+    pub shielded: bool,
+    /// Another run's CSV log to draw beside this one in the PNG (e.g. shielded vs unshielded).
+    #[arg(long)]
+    pub compare: Option<PathBuf>,
+    /// The model whose "ABZ/NN controller step" entry gives the monitor (default: bundled).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Print a JSON summary instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `OUT` with its extension replaced (nets/improved.onnx -> nets/improved.csv).
+fn beside(out: &Path, ext: &str) -> PathBuf {
+    out.with_extension(ext)
+}
+
+fn failure(e: rl::TrainError) -> Failure {
+    match e {
+        rl::TrainError::Config(_) => Failure::input(format!("error: {e}")),
+        _ => Failure {
+            code: 1,
+            message: format!("error: {e}"),
+        },
+    }
+}
+
+pub fn run(args: Args) -> CmdResult {
+    let src = read_file(&args.config)?;
+    let mut cfg = TrainConfig::parse(&args.config.display().to_string(), &src)
+        .map_err(|d| Failure::input(d.render()))?;
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if let Some(n) = args.steps {
+        if n == 0 {
+            return Err(Failure::input("error: --steps must be positive"));
+        }
+        cfg.steps = n;
+    }
+    if args.out.extension().and_then(|e| e.to_str()) != Some("onnx") {
+        return Err(Failure::input(format!(
+            "error: --out must name an .onnx file, got {}",
+            args.out.display()
+        )));
+    }
+    let compare = match &args.compare {
+        Some(p) => Some(rl::log::read_csv(p).map_err(|e| Failure::input(format!("error: {e}")))?),
+        None => None,
+    };
+    let archive = load_model(args.model.as_deref())?;
+    let entry = archive
+        .entries
+        .iter()
+        .find(|e| e.name == "ABZ/NN controller step")
+        .ok_or_else(|| {
+            Failure::input("error: the model has no entry \"ABZ/NN controller step\"")
+        })?;
+    // The speed bounds of `dlguard evaluate`'s default (the simulator's soft clip overshoots).
+    let monitor =
+        ActionMonitor::from_entry(entry, MonitorConstants::paper(cfg.eval.b_min), (-0.5, 40.5))
+            .map_err(|e| Failure::input(format!("error: {e}")))?;
+    let opts = rl::TrainOptions {
+        shielded: args.shielded,
+        progress: !args.json,
+    };
+    let outcome = rl::train(&cfg, &monitor, &opts).map_err(failure)?;
+
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Failure {
+            code: 1,
+            message: format!("error: cannot create {}: {e}", dir.display()),
+        })?;
+    }
+    let write_err = |p: &Path, e: std::io::Error| Failure {
+        code: 1,
+        message: format!("error: cannot write {}: {e}", p.display()),
+    };
+    nn::onnx::save(
+        &outcome.best.network,
+        &args.out,
+        nn::onnx::ExportPrecision::F32,
+    )
+    .map_err(|e| write_err(&args.out, e))?;
+    let csv = beside(&args.out, "csv");
+    rl::log::write_csv(&csv, &outcome.log).map_err(failure)?;
+    let png = beside(&args.out, "png");
+    let mut runs: Vec<&[rl::LogRow]> = vec![&outcome.log];
+    if let Some(c) = &compare {
+        runs.push(c);
+    }
+    rl::plot::learning_curve(&png, &runs).map_err(failure)?;
+    let used = beside(&args.out, "toml");
+    let header = format!(
+        "# The configuration of {} (from {}{}).\n",
+        args.out.display(),
+        args.config.display(),
+        if args.shielded { ", --shielded" } else { "" }
+    );
+    std::fs::write(&used, header + &cfg.to_toml()).map_err(|e| write_err(&used, e))?;
+
+    let b = &outcome.best;
+    let steps_per_s = outcome.steps as f64 / outcome.time_s;
+    let train_crash_rate = if outcome.train_episodes == 0 {
+        0.0
+    } else {
+        outcome.train_crashes as f64 / outcome.train_episodes as f64
+    };
+    if args.json {
+        let j = serde_json::json!({
+            "steps": outcome.steps,
+            "time_s": outcome.time_s,
+            "steps_per_s": steps_per_s,
+            "best_step": b.step,
+            "best_eval_reward": b.eval.reward_mean,
+            "best_eval_crash_rate": b.eval.crash_rate,
+            "last_eval_reward": outcome.last.eval.reward_mean,
+            "last_eval_crash_rate": outcome.last.eval.crash_rate,
+            "train_episodes": outcome.train_episodes,
+            "train_crash_rate": train_crash_rate,
+            "shield_interventions": outcome.shield_interventions,
+            "shielded": args.shielded,
+            "seed": cfg.seed,
+            "hidden": cfg.network.hidden,
+            "out": args.out,
+            "log": csv,
+            "plot": png,
+            "config_used": used,
+        });
+        println!("{}", serde_json::to_string_pretty(&j).expect("json"));
+    } else {
+        println!(
+            "trained {} steps in {:.1}s ({:.0} steps/s), seed {}{}",
+            outcome.steps,
+            outcome.time_s,
+            steps_per_s,
+            cfg.seed,
+            if args.shielded { ", shielded" } else { "" }
+        );
+        println!(
+            "best at step {}: eval reward {:.2} ± {:.2}, crash rate {:.1}% ({} episodes)",
+            b.step,
+            b.eval.reward_mean,
+            b.eval.reward_std,
+            100.0 * b.eval.crash_rate,
+            b.eval.episodes
+        );
+        println!(
+            "training episodes: {}, crash rate {:.1}%, shield interventions {}",
+            outcome.train_episodes,
+            100.0 * train_crash_rate,
+            outcome.shield_interventions
+        );
+        println!(
+            "wrote {}, {}, {}, {}",
+            args.out.display(),
+            csv.display(),
+            png.display(),
+            used.display()
+        );
+    }
+    Ok(0)
+}

@@ -1,0 +1,142 @@
+//! `dlguard train`: bad configurations exit with status 2 and a located message; a short run
+//! writes the network, log, plot and used configuration, and prints the JSON summary.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+const IMPROVED: &str = include_str!("../../../configs/train/improved.toml");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dlguard-train-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn train(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dlguard"))
+        .arg("train")
+        .args(args)
+        .output()
+        .expect("run dlguard")
+}
+
+fn run_with_config(name: &str, text: &str) -> Output {
+    let dir = scratch(name);
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("n.onnx");
+    train(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
+fn line_of(text: &str, prefix: &str) -> usize {
+    text.lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+#[test]
+fn missing_key_exits_2_with_location() {
+    let text = IMPROVED.replace("batch_size = 32\n", "");
+    let o = run_with_config("missing", &text);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("batch_size"), "{err}");
+    assert!(err.contains("c.toml:"), "no file location: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_toml_exits_2_with_line_and_column() {
+    let text = IMPROVED.replace("gamma = 0.9", "gamma = [0.9");
+    let o = run_with_config("syntax", &text);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let line = line_of(&text, "gamma");
+    assert!(
+        err.contains(&format!("c.toml:{line}:")) || err.contains(&format!("c.toml:{}:", line + 1)),
+        "expected line {line}: {err}"
+    );
+}
+
+#[test]
+fn wrong_type_and_range_exit_2() {
+    let text = IMPROVED.replace("steps = 40000", "steps = \"many\"");
+    let o = run_with_config("type", &text);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("c.toml:{}:", line_of(&text, "steps"))),
+        "{err}"
+    );
+    let text = IMPROVED.replace("invariant_fraction = 0.8", "invariant_fraction = 1.8");
+    let o = run_with_config("range", &text);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("invariant_fraction"), "{err}");
+    assert!(
+        err.contains(&format!("c.toml:{}:", line_of(&text, "invariant_fraction"))),
+        "{err}"
+    );
+    let o = train(&["--config", "/nonexistent/x.toml", "--out", "/tmp/x.onnx"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn short_run_writes_everything() {
+    let dir = scratch("run");
+    let cfg = dir.join("small.toml");
+    // Small and quick even in a debug build: 400 steps, 20 evaluation episodes.
+    let text = IMPROVED
+        .replace("episodes = 200", "episodes = 20")
+        .replace("every = 1000", "every = 200");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("net.onnx");
+    let o = train(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "400",
+        "--seed",
+        "7",
+        "--shielded",
+        "--json",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json summary");
+    for k in [
+        "steps",
+        "time_s",
+        "best_step",
+        "best_eval_reward",
+        "best_eval_crash_rate",
+    ] {
+        assert!(j.get(k).is_some(), "missing {k}: {j}");
+    }
+    assert_eq!(j["steps"], 400);
+    assert_eq!(j["seed"], 7);
+    assert_eq!(j["shielded"], true);
+    let best = j["best_step"].as_u64().unwrap();
+    assert!(best == 200 || best == 400, "{best}");
+    let net = nn::onnx::load(&out).expect("exported network loads");
+    assert_eq!((net.input_dim(), net.output_dim()), (25, 3));
+    let csv = std::fs::read_to_string(dir.join("net.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + 3,
+        "header + steps 0, 200, 400:\n{csv}"
+    );
+    let png = std::fs::read(dir.join("net.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let used = std::fs::read_to_string(dir.join("net.toml")).unwrap();
+    assert!(
+        used.contains("seed = 7") && used.contains("steps = 400"),
+        "{used}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
