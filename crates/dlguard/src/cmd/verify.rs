@@ -45,6 +45,36 @@ pub struct Args {
     /// Search setting overrides, e.g. `overapprox=false,sample_first=0` (see nnv::Settings).
     #[arg(long, value_name = "NAME=VALUE,...")]
     pub setting: Option<String>,
+    /// A polynomial property in NCubeV's formula format (`pre -> post`; needs --fixed and
+    /// --mapping). Every counterexample region is enumerated and decided exactly.
+    #[arg(long, value_name = "FORMULA", conflicts_with_all = ["vnnlib", "spec_kyx"])]
+    pub spec: Option<PathBuf>,
+    /// The property as the problem of a KeYmaera X archive entry (needs --entry and --mapping).
+    #[arg(
+        long,
+        value_name = "FILE.kyx",
+        conflicts_with = "vnnlib",
+        requires = "entry"
+    )]
+    pub spec_kyx: Option<PathBuf>,
+    /// The archive entry of --spec-kyx.
+    #[arg(long, value_name = "NAME")]
+    pub entry: Option<String>,
+    /// NCubeV `fixed` file: constants and physical variables as expressions over NN inputs.
+    #[arg(long, value_name = "FIXED")]
+    pub fixed: Option<PathBuf>,
+    /// NCubeV `mapping` file: which names are NN inputs and outputs.
+    #[arg(long, value_name = "MAPPING")]
+    pub mapping: Option<PathBuf>,
+    /// Z3 limit per region, seconds (polynomial properties).
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub smt_timeout: f64,
+    /// Relative relaxation gap at which tiles stop being refined (polynomial properties).
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.02)]
+    pub max_gap: f64,
+    /// Do not call Z3 (regions not decided cheaply stay uncertain).
+    #[arg(long)]
+    pub no_smt: bool,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -88,13 +118,16 @@ pub fn run(args: Args) -> CmdResult {
         }
         None => None,
     };
+    if args.spec.is_some() || args.spec_kyx.is_some() {
+        return verify_poly::run(&args, settings, timeout);
+    }
     let net = nn::onnx::load(&args.net)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
     let source = match &args.vnnlib {
         Some(p) => SpecSource::VnnLib(p),
         None => {
             return Err(Failure::input(
-                "error: a property is required (--vnnlib PROP.vnnlib)",
+                "error: a property is required (--vnnlib PROP.vnnlib, --spec FORMULA or --spec-kyx FILE.kyx)",
             ))
         }
     };
@@ -231,5 +264,224 @@ fn print_outcome(o: &Outcome, json: bool) {
     }
     if let Verdict::Unknown(reason) = &o.verdict {
         eprintln!("unknown: {reason}");
+    }
+}
+
+/// `verify --spec` / `--spec-kyx`: polynomial properties, every counterexample region.
+mod verify_poly {
+    use super::{read_file, Args, CmdResult, Failure, LpBackend};
+    use logic::ncubev::{Source, Spec};
+    use nnv::poly::{PolyOptions, PolyProgress, PolyRegion, PolySpec};
+    use std::io::{IsTerminal, Write};
+    use std::path::Path;
+    use std::sync::atomic::Ordering::Relaxed;
+    use std::sync::Mutex;
+    use std::time::Duration;
+
+    fn required<'a>(p: &'a Option<std::path::PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
+        p.as_deref().ok_or_else(|| {
+            Failure::input(format!("error: {flag} is required with --spec/--spec-kyx"))
+        })
+    }
+
+    /// The property text and a display name: the NCubeV file, or the printed problem of the
+    /// archive entry (KeYmaera X syntax is accepted by the NCubeV formula grammar).
+    fn property(args: &Args) -> Result<(String, String), Failure> {
+        if let Some(p) = &args.spec {
+            return Ok((p.display().to_string(), read_file(p)?));
+        }
+        let path = args.spec_kyx.as_ref().expect("spec or spec_kyx");
+        let name = args.entry.as_deref().expect("clap requires --entry");
+        let text = read_file(path)?;
+        let archive = logic::parse_archive(&path.display().to_string(), &text)?;
+        let Some(entry) = archive.entries.iter().find(|e| e.name == name) else {
+            let names: Vec<&str> = archive.entries.iter().map(|e| e.name.as_str()).collect();
+            return Err(Failure::input(format!(
+                "error: {}: no entry named \"{name}\" (entries: {})",
+                path.display(),
+                names.join(", ")
+            )));
+        };
+        let problem = entry.expanded_problem().map_err(Failure::from)?;
+        Ok((
+            format!("{} (entry \"{name}\", problem as printed)", path.display()),
+            logic::printer::print_formula(&problem),
+        ))
+    }
+
+    pub fn run(args: &Args, settings: nnv::Settings, timeout: Option<Duration>) -> CmdResult {
+        let mapping_path = required(&args.mapping, "--mapping")?;
+        let (formula_name, formula_text) = property(args)?;
+        let fixed_text = match &args.fixed {
+            Some(p) => read_file(p)?,
+            None => String::new(),
+        };
+        let fixed_name = args
+            .fixed
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "(no --fixed)".into());
+        let mapping_text = read_file(mapping_path)?;
+        let spec = Spec::load(
+            Source {
+                name: &formula_name,
+                text: &formula_text,
+            },
+            Source {
+                name: &fixed_name,
+                text: &fixed_text,
+            },
+            Source {
+                name: &mapping_path.display().to_string(),
+                text: &mapping_text,
+            },
+        )?;
+        for w in &spec.warnings {
+            if !args.quiet {
+                eprintln!("{w}");
+            }
+        }
+        let poly = PolySpec::from_ncubev(&spec)
+            .map_err(|e| Failure::input(format!("error: {formula_name}: {e}")))?;
+        let net = nn::onnx::load(&args.net)
+            .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
+        if !(args.smt_timeout.is_finite() && args.smt_timeout > 0.0) {
+            return Err(Failure::input(format!(
+                "error: --smt-timeout {}: need seconds > 0",
+                args.smt_timeout
+            )));
+        }
+        if !(args.max_gap.is_finite() && args.max_gap > 0.0) {
+            return Err(Failure::input(format!(
+                "error: --max-gap {}: need a fraction > 0",
+                args.max_gap
+            )));
+        }
+        let opts = PolyOptions {
+            threads: args.threads,
+            timeout,
+            smt_timeout: Duration::from_secs_f64(args.smt_timeout),
+            max_gap: args.max_gap,
+            settings,
+            no_smt: args.no_smt,
+            ..PolyOptions::default()
+        };
+        let writer = match &args.regions {
+            Some(p) => Some(Mutex::new(std::io::BufWriter::new(
+                std::fs::File::create(p).map_err(|e| {
+                    Failure::input(format!("error: cannot create {}: {e}", p.display()))
+                })?,
+            ))),
+            None => None,
+        };
+        let write_error = Mutex::new(None::<String>);
+        let on_region = |r: &PolyRegion| {
+            if r.status == nnv::poly::Status::Refuted {
+                return;
+            }
+            if let Some(w) = &writer {
+                let line = serde_json::to_string(r).expect("regions serialise");
+                let mut w = w.lock().expect("lock");
+                if let Err(e) = writeln!(w, "{line}") {
+                    write_error
+                        .lock()
+                        .expect("lock")
+                        .get_or_insert(e.to_string());
+                }
+            }
+        };
+        let progress = PolyProgress::default();
+        let show_bar = !args.quiet && std::io::stderr().is_terminal();
+        let done = std::sync::atomic::AtomicBool::new(false);
+        let lp: &dyn nnv::lp::LpSolver = match args.lp {
+            LpBackend::Microlp => &nnv::lp::MicroLp,
+            LpBackend::GoodLp => &nnv::lp::GoodLp,
+        };
+        let outcome = std::thread::scope(|scope| {
+            if show_bar {
+                scope.spawn(|| draw(&progress, &done));
+            }
+            let r = nnv::poly::verify_poly(&net, &poly, &opts, lp, &progress, &on_region);
+            done.store(true, Relaxed);
+            r
+        })
+        .map_err(|e| Failure::input(format!("error: {e}")))?;
+        if let Some(w) = writer {
+            w.into_inner()
+                .expect("lock")
+                .flush()
+                .map_err(|e| Failure::input(format!("error: writing regions: {e}")))?;
+        }
+        if let Some(e) = write_error.into_inner().expect("lock") {
+            return Err(Failure::input(format!("error: writing regions: {e}")));
+        }
+        if args.json {
+            let mut obj = serde_json::json!({
+                "verdict": outcome.verdict,
+                "time_s": outcome.time_s,
+                "regions": {
+                    "certain": outcome.certain,
+                    "uncertain": outcome.uncertain,
+                    "refuted": outcome.refuted,
+                    "patterns": outcome.patterns,
+                    "leaves": outcome.leaf_regions,
+                },
+                "time_breakdown": outcome.time_breakdown,
+                "tiles": outcome.tiles,
+                "cubes": outcome.cubes,
+                "engine_disjuncts": outcome.engine_disjuncts,
+                "engine_branches": outcome.engine_branches,
+                "engine_lps": outcome.engine_lps,
+                "smt_calls": outcome.smt_calls,
+                "skeleton": outcome.skeleton,
+            });
+            if let Some(r) = &outcome.reason {
+                obj["reason"] = serde_json::Value::String(r.clone());
+            }
+            println!("{obj}");
+        } else {
+            println!("{}", outcome.verdict);
+            let t = &outcome.time_breakdown;
+            println!(
+                "regions: {} certain, {} uncertain, {} refuted ({} leaves, {} activation patterns with a certain counterexample)",
+                outcome.certain, outcome.uncertain, outcome.refuted, outcome.leaf_regions, outcome.patterns
+            );
+            println!(
+                "tiles {}, cubes {}, engine disjuncts {}, smt calls {}",
+                outcome.tiles, outcome.cubes, outcome.engine_disjuncts, outcome.smt_calls
+            );
+            println!(
+                "time {:.2} s: prepare {:.2}, tiling {:.2}, skeleton {:.2}, engine {:.2}, decide {:.2} (cpu: points {:.2}, relaxation {:.2}, smt {:.2})",
+                outcome.time_s, t.prepare, t.tiling, t.skeleton, t.engine, t.decide_wall,
+                t.decide_points_cpu, t.decide_relax_cpu, t.decide_smt_cpu
+            );
+            if let Some(r) = &outcome.reason {
+                eprintln!("{}: {r}", outcome.verdict);
+            }
+        }
+        Ok(0)
+    }
+
+    fn draw(p: &PolyProgress, done: &std::sync::atomic::AtomicBool) {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+                .expect("valid template"),
+        );
+        while !done.load(Relaxed) {
+            let phase = p.phase.lock().expect("lock").clone();
+            bar.set_message(format!(
+                "{phase} | engine regions {} | branches {} | decided {}/{} | certain {}",
+                p.engine.regions_certain.load(Relaxed) + p.engine.regions_uncertain.load(Relaxed),
+                p.engine.branches.load(Relaxed),
+                p.decided.load(Relaxed),
+                p.to_decide.load(Relaxed),
+                p.certain.load(Relaxed),
+            ));
+            bar.tick();
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        bar.finish_and_clear();
     }
 }

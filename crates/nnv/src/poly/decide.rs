@@ -1,0 +1,653 @@
+//! Exact decision of a candidate region: is there an input in the leaf region (the cube's
+//! polytope with the leaf's exact ReLU phase rows) where the *original* polynomial unsafe set
+//! holds at the exact network output?
+//!
+//! Cheapest first: (1) exact evaluation at the engine's witnesses and at LP interior points;
+//! (2) refutation with tighter relaxations on the region's own LP box (intervals, then one LP
+//! over re-relaxed rows with the exact output map substituted); (3) Z3 `qfnra-nlsat` on the exact
+//! formula with a timeout. A point only makes a region `certain` after the full exact check
+//! (rational network pass, every exact atom); a Z3 timeout or an irrational model leaves it
+//! `uncertain`. Refutation in (2) is float-guarded like the engine's own pruning (LP results are
+//! used only with a relative margin); refutation in (3) is Z3's `unsat` on exact rationals.
+
+use super::formula::{Lit, Nnf, Polynomial};
+use super::relax::RInterval;
+use super::skeleton::{lp_infeasible, Cube};
+use super::tile::Tile;
+use super::{PolyOptions, Prepared};
+use crate::exact::{ExactNetwork, ExactRegion};
+use crate::lp::{Lp, LpOutcome, LpSolver, Row};
+use crate::spec::{round_down, round_up, LinearAtom, LinearExpr, Rel, Var};
+use crate::{Rational, Region};
+use logic::ast::{CmpOp, Formula as LFormula, Term};
+use num_traits::{Signed, ToPrimitive, Zero};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// A leaf candidate: one engine region per (cube, activation pattern).
+#[derive(Clone, Debug)]
+pub struct Leaf {
+    pub cube: usize,
+    /// Output conjunctions of the cube that the engine found feasible on the leaf.
+    pub disjuncts: Vec<usize>,
+    pub witnesses: Vec<Vec<Rational>>,
+    pub region: Region,
+}
+
+/// The classification of a region.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Certain,
+    Uncertain,
+    Refuted,
+}
+
+/// What [`Decider::decide`] found.
+#[derive(Clone, Debug)]
+pub struct Decision {
+    pub status: Status,
+    /// `witness`, `interior`, `interval`, `relaxation`, `smt` or the reason for `uncertain`.
+    pub how: String,
+    pub witness: Option<(Vec<Rational>, Vec<Rational>)>,
+    pub smt_called: bool,
+    pub time_points: f64,
+    pub time_relax: f64,
+    pub time_smt: f64,
+}
+
+/// A decided region as written to the regions JSONL.
+#[derive(Clone, Debug, Serialize)]
+pub struct PolyRegion {
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<f64>,
+    #[serde(rename = "M")]
+    pub m: Vec<Vec<f64>>,
+    pub c: Vec<f64>,
+    pub pattern: Vec<Vec<i8>>,
+    pub status: Status,
+    pub decided_by: String,
+    pub tile: usize,
+    pub cube: usize,
+    /// Output conjunctions of the cube the engine found feasible here.
+    pub disjuncts: Vec<usize>,
+    /// Certain regions: the exactly checked witness (network coordinates).
+    pub witness_input: Option<Vec<f64>>,
+    pub witness_input_exact: Option<Vec<String>>,
+    pub witness_output: Option<Vec<f64>>,
+    /// The named physical variables (`fixed` definitions) at the witness.
+    pub witness_physical: Option<BTreeMap<String, f64>>,
+}
+
+pub struct Decider<'a> {
+    prep: &'a Prepared,
+    net: &'a nn::Network,
+    exact: ExactNetwork,
+    cubes: &'a [Cube],
+    lp: &'a dyn LpSolver,
+    opts: &'a PolyOptions,
+}
+
+fn to_f(r: &Rational) -> f64 {
+    r.to_f64().unwrap_or(f64::NAN)
+}
+
+impl<'a> Decider<'a> {
+    pub fn new(
+        prep: &'a Prepared,
+        net: &'a nn::Network,
+        cubes: &'a [Cube],
+        lp: &'a dyn LpSolver,
+        opts: &'a PolyOptions,
+    ) -> Decider<'a> {
+        Decider {
+            prep,
+            net,
+            exact: ExactNetwork::new(net),
+            cubes,
+            lp,
+            opts,
+        }
+    }
+
+    /// The full exact check of a candidate point; the exact output when it passes.
+    pub fn check_point(
+        &self,
+        cube: &Cube,
+        er: &ExactRegion,
+        x: &[Rational],
+    ) -> Option<Vec<Rational>> {
+        if x.len() != self.prep.spec.n_inputs() {
+            return None;
+        }
+        if cube
+            .region
+            .x
+            .iter()
+            .zip(x)
+            .any(|(r, v)| *v < r.lo || *v > r.hi)
+        {
+            return None;
+        }
+        if !cube.input_rows.iter().all(|a| a.eval(x, &[])) || !er.contains(x) {
+            return None;
+        }
+        let y = self.net.forward_exact(x);
+        let z: Vec<Rational> = x.iter().chain(&y).cloned().collect();
+        if !cube.lits.iter().all(|l| self.prep.spec.lit_holds(*l, &z)) {
+            return None;
+        }
+        self.prep.spec.is_unsafe(x, &y).then_some(y)
+    }
+
+    pub fn decide(&self, leaf: &Leaf) -> Decision {
+        let cube = &self.cubes[leaf.cube];
+        let mut d = Decision {
+            status: Status::Uncertain,
+            how: String::new(),
+            witness: None,
+            smt_called: false,
+            time_points: 0.0,
+            time_relax: 0.0,
+            time_smt: 0.0,
+        };
+        let er = match self.exact.region(&leaf.region.pattern) {
+            Ok(er) => er,
+            Err(e) => {
+                d.how = format!("bad pattern: {e}");
+                return d;
+            }
+        };
+        // (1) Points.
+        let t = Instant::now();
+        let mut tried: Vec<Vec<Rational>> = Vec::new();
+        for w in &leaf.witnesses {
+            if tried.contains(w) {
+                continue;
+            }
+            tried.push(w.clone());
+            if let Some(y) = self.check_point(cube, &er, w) {
+                d.time_points = t.elapsed().as_secs_f64();
+                d.status = Status::Certain;
+                d.how = "witness".into();
+                d.witness = Some((w.clone(), y));
+                return d;
+            }
+        }
+        let rows = self.region_rows(cube, &er);
+        for &k in &leaf.disjuncts {
+            let mut all = rows.clone();
+            all.extend(self.mixed_rows_x(&cube.mixed_rows[k], &er));
+            if let Some(x) = self.interior(&cube.region.x, &all) {
+                if let Some(y) = self.check_point(cube, &er, &x) {
+                    d.time_points = t.elapsed().as_secs_f64();
+                    d.status = Status::Certain;
+                    d.how = "interior".into();
+                    d.witness = Some((x, y));
+                    return d;
+                }
+            }
+        }
+        d.time_points = t.elapsed().as_secs_f64();
+        // (2) Refutation by tighter relaxations on the region's box.
+        let t = Instant::now();
+        let refuted = self.refute(cube, leaf, &er, &rows);
+        d.time_relax = t.elapsed().as_secs_f64();
+        if let Some(how) = refuted {
+            d.status = Status::Refuted;
+            d.how = how;
+            return d;
+        }
+        if self.opts.no_smt {
+            d.how = "undecided (smt disabled)".into();
+            return d;
+        }
+        // (3) Z3 on the exact formula.
+        let t = Instant::now();
+        d.smt_called = true;
+        let (formula, names) = self.smt_formula(cube, &er);
+        let opts = smt::QueryOptions {
+            timeout: Some(self.opts.smt_timeout),
+        };
+        match smt::Z3Oracle::new().satisfiable(&formula, &opts) {
+            Ok(None) => {
+                d.status = Status::Refuted;
+                d.how = "smt".into();
+            }
+            Ok(Some(Ok(model))) => match model.rational_valuation() {
+                Some(vals) => {
+                    let x: Vec<Rational> = (0..self.prep.spec.n_inputs())
+                        .map(|i| match names.get(&i) {
+                            Some(n) => vals
+                                .get(n)
+                                .cloned()
+                                .unwrap_or_else(|| cube.region.x[i].lo.clone()),
+                            None => cube.region.x[i].lo.clone(),
+                        })
+                        .collect();
+                    match self.check_point(cube, &er, &x) {
+                        Some(y) => {
+                            d.status = Status::Certain;
+                            d.how = "smt".into();
+                            d.witness = Some((x, y));
+                        }
+                        None => d.how = "smt model failed the exact re-check".into(),
+                    }
+                }
+                None => d.how = "smt model is irrational".into(),
+            },
+            Ok(Some(Err(reason))) => d.how = format!("smt unknown: {reason}"),
+            Err(e) => d.how = format!("smt error: {e}"),
+        }
+        d.time_smt = t.elapsed().as_secs_f64();
+        d
+    }
+
+    /// The region's exact input rows: the cube's rows and the leaf's phase rows.
+    fn region_rows(&self, cube: &Cube, er: &ExactRegion) -> Vec<LinearAtom> {
+        let mut rows: Vec<LinearAtom> = cube.input_rows.clone();
+        for (a, b) in &er.rows {
+            let mut e = LinearExpr::default();
+            for (i, c) in a.iter().enumerate() {
+                if !c.is_zero() {
+                    e.terms.insert(Var::Input(i), c.clone());
+                }
+            }
+            if e.terms.is_empty() {
+                continue;
+            }
+            e.constant = -b.clone();
+            rows.push(LinearAtom {
+                expr: e,
+                rel: Rel::Le,
+            });
+        }
+        rows
+    }
+
+    /// Mixed rows with the exact output map substituted (rows over the inputs only).
+    fn mixed_rows_x(&self, rows: &[LinearAtom], er: &ExactRegion) -> Vec<LinearAtom> {
+        rows.iter()
+            .map(|a| {
+                let mut e = LinearExpr::constant(a.expr.constant.clone());
+                for (v, c) in &a.expr.terms {
+                    match v {
+                        Var::Input(_) => {
+                            e = e.plus(&LinearExpr {
+                                terms: [(*v, c.clone())].into_iter().collect(),
+                                constant: Rational::zero(),
+                            })
+                        }
+                        Var::Output(j) => {
+                            let mut o = LinearExpr::constant(er.c[*j].clone() * c);
+                            for (i, m) in er.m[*j].iter().enumerate() {
+                                if !m.is_zero() {
+                                    o.terms.insert(Var::Input(i), m * c);
+                                }
+                            }
+                            e = e.plus(&o);
+                        }
+                    }
+                }
+                LinearAtom {
+                    expr: e,
+                    rel: a.rel,
+                }
+            })
+            .collect()
+    }
+
+    /// A point as far inside the rows as an LP finds (Chebyshev-style centre), as rationals.
+    fn interior(&self, x: &[RInterval], rows: &[LinearAtom]) -> Option<Vec<Rational>> {
+        let n = x.len();
+        let mut lo: Vec<f64> = x.iter().map(|r| round_up(&r.lo)).collect();
+        let mut hi: Vec<f64> = x.iter().map(|r| round_down(&r.hi)).collect();
+        for j in 0..n {
+            if lo[j] > hi[j] {
+                lo[j] = round_down(&x[j].lo);
+                hi[j] = lo[j];
+            }
+        }
+        lo.push(0.0);
+        hi.push(1e3);
+        let lp_rows: Vec<Row> = rows
+            .iter()
+            .map(|a| {
+                let r = a.to_f64_row(n, 0);
+                let norm = r.a_x.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+                let mut av = r.a_x;
+                av.push(norm);
+                Row { a: av, b: r.rhs }
+            })
+            .collect();
+        let mut obj = vec![0.0; n];
+        obj.push(-1.0);
+        match self.lp.minimise(&Lp {
+            lo: &lo,
+            hi: &hi,
+            rows: &lp_rows,
+            objective: &obj,
+        }) {
+            LpOutcome::Optimal { mut x, .. } => {
+                x.pop();
+                x.iter().map(|&v| Rational::from_float(v)).collect()
+            }
+            _ => None,
+        }
+    }
+
+    /// Min and max of a linear form over the rows (float LP), widened by a margin.
+    fn lp_range(&self, x: &[RInterval], rows: &[Row], obj: &[f64]) -> Option<(f64, f64)> {
+        let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
+        let hi: Vec<f64> = x.iter().map(|r| round_up(&r.hi)).collect();
+        let neg: Vec<f64> = obj.iter().map(|v| -v).collect();
+        let a = match self.lp.minimise(&Lp {
+            lo: &lo,
+            hi: &hi,
+            rows,
+            objective: obj,
+        }) {
+            LpOutcome::Optimal { value, .. } => value,
+            _ => return None,
+        };
+        let b = match self.lp.minimise(&Lp {
+            lo: &lo,
+            hi: &hi,
+            rows,
+            objective: &neg,
+        }) {
+            LpOutcome::Optimal { value, .. } => -value,
+            _ => return None,
+        };
+        let m = |v: f64| 1e-7 * (1.0 + v.abs());
+        Some((a - m(a), b + m(b)))
+    }
+
+    /// Refutation with relaxations recomputed on the region's own (LP) box.
+    fn refute(
+        &self,
+        cube: &Cube,
+        leaf: &Leaf,
+        er: &ExactRegion,
+        rows: &[LinearAtom],
+    ) -> Option<String> {
+        let n = self.prep.spec.n_inputs();
+        let lp_rows: Vec<Row> = rows
+            .iter()
+            .map(|a| {
+                let r = a.to_f64_row(n, 0);
+                let scale: f64 = 1.0 + r.rhs.abs() + r.a_x.iter().map(|v| v.abs()).sum::<f64>();
+                Row {
+                    b: r.rhs + 1e-7 * scale + r.coeff_err * scale,
+                    a: r.a_x,
+                }
+            })
+            .collect();
+        let mut tile: Tile = cube.region.clone();
+        let nonlinear: Vec<Lit> = cube
+            .lits
+            .iter()
+            .filter(|l| !self.prep.relaxed[l.atom].is_linear())
+            .copied()
+            .collect();
+        let mixed_nonlinear = leaf.disjuncts.iter().any(|&k| {
+            cube.mixed[k]
+                .iter()
+                .any(|l| !self.prep.relaxed[l.atom].is_linear())
+        });
+        if nonlinear.is_empty() && !mixed_nonlinear {
+            return None;
+        }
+        // Tighten the forms' ranges on the region.
+        for (k, f) in self.prep.forms.forms.iter().enumerate() {
+            let mut obj = vec![0.0; n];
+            for (v, c) in f {
+                obj[*v] = to_f(c);
+            }
+            let (a, b) = self.lp_range(&cube.region.x, &lp_rows, &obj)?;
+            let (a, b) = (Rational::from_float(a)?, Rational::from_float(b)?);
+            let s = &mut tile.s[k];
+            if a > s.lo {
+                s.lo = a.min(s.hi.clone());
+            }
+            if b < s.hi {
+                s.hi = b.max(s.lo.clone());
+            }
+            if f.len() == 1 {
+                let v = f[0].0;
+                tile.x[v].lo = tile.x[v].lo.clone().max(tile.s[k].lo.clone());
+                tile.x[v].hi = tile.x[v].hi.clone().min(tile.s[k].hi.clone());
+            }
+        }
+        for l in &nonlinear {
+            if self.prep.relaxed[l.atom].decide(&tile.ranges()) == Some(!l.positive) {
+                return Some("interval".into());
+            }
+        }
+        let mut base: Vec<LinearAtom> = rows.to_vec();
+        for l in &nonlinear {
+            base.extend(self.prep.relax_lit(*l, &tile));
+        }
+        for &k in &leaf.disjuncts {
+            let mut all = base.clone();
+            let mixed: Vec<LinearAtom> = cube.mixed[k]
+                .iter()
+                .flat_map(|l| self.prep.relax_lit(*l, &tile))
+                .collect();
+            all.extend(self.mixed_rows_x(&mixed, er));
+            if !lp_infeasible(self.lp, &tile.x, &all, n) {
+                return None;
+            }
+        }
+        Some("relaxation".into())
+    }
+
+    /// The exact question for Z3, over the region's non-flat inputs (named `x<i>`).
+    fn smt_formula(&self, cube: &Cube, er: &ExactRegion) -> (LFormula, BTreeMap<usize, String>) {
+        let n = self.prep.spec.n_inputs();
+        let mut names = BTreeMap::new();
+        let mut fixed: Vec<Option<Rational>> = vec![None; n];
+        for (i, r) in cube.region.x.iter().enumerate() {
+            if r.lo == r.hi {
+                fixed[i] = Some(r.lo.clone());
+            } else {
+                names.insert(i, format!("x{i}"));
+            }
+        }
+        let mut conj: Vec<LFormula> = Vec::new();
+        for (&i, name) in &names {
+            let r = &cube.region.x[i];
+            conj.push(LFormula::Cmp(
+                CmpOp::Le,
+                num(&r.lo),
+                Term::Var(name.clone()),
+            ));
+            conj.push(LFormula::Cmp(
+                CmpOp::Le,
+                Term::Var(name.clone()),
+                num(&r.hi),
+            ));
+        }
+        for a in self.region_rows(cube, er) {
+            // Rows implied by the box are left out.
+            if let Some(r) = super::relax::linear_range(&a.expr, &cube.region.x) {
+                if r.hi.is_negative() || (a.rel == Rel::Le && r.hi.is_zero()) {
+                    continue;
+                }
+            }
+            let p = linear_to_poly(&a.expr);
+            conj.push(atom_formula(&p, a.rel == Rel::Lt, &fixed, &names));
+        }
+        let sub = |l: Lit| -> LFormula {
+            let a = self.prep.spec.literal(l);
+            let p = substitute_outputs(&a.poly, er, n);
+            atom_formula(&p, a.strict, &fixed, &names)
+        };
+        for l in &cube.lits {
+            conj.push(sub(*l));
+        }
+        conj.push(nnf_formula(&cube.residual, &sub));
+        (and_all(conj), names)
+    }
+
+    /// The JSONL record of a decided leaf.
+    pub fn report(&self, leaf: &Leaf, d: &Decision) -> PolyRegion {
+        let r = &leaf.region;
+        let cube = &self.cubes[leaf.cube];
+        let (wi, we, wo, wp) = match &d.witness {
+            Some((x, y)) => {
+                let mut phys = BTreeMap::new();
+                for (name, p) in &self.prep.spec.definitions {
+                    phys.insert(name.clone(), to_f(&p.eval(x)));
+                }
+                (
+                    Some(x.iter().map(to_f).collect()),
+                    Some(x.iter().map(|v| v.to_string()).collect()),
+                    Some(y.iter().map(to_f).collect()),
+                    Some(phys),
+                )
+            }
+            None => (None, None, None, None),
+        };
+        PolyRegion {
+            a: r.a.clone(),
+            b: r.b.clone(),
+            m: r.m.clone(),
+            c: r.c.clone(),
+            pattern: r.pattern.clone(),
+            status: d.status,
+            decided_by: d.how.clone(),
+            tile: cube.tile,
+            cube: leaf.cube,
+            disjuncts: leaf.disjuncts.clone(),
+            witness_input: wi,
+            witness_input_exact: we,
+            witness_output: wo,
+            witness_physical: wp,
+        }
+    }
+}
+
+fn num(r: &Rational) -> Term {
+    Term::Number(r.clone())
+}
+
+fn and_all(mut v: Vec<LFormula>) -> LFormula {
+    let Some(mut acc) = v.pop() else {
+        return LFormula::True;
+    };
+    while let Some(f) = v.pop() {
+        acc = LFormula::And(Box::new(f), Box::new(acc));
+    }
+    acc
+}
+
+fn or_all(mut v: Vec<LFormula>) -> LFormula {
+    let Some(mut acc) = v.pop() else {
+        return LFormula::False;
+    };
+    while let Some(f) = v.pop() {
+        acc = LFormula::Or(Box::new(f), Box::new(acc));
+    }
+    acc
+}
+
+fn nnf_formula(f: &Nnf, lit: &dyn Fn(Lit) -> LFormula) -> LFormula {
+    match f {
+        Nnf::True => LFormula::True,
+        Nnf::False => LFormula::False,
+        Nnf::Lit(l) => lit(*l),
+        Nnf::And(fs) => and_all(fs.iter().map(|g| nnf_formula(g, lit)).collect()),
+        Nnf::Or(fs) => or_all(fs.iter().map(|g| nnf_formula(g, lit)).collect()),
+    }
+}
+
+fn linear_to_poly(e: &LinearExpr) -> Polynomial {
+    let mut p = Polynomial::default();
+    if !e.constant.is_zero() {
+        p.terms.insert(Vec::new(), e.constant.clone());
+    }
+    for (v, c) in &e.terms {
+        if let Var::Input(i) = v {
+            p.terms.insert(vec![(*i, 1)], c.clone());
+        }
+    }
+    p
+}
+
+/// `p(x, M x + c)` for a polynomial linear in the outputs (variables `>= n_in`).
+pub fn substitute_outputs(p: &Polynomial, er: &ExactRegion, n_in: usize) -> Polynomial {
+    let mut out = Polynomial::default();
+    let mut add = |m: Vec<(usize, u32)>, c: Rational| {
+        let e = out.terms.entry(m.clone()).or_default();
+        *e += c;
+        if e.is_zero() {
+            out.terms.remove(&m);
+        }
+    };
+    for (m, c) in &p.terms {
+        match m.as_slice() {
+            [(v, 1)] if *v >= n_in => {
+                let j = v - n_in;
+                add(Vec::new(), &er.c[j] * c);
+                for (i, a) in er.m[j].iter().enumerate() {
+                    if !a.is_zero() {
+                        add(vec![(i, 1)], a * c);
+                    }
+                }
+            }
+            _ => add(m.clone(), c.clone()),
+        }
+    }
+    out
+}
+
+/// `p < 0` / `p <= 0` as a formula, with fixed inputs substituted by their values.
+fn atom_formula(
+    p: &Polynomial,
+    strict: bool,
+    fixed: &[Option<Rational>],
+    names: &BTreeMap<usize, String>,
+) -> LFormula {
+    let mut reduced: BTreeMap<Vec<(usize, u32)>, Rational> = BTreeMap::new();
+    for (m, c) in &p.terms {
+        let mut coef = c.clone();
+        let mut rest = Vec::new();
+        for &(v, e) in m {
+            match fixed.get(v).and_then(|f| f.as_ref()) {
+                Some(val) => coef *= logic::poly::pow_rational(val, e),
+                None => rest.push((v, e)),
+            }
+        }
+        let e = reduced.entry(rest.clone()).or_default();
+        *e += coef;
+        if e.is_zero() {
+            reduced.remove(&rest);
+        }
+    }
+    let mut sum: Option<Term> = None;
+    for (m, c) in reduced {
+        let mut t = num(&c);
+        for (v, e) in m {
+            let var = Term::Var(names.get(&v).cloned().unwrap_or_else(|| format!("x{v}")));
+            let f = if e == 1 {
+                var
+            } else {
+                Term::Pow(Box::new(var), Box::new(Term::int(e as i64)))
+            };
+            t = Term::Mul(Box::new(t), Box::new(f));
+        }
+        sum = Some(match sum {
+            None => t,
+            Some(s) => Term::Add(Box::new(s), Box::new(t)),
+        });
+    }
+    let lhs = sum.unwrap_or_else(|| Term::int(0));
+    LFormula::Cmp(
+        if strict { CmpOp::Lt } else { CmpOp::Le },
+        lhs,
+        Term::int(0),
+    )
+}

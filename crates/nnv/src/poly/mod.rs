@@ -1,0 +1,615 @@
+//! Polynomial specifications with arbitrary propositional structure, checked for *every*
+//! counterexample region (the paper's NN verification step; NCubeV's pipeline with sound
+//! relaxations and exact per-region decisions).
+//!
+//! Pipeline ([`verify_poly`]):
+//! 1. [`formula`]: the unsafe set `pre & !post` in negation normal form over exact polynomial
+//!    atoms (Boolean structure kept).
+//! 2. [`tile`]: adaptive tiles over the inputs and the square forms of the quadratic parts,
+//!    refined only where an undecided nonlinear atom's relaxation gap is large.
+//! 3. [`skeleton`]: per tile, a DPLL over the input-only atoms (interval decisions, bound
+//!    propagation and LP pruning) yields disjoint cubes, each paired with the DNF of its
+//!    residual mixed (output) formula.
+//! 4. [`relax`]: every nonlinear literal becomes exact-rational linear rows implied by it on the
+//!    cube (tangents/secants of squares, McCormick for products, intervals for the rest).
+//! 5. One all-regions run of the linear engine over the whole relaxed (over-approximating)
+//!    unsafe set: one input group per cube.
+//! 6. [`decide`]: each leaf region (per cube and activation pattern) is decided against the
+//!    *original* constraints: exact evaluation at the witness and interior points, refutation by
+//!    interval/relaxation bounds on the region, then Z3 (`qfnra-nlsat`) with a timeout, in
+//!    parallel. Certain / refuted / uncertain; nothing is dropped silently.
+
+pub mod decide;
+pub mod formula;
+pub mod relax;
+pub mod skeleton;
+pub mod tile;
+
+pub use decide::{PolyRegion, Status};
+pub use formula::{Lit, Nnf, PolyAtom, PolySpec, PolySpecError, Polynomial};
+
+use crate::lp::LpSolver;
+use crate::spec::{Atom, Formula, LinearAtom, LinearExpr, Rel, Var};
+use crate::{Mode, Options, Progress, Region, Settings};
+use num_traits::{Signed, Zero};
+use relax::{form_range, Forms, RInterval, RelaxedAtom};
+use serde::Serialize;
+use skeleton::Cube;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use tile::Tile;
+
+/// Options of a polynomial verification run.
+#[derive(Clone, Debug)]
+pub struct PolyOptions {
+    /// Worker threads for the engine and the decisions (0: one per core).
+    pub threads: usize,
+    /// Overall limit for the engine search.
+    pub timeout: Option<Duration>,
+    /// Z3 limit per region.
+    pub smt_timeout: Duration,
+    /// Refine a tile while an undecided atom's relaxation gap exceeds this fraction of the
+    /// atom's nonlinear magnitude over the root tile.
+    pub max_gap: f64,
+    /// Bisection depth limit of the tiling.
+    pub max_depth: usize,
+    /// Tangent points per square (lower relaxations).
+    pub tangents: usize,
+    /// Most rows per relaxed literal.
+    pub max_rows: usize,
+    /// Engine settings.
+    pub settings: Settings,
+    /// Most output conjunctions per cube.
+    pub dnf_limit: usize,
+    /// Skip Z3 (regions not decided cheaply stay uncertain).
+    pub no_smt: bool,
+}
+
+impl Default for PolyOptions {
+    fn default() -> Self {
+        PolyOptions {
+            threads: 0,
+            timeout: None,
+            smt_timeout: Duration::from_secs(10),
+            max_gap: 0.02,
+            max_depth: 12,
+            tangents: 3,
+            max_rows: 27,
+            settings: Settings::default(),
+            dnf_limit: 4096,
+            no_smt: false,
+        }
+    }
+}
+
+/// Errors that are the input's fault.
+#[derive(Debug, thiserror::Error)]
+pub enum PolyError {
+    #[error("the specification has {spec} inputs but the network has {net}")]
+    InputDim { spec: usize, net: usize },
+    #[error("the specification has {spec} outputs but the network has {net}")]
+    OutputDim { spec: usize, net: usize },
+    #[error("input `{name}` has no {side} bound in the specification's precondition (every input needs a box bound at the top level)")]
+    Unbounded { name: String, side: &'static str },
+    #[error(transparent)]
+    Verify(#[from] crate::VerifyError),
+    #[error("cannot start worker threads: {0}")]
+    Threads(String),
+}
+
+/// A specification prepared for tiling: decomposed atoms and the square forms.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    pub spec: PolySpec,
+    pub forms: Forms,
+    /// Per atom: the decomposition of the positive literal.
+    pub relaxed: Vec<RelaxedAtom>,
+    /// Per atom: the decomposition of the negative literal.
+    pub relaxed_neg: Vec<RelaxedAtom>,
+    pub tangents: usize,
+    pub max_rows: usize,
+}
+
+impl Prepared {
+    pub fn new(spec: PolySpec, tangents: usize, max_rows: usize) -> Prepared {
+        let n_in = spec.n_inputs();
+        let mut forms = Forms::default();
+        let mut relaxed = Vec::new();
+        let mut relaxed_neg = Vec::new();
+        for a in &spec.atoms {
+            let dec = forms.decompose(&a.poly, n_in);
+            relaxed.push(RelaxedAtom {
+                atom: a.clone(),
+                dec,
+            });
+            let n = a.negated();
+            let dec = forms.decompose(&n.poly, n_in);
+            relaxed_neg.push(RelaxedAtom { atom: n, dec });
+        }
+        Prepared {
+            spec,
+            forms,
+            relaxed,
+            relaxed_neg,
+            tangents,
+            max_rows,
+        }
+    }
+
+    pub fn relaxed_lit(&self, l: Lit) -> &RelaxedAtom {
+        if l.positive {
+            &self.relaxed[l.atom]
+        } else {
+            &self.relaxed_neg[l.atom]
+        }
+    }
+
+    /// Linear rows implied by the literal on the tile.
+    pub fn relax_lit(&self, l: Lit, tile: &Tile) -> Vec<LinearAtom> {
+        let r = self.relaxed_lit(l);
+        let rel = if r.atom.strict { Rel::Lt } else { Rel::Le };
+        if r.is_linear() {
+            return vec![LinearAtom {
+                expr: r.dec.linear.clone(),
+                rel,
+            }];
+        }
+        r.dec.relax(
+            &self.forms,
+            &tile.ranges(),
+            r.atom.strict,
+            self.tangents,
+            self.max_rows,
+        )
+    }
+
+    /// The root tile from the forced input bounds; `Ok(None)` when they are contradictory.
+    pub fn root_tile(&self) -> Result<Option<Tile>, PolyError> {
+        let Some(b) = skeleton::root_bounds(self) else {
+            return Ok(None);
+        };
+        let x = tile::to_box(&b).map_err(|(i, side)| PolyError::Unbounded {
+            name: self.spec.input_names[i].clone(),
+            side,
+        })?;
+        let mut s: Vec<RInterval> = self.forms.forms.iter().map(|f| form_range(f, &x)).collect();
+        // Forced atoms proportional to a form bound it directly (e.g. `vl >= 0`).
+        let n = self.spec.n_inputs();
+        for l in self.spec.unsafe_set.units() {
+            if self.spec.is_mixed(l.atom) || !self.relaxed[l.atom].is_linear() {
+                continue;
+            }
+            let e = &self.relaxed_lit(l).dec.linear;
+            for (k, f) in self.forms.forms.iter().enumerate() {
+                if let Some(ratio) = proportional(e, f, n) {
+                    // ratio * s + const <= 0
+                    let bound = -e.constant.clone() / &ratio;
+                    if ratio.is_positive() {
+                        if bound < s[k].hi {
+                            s[k].hi = bound;
+                        }
+                    } else if bound > s[k].lo {
+                        s[k].lo = bound;
+                    }
+                }
+            }
+        }
+        if s.iter().any(|r| r.lo > r.hi) {
+            return Ok(None);
+        }
+        Ok(tile::tighten(Tile { x, s, depth: 0 }, &self.forms, &[]))
+    }
+}
+
+/// `Some(r)` when the variable part of `e` is `r * form`.
+fn proportional(e: &LinearExpr, form: &relax::Form, _n: usize) -> Option<crate::Rational> {
+    if e.terms.len() != form.len() {
+        return None;
+    }
+    let mut ratio = None;
+    for (v, c) in form {
+        let ec = e.terms.get(&Var::Input(*v))?;
+        let r = ec / c;
+        match &ratio {
+            None => ratio = Some(r),
+            Some(q) if *q == r => {}
+            Some(_) => return None,
+        }
+    }
+    ratio
+}
+
+/// Adaptive tiling of the root tile.
+pub fn tiles(prep: &Prepared, root: Tile, max_gap: f64, max_depth: usize) -> Vec<Tile> {
+    let tol = crate::Rational::from_float(max_gap).unwrap_or_default();
+    // Nonlinear magnitude of each atom over the root tile (the gap's scale).
+    let scale: Vec<crate::Rational> = prep
+        .relaxed
+        .iter()
+        .map(|a| {
+            let r = root.ranges();
+            a.dec.gaps(&r, 1).iter().sum::<crate::Rational>()
+                * crate::Rational::from_integer(4.into())
+        })
+        .collect();
+    let mut out = Vec::new();
+    let mut stack = vec![root];
+    while let Some(t) = stack.pop() {
+        let decided = |l: Lit| -> Option<bool> {
+            if prep.spec.is_mixed(l.atom) {
+                return None;
+            }
+            prep.relaxed[l.atom]
+                .decide(&t.ranges())
+                .map(|v| v == l.positive)
+        };
+        let f = prep.spec.unsafe_set.simplify(&decided);
+        if f == Nnf::False {
+            continue;
+        }
+        let mut lits = Vec::new();
+        f.literals(&mut lits);
+        let mut worst: Option<(tile::SplitOn, crate::Rational)> = None;
+        for l in lits.iter().filter(|l| l.positive) {
+            let a = &prep.relaxed[l.atom];
+            if a.is_linear() {
+                continue;
+            }
+            if let Some((on, g)) = tile::worst_term(a, &t, prep.tangents, &scale[l.atom]) {
+                if worst.as_ref().is_none_or(|w| g > w.1) {
+                    worst = Some((on, g));
+                }
+            }
+        }
+        for l in lits.iter().filter(|l| !l.positive) {
+            let a = &prep.relaxed_neg[l.atom];
+            if a.is_linear() {
+                continue;
+            }
+            if let Some((on, g)) = tile::worst_term(a, &t, prep.tangents, &scale[l.atom]) {
+                if worst.as_ref().is_none_or(|w| g > w.1) {
+                    worst = Some((on, g));
+                }
+            }
+        }
+        match worst {
+            Some((on, g)) if g > tol && t.depth < max_depth => {
+                for half in tile::bisect(&t, on, &prep.forms) {
+                    if let Some(h) = tile::tighten(half, &prep.forms, &[]) {
+                        stack.push(h);
+                    }
+                }
+            }
+            _ => out.push(t),
+        }
+    }
+    out
+}
+
+/// Where the time went (seconds; the decision parts are summed over threads).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TimeBreakdown {
+    pub prepare: f64,
+    pub tiling: f64,
+    pub skeleton: f64,
+    pub engine: f64,
+    pub decide_wall: f64,
+    pub decide_points_cpu: f64,
+    pub decide_relax_cpu: f64,
+    pub decide_smt_cpu: f64,
+}
+
+/// Result of [`verify_poly`].
+#[derive(Clone, Debug, Serialize)]
+pub struct PolyOutcome {
+    /// `safe`, `unsafe` or `unknown`.
+    pub verdict: String,
+    pub reason: Option<String>,
+    pub time_s: f64,
+    pub tiles: usize,
+    pub cubes: usize,
+    pub engine_disjuncts: usize,
+    pub leaf_regions: u64,
+    pub certain: u64,
+    pub uncertain: u64,
+    pub refuted: u64,
+    /// Distinct activation patterns with a certain counterexample.
+    pub patterns: usize,
+    pub smt_calls: u64,
+    pub engine_branches: u64,
+    pub engine_lps: u64,
+    pub skeleton: skeleton::SkeletonStats,
+    pub time_breakdown: TimeBreakdown,
+}
+
+impl Serialize for skeleton::SkeletonStats {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("SkeletonStats", 3)?;
+        st.serialize_field("nodes", &self.nodes)?;
+        st.serialize_field("lps", &self.lps)?;
+        st.serialize_field("pruned", &self.pruned)?;
+        st.end()
+    }
+}
+
+/// Progress counters for a display.
+#[derive(Debug, Default)]
+pub struct PolyProgress {
+    pub engine: Progress,
+    pub phase: Mutex<String>,
+    pub decided: AtomicU64,
+    pub to_decide: AtomicU64,
+    pub certain: AtomicU64,
+}
+
+/// Builds the relaxed linear specification: one disjunct per (cube, output conjunction).
+pub fn relaxed_spec(
+    cubes: &[Cube],
+    n_in: usize,
+    n_out: usize,
+) -> (crate::Spec, Vec<(usize, usize)>) {
+    let mut disjuncts = Vec::new();
+    let mut origin = Vec::new();
+    for (ci, c) in cubes.iter().enumerate() {
+        let mut input: Vec<Formula> = Vec::new();
+        for (i, r) in c.region.x.iter().enumerate() {
+            let mut up = LinearExpr::var(Var::Input(i));
+            up.constant = -r.hi.clone();
+            let mut lo = LinearExpr::var(Var::Input(i)).negated();
+            lo.constant = r.lo.clone();
+            for e in [up, lo] {
+                input.push(Formula::Atom(Atom::Linear(LinearAtom {
+                    expr: e,
+                    rel: Rel::Le,
+                })));
+            }
+        }
+        for r in &c.input_rows {
+            if r.expr.terms.is_empty() {
+                continue;
+            }
+            input.push(Formula::Atom(Atom::Linear(r.clone())));
+        }
+        for (k, rows) in c.mixed_rows.iter().enumerate() {
+            let mut conj = input.clone();
+            for r in rows {
+                if r.expr.terms.is_empty() {
+                    continue;
+                }
+                conj.push(Formula::Atom(Atom::Linear(r.clone())));
+            }
+            disjuncts.push(Formula::And(conj));
+            origin.push((ci, k));
+        }
+    }
+    (
+        crate::Spec {
+            n_inputs: n_in,
+            n_outputs: n_out,
+            unsafe_set: Formula::Or(disjuncts),
+        },
+        origin,
+    )
+}
+
+/// Verifies `net` against a polynomial specification, enumerating every counterexample region.
+/// Decided regions (certain, uncertain and refuted) are passed to `on_region`.
+pub fn verify_poly(
+    net: &nn::Network,
+    spec: &PolySpec,
+    opts: &PolyOptions,
+    lp: &dyn LpSolver,
+    progress: &PolyProgress,
+    on_region: &(dyn Fn(&PolyRegion) + Sync),
+) -> Result<PolyOutcome, PolyError> {
+    let start = Instant::now();
+    let mut tb = TimeBreakdown::default();
+    let (n_in, n_out) = (net.input_dim(), net.output_dim());
+    if spec.n_inputs() != n_in {
+        return Err(PolyError::InputDim {
+            spec: spec.n_inputs(),
+            net: n_in,
+        });
+    }
+    if spec.n_outputs() != n_out {
+        return Err(PolyError::OutputDim {
+            spec: spec.n_outputs(),
+            net: n_out,
+        });
+    }
+    let set_phase = |p: &str| *progress.phase.lock().expect("lock") = p.to_string();
+    set_phase("tiling");
+    let prep = Prepared::new(spec.clone(), opts.tangents, opts.max_rows);
+    let root = prep.root_tile()?;
+    tb.prepare = start.elapsed().as_secs_f64();
+    let mut outcome = PolyOutcome {
+        verdict: "safe".into(),
+        reason: None,
+        time_s: 0.0,
+        tiles: 0,
+        cubes: 0,
+        engine_disjuncts: 0,
+        leaf_regions: 0,
+        certain: 0,
+        uncertain: 0,
+        refuted: 0,
+        patterns: 0,
+        smt_calls: 0,
+        engine_branches: 0,
+        engine_lps: 0,
+        skeleton: Default::default(),
+        time_breakdown: TimeBreakdown::default(),
+    };
+    let Some(root) = root else {
+        outcome.reason = Some("the precondition's forced bounds are contradictory".into());
+        outcome.time_s = start.elapsed().as_secs_f64();
+        outcome.time_breakdown = tb;
+        return Ok(outcome);
+    };
+    let t = Instant::now();
+    let tiles = tiles(&prep, root, opts.max_gap, opts.max_depth);
+    tb.tiling = t.elapsed().as_secs_f64();
+    set_phase("skeleton");
+    let t = Instant::now();
+    let mut cubes = Vec::new();
+    let mut sk = skeleton::SkeletonStats::default();
+    for (k, tile) in tiles.iter().enumerate() {
+        cubes.extend(skeleton::cubes(&prep, k, tile, lp, opts.dnf_limit, &mut sk));
+    }
+    tb.skeleton = t.elapsed().as_secs_f64();
+    outcome.tiles = tiles.len();
+    outcome.cubes = cubes.len();
+    outcome.skeleton = sk;
+
+    // One engine run over the whole relaxed unsafe set.
+    set_phase("regions");
+    let t = Instant::now();
+    let (lin, origin) = relaxed_spec(&cubes, n_in, n_out);
+    outcome.engine_disjuncts = origin.len();
+    let regions: Mutex<Vec<Region>> = Mutex::new(Vec::new());
+    let engine_opts = Options {
+        mode: Mode::AllRegions,
+        threads: opts.threads,
+        timeout: opts.timeout,
+        settings: Settings {
+            // Sampling only helps first-counterexample mode.
+            sample_first: 0,
+            ..opts.settings.clone()
+        },
+    };
+    let engine_out = if origin.is_empty() {
+        None
+    } else {
+        Some(crate::verify(
+            net,
+            &lin,
+            &engine_opts,
+            lp,
+            &progress.engine,
+            &|r: Region| regions.lock().expect("lock").push(r),
+        )?)
+    };
+    tb.engine = t.elapsed().as_secs_f64();
+    let mut engine_timed_out = false;
+    if let Some(o) = &engine_out {
+        outcome.engine_branches = o.branches;
+        outcome.engine_lps = o.lps;
+        if let crate::Verdict::Unknown(r) = &o.verdict {
+            engine_timed_out = r.contains("timeout");
+        }
+    }
+
+    // Leaves: one per (cube, pattern), with the output conjunctions found feasible.
+    set_phase("decide");
+    let t = Instant::now();
+    let mut leaves: Vec<decide::Leaf> = Vec::new();
+    let mut index: HashMap<(usize, Vec<Vec<i8>>), usize> = HashMap::new();
+    for r in regions.into_inner().expect("lock") {
+        let (ci, k) = origin[r.disjunct];
+        let key = (ci, r.pattern.clone());
+        match index.get(&key) {
+            Some(&li) => {
+                let leaf = &mut leaves[li];
+                if !leaf.disjuncts.contains(&k) {
+                    leaf.disjuncts.push(k);
+                }
+                leaf.witnesses.push(parse_exact(&r.witness_input_exact));
+            }
+            None => {
+                index.insert(key, leaves.len());
+                leaves.push(decide::Leaf {
+                    cube: ci,
+                    disjuncts: vec![k],
+                    witnesses: vec![parse_exact(&r.witness_input_exact)],
+                    region: r,
+                });
+            }
+        }
+    }
+    outcome.leaf_regions = leaves.len() as u64;
+    progress.to_decide.store(leaves.len() as u64, Relaxed);
+    let decider = decide::Decider::new(&prep, net, &cubes, lp, opts);
+    let mut builder = rayon::ThreadPoolBuilder::new().stack_size(64 << 20);
+    if opts.threads > 0 {
+        builder = builder.num_threads(opts.threads);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| PolyError::Threads(e.to_string()))?;
+    let certain_patterns: Mutex<std::collections::HashSet<Vec<Vec<i8>>>> = Mutex::default();
+    let counts = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
+    let smt_calls = AtomicU64::new(0);
+    let times = Mutex::new([0.0f64; 3]);
+    pool.install(|| {
+        use rayon::prelude::*;
+        leaves.par_iter().for_each(|leaf| {
+            let d = decider.decide(leaf);
+            let i = match d.status {
+                Status::Certain => 0,
+                Status::Uncertain => 1,
+                Status::Refuted => 2,
+            };
+            counts[i].fetch_add(1, Relaxed);
+            if d.status == Status::Certain {
+                progress.certain.fetch_add(1, Relaxed);
+                certain_patterns
+                    .lock()
+                    .expect("lock")
+                    .insert(leaf.region.pattern.clone());
+            }
+            if d.smt_called {
+                smt_calls.fetch_add(1, Relaxed);
+            }
+            {
+                let mut tm = times.lock().expect("lock");
+                tm[0] += d.time_points;
+                tm[1] += d.time_relax;
+                tm[2] += d.time_smt;
+            }
+            let pr = decider.report(leaf, &d);
+            on_region(&pr);
+            progress.decided.fetch_add(1, Relaxed);
+        });
+    });
+    tb.decide_wall = t.elapsed().as_secs_f64();
+    let tm = times.into_inner().expect("lock");
+    tb.decide_points_cpu = tm[0];
+    tb.decide_relax_cpu = tm[1];
+    tb.decide_smt_cpu = tm[2];
+    outcome.certain = counts[0].load(Relaxed);
+    outcome.uncertain = counts[1].load(Relaxed);
+    outcome.refuted = counts[2].load(Relaxed);
+    outcome.patterns = certain_patterns.into_inner().expect("lock").len();
+    outcome.smt_calls = smt_calls.load(Relaxed);
+    outcome.verdict = if outcome.certain > 0 {
+        "unsafe".into()
+    } else if outcome.uncertain > 0 || engine_timed_out {
+        outcome.reason = Some(if engine_timed_out {
+            "timeout".into()
+        } else {
+            format!("{} undecided region(s)", outcome.uncertain)
+        });
+        "unknown".into()
+    } else {
+        "safe".into()
+    };
+    if engine_timed_out && outcome.certain > 0 {
+        outcome.reason = Some("timeout: the region enumeration is incomplete".into());
+    }
+    outcome.time_s = start.elapsed().as_secs_f64();
+    outcome.time_breakdown = tb;
+    let _ = n_out;
+    Ok(outcome)
+}
+
+fn parse_exact(v: &[String]) -> Vec<crate::Rational> {
+    v.iter()
+        .map(|s| {
+            s.parse::<crate::Rational>()
+                .unwrap_or_else(|_| crate::Rational::zero())
+        })
+        .collect()
+}

@@ -1,0 +1,442 @@
+//! Sound linear relaxations of polynomial atoms over a tile, in exact rationals.
+//!
+//! An atom `p <= 0` (or `< 0`) is split as `p = L + sum_k d_k s_k^2 + sum_b c_b x_i x_j + H`:
+//! `L` is the part of degree <= 1 (outputs may only occur here), the quadratic part over the
+//! inputs is diagonalised exactly by Lagrange's completion of squares into squares of linear
+//! forms `s_k = l_k · x` (for the ABZ specs these are the physical speeds, e.g.
+//! `(80 (vlNet + vfNet))^2`), bilinear products left when no square can be completed get
+//! McCormick envelopes, and monomials of degree >= 3 get their exact interval range over the
+//! tile's box.
+//!
+//! Over a tile where `s_k` ranges over `[a, b]`: `s^2 >= 2 t s - t^2` for every tangent point
+//! `t` (below the convex square) and `s^2 <= (a + b) s - a b` (the secant, above it on
+//! `[a, b]`). A lower relaxation of `p` replaces each term with coefficient `> 0` by a lower
+//! bound and each term with coefficient `< 0` by an upper bound; every choice of tangent points
+//! gives a valid bound, so `p <= 0` implies the conjunction over all choices. All coefficients
+//! are exact rationals: the relaxed rows are valid in exact arithmetic (rounding happens only
+//! when the engine turns them into `f64` rows, outward, see `spec::LinearAtom::to_f64_row`).
+
+use super::formula::{Mono, PolyAtom, Polynomial};
+use crate::spec::{LinearAtom, LinearExpr, Rel, Var};
+use crate::Rational;
+use num_traits::{One, Signed, Zero};
+use std::collections::BTreeMap;
+
+/// A linear form over inputs (no constant), leading coefficient 1, no zero coefficients.
+pub type Form = Vec<(usize, Rational)>;
+
+/// An exact interval.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RInterval {
+    pub lo: Rational,
+    pub hi: Rational,
+}
+
+impl RInterval {
+    pub fn new(lo: Rational, hi: Rational) -> RInterval {
+        RInterval { lo, hi }
+    }
+    pub fn point(v: Rational) -> RInterval {
+        RInterval {
+            lo: v.clone(),
+            hi: v,
+        }
+    }
+    pub fn add(&self, o: &RInterval) -> RInterval {
+        RInterval::new(&self.lo + &o.lo, &self.hi + &o.hi)
+    }
+    pub fn scale(&self, c: &Rational) -> RInterval {
+        if c.is_negative() {
+            RInterval::new(c * &self.hi, c * &self.lo)
+        } else {
+            RInterval::new(c * &self.lo, c * &self.hi)
+        }
+    }
+    pub fn mul(&self, o: &RInterval) -> RInterval {
+        let p = [
+            &self.lo * &o.lo,
+            &self.lo * &o.hi,
+            &self.hi * &o.lo,
+            &self.hi * &o.hi,
+        ];
+        let lo = p.iter().min().expect("four").clone();
+        let hi = p.iter().max().expect("four").clone();
+        RInterval::new(lo, hi)
+    }
+    /// The exact range of `v^n` for `v` in the interval.
+    pub fn pow(&self, n: u32) -> RInterval {
+        let a = logic::poly::pow_rational(&self.lo, n);
+        let b = logic::poly::pow_rational(&self.hi, n);
+        if n % 2 == 1 || !self.lo.is_negative() {
+            RInterval::new(a.clone().min(b.clone()), a.max(b))
+        } else if !self.hi.is_positive() {
+            RInterval::new(b, a)
+        } else {
+            RInterval::new(Rational::zero(), a.max(b))
+        }
+    }
+    pub fn width(&self) -> Rational {
+        &self.hi - &self.lo
+    }
+}
+
+/// One nonlinear term of a decomposed polynomial.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Term {
+    /// `coef * (form k)^2`.
+    Square { form: usize, coef: Rational },
+    /// `coef * x_i * x_j` (`i < j`).
+    Product { i: usize, j: usize, coef: Rational },
+    /// `coef * monomial` of degree >= 3 (or any other monomial).
+    Monomial { mono: Mono, coef: Rational },
+}
+
+/// A polynomial as linear part plus nonlinear terms.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decomposed {
+    pub linear: LinearExpr,
+    pub terms: Vec<Term>,
+}
+
+/// The registry of square forms shared by all atoms (tiles are boxes over these forms).
+#[derive(Clone, Debug, Default)]
+pub struct Forms {
+    pub forms: Vec<Form>,
+}
+
+impl Forms {
+    /// The index of `form` (normalised: leading coefficient 1), and the factor `f` with
+    /// `form = f * normalised`.
+    fn intern(&mut self, form: Form) -> (usize, Rational) {
+        let lead = form[0].1.clone();
+        let norm: Form = form.into_iter().map(|(v, c)| (v, c / &lead)).collect();
+        if let Some(k) = self.forms.iter().position(|f| *f == norm) {
+            return (k, lead);
+        }
+        self.forms.push(norm);
+        (self.forms.len() - 1, lead)
+    }
+
+    /// Decomposes `p` (inputs `0..n_in`, outputs after).
+    pub fn decompose(&mut self, p: &Polynomial, n_in: usize) -> Decomposed {
+        let mut linear = LinearExpr::default();
+        let mut quad: BTreeMap<(usize, usize), Rational> = BTreeMap::new();
+        let mut terms = Vec::new();
+        for (m, c) in &p.terms {
+            match m.as_slice() {
+                [] => linear.constant = c.clone(),
+                [(v, 1)] => {
+                    linear
+                        .terms
+                        .insert(super::formula::var_of(*v, n_in), c.clone());
+                }
+                [(v, 2)] => {
+                    quad.insert((*v, *v), c.clone());
+                }
+                [(v, 1), (w, 1)] => {
+                    quad.insert((*v, *w), c.clone());
+                }
+                _ => terms.push(Term::Monomial {
+                    mono: m.clone(),
+                    coef: c.clone(),
+                }),
+            }
+        }
+        // Lagrange: while some diagonal entry is non-zero, complete the square on it.
+        loop {
+            let Some(&(i, _)) = quad.keys().find(|(a, b)| a == b) else {
+                break;
+            };
+            let d = quad.remove(&(i, i)).expect("diagonal");
+            // d x_i^2 + sum_j e_j x_i x_j + rest = d (x_i + sum_j e_j/(2d) x_j)^2 - (...)
+            let mut form: Form = vec![(i, Rational::one())];
+            let keys: Vec<(usize, usize)> = quad
+                .keys()
+                .filter(|(a, b)| *a == i || *b == i)
+                .cloned()
+                .collect();
+            let two = Rational::from_integer(2.into());
+            for k in keys {
+                let e = quad.remove(&k).expect("key");
+                let j = if k.0 == i { k.1 } else { k.0 };
+                form.push((j, e / (&two * &d)));
+            }
+            form.sort_by_key(|(v, _)| *v);
+            // Subtract d * (form)^2 - d x_i^2 - cross terms with x_i, i.e. the terms among the
+            // other variables: d * a_j a_k x_j x_k.
+            let others: Vec<(usize, Rational)> =
+                form.iter().filter(|(v, _)| *v != i).cloned().collect();
+            for (p1, (j, aj)) in others.iter().enumerate() {
+                for (k, ak) in others.iter().skip(p1) {
+                    let key = (*j.min(k), *j.max(k));
+                    let mut v = &d * aj * ak;
+                    if j != k {
+                        v *= &two;
+                    }
+                    let e = quad.entry(key).or_default();
+                    *e -= v;
+                    if e.is_zero() {
+                        quad.remove(&key);
+                    }
+                }
+            }
+            let (k, f) = self.intern(form);
+            terms.push(Term::Square {
+                form: k,
+                coef: d * &f * &f,
+            });
+        }
+        for ((i, j), c) in quad {
+            terms.push(Term::Product { i, j, coef: c });
+        }
+        Decomposed { linear, terms }
+    }
+}
+
+/// Ranges over a tile: the input box and the range of every square form.
+#[derive(Clone, Debug)]
+pub struct Ranges<'a> {
+    pub x: &'a [RInterval],
+    pub s: &'a [RInterval],
+}
+
+fn lin_form(form: &Form, scale: &Rational) -> LinearExpr {
+    let mut e = LinearExpr::default();
+    for (v, c) in form {
+        e.terms.insert(Var::Input(*v), c * scale);
+    }
+    e
+}
+
+/// Affine functions (over `Var`s) bounding a term from below (`lower == true`) or above.
+fn bounds(term: &Term, forms: &Forms, r: &Ranges, lower: bool, tangents: usize) -> Vec<LinearExpr> {
+    let two = Rational::from_integer(2.into());
+    match term {
+        Term::Square { form, .. } => {
+            let s = &r.s[*form];
+            let f = &forms.forms[*form];
+            if lower {
+                // Tangents at equally spaced points of [a, b].
+                let n = tangents.max(1);
+                (0..n)
+                    .map(|k| {
+                        let t = if n == 1 {
+                            (&s.lo + &s.hi) / &two
+                        } else {
+                            &s.lo + s.width() * Rational::new(k.into(), (n - 1).into())
+                        };
+                        // 2 t s - t^2
+                        let mut e = lin_form(f, &(&two * &t));
+                        e.constant = -(&t * &t);
+                        e
+                    })
+                    .collect()
+            } else {
+                let mut e = lin_form(f, &(&s.lo + &s.hi));
+                e.constant = -(&s.lo * &s.hi);
+                vec![e]
+            }
+        }
+        Term::Product { i, j, .. } => {
+            let (x, y) = (&r.x[*i], &r.x[*j]);
+            // McCormick: with x in [a,b], y in [c,d]:
+            // lower: a y + c x - a c, b y + d x - b d; upper: b y + c x - b c, a y + d x - a d.
+            let mk = |cx: &Rational, cy: &Rational| {
+                let mut e = LinearExpr::default();
+                if !cx.is_zero() {
+                    e.terms.insert(Var::Input(*i), cx.clone());
+                }
+                if !cy.is_zero() {
+                    e.terms.insert(Var::Input(*j), cy.clone());
+                }
+                e.constant = -(cx * cy);
+                e
+            };
+            if lower {
+                vec![mk(&y.lo, &x.lo), mk(&y.hi, &x.hi)]
+            } else {
+                vec![mk(&y.lo, &x.hi), mk(&y.hi, &x.lo)]
+            }
+        }
+        Term::Monomial { mono, .. } => {
+            let range = mono_range(mono, r.x);
+            vec![LinearExpr::constant(if lower {
+                range.lo
+            } else {
+                range.hi
+            })]
+        }
+    }
+}
+
+fn term_coef(t: &Term) -> &Rational {
+    match t {
+        Term::Square { coef, .. } | Term::Product { coef, .. } | Term::Monomial { coef, .. } => {
+            coef
+        }
+    }
+}
+
+/// Exact range of a monomial over a box.
+pub fn mono_range(mono: &Mono, x: &[RInterval]) -> RInterval {
+    let mut acc = RInterval::point(Rational::one());
+    for &(v, e) in mono {
+        acc = acc.mul(&x[v].pow(e));
+    }
+    acc
+}
+
+/// Range of a linear expression over a box (outputs are not bounded here: `None`).
+pub fn linear_range(e: &LinearExpr, x: &[RInterval]) -> Option<RInterval> {
+    let mut acc = RInterval::point(e.constant.clone());
+    for (v, c) in &e.terms {
+        match v {
+            Var::Input(i) => acc = acc.add(&x[*i].scale(c)),
+            Var::Output(_) => return None,
+        }
+    }
+    Some(acc)
+}
+
+/// Range of the form `k` over a box.
+pub fn form_range(form: &Form, x: &[RInterval]) -> RInterval {
+    let mut acc = RInterval::point(Rational::zero());
+    for (v, c) in form {
+        acc = acc.add(&x[*v].scale(c));
+    }
+    acc
+}
+
+impl Decomposed {
+    /// Sound range of the polynomial over the tile (`None` when outputs occur).
+    pub fn range(&self, r: &Ranges) -> Option<RInterval> {
+        let mut acc = linear_range(&self.linear, r.x)?;
+        for t in &self.terms {
+            let tr = match t {
+                Term::Square { form, .. } => r.s[*form].pow(2),
+                Term::Product { i, j, .. } => r.x[*i].mul(&r.x[*j]),
+                Term::Monomial { mono, .. } => mono_range(mono, r.x),
+            };
+            acc = acc.add(&tr.scale(term_coef(t)));
+        }
+        Some(acc)
+    }
+
+    /// The largest distance between the polynomial and its lower relaxation over the tile,
+    /// per term (same order as `terms`).
+    pub fn gaps(&self, r: &Ranges, tangents: usize) -> Vec<Rational> {
+        let four = Rational::from_integer(4.into());
+        self.terms
+            .iter()
+            .map(|t| {
+                let c = term_coef(t).abs();
+                let g = match t {
+                    Term::Square { form, coef } => {
+                        let h = r.s[*form].width();
+                        if coef.is_positive() {
+                            let n = tangents.max(1);
+                            let step = if n == 1 {
+                                h
+                            } else {
+                                h / Rational::from_integer(((n - 1) as i64).into())
+                            };
+                            // Max of s^2 - max tangent: (step/2)^2 between two tangent points
+                            // (at most (h/2)^2 beyond a single midpoint tangent).
+                            &step * &step / &four
+                        } else {
+                            &h * &h / &four
+                        }
+                    }
+                    Term::Product { i, j, .. } => r.x[*i].width() * r.x[*j].width() / &four,
+                    Term::Monomial { mono, .. } => mono_range(mono, r.x).width(),
+                };
+                c * g
+            })
+            .collect()
+    }
+
+    /// Linear atoms implied by `self <= 0` (`strict`: `< 0`) on the tile: every choice of lower
+    /// bounds for the terms gives one row. At most `max_rows` rows: the number of tangent
+    /// points is lowered until the product fits.
+    pub fn relax(
+        &self,
+        forms: &Forms,
+        r: &Ranges,
+        strict: bool,
+        tangents: usize,
+        max_rows: usize,
+    ) -> Vec<LinearAtom> {
+        let mut k = tangents.max(1);
+        let choices = loop {
+            let choices: Vec<Vec<LinearExpr>> = self
+                .terms
+                .iter()
+                .map(|t| {
+                    let coef = term_coef(t);
+                    // Lower bound of coef * t: coef > 0 -> coef * lower(t); else coef * upper(t).
+                    bounds(t, forms, r, coef.is_positive(), k)
+                        .into_iter()
+                        .map(|e| e.scale(coef))
+                        .collect()
+                })
+                .collect();
+            let count: usize = choices.iter().map(|c| c.len()).product();
+            if count <= max_rows || k == 1 {
+                break choices;
+            }
+            k -= 1;
+        };
+        let mut rows: Vec<LinearExpr> = vec![self.linear.clone()];
+        for c in &choices {
+            let mut next = Vec::new();
+            for base in &rows {
+                for e in c {
+                    next.push(base.clone().plus(e));
+                }
+            }
+            rows = next;
+        }
+        let rel = if strict { Rel::Lt } else { Rel::Le };
+        let mut out: Vec<LinearAtom> = Vec::new();
+        for expr in rows {
+            let a = LinearAtom { expr, rel };
+            if !out.contains(&a) {
+                out.push(a);
+            }
+        }
+        out
+    }
+}
+
+/// A decomposed atom together with its strictness.
+#[derive(Clone, Debug)]
+pub struct RelaxedAtom {
+    pub atom: PolyAtom,
+    pub dec: Decomposed,
+}
+
+impl RelaxedAtom {
+    pub fn is_linear(&self) -> bool {
+        self.dec.terms.is_empty()
+    }
+
+    /// Truth on the whole tile when interval bounds decide it.
+    pub fn decide(&self, r: &Ranges) -> Option<bool> {
+        let range = self.dec.range(r)?;
+        if self.atom.strict {
+            if range.hi.is_negative() {
+                Some(true)
+            } else if !range.lo.is_negative() {
+                Some(false)
+            } else {
+                None
+            }
+        } else if !range.hi.is_positive() {
+            Some(true)
+        } else if range.lo.is_positive() {
+            Some(false)
+        } else {
+            None
+        }
+    }
+}

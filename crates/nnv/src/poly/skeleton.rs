@@ -1,0 +1,299 @@
+//! Lazy enumeration of the unsafe set's consistent conjunctions on a tile (a small DPLL over the
+//! propositional skeleton, without any DNF of the whole formula).
+//!
+//! On a tile, input-only atoms that interval bounds decide become constants. The search then
+//! branches on the remaining input-only atoms (linear ones first), propagating forced (unit)
+//! literals, and prunes a branch as soon as its input literals are infeasible: exactly, by
+//! bound propagation, or by an LP over their relaxations. Branching on an atom puts the atom in
+//! one child and its negation in the other, so the cubes of a tile are disjoint. When no
+//! input-only atom is left, the residual formula mentions only mixed (input/output) atoms; its
+//! small DNF is the cube's output disjunction, handed to one engine group together with the
+//! cube's input polytope (the Mosaic "tile x output disjunction" pairing).
+
+use super::formula::{Lit, Nnf};
+use super::relax::RInterval;
+use super::tile::{propagate, to_box, Bounds, Tile};
+use super::Prepared;
+use crate::lp::{Lp, LpOutcome, LpSolver, Row};
+use crate::spec::{round_down, round_up, LinearAtom};
+
+/// One input conjunction of a tile and the mixed conjunctions it is paired with.
+#[derive(Clone, Debug)]
+pub struct Cube {
+    pub tile: usize,
+    /// Input literals assigned on the way (each holds on the cube).
+    pub lits: Vec<Lit>,
+    /// Tightened box and form ranges.
+    pub region: Tile,
+    /// Linear rows over the inputs: relaxations of `lits` plus the tile's form bounds.
+    pub input_rows: Vec<LinearAtom>,
+    /// Mixed conjunctions (literals) and their relaxations.
+    pub mixed: Vec<Vec<Lit>>,
+    pub mixed_rows: Vec<Vec<LinearAtom>>,
+    /// The unsafe set restricted to the cube (only mixed atoms left): what the exact decision
+    /// checks, independent of how `mixed` was obtained.
+    pub residual: Nnf,
+}
+
+/// Counters of the enumeration.
+#[derive(Clone, Debug, Default)]
+pub struct SkeletonStats {
+    pub nodes: u64,
+    pub lps: u64,
+    pub pruned: u64,
+}
+
+/// The cubes of one tile.
+pub fn cubes(
+    prep: &Prepared,
+    tile_index: usize,
+    tile: &Tile,
+    lp: &dyn LpSolver,
+    dnf_limit: usize,
+    stats: &mut SkeletonStats,
+) -> Vec<Cube> {
+    let decided = |l: Lit| -> Option<bool> {
+        if prep.spec.is_mixed(l.atom) {
+            return None;
+        }
+        prep.relaxed[l.atom]
+            .decide(&tile.ranges())
+            .map(|v| v == l.positive)
+    };
+    let f = prep.spec.unsafe_set.simplify(&decided);
+    let mut out = Vec::new();
+    let mut search = Search {
+        prep,
+        tile_index,
+        lp,
+        dnf_limit,
+        stats,
+        out: &mut out,
+    };
+    search.run(f, tile.clone(), Vec::new());
+    out
+}
+
+struct Search<'a> {
+    prep: &'a Prepared,
+    tile_index: usize,
+    lp: &'a dyn LpSolver,
+    dnf_limit: usize,
+    stats: &'a mut SkeletonStats,
+    out: &'a mut Vec<Cube>,
+}
+
+impl Search<'_> {
+    fn run(&mut self, mut f: Nnf, mut tile: Tile, mut lits: Vec<Lit>) {
+        self.stats.nodes += 1;
+        // Unit propagation of forced input literals.
+        loop {
+            if f == Nnf::False {
+                return;
+            }
+            let units: Vec<Lit> = f
+                .units()
+                .into_iter()
+                .filter(|l| !self.prep.spec.is_mixed(l.atom))
+                .collect();
+            if units.is_empty() {
+                break;
+            }
+            for u in &units {
+                if !lits.contains(u) {
+                    lits.push(*u);
+                }
+            }
+            let Some(t) = self.tighten(&tile, &lits) else {
+                self.stats.pruned += 1;
+                return;
+            };
+            tile = t;
+            f = self.simplify(&f, &lits, &tile);
+        }
+        if !self.feasible(&tile, &lits) {
+            self.stats.pruned += 1;
+            return;
+        }
+        let mut open = Vec::new();
+        f.literals(&mut open);
+        let next = open
+            .iter()
+            .filter(|l| !self.prep.spec.is_mixed(l.atom))
+            .min_by_key(|l| (!self.prep.relaxed[l.atom].is_linear(), l.atom))
+            .copied();
+        match next {
+            Some(l) => {
+                for positive in [true, false] {
+                    let lit = Lit {
+                        atom: l.atom,
+                        positive,
+                    };
+                    let mut lits2 = lits.clone();
+                    lits2.push(lit);
+                    let Some(t) = self.tighten(&tile, &lits2) else {
+                        self.stats.pruned += 1;
+                        continue;
+                    };
+                    let g = self.simplify(&f, &lits2, &t);
+                    self.run(g, t, lits2);
+                }
+            }
+            None => self.emit(f, tile, lits),
+        }
+    }
+
+    fn simplify(&self, f: &Nnf, lits: &[Lit], tile: &Tile) -> Nnf {
+        f.simplify(&|l: Lit| {
+            if let Some(a) = lits.iter().find(|a| a.atom == l.atom) {
+                return Some(a.positive == l.positive);
+            }
+            if self.prep.spec.is_mixed(l.atom) {
+                return None;
+            }
+            self.prep.relaxed[l.atom]
+                .decide(&tile.ranges())
+                .map(|v| v == l.positive)
+        })
+    }
+
+    /// Bound propagation with the linear literals; `None` if empty.
+    fn tighten(&self, tile: &Tile, lits: &[Lit]) -> Option<Tile> {
+        let rows: Vec<LinearAtom> = lits
+            .iter()
+            .filter(|l| self.prep.relaxed[l.atom].is_linear())
+            .flat_map(|l| self.prep.relax_lit(*l, tile))
+            .collect();
+        let refs: Vec<&LinearAtom> = rows.iter().collect();
+        super::tile::tighten(tile.clone(), &self.prep.forms, &refs)
+    }
+
+    /// LP feasibility of all input literals' relaxations (float, pruning only with a margin).
+    fn feasible(&mut self, tile: &Tile, lits: &[Lit]) -> bool {
+        let mut rows: Vec<LinearAtom> = lits
+            .iter()
+            .filter(|l| !self.prep.relaxed[l.atom].is_linear())
+            .flat_map(|l| self.prep.relax_lit(*l, tile))
+            .collect();
+        if rows.is_empty() {
+            return true;
+        }
+        rows.extend(tile.form_rows(&self.prep.forms));
+        rows.extend(
+            lits.iter()
+                .filter(|l| self.prep.relaxed[l.atom].is_linear())
+                .flat_map(|l| self.prep.relax_lit(*l, tile)),
+        );
+        self.stats.lps += 1;
+        !lp_infeasible(self.lp, &tile.x, &rows, self.prep.spec.n_inputs())
+    }
+
+    fn emit(&mut self, f: Nnf, tile: Tile, lits: Vec<Lit>) {
+        let Some(mixed) = f.dnf(self.dnf_limit) else {
+            // Too many output conjunctions: keep the whole residual as one group per
+            // conjunction anyway would explode; fall back to the trivially true disjunction
+            // (an over-approximation: the exact decision still uses the real formula).
+            self.push(tile, lits, vec![Vec::new()], f);
+            return;
+        };
+        if mixed.is_empty() {
+            return;
+        }
+        self.push(tile, lits, mixed, f);
+    }
+
+    fn push(&mut self, tile: Tile, lits: Vec<Lit>, mixed: Vec<Vec<Lit>>, residual: Nnf) {
+        let mut input_rows: Vec<LinearAtom> = Vec::new();
+        for l in &lits {
+            for r in self.prep.relax_lit(*l, &tile) {
+                if !input_rows.contains(&r) {
+                    input_rows.push(r);
+                }
+            }
+        }
+        for r in tile.form_rows(&self.prep.forms) {
+            if !input_rows.contains(&r) {
+                input_rows.push(r);
+            }
+        }
+        let mixed_rows = mixed
+            .iter()
+            .map(|c| {
+                c.iter()
+                    .flat_map(|l| self.prep.relax_lit(*l, &tile))
+                    .collect()
+            })
+            .collect();
+        self.out.push(Cube {
+            tile: self.tile_index,
+            lits,
+            region: tile,
+            input_rows,
+            mixed,
+            mixed_rows,
+            residual,
+        });
+    }
+}
+
+/// Float LP test whether input rows are infeasible on a box. Rows are relaxed by a relative
+/// margin and the box rounded outward, so a "yes" from a correct-to-the-margin LP means the
+/// exact rows have no solution either (the same float-guarded argument as the engine's pruning).
+pub fn lp_infeasible(lp: &dyn LpSolver, x: &[RInterval], rows: &[LinearAtom], n_in: usize) -> bool {
+    let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
+    let hi: Vec<f64> = x.iter().map(|r| round_up(&r.hi)).collect();
+    let lp_rows: Vec<Row> = rows
+        .iter()
+        .filter(|a| !a.expr.mentions_outputs())
+        .map(|a| {
+            let r = a.to_f64_row(n_in, 0);
+            let scale: f64 = 1.0 + r.rhs.abs() + r.a_x.iter().map(|v| v.abs()).sum::<f64>();
+            Row {
+                b: r.rhs + 1e-7 * scale + r.coeff_err * scale,
+                a: r.a_x,
+            }
+        })
+        .collect();
+    let obj = vec![0.0; n_in];
+    matches!(
+        lp.minimise(&Lp {
+            lo: &lo,
+            hi: &hi,
+            rows: &lp_rows,
+            objective: &obj,
+        }),
+        LpOutcome::Infeasible
+    )
+}
+
+/// Root bounds from the unsafe set's forced linear input literals (`None`: they are
+/// contradictory, the unsafe set is empty).
+pub fn root_bounds(prep: &Prepared) -> Option<Bounds> {
+    let n = prep.spec.n_inputs();
+    let mut b: Bounds = vec![(None, None); n];
+    let units: Vec<LinearAtom> = prep
+        .spec
+        .unsafe_set
+        .units()
+        .into_iter()
+        .filter(|l| !prep.spec.is_mixed(l.atom) && prep.relaxed[l.atom].is_linear())
+        .flat_map(|l| {
+            let a = prep.spec.literal(l);
+            a.poly.as_linear(n).map(|expr| LinearAtom {
+                expr,
+                rel: if a.strict {
+                    crate::spec::Rel::Lt
+                } else {
+                    crate::spec::Rel::Le
+                },
+            })
+        })
+        .collect();
+    let refs: Vec<&LinearAtom> = units.iter().collect();
+    propagate(&mut b, &refs, 6).then_some(b)
+}
+
+/// The unbounded input, if any.
+pub fn unbounded(b: &Bounds) -> Option<(usize, &'static str)> {
+    to_box(b).err()
+}
