@@ -142,16 +142,7 @@ fn prove_discrete(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Provable, 
             .map(|(i, f)| {
                 let lp = &vc.left[*i];
                 let cx = push(path, format!("left path {} of {}", i + 1, vc.left.len()));
-                let p = match prove_path(pr, &goal.ante, f, lp, &vc.right_choices, &cx) {
-                    // Solver timeouts are wall-clock: retry an undecided path once (a different
-                    // timeout also bypasses the cached verdict).
-                    Err(e) if e.is_unknown() => {
-                        let retry =
-                            cx.with_timeout(cx.timeout + std::time::Duration::from_millis(1));
-                        prove_path(pr, &goal.ante, f, lp, &vc.right_choices, &retry)?
-                    }
-                    r => r?,
-                };
+                let p = prove_path(pr, &goal.ante, f, lp, &vc.right_choices, &cx)?;
                 Ok((f.clone(), p))
             })
             .collect()

@@ -1,10 +1,15 @@
-//! The paper's model: its theorems prove; its NN-property entry (not a theorem) does not.
+//! The paper's model: its theorems and the refinement lemma prove; its NN-property entry (not a
+//! theorem) does not.
 mod common;
-use common::check;
-use prover::Status;
+use common::{archive, check};
+use prover::{prove_entry, LemmaStore, ProveOptions, Status};
+use std::sync::Arc;
 
 /// One test, entries in sequence: the solver timeouts are wall-clock, so the theorems are not
-/// proved concurrently with each other (the prover itself runs goals in parallel).
+/// proved concurrently with each other (the prover itself runs goals in parallel). Each entry is
+/// proved on its own here (no lemmas shared between entries). The refinement lemma runs in the
+/// same process as the theorems: it used to come back undecided after many queries in one
+/// process (Z3's shared thread-local context and its timer), which fresh contexts fixed.
 #[test]
 fn model_theorems_prove() {
     for name in [
@@ -12,6 +17,8 @@ fn model_theorems_prove() {
         "ABZ/safeFrontT invariant",
         "ABZ/Safety - Back",
         "ABZ/Safety - Front",
+        "ABZ/Refinement Controller",
+        "ABZ/Refinement modelNN",
         "ABZ/Safety Back - NN",
         "ABZ/NN controller step",
     ] {
@@ -19,4 +26,33 @@ fn model_theorems_prove() {
     }
     // The NN's outputs are unconstrained in this entry; only NN verification can establish it.
     check("ABZ/Simplified NN property", Status::NotProved);
+}
+
+/// In an archive run the safety theorems reuse the ODE invariance lemma that the invariant entry
+/// proved (closed by weakening in the kernel), and are still proved.
+#[test]
+fn safety_theorems_reuse_the_invariance_lemma() {
+    let Some(a) = archive() else {
+        eprintln!("SKIP: model not found");
+        return;
+    };
+    let store = Arc::new(LemmaStore::new());
+    let opts = ProveOptions {
+        lemmas: Some(store.clone()),
+        ..ProveOptions::default()
+    };
+    let entry = |n: &str| a.entries.iter().find(|e| e.name == n).expect("entry");
+    let first = prove_entry(entry("ABZ/safeBackT invariant"), &opts).unwrap();
+    assert_eq!(first.status, Status::Proved);
+    assert_eq!(first.lemmas_reused, 0, "nothing to reuse yet");
+    assert!(!store.is_empty());
+    for name in ["ABZ/Safety - Back", "ABZ/Safety Back - NN"] {
+        let r = prove_entry(entry(name), &opts).unwrap();
+        eprintln!(
+            "{name}: {:?}, {} goals, {} lemmas reused",
+            r.status, r.goals, r.lemmas_reused
+        );
+        assert_eq!(r.status, Status::Proved, "{name}");
+        assert!(r.lemmas_reused >= 1, "{name} did not reuse the ODE lemma");
+    }
 }

@@ -121,3 +121,58 @@ fn irrational_models_are_not_claimed_rational() {
     );
     assert!(r.rational_valuation().is_none());
 }
+
+/// Every query runs in a fresh Z3 context: the work Z3 does on a goal does not depend on what was
+/// asked before (with a shared context, variable ids and with them nlsat's heuristics did), and
+/// the resource counter starts from zero each time.
+#[test]
+fn queries_are_independent_of_earlier_queries() {
+    let z3 = Z3Oracle::new();
+    let opts = QueryOptions::default();
+    // ¬(x ≥ 0 ∧ y ≥ 0 → x·y + x ≥ 0), an unsat query with nonlinear work.
+    let goal = Formula::Not(Box::new(imp(
+        and(
+            cmp(CmpOp::Ge, v("x"), Term::int(0)),
+            cmp(CmpOp::Ge, v("y"), Term::int(0)),
+        ),
+        cmp(CmpOp::Ge, add(mul(v("x"), v("y")), v("x")), Term::int(0)),
+    )));
+    let (a1, c1) = z3.satisfiable_within(&goal, &opts, None).unwrap();
+    for k in 0..5 {
+        // Unrelated queries with other variables in between.
+        let other = cmp(CmpOp::Gt, mul(v("z"), v("z")), Term::int(k));
+        z3.satisfiable(&other, &opts).unwrap();
+    }
+    let (a2, c2) = z3.satisfiable_within(&goal, &opts, None).unwrap();
+    assert!(a1.is_none() && a2.is_none(), "unsat both times");
+    assert!(c1.rlimit > 0);
+    assert_eq!(c1, c2, "same work both times");
+}
+
+/// A resource limit below what a query needs makes it undecided, the same way every time; one
+/// above it does not change the answer.
+#[test]
+fn effort_limits_are_deterministic() {
+    use smt::Effort;
+    let z3 = Z3Oracle::new();
+    let opts = QueryOptions::default();
+    let goal = Formula::Not(Box::new(imp(
+        and(
+            cmp(CmpOp::Ge, v("x"), Term::int(0)),
+            cmp(CmpOp::Ge, v("y"), Term::int(0)),
+        ),
+        cmp(CmpOp::Ge, add(mul(v("x"), v("y")), v("x")), Term::int(0)),
+    )));
+    let (_, full) = z3.satisfiable_within(&goal, &opts, None).unwrap();
+    let enough = Effort(full.rlimit * 2 + 10);
+    let (a, _) = z3.satisfiable_within(&goal, &opts, Some(enough)).unwrap();
+    assert!(a.is_none(), "decided within twice its own work");
+    let starved = Effort(1.max(full.rlimit / 4));
+    for _ in 0..3 {
+        let (a, _) = z3.satisfiable_within(&goal, &opts, Some(starved)).unwrap();
+        assert!(
+            matches!(a, Some(Err(_))),
+            "undecided with a quarter of its work: {a:?}"
+        );
+    }
+}
