@@ -499,6 +499,53 @@ impl Search<'_> {
                 }
             }
         }
+        self.attack(&points)
+    }
+
+    /// Sign-gradient descent on each disjunct's violation from the best sampled points
+    /// (see [`crate::attack`]); candidates are re-checked exactly. True if one passed.
+    fn attack(&self, points: &[Vec<f64>]) -> bool {
+        let g = self.group;
+        let (restarts, steps) = (self.settings.attack_restarts, self.settings.attack_steps);
+        if restarts == 0 || steps == 0 || (0..self.n_in()).any(|j| g.inner_lo[j] > g.inner_hi[j]) {
+            return false;
+        }
+        for d in &g.disjuncts {
+            let mut ranked: Vec<(f64, &Vec<f64>)> = points
+                .iter()
+                .map(|x| (crate::attack::violation(self.net, d, x), x))
+                .collect();
+            ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (_, start) in ranked.iter().take(restarts) {
+                if self.should_stop() {
+                    return false;
+                }
+                let mut check = |x: &[f64]| {
+                    if !g.rows.iter().all(|r| dot(&r.a, x) <= r.b) {
+                        return false;
+                    }
+                    match exact_check(self.net, g, d, x) {
+                        Ok((xr, yr)) => {
+                            self.record_found(xr, yr);
+                            true
+                        }
+                        Err(_) => false,
+                    }
+                };
+                let found = crate::attack::descend(
+                    self.net,
+                    d,
+                    &g.inner_lo,
+                    &g.inner_hi,
+                    start,
+                    steps,
+                    &mut check,
+                );
+                if found {
+                    return true;
+                }
+            }
+        }
         false
     }
 

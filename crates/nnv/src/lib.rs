@@ -2,6 +2,7 @@
 //!
 //! * [`spec`]: the specification type (unsafe set over inputs/outputs, linear atoms).
 //! * [`vnnlib`]: VNN-LIB 1.0 reader.
+//! * [`attack`]: gradient-sign falsification before the search (candidates checked exactly).
 //! * [`certify`]: exact checks of LP certificates before an LP answer prunes.
 //! * [`engine`]: the star-set search (see its module comment for where floats enter).
 //! * [`exact`]: exact phase rows and affine map of a leaf region from its activation pattern.
@@ -9,11 +10,11 @@
 //! * [`simplex`]: the dense dual simplex used by default (the library backend cross-checks it).
 //! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
 
+pub mod attack;
 pub mod certify;
 pub mod engine;
 pub mod exact;
 pub mod lp;
-pub mod poly;
 pub mod query;
 pub mod region;
 pub mod settings;

@@ -32,6 +32,10 @@ pub struct Settings {
     /// Simulate this many random inputs (plus the box centre) before the search and check them
     /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
     pub sample_first: usize,
+    /// After sampling (first-counterexample mode), run sign-gradient descent on the unsafe
+    /// violation from this many of the best samples, for `attack_steps` steps each.
+    pub attack_restarts: usize,
+    pub attack_steps: usize,
     /// When a leaf witness fails the exact re-check, look for a maximally interior point of the
     /// unsafe part (one more LP) and re-check that.
     pub interior_witness: bool,
@@ -59,6 +63,8 @@ impl Default for Settings {
             contract_box: false,
             split_by_score: true,
             sample_first: 64,
+            attack_restarts: 6,
+            attack_steps: 30,
             interior_witness: true,
             certify: true,
             tolerance: 1e-7,
@@ -108,6 +114,16 @@ impl Settings {
                         .ok_or_else(|| {
                             format!("setting `{k}` needs a non-negative number, got `{v}`")
                         })?
+                }
+                "attack_restarts" => {
+                    self.attack_restarts = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "attack_steps" => {
+                    self.attack_steps = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
                 }
                 "dnf_limit" => {
                     self.dnf_limit = v
