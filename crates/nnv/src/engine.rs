@@ -134,6 +134,9 @@ struct Star {
     /// Order in which the current layer's undecided neurons are taken (by the split score of the
     /// last over-approximation); `None`: index order.
     order: Option<std::sync::Arc<Vec<usize>>>,
+    /// Per box bound (`2j`: lower of `x_j`, `2j + 1`: upper): a point of the star attaining it,
+    /// from the last contraction (see [`Search::contract`]).
+    box_points: Vec<Option<Vec<f64>>>,
 }
 
 /// How a neuron of the star's layer enters the next layer's linear bounds.
@@ -215,6 +218,20 @@ fn dot_abs(a: &[f64], x: &[f64]) -> f64 {
 /// computation (sums of at most a few thousand non-negative terms) and underflow.
 fn safe_up(e: f64) -> f64 {
     (e * (1.0 + 1e-10) + 1e-300).next_up()
+}
+
+/// A dot product with four independent partial sums (lets the compiler use SIMD lanes).
+fn dot_unrolled(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 fn dot(a: &[f64], x: &[f64]) -> f64 {
@@ -300,6 +317,29 @@ impl Search<'_> {
         })
     }
 
+    /// Multipliers for a certificate: the backend's, or (for a backend without them) those of
+    /// the dense simplex on the same LP.
+    fn multipliers(
+        &self,
+        lo: &[f64],
+        hi: &[f64],
+        rows: &[Row],
+        objective: &[f64],
+        y: &Option<Vec<f64>>,
+    ) -> Option<Vec<f64>> {
+        if y.is_some() {
+            return y.clone();
+        }
+        self.progress.lps.fetch_add(1, Relaxed);
+        let lp = Lp {
+            lo,
+            hi,
+            rows,
+            objective,
+        };
+        crate::simplex::DenseSimplex.minimise_with_duals(&lp).1
+    }
+
     /// May an LP's "infeasible" prune? Yes if certification is off or the multipliers prove
     /// it exactly; a failed proof is counted and the branch is kept.
     fn infeasible_proved(
@@ -312,9 +352,10 @@ impl Search<'_> {
         if !self.settings.certify {
             return true;
         }
-        let ok = y
-            .as_ref()
-            .is_some_and(|y| certify::certifies_infeasible(lo, hi, rows, y));
+        let zero = vec![0.0; lo.len()];
+        let ok = self
+            .multipliers(lo, hi, rows, &zero, y)
+            .is_some_and(|y| certify::certifies_infeasible(lo, hi, rows, &y));
         if !ok {
             self.progress.certificate_failures.fetch_add(1, Relaxed);
         }
@@ -336,9 +377,9 @@ impl Search<'_> {
         if !self.settings.certify {
             return true;
         }
-        let ok = y
-            .as_ref()
-            .is_some_and(|y| certify::certifies_lower_bound(lo, hi, rows, objective, offset, y));
+        let ok = self
+            .multipliers(lo, hi, rows, objective, y)
+            .is_some_and(|y| certify::certifies_lower_bound(lo, hi, rows, objective, offset, &y));
         if !ok {
             self.progress.certificate_failures.fetch_add(1, Relaxed);
         }
@@ -425,6 +466,7 @@ impl Search<'_> {
             live: (0..self.group.disjuncts.len()).collect(),
             next_bounds: None,
             order: None,
+            box_points: Vec::new(),
             pattern: self
                 .net
                 .layers
@@ -753,8 +795,17 @@ impl Search<'_> {
         star.points.retain(|p| dot(&row, p) + ci >= 0.0);
         other.points.retain(|p| dot(&row, p) + ci <= 0.0);
         if self.settings.contract_box {
-            self.contract(star);
-            self.contract(&mut other);
+            let keep_star = self.contract(star);
+            let keep_other = self.contract(&mut other);
+            match (keep_star, keep_other) {
+                (true, true) => {}
+                (true, false) => return self.after_split_one(star),
+                (false, true) => {
+                    *star = other;
+                    return self.after_split_one(star);
+                }
+                (false, false) => return Step::Prune,
+            }
         }
         if self.settings.overapprox && self.settings.overapprox_every_split {
             let keep_other = self.overapprox_keep(&mut other);
@@ -779,34 +830,73 @@ impl Search<'_> {
         star.points.push(x);
     }
 
-    /// Tightens the star's box by LPs (outward by the margin, so it stays an over-approximation).
-    fn contract(&self, star: &mut Star) {
+    /// After a split where one half turned out empty: the other half goes on alone.
+    fn after_split_one(&self, star: &mut Star) -> Step {
+        if self.settings.overapprox
+            && self.settings.overapprox_every_split
+            && !self.overapprox_keep(star)
+        {
+            return Step::Prune;
+        }
+        Step::Continue
+    }
+
+    /// Tightens the star's box by LPs (outward by the margin, so it stays an over-approximation;
+    /// each new bound is certified like any other pruning). A bound whose attaining point from an
+    /// earlier contraction still satisfies the newest row cannot move, so its LP is skipped.
+    /// Returns false if the star is (provably) empty.
+    fn contract(&self, star: &mut Star) -> bool {
         let n = self.n_in();
         let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
         let rrows = self.relaxed(&star.rows);
-        for j in 0..n {
+        let tol = self.settings.tolerance;
+        if star.box_points.len() != 2 * n {
+            star.box_points = vec![None; 2 * n];
+        }
+        let newest = rrows.last();
+        for k in 0..2 * n {
+            let (j, upper) = (k / 2, k % 2 == 1);
+            if let (Some(p), Some(r)) = (&star.box_points[k], newest) {
+                if dot(&r.a, p) <= r.b {
+                    continue;
+                }
+            }
             let mut e = vec![0.0; n];
-            e[j] = 1.0;
-            if let LpOutcome::Optimal { value, .. } =
-                self.solve(LpKind::Contract, &rlo, &rhi, &rrows, &e)
-            {
-                let v = value - self.settings.tolerance * (1.0 + value.abs());
-                star.lo[j] = star.lo[j].max(v);
+            e[j] = if upper { -1.0 } else { 1.0 };
+            let (out, y) = self.solve_duals(LpKind::Contract, &rlo, &rhi, &rrows, &e);
+            match out {
+                LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => {
+                    return false;
+                }
+                LpOutcome::Optimal { x, value } => {
+                    let slack = tol * (1.0 + value.abs());
+                    if upper {
+                        // max x_j = -value: prove v - x_j >= 0.
+                        let v = -value + slack;
+                        if v < star.hi[j] && self.bound_proved(&rlo, &rhi, &rrows, &e, &[v], &y) {
+                            star.hi[j] = v;
+                        }
+                    } else {
+                        // min x_j = value: prove x_j - v >= 0.
+                        let v = value - slack;
+                        if v > star.lo[j] && self.bound_proved(&rlo, &rhi, &rrows, &e, &[-v], &y) {
+                            star.lo[j] = v;
+                        }
+                    }
+                    star.box_points[k] = Some(x);
+                }
+                _ => star.box_points[k] = None,
             }
-            e[j] = -1.0;
-            if let LpOutcome::Optimal { value, .. } =
-                self.solve(LpKind::Contract, &rlo, &rhi, &rrows, &e)
-            {
-                let v = -value + self.settings.tolerance * (1.0 + value.abs());
-                star.hi[j] = star.hi[j].min(v);
-            }
+        }
+        for j in 0..n {
             if star.lo[j] > star.hi[j] {
-                // Float noise on a flat dimension: keep the hull of both.
+                // A flat dimension after float noise: keep the hull of both bounds.
                 let (a, b) = (star.lo[j].min(star.hi[j]), star.lo[j].max(star.hi[j]));
                 star.lo[j] = a;
                 star.hi[j] = b;
             }
         }
+        true
     }
 
     /// Over-approximation from the star to the outputs: symbolic intervals (linear lower and
@@ -1141,6 +1231,82 @@ impl Search<'_> {
         }
     }
 
+    /// Can the cached relaxation `old` stand for `new`? A triangle over a wider interval that
+    /// contains the new one is still valid (only looser); keeping it when the interval shrank by
+    /// less than 10% saves the update.
+    fn relax_still_good(old: Relax, new: Relax) -> bool {
+        match (old, new) {
+            (Relax::Triangle(l0, u0), Relax::Triangle(l, u)) => {
+                l0 <= l && u <= u0 && (u - l) >= 0.9 * (u0 - l0)
+            }
+            _ => old == new,
+        }
+    }
+
+    /// The next layer's linear bounds from scratch (the sum of [`Search::add_contribution`]
+    /// over all neurons, computed output row by output row).
+    fn fresh_next_bounds(&self, star: &Star, states: Vec<Relax>) -> NextLayerBounds {
+        let n = self.n_in();
+        let s = n + 1;
+        let next = &self.net.layers[star.layer + 1];
+        let ni = next.inputs;
+        let (wp, wn) = &self.split_weights[star.layer + 1];
+        // Per neuron: lower slope `lam`, upper slope `k` and upper intercept `off` of its ReLU
+        // relaxation in its pre-activation (exact: 1, 1, 0; zero: 0, 0, 0).
+        let (mut lam, mut kk, mut off) = (vec![0.0; ni], vec![0.0; ni], vec![0.0; ni]);
+        for (j, st) in states.iter().enumerate() {
+            match *st {
+                Relax::Exact => {
+                    lam[j] = 1.0;
+                    kk[j] = 1.0;
+                }
+                Relax::Zero => {}
+                Relax::Triangle(l, u) => {
+                    let k = u / (u - l);
+                    lam[j] = if u > -l { 1.0 } else { 0.0 };
+                    kk[j] = k;
+                    off[j] = -k * l;
+                }
+            }
+        }
+        // The star's map transposed: coefficient t of every neuron is contiguous.
+        let mut mt = vec![0.0; s * ni];
+        for j in 0..ni {
+            for t in 0..n {
+                mt[t * ni + j] = star.m[j * n + t];
+            }
+            mt[n * ni + j] = star.c[j];
+        }
+        let mut lower = vec![0.0; next.outputs * s];
+        let mut upper = vec![0.0; next.outputs * s];
+        let (mut alpha, mut beta) = (vec![0.0; ni], vec![0.0; ni]);
+        for o in 0..next.outputs {
+            let p = &wp[o * ni..(o + 1) * ni];
+            let q = &wn[o * ni..(o + 1) * ni];
+            // A positive weight takes the lower relaxation into the lower bound, a negative one
+            // the upper relaxation (and vice versa for the upper bound).
+            for j in 0..ni {
+                alpha[j] = p[j] * lam[j] + q[j] * kk[j];
+                beta[j] = p[j] * kk[j] + q[j] * lam[j];
+            }
+            for t in 0..s {
+                let col = &mt[t * ni..(t + 1) * ni];
+                lower[o * s + t] = dot_unrolled(&alpha, col);
+                upper[o * s + t] = dot_unrolled(&beta, col);
+            }
+            lower[o * s + n] += dot_unrolled(q, &off);
+            upper[o * s + n] += dot_unrolled(p, &off);
+        }
+        NextLayerBounds {
+            layer: star.layer,
+            m0: star.m.clone(),
+            c0: star.c.clone(),
+            states,
+            lower,
+            upper,
+        }
+    }
+
     /// The next layer's linear bounds for the star, reusing (and updating) the parent's.
     fn next_layer_bounds(
         &self,
@@ -1151,37 +1317,32 @@ impl Search<'_> {
         let k0 = star.layer;
         let layer = &self.net.layers[k0];
         let n_cur = layer.outputs;
-        let s = n + 1;
-        let n_next = self.net.layers[k0 + 1].outputs;
-        let fresh = star.next_bounds.as_ref().is_none_or(|nb| nb.layer != k0);
+        let states: Vec<Relax> = (0..n_cur)
+            .map(|j| Self::relax_state(star, layer.relu, j, cur))
+            .collect();
+        let changed: Option<Vec<usize>> = star
+            .next_bounds
+            .as_ref()
+            .filter(|nb| nb.layer == k0)
+            .map(|old| {
+                (0..n_cur)
+                    .filter(|&j| {
+                        !Self::relax_still_good(old.states[j], states[j])
+                            || star.m[j * n..(j + 1) * n] != old.m0[j * n..(j + 1) * n]
+                            || star.c[j] != old.c0[j]
+                    })
+                    .collect()
+            });
+        // Updating costs twice a fresh sum per changed neuron (remove, add), and a fresh sum
+        // runs row by row through the weights (cache friendly): rebuild when many changed.
+        let fresh = changed.as_ref().is_none_or(|c| 3 * c.len() > n_cur);
         if fresh {
-            let mut nb = NextLayerBounds {
-                layer: k0,
-                m0: star.m.clone(),
-                c0: star.c.clone(),
-                states: Vec::with_capacity(n_cur),
-                lower: vec![0.0; n_next * s],
-                upper: vec![0.0; n_next * s],
-            };
-            for j in 0..n_cur {
-                let st = Self::relax_state(star, layer.relu, j, cur);
-                let row = &star.m[j * n..(j + 1) * n];
-                self.add_contribution(k0, &mut nb.lower, &mut nb.upper, j, st, row, star.c[j], 1.0);
-                nb.states.push(st);
-            }
-            let nb = std::sync::Arc::new(nb);
+            let nb = std::sync::Arc::new(self.fresh_next_bounds(star, states));
             star.next_bounds = Some(nb.clone());
             return nb;
         }
         let old = star.next_bounds.as_ref().expect("cached");
-        let changed: Vec<usize> = (0..n_cur)
-            .filter(|&j| {
-                let st = Self::relax_state(star, layer.relu, j, cur);
-                st != old.states[j]
-                    || star.m[j * n..(j + 1) * n] != old.m0[j * n..(j + 1) * n]
-                    || star.c[j] != old.c0[j]
-            })
-            .collect();
+        let changed = changed.expect("incremental");
         if changed.is_empty() {
             return old.clone();
         }

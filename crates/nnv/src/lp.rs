@@ -44,8 +44,7 @@ pub trait LpSolver: Send + Sync {
     /// As [`LpSolver::minimise`], plus one multiplier `y_i >= 0` per row when the solver has
     /// them: at an optimum the dual solution (`c + A^T y` is then cancelled by the box), when
     /// infeasible a Farkas ray (`min over the box of (y^T A) x > y^T b`). The search checks them
-    /// rigorously before it prunes; a solver without duals (`None`) never lets an LP prune when
-    /// certification is on.
+    /// exactly before it prunes; for a solver without them (`None`) it asks the dense simplex.
     fn minimise_with_duals(&self, lp: &Lp) -> (LpOutcome, Option<Vec<f64>>) {
         (self.minimise(lp), None)
     }

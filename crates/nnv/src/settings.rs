@@ -40,8 +40,8 @@ pub struct Settings {
     /// unsafe part (one more LP) and re-check that.
     pub interior_witness: bool,
     /// Prune or fix a neuron by an LP only when the LP's multipliers prove it exactly (see
-    /// `certify`); otherwise the branch is kept. Needs an LP backend with duals (the dense
-    /// simplex); with one without, LPs never prune.
+    /// `certify`); otherwise the branch is kept. For an LP backend without multipliers the
+    /// dense simplex re-solves the LP to get them.
     pub certify: bool,
     /// Relative margin for floating-point decisions: a neuron is fixed or a set pruned only when
     /// the float computation clears this margin.
@@ -60,7 +60,7 @@ impl Default for Settings {
             overapprox_every_split: true,
             backsub_bounds: true,
             overapprox_lp: true,
-            contract_box: false,
+            contract_box: true,
             split_by_score: true,
             sample_first: 64,
             attack_restarts: 6,

@@ -106,8 +106,10 @@ fn options(certify: bool) -> Options {
         timeout: Some(std::time::Duration::from_secs(60)),
         settings: Settings {
             certify,
-            // Force the search: no sampling, no pruning by over-approximation (only LPs prune).
+            // Force the search: no sampling or attack, no pruning by over-approximation (only
+            // LPs prune).
             sample_first: 0,
+            attack_restarts: 0,
             overapprox: false,
             ..Settings::default()
         },

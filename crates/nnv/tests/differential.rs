@@ -206,21 +206,23 @@ fn random_networks_agree_with_milp() {
             .map(|d| milp_min_violation(&net, &boxes, d))
             .fold(f64::INFINITY, f64::min);
         let (o, _) = run(&net, &spec, Mode::FirstCounterexample, 1);
-        // The good_lp backend (reference; it has no multipliers, so its LPs are trusted with
-        // certification off) must give the same verdict as the certified dense simplex.
-        let opts = nnv::Options {
-            threads: 1,
-            settings: nnv::Settings {
-                certify: false,
+        // The good_lp backend (reference) must give the same verdict, with its LP answers
+        // trusted (certification off) and certified (multipliers from the dense simplex).
+        for certify in [false, true] {
+            let opts = nnv::Options {
+                threads: 1,
+                settings: nnv::Settings {
+                    certify,
+                    ..Default::default()
+                },
                 ..Default::default()
-            },
-            ..Default::default()
-        };
-        let (o2, _) = run_lp(&net, &spec, &opts, &nnv::lp::GoodLp);
-        assert_eq!(
-            o.verdict, o2.verdict,
-            "case {case}: dense simplex (certified) vs good_lp backends"
-        );
+            };
+            let (o2, _) = run_lp(&net, &spec, &opts, &nnv::lp::GoodLp);
+            assert_eq!(
+                o.verdict, o2.verdict,
+                "case {case}: dense simplex vs good_lp (certify={certify})"
+            );
+        }
         if let Some(c) = &o.counterexample {
             assert!(
                 check_counterexample(&net, &spec, &c.input),
