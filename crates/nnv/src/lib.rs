@@ -15,6 +15,7 @@ pub mod certify;
 pub mod engine;
 pub mod exact;
 pub mod lp;
+pub mod poly;
 pub mod query;
 pub mod region;
 pub mod settings;
