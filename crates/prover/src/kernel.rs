@@ -16,7 +16,7 @@ use crate::ode;
 use crate::syntax::{self, Names};
 use logic::ast::{CmpOp, Formula, OdeSystem, Program, Term};
 use logic::poly::Poly;
-use smt::{ArithOracle, QueryOptions, Validity};
+use smt::{ArithOracle, Effort, QueryOptions, Validity};
 use std::collections::BTreeMap;
 
 /// A sequent `ante ⊢ succ`.
@@ -483,6 +483,17 @@ pub fn close_arith(
     oracles: &[(&str, &(dyn ArithOracle + Sync))],
     opts: &QueryOptions,
 ) -> Result<Provable, KernelError> {
+    close_arith_within(c, oracles, opts, None)
+}
+
+/// [`close_arith`] with a deterministic work limit for the first oracle (second opinions use
+/// their own limits). A limit can only make the answer "undecided", never "valid".
+pub fn close_arith_within(
+    c: &Sequent,
+    oracles: &[(&str, &(dyn ArithOracle + Sync))],
+    opts: &QueryOptions,
+    effort: Option<Effort>,
+) -> Result<Provable, KernelError> {
     if !c.ante.iter().all(syntax::is_first_order) || !syntax::is_first_order(&c.succ) {
         return shape("QE", "not first-order real arithmetic");
     }
@@ -490,17 +501,17 @@ pub fn close_arith(
         return shape("QE", "no oracle");
     };
     let goal = c.as_formula();
-    let ask = |name: &str, o: &(dyn ArithOracle + Sync)| {
-        o.valid(&goal, opts)
+    let ask = |name: &str, o: &(dyn ArithOracle + Sync), effort: Option<Effort>| {
+        o.valid_within(&goal, opts, effort)
             .map_err(|e| KernelError::Solver(format!("{name}: {e}")))
     };
-    match ask(primary_name, *primary)? {
+    match ask(primary_name, *primary, effort)? {
         Validity::Valid => {}
         v @ Validity::Invalid(_) => return Err(KernelError::NotValid(Box::new(v))),
         Validity::Unknown(r) => return Err(KernelError::Unknown(format!("{primary_name}: {r}"))),
     }
     for (name, o) in others {
-        if let Validity::Invalid(_) = ask(name, *o)? {
+        if let Validity::Invalid(_) = ask(name, *o, None)? {
             return Err(KernelError::Disagree(format!(
                 "{primary_name}: valid, {name}: not valid"
             )));

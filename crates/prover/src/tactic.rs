@@ -8,7 +8,7 @@ use crate::syntax::{self, Names};
 use logic::ast::{Annotation, CmpOp, Formula, Program, Term};
 use logic::eval::Tri;
 use logic::poly::Poly;
-use smt::{ArithOracle, QueryOptions, Validity};
+use smt::{ArithOracle, Effort, QueryOptions, Validity};
 use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -16,13 +16,18 @@ use std::time::Instant;
 
 /// The limit of a quick attempt, in milliseconds (see [`Path::quick`]).
 pub const QUICK_MS: u64 = 120;
+/// The wall-clock backstop of a quick attempt, as a multiple of its nominal time.
+pub const QUICK_WALL_FACTOR: u64 = 10;
 
 /// Where in the proof a goal came from (the rules applied on the way, readable) and how long
 /// each arithmetic query on it may take.
 #[derive(Clone, Debug)]
 pub struct Path {
     pub steps: Vec<String>,
+    /// Wall-clock limit per query.
     pub timeout: std::time::Duration,
+    /// Deterministic work limit per query (quick attempts), see [`Path::quick`].
+    pub effort: Option<Effort>,
 }
 
 impl Path {
@@ -30,12 +35,14 @@ impl Path {
         Path {
             steps: Vec::new(),
             timeout,
+            effort: None,
         }
     }
     pub fn with_timeout(&self, timeout: std::time::Duration) -> Path {
         Path {
             steps: self.steps.clone(),
             timeout,
+            effort: self.effort,
         }
     }
     /// The same goal with a short limit, for attempts whose failure only changes the search route
@@ -43,8 +50,29 @@ impl Path {
     /// Measured on the model: of ~1000 valid leaf goals, 99% are decided in under 0.3 s and the
     /// rest under 0.9 s, while attempts that time out at 1-2 s were 70% of all solver time; short
     /// attempts and early splitting halve the total work.
+    ///
+    /// The limit is Z3's deterministic resource counter (about `millis` of work on an idle
+    /// machine), so that the route the search takes, and with it the time and the goal count, does
+    /// not depend on the machine's load (with wall-clock limits a loaded machine failed quick
+    /// attempts that normally succeed, and some detours end in a full-timeout query). Some of
+    /// nlsat's work is not counted, so a wall-clock cap of `QUICK_WALL_FACTOR` times the nominal
+    /// time stays as a backstop.
     pub fn quick(&self, millis: u64) -> Path {
-        self.with_timeout(self.timeout.min(std::time::Duration::from_millis(millis)))
+        let effort = Effort::reference_seconds(millis as f64 / 1000.0);
+        Path {
+            steps: self.steps.clone(),
+            timeout: self
+                .timeout
+                .min(std::time::Duration::from_millis(millis * QUICK_WALL_FACTOR)),
+            effort: Some(self.effort.map_or(effort, |e| e.min(effort))),
+        }
+    }
+    /// The cache key part for the limits.
+    fn limits(&self) -> Limits {
+        (
+            self.timeout.as_millis(),
+            self.effort.map_or(u64::MAX, |e| e.0),
+        )
     }
 }
 
@@ -74,6 +102,9 @@ impl Failure {
         matches!(*self.reason, FailReason::Unknown(_))
     }
 }
+
+/// A query's limits as a cache key: wall-clock milliseconds and effort.
+type Limits = (u128, u64);
 
 /// Certified signs of divisors, by (context used, divisor).
 type SignCache = HashMap<(Vec<Formula>, Poly), Option<Provable>>;
@@ -138,7 +169,7 @@ pub struct Prover<'a> {
     pub opts: QueryOptions,
     /// Invariants to use instead of a loop's `@invariant` annotation.
     pub invariant_override: Option<Formula>,
-    cache: Mutex<HashMap<(Sequent, u128), Result<Provable, Failure>>>,
+    cache: Mutex<HashMap<(Sequent, Limits), Result<Provable, Failure>>>,
     sign_cache: Mutex<SignCache>,
     pub arith_goals: AtomicUsize,
     pub cache_hits: AtomicUsize,
@@ -327,7 +358,8 @@ impl<'a> Prover<'a> {
 
     /// `prove`, remembering whole proofs of identical goals.
     fn prove_memo(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
-        let key = (goal.clone(), u128::MAX - path.timeout.as_millis());
+        let (t, e) = path.limits();
+        let key = (goal.clone(), (u128::MAX - t, e));
         if let Some(hit) = self.cache.lock().unwrap().get(&key).cloned() {
             return hit;
         }
@@ -590,14 +622,86 @@ impl<'a> Prover<'a> {
             )?;
             return self.k(path, &goal, kernel::or_l(&goal, i, &pa, &pb));
         }
-        // Negated conjunctions/disjunctions in the antecedent are fine for the solver; split a
-        // negated disjunction (a conjunction) to make its parts visible to equation handling.
+        // A goal that resists a quick attempt: try to chain it through a hypothesis first.
+        if ordered(&goal.succ).is_some() {
+            match self.close_leaf(goal.clone(), &path.quick(QUICK_MS)) {
+                Ok(p) => return Ok(p),
+                Err(f) if !f.is_unknown() => return Err(f),
+                Err(_) => {}
+            }
+            if let Some(p) = self.chain(&goal, path) {
+                return Ok(p);
+            }
+        }
         self.close_leaf(goal, path)
+    }
+
+    /// Transitivity through a hypothesis: for the goal `Γ ⊢ lo ⊲ hi` and a hypothesis `c ◁ d` in
+    /// `Γ`, prove `lo ≤ c` and `d ≤ hi` separately, each from only the hypotheses about its own
+    /// variables (weakening: fewer assumptions, so still a proof of the goal), then conclude by
+    /// cuts. This is how a safe-distance argument goes: the follower's stopping point at time τ
+    /// is at most the guard's bound, the leader's is at least where it was. A strict goal needs
+    /// a strict hypothesis. Each part is small, where the whole goal mixes both cars' motion.
+    fn chain(&self, goal: &Sequent, path: &Path) -> Option<Provable> {
+        let (lo, hi, strict) = ordered(&goal.succ)?;
+        let goal_vars = syntax::free_vars(&goal.succ);
+        let mut candidates: Vec<(usize, Term, Term, bool)> = goal
+            .ante
+            .iter()
+            .filter_map(ordered)
+            .filter(|(_, _, s)| *s || !strict)
+            .map(|(c, d, s)| {
+                let f = Formula::Cmp(CmpOp::Le, c.clone(), d.clone());
+                let shared = syntax::free_vars(&f).intersection(&goal_vars).count();
+                (shared, c, d, s)
+            })
+            .filter(|(shared, ..)| *shared > 0)
+            .collect();
+        candidates.sort_by_key(|c| std::cmp::Reverse(c.0));
+        let limit = path.quick(8 * QUICK_MS);
+        for (_, c, d, s) in candidates.into_iter().take(3) {
+            let left = Formula::Cmp(CmpOp::Le, lo.clone(), c.clone());
+            let right = Formula::Cmp(CmpOp::Le, d.clone(), hi.clone());
+            let hyp = Formula::Cmp(if s { CmpOp::Lt } else { CmpOp::Le }, c, d);
+            let relevant = |f: &Formula| {
+                let vs = syntax::free_vars(f);
+                let ante: Vec<Formula> = goal
+                    .ante
+                    .iter()
+                    .filter(|a| syntax::free_vars(a).is_subset(&vs))
+                    .cloned()
+                    .collect();
+                Sequent::new(ante, f.clone())
+            };
+            let cx = push(path, format!("chain through {}", short(&hyp)));
+            let Ok(p1) = self.prove(relevant(&left), &push(&limit, "lower part".into())) else {
+                continue;
+            };
+            let Ok(p2) = self.prove(relevant(&right), &push(&limit, "upper part".into())) else {
+                continue;
+            };
+            // `lo ≤ c, c ◁ d, d ≤ hi ⊢ lo ⊲ hi`: linear in the four terms.
+            let last = Sequent::new(
+                vec![left.clone(), hyp.clone(), right.clone()],
+                goal.succ.clone(),
+            );
+            let Ok(p3) = self.close_leaf(last, &cx) else {
+                continue;
+            };
+            let g1 = Sequent::new(with(&goal.ante, left.clone()), goal.succ.clone());
+            let Ok(q1) = kernel::cut(&g1, &right, &p2, &p3) else {
+                continue;
+            };
+            if let Ok(q) = kernel::cut(goal, &left, &p1, &q1) {
+                return Some(q);
+            }
+        }
+        None
     }
 
     /// Clears denominators whose signs can be certified, then asks the oracles (cached).
     fn close_leaf(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
-        let key = (goal, path.timeout.as_millis());
+        let key = (goal, path.limits());
         if let Some(hit) = self.cache.lock().unwrap().get(&key).cloned() {
             self.cache_hits.fetch_add(1, Ordering::Relaxed);
             return hit.map_err(|mut f| {
@@ -612,9 +716,9 @@ impl<'a> Prover<'a> {
 
     fn close_leaf_uncached(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
         match self.close_leaf_attempt(goal, path) {
-            Err(f) if f.is_unknown() => {
-                // The quick structural checks may have timed out on a loaded machine: retry them
-                // with the full timeout before giving up.
+            Err(f) if f.is_unknown() && path.effort.is_none() => {
+                // The quick structural checks may have been cut short: with the full limits here,
+                // retry them before giving up.
                 if let Some(abs) = kernel::abstraction(goal) {
                     if let Ok(p) = self.ask(&abs, path, &abs) {
                         if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
@@ -723,7 +827,7 @@ impl<'a> Prover<'a> {
         let opts = QueryOptions {
             timeout: Some(path.timeout),
         };
-        let r = kernel::close_arith(goal, &oracles, &opts);
+        let r = kernel::close_arith_within(goal, &oracles, &opts, path.effort);
         self.arith_nanos
             .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
         if std::env::var_os("PROVER_TRACE").is_some() {
@@ -760,18 +864,17 @@ impl<'a> Prover<'a> {
         }
         let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> =
             self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
+        let short =
+            Path::root(self.opts.timeout.unwrap_or(std::time::Duration::MAX)).quick(2 * QUICK_MS);
         let short_opts = QueryOptions {
-            timeout: Some(
-                std::time::Duration::from_millis(2 * QUICK_MS)
-                    .min(self.opts.timeout.unwrap_or(std::time::Duration::MAX)),
-            ),
+            timeout: Some(short.timeout),
         };
         let mut result = None;
         for op in [CmpOp::Gt, CmpOp::Lt] {
             let s = Sequent::new(small.clone(), Formula::Cmp(op, d.to_term(), Term::int(0)));
             self.arith_goals.fetch_add(1, Ordering::Relaxed);
             let start = Instant::now();
-            let r = kernel::close_arith(&s, &oracles, &short_opts);
+            let r = kernel::close_arith_within(&s, &oracles, &short_opts, short.effort);
             self.arith_nanos
                 .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
             if let Ok(p) = r {
@@ -865,6 +968,17 @@ fn kleene(f: &Formula, env: &BTreeMap<String, logic::Rational>) -> Tri {
         Formula::Imply(a, b) => kleene(a, env).imply(kleene(b, env)),
         Formula::Equiv(a, b) => kleene(a, env).equiv(kleene(b, env)),
         _ => Tri::Unknown,
+    }
+}
+
+/// `a ~ b` with `~` an order comparison, as `(lo, hi, strict)` meaning `lo < hi` / `lo ≤ hi`.
+fn ordered(f: &Formula) -> Option<(Term, Term, bool)> {
+    match f {
+        Formula::Cmp(CmpOp::Lt, a, b) => Some((a.clone(), b.clone(), true)),
+        Formula::Cmp(CmpOp::Le, a, b) => Some((a.clone(), b.clone(), false)),
+        Formula::Cmp(CmpOp::Gt, a, b) => Some((b.clone(), a.clone(), true)),
+        Formula::Cmp(CmpOp::Ge, a, b) => Some((b.clone(), a.clone(), false)),
+        _ => None,
     }
 }
 

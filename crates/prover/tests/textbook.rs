@@ -101,11 +101,10 @@ fn acc_follower_proves() {
     assert_eq!(status("ACC follower"), Status::Proved);
 }
 
-/// Known limitation: with any acceleration in [-B, A] (not just A) the stopping-distance VC needs
-/// monotonicity of the guard in the acceleration and in time, which Z3's nlsat does not find
-/// within 30 s. The paper's time-shifted invariant (as in the highway model) avoids this.
+/// With any acceleration in [-B, A] (not just A) the stopping-distance VC as one goal is beyond
+/// Z3's nlsat within 30 s; the prover chains it through the guard (follower's stopping point at
+/// τ ≤ the guard's bound, leader's ≥ its value before the flow), and each part is easy.
 #[test]
-#[ignore = "Z3 nlsat times out on the stopping-distance VC (see the doc comment)"]
 fn acc_follower_any_acceleration_proves() {
     assert_eq!(
         status("ACC follower, any acceleration up to A"),

@@ -79,9 +79,11 @@ impl Default for QueryOptions {
 pub struct Effort(pub u64);
 
 impl Effort {
-    /// Z3 resource units per second of nlsat work, measured on the 2-core development machine
-    /// (idle). Only used to express efforts in familiar units; nothing depends on its accuracy.
-    pub const UNITS_PER_SECOND: u64 = 2_000_000;
+    /// Z3 resource units per second of nlsat work: a conservative figure for the 2-core
+    /// development machine (measured rates range from 0.06 to 5.6 million units per second,
+    /// mostly 1-3 million, because not all of nlsat's work is counted). Only used to express
+    /// efforts in familiar units; nothing depends on its accuracy.
+    pub const UNITS_PER_SECOND: u64 = 1_000_000;
 
     /// The effort that takes about `seconds` on the reference machine.
     pub fn reference_seconds(seconds: f64) -> Effort {

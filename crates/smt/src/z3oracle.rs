@@ -140,9 +140,9 @@ fn run_query(
         rlimit: solver
             .get_statistics()
             .value("rlimit count")
-            .and_then(|v| match v {
-                z3::StatisticsValue::UInt(n) => Some(n as u64),
-                z3::StatisticsValue::Double(d) => Some(d as u64),
+            .map(|v| match v {
+                z3::StatisticsValue::UInt(n) => n as u64,
+                z3::StatisticsValue::Double(d) => d as u64,
             })
             .unwrap_or(0),
     };
