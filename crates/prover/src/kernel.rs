@@ -206,6 +206,48 @@ pub fn or_l(
     ok(c)
 }
 
+/// `a ~ b` with `~` an order comparison, as `(lo, hi, strict)` meaning `lo < hi` / `lo ≤ hi`.
+pub fn ordered(f: &Formula) -> Option<(Term, Term, bool)> {
+    match f {
+        Formula::Cmp(CmpOp::Lt, a, b) => Some((a.clone(), b.clone(), true)),
+        Formula::Cmp(CmpOp::Le, a, b) => Some((a.clone(), b.clone(), false)),
+        Formula::Cmp(CmpOp::Gt, a, b) => Some((b.clone(), a.clone(), true)),
+        Formula::Cmp(CmpOp::Ge, a, b) => Some((b.clone(), a.clone(), false)),
+        _ => None,
+    }
+}
+
+/// Transitivity of the order: `Γ ⊢ lo ⊲ hi` from `Γ ⊢ lo ≤ c` and `Γ ⊢ d ≤ hi` where `c ◁ d` is
+/// in `Γ` (`⊲` strict only if `◁` is). Sound for any real-valued terms (with SMT-LIB division
+/// every term denotes a real in every state).
+pub fn order_trans(c: &Sequent, p_lo: &Provable, p_hi: &Provable) -> Result<Provable, KernelError> {
+    let Some((lo, hi, strict)) = ordered(&c.succ) else {
+        return shape("trans", "the goal is not an order comparison");
+    };
+    let (Formula::Cmp(CmpOp::Le, lo1, mid_c), Formula::Cmp(CmpOp::Le, mid_d, hi1)) =
+        (&p_lo.conclusion.succ, &p_hi.conclusion.succ)
+    else {
+        return shape("trans", "premises are not of the form a <= b");
+    };
+    if *lo1 != lo || *hi1 != hi {
+        return shape("trans", "premises do not bound the goal's sides");
+    }
+    for p in [p_lo, p_hi] {
+        if !p.conclusion.ante.iter().all(|f| c.ante.contains(f)) {
+            return shape("trans", "a premise has other assumptions");
+        }
+    }
+    let linked = c
+        .ante
+        .iter()
+        .filter_map(ordered)
+        .any(|(hc, hd, hs)| hc == *mid_c && hd == *mid_d && (hs || !strict));
+    if !linked {
+        return shape("trans", "no hypothesis links the two premises");
+    }
+    ok(c)
+}
+
 /// Cut: `Γ ⊢ φ` from `Γ ⊢ C` and `Γ, C ⊢ φ`.
 pub fn cut(
     c: &Sequent,

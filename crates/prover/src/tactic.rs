@@ -673,26 +673,14 @@ impl<'a> Prover<'a> {
                     .collect();
                 Sequent::new(ante, f.clone())
             };
-            let cx = push(path, format!("chain through {}", short(&hyp)));
-            let Ok(p1) = self.prove(relevant(&left), &push(&limit, "lower part".into())) else {
+            let cx = push(&limit, format!("chain through {}", short(&hyp)));
+            let Ok(p1) = self.prove(relevant(&left), &push(&cx, "lower part".into())) else {
                 continue;
             };
-            let Ok(p2) = self.prove(relevant(&right), &push(&limit, "upper part".into())) else {
+            let Ok(p2) = self.prove(relevant(&right), &push(&cx, "upper part".into())) else {
                 continue;
             };
-            // `lo ≤ c, c ◁ d, d ≤ hi ⊢ lo ⊲ hi`: linear in the four terms.
-            let last = Sequent::new(
-                vec![left.clone(), hyp.clone(), right.clone()],
-                goal.succ.clone(),
-            );
-            let Ok(p3) = self.close_leaf(last, &cx) else {
-                continue;
-            };
-            let g1 = Sequent::new(with(&goal.ante, left.clone()), goal.succ.clone());
-            let Ok(q1) = kernel::cut(&g1, &right, &p2, &p3) else {
-                continue;
-            };
-            if let Ok(q) = kernel::cut(goal, &left, &p1, &q1) {
+            if let Ok(q) = kernel::order_trans(goal, &p1, &p2) {
                 return Some(q);
             }
         }
@@ -971,16 +959,7 @@ fn kleene(f: &Formula, env: &BTreeMap<String, logic::Rational>) -> Tri {
     }
 }
 
-/// `a ~ b` with `~` an order comparison, as `(lo, hi, strict)` meaning `lo < hi` / `lo ≤ hi`.
-fn ordered(f: &Formula) -> Option<(Term, Term, bool)> {
-    match f {
-        Formula::Cmp(CmpOp::Lt, a, b) => Some((a.clone(), b.clone(), true)),
-        Formula::Cmp(CmpOp::Le, a, b) => Some((a.clone(), b.clone(), false)),
-        Formula::Cmp(CmpOp::Gt, a, b) => Some((b.clone(), a.clone(), true)),
-        Formula::Cmp(CmpOp::Ge, a, b) => Some((b.clone(), a.clone(), false)),
-        _ => None,
-    }
-}
+use kernel::ordered;
 
 fn find_equation(ante: &[Formula]) -> Option<(usize, String, Term)> {
     for (i, f) in ante.iter().enumerate() {

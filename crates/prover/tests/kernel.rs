@@ -134,3 +134,29 @@ proptest! {
         prop_assert_eq!(dv, r(a));
     }
 }
+
+#[test]
+fn order_transitivity_needs_the_linking_hypothesis() {
+    // Premises obtained by `close` from assumptions (the kernel hands out nothing else).
+    let lo = kernel::close(&Sequent::new(vec![f("a <= c")], f("a <= c"))).unwrap();
+    let hi = kernel::close(&Sequent::new(vec![f("d <= b")], f("d <= b"))).unwrap();
+    let ctx = vec![f("a <= c"), f("d <= b")];
+    let with_hyp = |h: &str, goal: &str| {
+        let mut ante = ctx.clone();
+        ante.push(f(h));
+        Sequent::new(ante, f(goal))
+    };
+    assert!(kernel::order_trans(&with_hyp("c < d", "a < b"), &lo, &hi).is_ok());
+    assert!(kernel::order_trans(&with_hyp("d > c", "b > a"), &lo, &hi).is_ok());
+    assert!(kernel::order_trans(&with_hyp("c <= d", "a <= b"), &lo, &hi).is_ok());
+    // A strict goal from a non-strict link, a link between other terms, no link at all.
+    assert!(kernel::order_trans(&with_hyp("c <= d", "a < b"), &lo, &hi).is_err());
+    assert!(kernel::order_trans(&with_hyp("c < e", "a < b"), &lo, &hi).is_err());
+    assert!(kernel::order_trans(&Sequent::new(ctx.clone(), f("a < b")), &lo, &hi).is_err());
+    // Premises that bound other terms than the goal's sides, or swapped premises.
+    assert!(kernel::order_trans(&with_hyp("c < d", "a < e"), &lo, &hi).is_err());
+    assert!(kernel::order_trans(&with_hyp("c < d", "a < b"), &hi, &lo).is_err());
+    // A premise with an assumption the goal does not have.
+    let outside = kernel::close(&Sequent::new(vec![f("x > 0"), f("a <= c")], f("a <= c"))).unwrap();
+    assert!(kernel::order_trans(&with_hyp("c < d", "a < b"), &outside, &hi).is_err());
+}
