@@ -794,7 +794,7 @@ impl Search<'_> {
         Self::keep_neuron(star, i);
         star.points.retain(|p| dot(&row, p) + ci >= 0.0);
         other.points.retain(|p| dot(&row, p) + ci <= 0.0);
-        if self.settings.contract_box {
+        if self.settings.contract_box && n <= self.settings.contract_max_inputs {
             let keep_star = self.contract(star);
             let keep_other = self.contract(&mut other);
             match (keep_star, keep_other) {

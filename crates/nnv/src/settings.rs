@@ -27,8 +27,13 @@ pub struct Settings {
     /// Take the neurons of a layer in the order of a split score from the over-approximation
     /// (sensitivity of the closest output bound times the relaxation gap) instead of by index.
     pub split_by_score: bool,
-    /// Shrink the star's input box by LPs after a split (tighter interval bounds, more LPs).
+    /// Shrink the star's input box by LPs after a split (tighter interval and relaxation
+    /// bounds, fewer branches; `2n` LPs per child, skipped where a bound's attaining point
+    /// survives the split).
     pub contract_box: bool,
+    /// Contract only for networks with at most this many inputs (the LPs grow with `n` while
+    /// the benefit shrinks).
+    pub contract_max_inputs: usize,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
     /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
     pub sample_first: usize,
@@ -61,6 +66,7 @@ impl Default for Settings {
             backsub_bounds: true,
             overapprox_lp: true,
             contract_box: true,
+            contract_max_inputs: 12,
             split_by_score: true,
             sample_first: 64,
             attack_restarts: 6,
@@ -114,6 +120,11 @@ impl Settings {
                         .ok_or_else(|| {
                             format!("setting `{k}` needs a non-negative number, got `{v}`")
                         })?
+                }
+                "contract_max_inputs" => {
+                    self.contract_max_inputs = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
                 }
                 "attack_restarts" => {
                     self.attack_restarts = v

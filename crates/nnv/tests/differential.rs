@@ -357,3 +357,62 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
         "only {regions_seen} regions over all cases"
     );
 }
+
+/// All-regions enumeration on a random 25-16-16-3 network (the bench's), for profiling with
+/// settings from `NNV_SETTINGS`:
+/// `cargo test --release -p nnv --test differential all_regions_probe -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn all_regions_probe() {
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let dims = [25usize, 16, 16, 3];
+    let layers = dims
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| {
+            let scale = 1.0 / (w[0] as f64).sqrt() * 1.6;
+            let ws = (0..w[0] * w[1]).map(|_| next() * scale).collect();
+            let bs = (0..w[1]).map(|_| next() * 0.2).collect();
+            Layer::from_f64(w[0], w[1], ws, bs, k + 2 < dims.len()).unwrap()
+        })
+        .collect();
+    let net = Network::new(layers).unwrap();
+    let mut text = String::new();
+    for i in 0..25 {
+        text += &format!("(declare-const X_{i} Real)");
+    }
+    for j in 0..3 {
+        text += &format!("(declare-const Y_{j} Real)");
+    }
+    for i in 0..25 {
+        text += &format!("(assert (<= X_{i} 0.05))(assert (>= X_{i} -0.05))");
+    }
+    text += "(assert (>= Y_0 Y_1))";
+    let spec = nnv::vnnlib::parse("probe", &text).unwrap();
+    let mut settings = nnv::Settings::default();
+    if let Ok(s) = std::env::var("NNV_SETTINGS") {
+        settings.apply_overrides(&s).unwrap();
+    }
+    let options = nnv::Options {
+        mode: Mode::AllRegions,
+        threads: 1,
+        settings,
+        ..Default::default()
+    };
+    let t0 = std::time::Instant::now();
+    let (o, regions) = run_with(&net, &spec, &options);
+    eprintln!(
+        "all-regions probe: {} regions ({} certain) in {:.3} s, {} branches, {} LPs",
+        regions.len(),
+        o.regions_certain,
+        t0.elapsed().as_secs_f64(),
+        o.branches,
+        o.lps
+    );
+}

@@ -180,6 +180,56 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
     );
 }
 
+/// The library LP backend (microlp) as a cross-check of the dense simplex on a subset of the
+/// rl_benchmarks: the same verdict on every instance both decide within the limit.
+#[test]
+fn rl_benchmarks_subset_microlp_agrees_with_dense_simplex() {
+    let Some(root) = shared() else {
+        eprintln!("SKIP: ../shared not present");
+        return;
+    };
+    let dir = root.join("vnncomp/rl_benchmarks");
+    let instances = std::fs::read_to_string(dir.join("instances.csv")).unwrap();
+    let lines: Vec<&str> = instances.lines().filter(|l| !l.trim().is_empty()).collect();
+    // Every 12th instance in release (25 instances of all three families), every 48th in debug.
+    let step = if cfg!(debug_assertions) { 48 } else { 12 };
+    let mut nets: HashMap<String, nn::Network> = HashMap::new();
+    let (mut compared, mut sat, mut unsat) = (0, 0, 0);
+    for line in lines.iter().step_by(step) {
+        let f: Vec<&str> = line.split(',').collect();
+        let net = nets
+            .entry(f[0].to_string())
+            .or_insert_with(|| nn::onnx::load(&dir.join(f[0])).unwrap());
+        let text = std::fs::read_to_string(dir.join(f[1])).unwrap();
+        let spec = nnv::vnnlib::parse(f[1], &text).unwrap();
+        let options = nnv::Options {
+            threads: 2,
+            timeout: Some(std::time::Duration::from_secs(20)),
+            ..Default::default()
+        };
+        let (dense, _) = run_lp(net, &spec, &options, &nnv::simplex::DenseSimplex);
+        let (micro, _) = run_lp(net, &spec, &options, &nnv::lp::MicroLp);
+        if dense.verdict == Verdict::Unknown("timeout".into())
+            || micro.verdict == Verdict::Unknown("timeout".into())
+        {
+            continue;
+        }
+        assert_eq!(dense.verdict, micro.verdict, "{}", f[1]);
+        compared += 1;
+        match dense.verdict {
+            Verdict::Sat => sat += 1,
+            Verdict::Unsat => unsat += 1,
+            _ => {}
+        }
+    }
+    eprintln!("microlp cross-check: {compared} instances agree ({sat} sat, {unsat} unsat)");
+    assert!(
+        compared >= lines.len() / step - 2,
+        "only {compared} compared"
+    );
+    assert!(sat > 0 && unsat > 0, "{sat} sat / {unsat} unsat");
+}
+
 /// One rl_benchmarks instance named by `NNV_INSTANCE` (e.g. `dubinsrejoin_case_unsafe_18`), for
 /// profiling: `NNV_INSTANCE=... cargo test --release -p nnv --test vnncomp one_instance -- --ignored --nocapture`.
 #[test]
