@@ -494,6 +494,10 @@ impl Search<'_> {
             LpOutcome::Optimal { x, .. } => root.points.push(x),
             _ => {}
         }
+        // Disjuncts the over-approximation excludes on the whole region need no falsification.
+        if self.settings.overapprox && !self.overapprox_keep(&mut root) {
+            return;
+        }
         if self.mode == Mode::FirstCounterexample && self.sample(&root) {
             return;
         }
@@ -541,18 +545,18 @@ impl Search<'_> {
                 }
             }
         }
-        self.attack(&points)
+        self.attack(&points, &root.live)
     }
 
     /// Sign-gradient descent on each disjunct's violation from the best sampled points
     /// (see [`crate::attack`]); candidates are re-checked exactly. True if one passed.
-    fn attack(&self, points: &[Vec<f64>]) -> bool {
+    fn attack(&self, points: &[Vec<f64>], live: &[usize]) -> bool {
         let g = self.group;
         let (restarts, steps) = (self.settings.attack_restarts, self.settings.attack_steps);
         if restarts == 0 || steps == 0 || (0..self.n_in()).any(|j| g.inner_lo[j] > g.inner_hi[j]) {
             return false;
         }
-        for d in &g.disjuncts {
+        for d in live.iter().map(|&k| &g.disjuncts[k]) {
             let mut ranked: Vec<(f64, &Vec<f64>)> = points
                 .iter()
                 .map(|x| (crate::attack::violation(self.net, d, x), x))
