@@ -1,0 +1,142 @@
+//! Runs the built `dlguard prove` on a small archive written here.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+const ARCHIVE: &str = r#"
+ArchiveEntry "Stopping car"
+  ProgramVariables Real x; Real v; Real a; Real t; End.
+  Definitions Real A; Real B; Real S; Real ep; End.
+  Problem
+    A > 0 & B > 0 & ep > 0 & v >= 0 & x + v^2/(2*B) <= S
+    -> [{ { ?x + v^2/(2*B) + (A/B+1)*(A/2*ep^2 + ep*v) <= S; a := A; ++ a := -B; }
+          t := 0;
+          {x' = v, v' = a, t' = 1 & v >= 0 & t <= ep}
+        }*@invariant(v >= 0 & x + v^2/(2*B) <= S)] x <= S
+  End.
+End.
+
+ArchiveEntry "Stopping car, safety margin"
+  ProgramVariables Real x; Real v; Real a; Real t; End.
+  Definitions Real A; Real B; Real S; Real ep; End.
+  Problem
+    A > 0 & B > 0 & ep > 0 & v >= 0 & x + v^2/(2*B) <= S
+    -> [{ { ?x + v^2/(2*B) + (A/B+1)*(A/2*ep^2 + ep*v) <= S; a := A; ++ a := -B; }
+          t := 0;
+          {x' = v, v' = a, t' = 1 & v >= 0 & t <= ep}
+        }*@invariant(v >= 0 & x + v^2/(2*B) <= S)] x <= S + 1
+  End.
+End.
+
+ArchiveEntry "Stopping car, no reaction term"
+  ProgramVariables Real x; Real v; Real a; Real t; End.
+  Definitions Real A; Real B; Real S; Real ep; End.
+  Problem
+    A > 0 & B > 0 & ep > 0 & v >= 0 & x + v^2/(2*B) <= S
+    -> [{ { ?x + v^2/(2*B) <= S; a := A; ++ a := -B; }
+          t := 0;
+          {x' = v, v' = a, t' = 1 & v >= 0 & t <= ep}
+        }*@invariant(v >= 0 & x + v^2/(2*B) <= S)] x <= S
+  End.
+End.
+"#;
+
+fn archive_file(tag: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("dlguard-prove-{tag}-{}.kyx", std::process::id()));
+    std::fs::write(&p, ARCHIVE).unwrap();
+    p
+}
+
+fn prove(args: &[&str], file: &PathBuf) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dlguard"))
+        .arg("prove")
+        .arg(file)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn entries(stdout: &str) -> Vec<serde_json::Value> {
+    let v: serde_json::Value = serde_json::from_str(stdout).expect("JSON output");
+    v["entries"].as_array().unwrap().clone()
+}
+
+#[test]
+fn statuses_reuse_and_exit_code() {
+    let f = archive_file("all");
+    let (code, out, err) = prove(&["--json"], &f);
+    assert_eq!(code, Some(1), "one entry is not a theorem: {err}");
+    let es = entries(&out);
+    assert_eq!(es.len(), 3);
+    assert_eq!(es[0]["status"], "proved");
+    assert_eq!(es[1]["status"], "proved");
+    assert_eq!(es[2]["status"], "not_proved");
+    assert!(es[0]["goals"].as_u64().unwrap() > 0);
+    // The second entry has the first one's loop, so its ODE lemma is reused.
+    assert!(es[0].get("lemmas_reused").is_none());
+    assert!(es[1]["lemmas_reused"].as_u64().unwrap() >= 1, "{}", es[1]);
+    // Proved on their own, nothing is reused.
+    let (code, out, _) = prove(
+        &[
+            "--json",
+            "--no-reuse",
+            "--entry",
+            "Stopping car, safety margin",
+        ],
+        &f,
+    );
+    assert_eq!(code, Some(0));
+    let es = entries(&out);
+    assert_eq!(es[0]["status"], "proved");
+    assert!(es[0].get("lemmas_reused").is_none());
+    // Text output names the failing branch and a counterexample.
+    let (code, out, _) = prove(&["--entry", "Stopping car, no reaction term"], &f);
+    assert_eq!(code, Some(1));
+    assert!(out.contains("NOT PROVED"), "{out}");
+    assert!(out.contains("counterexample (re-checked"), "{out}");
+    let _ = std::fs::remove_file(f);
+}
+
+#[test]
+fn cross_check_reports_counts() {
+    let have = ["cvc5", "z3"].iter().any(|b| {
+        Command::new(b)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    });
+    if !have {
+        eprintln!("SKIP: neither cvc5 nor z3 on the PATH");
+        return;
+    }
+    let f = archive_file("cross");
+    let (code, out, err) = prove(&["--json", "--cross-check", "--entry", "Stopping car"], &f);
+    assert_eq!(code, Some(0), "{err}");
+    let es = entries(&out);
+    let c = &es[0]["cross_check"];
+    assert_eq!(c["disagree"], 0);
+    assert!(c["agree"].as_u64().unwrap() > 0, "{c}");
+    assert!(c["unknown"].is_u64());
+    let _ = std::fs::remove_file(f);
+}
+
+#[test]
+fn bad_options_are_input_errors() {
+    let f = archive_file("bad");
+    for args in [
+        &["--timeout", "0"][..],
+        &["--cross-check-timeout", "nan"][..],
+        &["--entry", "No such entry"][..],
+        &["--invariant", "Stopping car"][..],
+    ] {
+        let (code, _, err) = prove(args, &f);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains("error"), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_file(f);
+}
