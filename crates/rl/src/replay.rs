@@ -116,7 +116,7 @@ mod tests {
             action: k % 3,
             reward: k as f32,
             next_obs: [k as f32 + 0.5; 25],
-            terminated: k % 2 == 0,
+            terminated: k.is_multiple_of(2),
         }
     }
 
@@ -150,7 +150,7 @@ mod tests {
             let k = s.rewards[i] as u32;
             assert!((15..25).contains(&k), "sampled an evicted transition {k}");
             assert_eq!(s.actions[i], k % 3);
-            assert_eq!(s.dones[i], if k % 2 == 0 { 1.0 } else { 0.0 });
+            assert_eq!(s.dones[i], if k.is_multiple_of(2) { 1.0 } else { 0.0 });
             assert!(s.obs[i * 25..(i + 1) * 25].iter().all(|&v| v == k as f32));
             assert!(s.next_obs[i * 25..(i + 1) * 25]
                 .iter()

@@ -26,6 +26,9 @@ use shield::{
 };
 
 /// Run options that are not part of the configuration file.
+///
+/// With `shielded`, the periodic evaluation (and so the best checkpoint) uses the shielded
+/// controller too.
 #[derive(Clone, Debug, Default)]
 pub struct TrainOptions {
     /// Pass every action (random or greedy) through the JSC shield before it is executed, and
@@ -89,7 +92,7 @@ pub fn better(select: Selection, a: &EvalReport, b: &EvalReport) -> bool {
     }
 }
 
-/// The evaluation settings of a configuration (the network alone, no shield).
+/// The evaluation settings of a configuration, for the network alone.
 pub fn eval_config(cfg: &TrainConfig) -> EvalConfig {
     EvalConfig {
         env: match cfg.eval.env {
@@ -162,11 +165,13 @@ fn checkpoint(
     monitor: &ActionMonitor,
     ecfg: &EvalConfig,
     init: &InitialStates,
+    eval_pool: &rayon::ThreadPool,
 ) -> Result<Checkpoint, TrainError> {
     let network = net.to_network()?;
     let policy = QPolicy::new(network.clone()).map_err(|e| TrainError::Network(e.to_string()))?;
-    let eval =
-        evaluate_from(&policy, monitor, ecfg, init).map_err(|e| TrainError::Eval(e.to_string()))?;
+    let eval = eval_pool
+        .install(|| evaluate_from(&policy, monitor, ecfg, init))
+        .map_err(|e| TrainError::Eval(e.to_string()))?;
     Ok(Checkpoint {
         step,
         eval,
@@ -188,10 +193,33 @@ struct Window {
 
 /// Trains a Q-network. `monitor` is the ModelPlex monitor of `shield` (built for
 /// `cfg.eval.b_min`): it drives the periodic evaluation and, with `opts.shielded`, the shield.
+///
+/// candle hands every matmul to gemm with as many threads as `RAYON_NUM_THREADS` says (default:
+/// all cores); for these small matrices the splitting costs far more than it gains (5x slower
+/// on the 2-core machine), so training sets `RAYON_NUM_THREADS=1` unless the caller set it.
+/// The periodic evaluations run on their own pool with all cores (their result does not
+/// depend on the thread count).
 pub fn train(
     cfg: &TrainConfig,
     monitor: &ActionMonitor,
     opts: &TrainOptions,
+) -> Result<TrainOutcome, TrainError> {
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let eval_pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cores)
+        .build()
+        .map_err(|e| TrainError::Eval(format!("thread pool: {e}")))?;
+    train_on(cfg, monitor, opts, &eval_pool)
+}
+
+fn train_on(
+    cfg: &TrainConfig,
+    monitor: &ActionMonitor,
+    opts: &TrainOptions,
+    eval_pool: &rayon::ThreadPool,
 ) -> Result<TrainOutcome, TrainError> {
     cfg.validate()
         .map_err(|bad| TrainError::Config(format!("{}: {}", bad.key, bad.message)))?;
@@ -223,8 +251,19 @@ pub fn train(
         sampler: DirectSampler::new(rng.next_u64(), DlConstants::paper(cfg.env.invariant_b_min)),
         invariant_fraction: cfg.env.invariant_fraction,
     };
-    let ecfg = eval_config(cfg);
-    let init = initial_states(&ecfg).map_err(|e| TrainError::Eval(e.to_string()))?;
+    // A shielded agent is evaluated as it is deployed: through the shield. (Alone, it tends to
+    // rely on the shield: unsafe actions it never executes keep their initial Q-values.)
+    let ecfg = EvalConfig {
+        controller: if opts.shielded {
+            Controller::Shield
+        } else {
+            Controller::Nn
+        },
+        ..eval_config(cfg)
+    };
+    let init = eval_pool
+        .install(|| initial_states(&ecfg))
+        .map_err(|e| TrainError::Eval(e.to_string()))?;
     let mut log = Vec::new();
 
     let bar = if opts.progress {
@@ -241,7 +280,7 @@ pub fn train(
     );
 
     // The untrained network's evaluation opens the log (step 0); it is never the checkpoint.
-    let c0 = checkpoint(&online, 0, monitor, &ecfg, &init)?;
+    let c0 = checkpoint(&online, 0, monitor, &ecfg, &init, eval_pool)?;
     log.push(LogRow {
         step: 0,
         time_s: started.elapsed().as_secs_f64(),
@@ -322,7 +361,7 @@ pub fn train(
             }
         }
         if t % cfg.eval.every == 0 || t == cfg.steps {
-            let c = checkpoint(&online, t, monitor, &ecfg, &init)?;
+            let c = checkpoint(&online, t, monitor, &ecfg, &init, eval_pool)?;
             let is_best = best
                 .as_ref()
                 .is_none_or(|b| better(cfg.eval.select, &c.eval, &b.eval));

@@ -146,6 +146,7 @@ pub fn run(args: Args) -> CmdResult {
             "train_crash_rate": train_crash_rate,
             "shield_interventions": outcome.shield_interventions,
             "shielded": args.shielded,
+            "eval_controller": if args.shielded { "shield" } else { "nn" },
             "seed": cfg.seed,
             "hidden": cfg.network.hidden,
             "out": args.out,
