@@ -12,7 +12,7 @@
 
 use super::formula::{Lit, Nnf, Polynomial};
 use super::relax::RInterval;
-use super::skeleton::{lp_infeasible, Cube};
+use super::skeleton::Cube;
 use super::tile::Tile;
 use super::{PolyOptions, Prepared};
 use crate::exact::{ExactNetwork, ExactRegion};
@@ -55,6 +55,54 @@ pub struct Decision {
     pub time_points: f64,
     pub time_relax: f64,
     pub time_smt: f64,
+}
+
+enum Refutation {
+    Refuted(String),
+    Certain(Vec<Rational>, Vec<Rational>),
+    Open,
+}
+
+enum Bb {
+    Refuted,
+    Found(Vec<Rational>, Vec<Rational>),
+    Open,
+}
+
+/// A feasible point of the rows (relaxed by the pruning margin), or `None` when they are
+/// infeasible even with the margin (float-guarded, as [`lp_infeasible`]).
+fn lp_point(
+    lp: &dyn LpSolver,
+    x: &[RInterval],
+    rows: &[LinearAtom],
+    n_in: usize,
+) -> Option<Vec<f64>> {
+    let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
+    let hi: Vec<f64> = x.iter().map(|r| round_up(&r.hi)).collect();
+    let lp_rows: Vec<Row> = rows
+        .iter()
+        .filter(|a| !a.expr.mentions_outputs())
+        .map(|a| {
+            let r = a.to_f64_row(n_in, 0);
+            let scale: f64 = 1.0 + r.rhs.abs() + r.a_x.iter().map(|v| v.abs()).sum::<f64>();
+            Row {
+                b: r.rhs + 1e-7 * scale + r.coeff_err * scale,
+                a: r.a_x,
+            }
+        })
+        .collect();
+    let obj = vec![0.0; n_in];
+    match lp.minimise(&Lp {
+        lo: &lo,
+        hi: &hi,
+        rows: &lp_rows,
+        objective: &obj,
+    }) {
+        LpOutcome::Optimal { x, .. } => Some(x),
+        // Numerical trouble: "don't know", never a refutation.
+        LpOutcome::Failed(_) => Some(vec![f64::NAN; n_in]),
+        LpOutcome::Infeasible => None,
+    }
 }
 
 /// A decided region as written to the regions JSONL.
@@ -180,11 +228,23 @@ impl<'a> Decider<'a> {
         for &k in &leaf.disjuncts {
             let mut all = rows.clone();
             all.extend(self.mixed_rows_x(&cube.mixed_rows[k], &er));
-            if let Some(x) = self.interior(&cube.region.x, &all) {
+            let Some(centre) = self.interior(&cube.region.x, &all) else {
+                continue;
+            };
+            if let Some(y) = self.check_point(cube, &er, &centre) {
+                d.time_points = t.elapsed().as_secs_f64();
+                d.status = Status::Certain;
+                d.how = "interior".into();
+                d.witness = Some((centre, y));
+                return d;
+            }
+            // Move from the centre towards the vertex that minimises the linearisation of the
+            // cube's nonlinear literals there (deeper into their exact sets).
+            for x in self.descent_points(cube, &centre, &all) {
                 if let Some(y) = self.check_point(cube, &er, &x) {
                     d.time_points = t.elapsed().as_secs_f64();
                     d.status = Status::Certain;
-                    d.how = "interior".into();
+                    d.how = "descent".into();
                     d.witness = Some((x, y));
                     return d;
                 }
@@ -195,10 +255,19 @@ impl<'a> Decider<'a> {
         let t = Instant::now();
         let refuted = self.refute(cube, leaf, &er, &rows);
         d.time_relax = t.elapsed().as_secs_f64();
-        if let Some(how) = refuted {
-            d.status = Status::Refuted;
-            d.how = how;
-            return d;
+        match refuted {
+            Refutation::Refuted(how) => {
+                d.status = Status::Refuted;
+                d.how = how;
+                return d;
+            }
+            Refutation::Certain(x, y) => {
+                d.status = Status::Certain;
+                d.how = "relaxation point".into();
+                d.witness = Some((x, y));
+                return d;
+            }
+            Refutation::Open => {}
         }
         if self.opts.no_smt {
             d.how = "undecided (smt disabled)".into();
@@ -338,6 +407,85 @@ impl<'a> Decider<'a> {
         }
     }
 
+    /// Points between `centre` and the LP vertex minimising the sum of the normalised gradients
+    /// of the cube's nonlinear literals (each literal is `p <= 0` / `p < 0`).
+    fn descent_points(
+        &self,
+        cube: &Cube,
+        centre: &[Rational],
+        rows: &[LinearAtom],
+    ) -> Vec<Vec<Rational>> {
+        let n = centre.len();
+        let c: Vec<f64> = centre.iter().map(to_f).collect();
+        let mut obj = vec![0.0; n];
+        let mut any = false;
+        for l in &cube.lits {
+            if self.prep.relaxed[l.atom].is_linear() {
+                continue;
+            }
+            let p = self.prep.spec.literal(*l).poly;
+            let mut g = vec![0.0; n];
+            for (m, coef) in &p.terms {
+                let cf = to_f(coef);
+                for (k, &(v, e)) in m.iter().enumerate() {
+                    if v >= n {
+                        continue;
+                    }
+                    let mut term = cf * e as f64 * c[v].powi(e as i32 - 1);
+                    for (k2, &(w, f)) in m.iter().enumerate() {
+                        if k2 != k {
+                            term *= if w < n { c[w].powi(f as i32) } else { 0.0 };
+                        }
+                    }
+                    g[v] += term;
+                }
+            }
+            let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm > 0.0 && norm.is_finite() {
+                any = true;
+                for v in 0..n {
+                    obj[v] += g[v] / norm;
+                }
+            }
+        }
+        if !any {
+            return Vec::new();
+        }
+        let x = &cube.region.x;
+        let lo: Vec<f64> = x
+            .iter()
+            .map(|r| round_up(&r.lo).min(round_down(&r.hi)))
+            .collect();
+        let hi: Vec<f64> = x
+            .iter()
+            .map(|r| round_down(&r.hi).max(round_up(&r.lo)))
+            .collect();
+        let lp_rows: Vec<Row> = rows
+            .iter()
+            .map(|a| {
+                let r = a.to_f64_row(n, 0);
+                Row { a: r.a_x, b: r.rhs }
+            })
+            .collect();
+        let LpOutcome::Optimal { x: v, .. } = self.lp.minimise(&Lp {
+            lo: &lo,
+            hi: &hi,
+            rows: &lp_rows,
+            objective: &obj,
+        }) else {
+            return Vec::new();
+        };
+        [0.25, 0.5, 0.75, 0.95]
+            .iter()
+            .filter_map(|t| {
+                c.iter()
+                    .zip(&v)
+                    .map(|(a, b)| Rational::from_float(a + t * (b - a)))
+                    .collect::<Option<Vec<Rational>>>()
+            })
+            .collect()
+    }
+
     /// Min and max of a linear form over the rows (float LP), widened by a margin.
     fn lp_range(&self, x: &[RInterval], rows: &[Row], obj: &[f64]) -> Option<(f64, f64)> {
         let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
@@ -372,7 +520,7 @@ impl<'a> Decider<'a> {
         leaf: &Leaf,
         er: &ExactRegion,
         rows: &[LinearAtom],
-    ) -> Option<String> {
+    ) -> Refutation {
         let n = self.prep.spec.n_inputs();
         let lp_rows: Vec<Row> = rows
             .iter()
@@ -398,7 +546,7 @@ impl<'a> Decider<'a> {
                 .any(|l| !self.prep.relaxed[l.atom].is_linear())
         });
         if nonlinear.is_empty() && !mixed_nonlinear {
-            return None;
+            return Refutation::Open;
         }
         // Tighten the forms' ranges on the region.
         for (k, f) in self.prep.forms.forms.iter().enumerate() {
@@ -406,8 +554,12 @@ impl<'a> Decider<'a> {
             for (v, c) in f {
                 obj[*v] = to_f(c);
             }
-            let (a, b) = self.lp_range(&cube.region.x, &lp_rows, &obj)?;
-            let (a, b) = (Rational::from_float(a)?, Rational::from_float(b)?);
+            let Some((a, b)) = self.lp_range(&cube.region.x, &lp_rows, &obj) else {
+                return Refutation::Open;
+            };
+            let (Some(a), Some(b)) = (Rational::from_float(a), Rational::from_float(b)) else {
+                return Refutation::Open;
+            };
             let s = &mut tile.s[k];
             if a > s.lo {
                 s.lo = a.min(s.hi.clone());
@@ -423,25 +575,106 @@ impl<'a> Decider<'a> {
         }
         for l in &nonlinear {
             if self.prep.relaxed[l.atom].decide(&tile.ranges()) == Some(!l.positive) {
-                return Some("interval".into());
+                return Refutation::Refuted("interval".into());
             }
         }
-        let mut base: Vec<LinearAtom> = rows.to_vec();
-        for l in &nonlinear {
-            base.extend(self.prep.relax_lit(*l, &tile));
-        }
+        let mut open = false;
         for &k in &leaf.disjuncts {
-            let mut all = base.clone();
-            let mixed: Vec<LinearAtom> = cube.mixed[k]
-                .iter()
-                .flat_map(|l| self.prep.relax_lit(*l, &tile))
-                .collect();
-            all.extend(self.mixed_rows_x(&mixed, er));
-            if !lp_infeasible(self.lp, &tile.x, &all, n) {
-                return None;
+            match self.branch_and_bound(cube, er, rows, &nonlinear, k, tile.clone(), 0) {
+                Bb::Refuted => {}
+                Bb::Found(x, y) => return Refutation::Certain(x, y),
+                Bb::Open => open = true,
             }
         }
-        Some("relaxation".into())
+        if open {
+            Refutation::Open
+        } else {
+            Refutation::Refuted("relaxation".into())
+        }
+    }
+
+    /// Relaxation LPs on `tile`, bisected along the form with the largest gap up to a depth:
+    /// refuted when every piece is infeasible; the LP points of feasible pieces are exact
+    /// candidates.
+    #[allow(clippy::too_many_arguments)]
+    fn branch_and_bound(
+        &self,
+        cube: &Cube,
+        er: &ExactRegion,
+        rows: &[LinearAtom],
+        nonlinear: &[Lit],
+        k: usize,
+        tile: Tile,
+        depth: usize,
+    ) -> Bb {
+        let n = self.prep.spec.n_inputs();
+        let mut all: Vec<LinearAtom> = rows.to_vec();
+        all.extend(tile.form_rows(&self.prep.forms));
+        let tangents = self.prep.tangents + 2;
+        let relax = |l: &Lit| {
+            let r = self.prep.relaxed_lit(*l);
+            if r.is_linear() {
+                self.prep.relax_lit(*l, &tile)
+            } else {
+                r.dec.relax(
+                    &self.prep.forms,
+                    &tile.ranges(),
+                    r.atom.strict,
+                    tangents,
+                    125,
+                )
+            }
+        };
+        for l in nonlinear {
+            all.extend(relax(l));
+        }
+        let mixed: Vec<LinearAtom> = cube.mixed[k].iter().flat_map(relax).collect();
+        all.extend(self.mixed_rows_x(&mixed, er));
+        let Some(point) = lp_point(self.lp, &tile.x, &all, n) else {
+            return Bb::Refuted;
+        };
+        if let Some(x) = point
+            .iter()
+            .map(|&v| Rational::from_float(v))
+            .collect::<Option<Vec<_>>>()
+        {
+            if let Some(y) = self.check_point(cube, er, &x) {
+                return Bb::Found(x, y);
+            }
+        }
+        if depth >= 4 {
+            return Bb::Open;
+        }
+        // Bisect along the form with the largest gap among the involved literals.
+        let mut best: Option<(super::tile::SplitOn, Rational)> = None;
+        for l in nonlinear.iter().chain(&cube.mixed[k]) {
+            let r = self.prep.relaxed_lit(*l);
+            if r.is_linear() {
+                continue;
+            }
+            let one = Rational::from_integer(1.into());
+            if let Some((on, g)) = super::tile::worst_term(r, &tile, tangents, &one) {
+                if best.as_ref().is_none_or(|b| g > b.1) {
+                    best = Some((on, g));
+                }
+            }
+        }
+        let Some((on, _)) = best else {
+            return Bb::Open;
+        };
+        let mut open = false;
+        for half in super::tile::bisect(&tile, on, &self.prep.forms) {
+            match self.branch_and_bound(cube, er, rows, nonlinear, k, half, depth + 1) {
+                Bb::Refuted => {}
+                Bb::Open => open = true,
+                found => return found,
+            }
+        }
+        if open {
+            Bb::Open
+        } else {
+            Bb::Refuted
+        }
     }
 
     /// The exact question for Z3, over the region's non-flat inputs (named `x<i>`).

@@ -1,0 +1,364 @@
+//! `dlguard verify --net N --spec F --fixed X --mapping M` and `--spec-kyx FILE --entry NAME`,
+//! run as a binary on networks the test exports itself, plus the bad-input errors (exit 2).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dlguard(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dlguard"))
+        .args(args)
+        .output()
+        .expect("run dlguard")
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("dlguard-verify-poly-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+/// y0 = relu(a) - relu(b) + 1/4 * relu(a + b), y1 = 10 (exported as float32 ONNX).
+fn tiny_net(dir: &Path, brake_always: bool) -> String {
+    let l1 =
+        nn::Layer::from_f64(2, 3, vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0], vec![0.0; 3], true).unwrap();
+    let (w2, b2) = if brake_always {
+        (vec![0.0, 0.0, 0.0, 1.0, -1.0, 0.25], vec![10.0, 0.0])
+    } else {
+        (vec![1.0, -1.0, 0.25, 0.0, 0.0, 0.0], vec![0.0, 10.0])
+    };
+    let l2 = nn::Layer::from_f64(3, 2, w2, b2, false).unwrap();
+    let net = nn::Network::new(vec![l1, l2]).unwrap();
+    let p = dir.join(if brake_always {
+        "brake.onnx"
+    } else {
+        "tiny.onnx"
+    });
+    nn::onnx::save(&net, &p, nn::onnx::ExportPrecision::F32).unwrap();
+    p.display().to_string()
+}
+
+const FORMULA: &str =
+    "-1 <= a & a <= 1 & -1 <= b & b <= 1 -> a^2 + b^2 >= 1/4 | y0 <= a/2 | y1 < y0";
+const MAPPING: &str =
+    "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n";
+const FIXED: &str = "\"speed\" => \"80*a\"\n";
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+fn rat(s: &str) -> (i128, i128) {
+    match s.split_once('/') {
+        Some((p, q)) => (p.parse().unwrap(), q.parse().unwrap()),
+        None => (s.parse().unwrap(), 1),
+    }
+}
+
+#[test]
+fn ncubev_format_regions_and_summary() {
+    let dir = scratch("ncubev");
+    let net = tiny_net(&dir, false);
+    let f = write(&dir, "formula", FORMULA);
+    let x = write(&dir, "fixed", FIXED);
+    let m = write(&dir, "mapping", MAPPING);
+    let regions = dir.join("regions.jsonl").display().to_string();
+    let out = dlguard(&[
+        "verify",
+        "--net",
+        &net,
+        "--spec",
+        &f,
+        "--fixed",
+        &x,
+        "--mapping",
+        &m,
+        "--all-regions",
+        "--regions",
+        &regions,
+        "--json",
+        "--quiet",
+    ]);
+    let v = json(&out);
+    assert_eq!(v["verdict"], "unsafe", "{v}");
+    for k in ["certain", "uncertain", "refuted", "patterns"] {
+        assert!(v["regions"][k].is_u64(), "regions.{k} missing: {v}");
+    }
+    assert!(
+        v["time_s"].is_f64() && v["time_breakdown"]["engine"].is_f64(),
+        "{v}"
+    );
+    let certain = v["regions"]["certain"].as_u64().unwrap();
+    assert!(certain > 0 && v["regions"]["patterns"].as_u64().unwrap() > 0);
+    let text = std::fs::read_to_string(&regions).unwrap();
+    let mut seen = 0;
+    for line in text.lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        if r["status"] != "certain" {
+            continue;
+        }
+        seen += 1;
+        // Re-check the witness by hand: a^2 + b^2 < 1/4, y0 > a/2 and y1 >= y0, with the
+        // network evaluated exactly on the (small dyadic) witness.
+        let w = r["witness_input_exact"].as_array().unwrap();
+        let (a, b) = (rat(w[0].as_str().unwrap()), rat(w[1].as_str().unwrap()));
+        let af = a.0 as f64 / a.1 as f64;
+        let bf = b.0 as f64 / b.1 as f64;
+        assert!(af * af + bf * bf < 0.25 + 1e-12, "{r}");
+        let y0 = af.max(0.0) - bf.max(0.0) + 0.25 * (af + bf).max(0.0);
+        assert!(y0 > af / 2.0 - 1e-12 && 10.0 >= y0, "{r}");
+        let phys = r["witness_physical"]["speed"].as_f64().unwrap();
+        assert!((phys - 80.0 * af).abs() < 1e-9, "{r}");
+        assert!(r["pattern"].is_array() && r["A"].is_array());
+    }
+    assert_eq!(seen as u64, certain);
+}
+
+#[test]
+fn kyx_property_agrees_with_ncubev_format() {
+    let dir = scratch("kyx");
+    let net = tiny_net(&dir, false);
+    let f = write(&dir, "formula", FORMULA);
+    let m = write(&dir, "mapping", MAPPING);
+    let kyx = write(
+        &dir,
+        "prop.kyx",
+        &format!(
+            "ArchiveEntry \"tiny disk\"\n  ProgramVariables\n    Real a; Real b; Real y0; Real y1;\n  End.\n  Problem\n    {FORMULA}\n  End.\nEnd.\n"
+        ),
+    );
+    let a = json(&dlguard(&[
+        "verify",
+        "--net",
+        &net,
+        "--spec",
+        &f,
+        "--mapping",
+        &m,
+        "--json",
+        "--quiet",
+    ]));
+    let b = json(&dlguard(&[
+        "verify",
+        "--net",
+        &net,
+        "--spec-kyx",
+        &kyx,
+        "--entry",
+        "tiny disk",
+        "--mapping",
+        &m,
+        "--json",
+        "--quiet",
+    ]));
+    assert_eq!(a["verdict"], b["verdict"]);
+    assert_eq!(a["regions"], b["regions"]);
+}
+
+#[test]
+fn always_brake_network_is_safe() {
+    let dir = scratch("brake");
+    let net = tiny_net(&dir, true);
+    let f = write(
+        &dir,
+        "formula",
+        "-1 <= a & a <= 1 & -1 <= b & b <= 1 & a^2 + b^2 <= 1 -> y0 >= y1",
+    );
+    let m = write(
+        &dir,
+        "mapping",
+        "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n",
+    );
+    let v = json(&dlguard(&[
+        "verify",
+        "--net",
+        &net,
+        "--spec",
+        &f,
+        "--mapping",
+        &m,
+        "--json",
+        "--quiet",
+    ]));
+    assert_eq!(v["verdict"], "safe", "{v}");
+    assert_eq!(v["regions"]["certain"], 0);
+    assert_eq!(v["regions"]["uncertain"], 0);
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = dlguard(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert!(err.contains(needle), "expected `{needle}` in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_inputs_exit_2() {
+    let dir = scratch("bad");
+    let net = tiny_net(&dir, false);
+    let f = write(&dir, "formula", FORMULA);
+    let m = write(&dir, "mapping", MAPPING);
+    fails_with(
+        &["verify", "--net", &net, "--spec", &f],
+        "--mapping is required",
+    );
+    let unmapped = write(&dir, "unmapped", "-1 <= a & a <= 1 -> c <= y0");
+    fails_with(
+        &[
+            "verify",
+            "--net",
+            &net,
+            "--spec",
+            &unmapped,
+            "--mapping",
+            &m,
+        ],
+        "unmapped:1:",
+    );
+    let nonlin = write(
+        &dir,
+        "nonlin",
+        "-1 <= a & a <= 1 & -1 <= b & b <= 1 -> y0*y0 <= 1",
+    );
+    fails_with(
+        &["verify", "--net", &net, "--spec", &nonlin, "--mapping", &m],
+        "outputs may only occur linearly",
+    );
+    let unbounded = write(&dir, "unbounded", "-1 <= a & a <= 1 -> y0 <= b");
+    fails_with(
+        &[
+            "verify",
+            "--net",
+            &net,
+            "--spec",
+            &unbounded,
+            "--mapping",
+            &m,
+        ],
+        "input `b` has no lower bound",
+    );
+    let three = write(
+        &dir,
+        "three",
+        "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"c\" => (Input,3),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n",
+    );
+    let f3 = write(
+        &dir,
+        "f3",
+        "-1 <= a & a <= 1 & -1 <= b & b <= 1 & -1 <= c & c <= 1 -> y0 <= c",
+    );
+    fails_with(
+        &["verify", "--net", &net, "--spec", &f3, "--mapping", &three],
+        "3 inputs but the network has 2",
+    );
+    let kyx = write(
+        &dir,
+        "p.kyx",
+        "ArchiveEntry \"x\"\n  ProgramVariables Real a; End.\n  Problem a >= 0 End.\nEnd.\n",
+    );
+    fails_with(
+        &[
+            "verify",
+            "--net",
+            &net,
+            "--spec-kyx",
+            &kyx,
+            "--entry",
+            "nope",
+            "--mapping",
+            &m,
+        ],
+        "no entry named \"nope\"",
+    );
+    fails_with(
+        &[
+            "verify",
+            "--net",
+            &dir.join("missing.onnx").display().to_string(),
+            "--spec",
+            &f,
+            "--mapping",
+            &m,
+        ],
+        "missing.onnx",
+    );
+    fails_with(
+        &[
+            "verify",
+            "--net",
+            &net,
+            "--spec",
+            &f,
+            "--mapping",
+            &m,
+            "--smt-timeout=-1",
+        ],
+        "--smt-timeout",
+    );
+}
+
+/// The project's own derived monitor (`dlguard monitor --emit spec`) is an archive whose
+/// problem is `assumptions -> monitor`. It mentions the pre-state variables `af, al, t, t0` and
+/// the post-state `afpost, t0post`, which are neither NN inputs nor outputs of the paper's
+/// networks, so with the artifact's mapping it is rejected with a located error (exit 2) naming
+/// such a variable instead of being verified (see the report for why: the monitor quantifies
+/// over the controller's post-state choice, the NCubeV property has it eliminated).
+#[test]
+fn derived_monitor_on_the_paper_network_is_rejected_with_a_location() {
+    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/abz25");
+    if !shared.is_dir() {
+        eprintln!("SKIP: ../shared/abz25 is absent");
+        return;
+    }
+    let dir = scratch("monitor");
+    let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/highway/abz25.kyx");
+    let model = model.display().to_string();
+    let out = dlguard(&[
+        "monitor",
+        &model,
+        "--entry",
+        "ABZ/NN controller step",
+        "--kind",
+        "ctrl",
+        "--emit",
+        "spec",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let kyx = write(&dir, "monitor.kyx", &String::from_utf8_lossy(&out.stdout));
+    let p = |n: &str| shared.join(n).display().to_string();
+    let out = dlguard(&[
+        "verify",
+        "--net",
+        &p("nets/nn_small_improved-ld-adjusted.onnx"),
+        "--spec-kyx",
+        &kyx,
+        "--entry",
+        "ABZ/NN controller step monitor",
+        "--fixed",
+        &p("spec/fixed-bmin"),
+        "--mapping",
+        &p("spec/mapping"),
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is neither fixed nor mapped"), "{err}");
+}
