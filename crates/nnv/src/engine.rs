@@ -798,7 +798,12 @@ impl Search<'_> {
         Self::keep_neuron(star, i);
         star.points.retain(|p| dot(&row, p) + ci >= 0.0);
         other.points.retain(|p| dot(&row, p) + ci <= 0.0);
-        if self.settings.contract_box && n <= self.settings.contract_max_inputs {
+        // Contraction pays off where it prunes (proofs); enumerating all regions of a mostly
+        // unsafe input region gains little from it, so it runs in first-counterexample mode.
+        if self.settings.contract_box
+            && n <= self.settings.contract_max_inputs
+            && self.mode == Mode::FirstCounterexample
+        {
             let keep_star = self.contract(star);
             let keep_other = self.contract(&mut other);
             match (keep_star, keep_other) {

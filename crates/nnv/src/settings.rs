@@ -29,7 +29,7 @@ pub struct Settings {
     pub split_by_score: bool,
     /// Shrink the star's input box by LPs after a split (tighter interval and relaxation
     /// bounds, fewer branches; `2n` LPs per child, skipped where a bound's attaining point
-    /// survives the split).
+    /// survives the split). First-counterexample mode only.
     pub contract_box: bool,
     /// Contract only for networks with at most this many inputs (the LPs grow with `n` while
     /// the benefit shrinks).
