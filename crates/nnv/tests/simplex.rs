@@ -1,6 +1,9 @@
 //! The dense dual simplex against the `microlp` library on random LPs: same feasibility verdict,
 //! same optimal value, feasible solutions, and multipliers that really certify the answer.
 
+// Index loops over the small coefficient arrays read more clearly here.
+#![allow(clippy::needless_range_loop)]
+
 use nnv::lp::{Lp, LpOutcome, LpSolver, MicroLp, Row};
 use nnv::simplex::DenseSimplex;
 use proptest::prelude::*;
