@@ -273,13 +273,22 @@ impl<'a> Decider<'a> {
             d.how = "undecided (smt disabled)".into();
             return d;
         }
-        // (3) Z3 on the exact formula.
+        // (3) Z3: first the exact *linear* question (relaxed rows, exact phase rows and output
+        // map): leaves that the engine kept only because of its float tolerance are refuted
+        // here cheaply; then the exact nonlinear formula.
         let t = Instant::now();
         d.smt_called = true;
-        let (formula, names) = self.smt_formula(cube, &er);
         let opts = smt::QueryOptions {
             timeout: Some(self.opts.smt_timeout),
         };
+        let (linear, _) = self.linear_formula(cube, leaf, &er);
+        if let Ok(None) = smt::Z3Oracle::new().satisfiable(&linear, &opts) {
+            d.status = Status::Refuted;
+            d.how = "linear".into();
+            d.time_smt = t.elapsed().as_secs_f64();
+            return d;
+        }
+        let (formula, names) = self.smt_formula(cube, &er);
         match smt::Z3Oracle::new().satisfiable(&formula, &opts) {
             Ok(None) => {
                 d.status = Status::Refuted;
@@ -642,7 +651,7 @@ impl<'a> Decider<'a> {
                 return Bb::Found(x, y);
             }
         }
-        if depth >= 4 {
+        if depth >= self.opts.refine_depth {
             return Bb::Open;
         }
         // Bisect along the form with the largest gap among the involved literals.
@@ -677,8 +686,41 @@ impl<'a> Decider<'a> {
         }
     }
 
-    /// The exact question for Z3, over the region's non-flat inputs (named `x<i>`).
-    fn smt_formula(&self, cube: &Cube, er: &ExactRegion) -> (LFormula, BTreeMap<usize, String>) {
+    /// The relaxed linear question in exact rationals: the region's rows and, for one of the
+    /// output conjunctions the engine found feasible, its relaxed rows with `y = M x + c`.
+    fn linear_formula(
+        &self,
+        cube: &Cube,
+        leaf: &Leaf,
+        er: &ExactRegion,
+    ) -> (LFormula, BTreeMap<usize, String>) {
+        let (mut conj, fixed, names) = self.region_formula(cube, er);
+        let mut disj = Vec::new();
+        for &k in &leaf.disjuncts {
+            let rows = self.mixed_rows_x(&cube.mixed_rows[k], er);
+            disj.push(and_all(
+                rows.iter()
+                    .map(|a| {
+                        atom_formula(&linear_to_poly(&a.expr), a.rel == Rel::Lt, &fixed, &names)
+                    })
+                    .collect(),
+            ));
+        }
+        conj.push(or_all(disj));
+        (and_all(conj), names)
+    }
+
+    /// Box and rows of the region as formulas, the fixed inputs and the variable names.
+    #[allow(clippy::type_complexity)]
+    fn region_formula(
+        &self,
+        cube: &Cube,
+        er: &ExactRegion,
+    ) -> (
+        Vec<LFormula>,
+        Vec<Option<Rational>>,
+        BTreeMap<usize, String>,
+    ) {
         let n = self.prep.spec.n_inputs();
         let mut names = BTreeMap::new();
         let mut fixed: Vec<Option<Rational>> = vec![None; n];
@@ -713,6 +755,13 @@ impl<'a> Decider<'a> {
             let p = linear_to_poly(&a.expr);
             conj.push(atom_formula(&p, a.rel == Rel::Lt, &fixed, &names));
         }
+        (conj, fixed, names)
+    }
+
+    /// The exact question for Z3, over the region's non-flat inputs (named `x<i>`).
+    fn smt_formula(&self, cube: &Cube, er: &ExactRegion) -> (LFormula, BTreeMap<usize, String>) {
+        let n = self.prep.spec.n_inputs();
+        let (mut conj, fixed, names) = self.region_formula(cube, er);
         let sub = |l: Lit| -> LFormula {
             let a = self.prep.spec.literal(l);
             let p = substitute_outputs(&a.poly, er, n);

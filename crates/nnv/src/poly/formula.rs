@@ -187,11 +187,7 @@ impl Nnf {
     /// Every literal occurring, in order of first occurrence.
     pub fn literals(&self, out: &mut Vec<Lit>) {
         match self {
-            Nnf::Lit(l) => {
-                if !out.contains(l) {
-                    out.push(*l)
-                }
-            }
+            Nnf::Lit(l) if !out.contains(l) => out.push(*l),
             Nnf::And(fs) | Nnf::Or(fs) => fs.iter().for_each(|f| f.literals(out)),
             _ => {}
         }

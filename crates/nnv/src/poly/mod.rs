@@ -65,6 +65,9 @@ pub struct PolyOptions {
     pub dnf_limit: usize,
     /// Skip Z3 (regions not decided cheaply stay uncertain).
     pub no_smt: bool,
+    /// Bisection depth of the per-region relaxation refinement before Z3 (0: one LP on the
+    /// region's own box).
+    pub refine_depth: usize,
 }
 
 impl Default for PolyOptions {
@@ -80,6 +83,7 @@ impl Default for PolyOptions {
             settings: Settings::default(),
             dnf_limit: 4096,
             no_smt: false,
+            refine_depth: 0,
         }
     }
 }

@@ -143,10 +143,7 @@ impl Forms {
             }
         }
         // Lagrange: while some diagonal entry is non-zero, complete the square on it.
-        loop {
-            let Some(&(i, _)) = quad.keys().find(|(a, b)| a == b) else {
-                break;
-            };
+        while let Some(&(i, _)) = quad.keys().find(|(a, b)| a == b) {
             let d = quad.remove(&(i, i)).expect("diagonal");
             // d x_i^2 + sum_j e_j x_i x_j + rest = d (x_i + sum_j e_j/(2d) x_j)^2 - (...)
             let mut form: Form = vec![(i, Rational::one())];
