@@ -17,7 +17,7 @@ use std::time::Instant;
 /// The limit of a quick attempt, in milliseconds (see [`Path::quick`]).
 pub const QUICK_MS: u64 = 120;
 /// The wall-clock backstop of a quick attempt, as a multiple of its nominal time.
-pub const QUICK_WALL_FACTOR: u64 = 10;
+pub const QUICK_WALL_FACTOR: u64 = 5;
 
 /// Where in the proof a goal came from (the rules applied on the way, readable) and how long
 /// each arithmetic query on it may take.
