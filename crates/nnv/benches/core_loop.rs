@@ -1,6 +1,6 @@
 //! Core-loop benchmark: the star-set search on rl_benchmarks instances (when `../shared` is
-//! present), on a fixed random network (always), with the dense simplex (default) and the
-//! microlp library backend, and the all-regions enumeration on a 25-16-16-3 network (the size
+//! present) with the dense simplex (and once with the microlp library backend), on a fixed
+//! random network (always), and the all-regions enumeration on a 25-16-16-3 network (the size
 //! of the polynomial-spec targets).
 //! Run: `cargo bench -p nnv --bench core_loop`.
 
@@ -78,9 +78,6 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    g.bench_function("random_4x24x24x2_unsat_1thread_microlp", |b| {
-        b.iter(|| solve(&net, &spec, Mode::FirstCounterexample, 1, &nnv::lp::MicroLp))
-    });
     // All regions where Y_0 >= Y_1 on a 25-16-16-3 network.
     let net = random_net(&[25, 16, 16, 3], 0x9E37_79B9_7F4A_7C15);
     let spec = box_spec(25, 3, 0.05, "(assert (>= Y_0 Y_1))");
@@ -131,6 +128,12 @@ fn bench(c: &mut Criterion) {
                 )
             })
         });
+        if prop == "dubinsrejoin_case_unsafe_18" {
+            // The library backend on the same instance (certificates from the dense simplex).
+            g.bench_function(format!("{prop}_2threads_microlp"), |b| {
+                b.iter(|| solve(&net, &spec, Mode::FirstCounterexample, 2, &nnv::lp::MicroLp))
+            });
+        }
     }
     g.finish();
 }
