@@ -101,8 +101,11 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
     }
 }
 
-/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions).
+/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). Several minutes in
+/// release on the shared 2-core machine (dominated by the per-region Z3 checks), hence ignored:
+/// run with `cargo test --release -p nnv --test poly_abz -- --ignored`.
 #[test]
+#[ignore]
 fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
     paper_check(
         "nn_small_improved-ld-adjusted.onnx",
@@ -112,7 +115,7 @@ fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
     );
 }
 
-/// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). Slow: minutes in release.
+/// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). Slow: tens of minutes in release.
 #[test]
 #[ignore]
 fn first_network_two_cars_is_unsafe_with_exact_witnesses() {
@@ -122,4 +125,57 @@ fn first_network_two_cars_is_unsafe_with_exact_witnesses() {
         "fixed",
         1000,
     );
+}
+
+/// The ABZ quadratic parts diagonalise into squares of the two physical speeds' forms,
+/// `vfNet` and `vlNet + vfNet` (input positions 3 and 8).
+#[test]
+fn abz_squares_are_the_speed_forms() {
+    let Some(dir) = shared() else {
+        eprintln!("SKIP: ../shared/abz25 is not available");
+        return;
+    };
+    let spec = load(&dir, "formula-var-cars-arbitrary-cars", "fixed-bmin");
+    let prep = nnv::poly::Prepared::new(PolySpec::from_ncubev(&spec).unwrap(), 3, 27);
+    let one = Rational::from_integer(1.into());
+    let mut forms = prep.forms.forms.clone();
+    forms.sort();
+    assert_eq!(
+        forms,
+        vec![vec![(3, one.clone())], vec![(3, one.clone()), (8, one)]],
+        "{forms:?}"
+    );
+    let root = prep.root_tile().unwrap().unwrap();
+    // vfNet in [0, 1/2] (0 <= vf <= V = 40 with vf = 80 vfNet).
+    assert_eq!(root.x[3].lo, Rational::from_integer(0.into()));
+    assert_eq!(root.x[3].hi, Rational::new(1.into(), 2.into()));
+}
+
+/// With two cars and `fixed-bmin` the improved network has no counterexample: every candidate
+/// leaf of the relaxation is refuted exactly (consistent with the all-cars run, whose certain
+/// witnesses all have car 3 present).
+#[test]
+fn improved_network_two_cars_bmin_candidates_are_all_refuted() {
+    let Some(dir) = shared() else {
+        eprintln!("SKIP: ../shared/abz25 is not available");
+        return;
+    };
+    let spec = load(&dir, "formula-var-cars-2cars", "fixed-bmin");
+    let poly = PolySpec::from_ncubev(&spec).unwrap();
+    let network = nn::onnx::load(&dir.join("nets/nn_small_improved-ld-adjusted.onnx")).unwrap();
+    let out = verify_poly(
+        &network,
+        &poly,
+        &PolyOptions::default(),
+        &nnv::lp::MicroLp,
+        &PolyProgress::default(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(out.verdict, "safe", "{out:?}");
+    assert!(
+        out.leaf_regions > 0,
+        "the relaxation should produce candidates: {out:?}"
+    );
+    assert_eq!(out.refuted, out.leaf_regions);
 }

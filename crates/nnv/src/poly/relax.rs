@@ -117,6 +117,29 @@ impl Forms {
         (self.forms.len() - 1, lead)
     }
 
+    /// The square to complete next: a diagonal entry whose form is already registered (so
+    /// atoms share forms and tiles stay low-dimensional), else the last diagonal entry.
+    fn pivot(&self, quad: &BTreeMap<(usize, usize), Rational>) -> Option<usize> {
+        let diagonal: Vec<usize> = quad.keys().filter(|(a, b)| a == b).map(|k| k.0).collect();
+        let two = Rational::from_integer(2.into());
+        for &i in &diagonal {
+            let d = &quad[&(i, i)];
+            let mut form: Form = vec![(i, Rational::one())];
+            for ((a, b), e) in quad {
+                if (*a == i) != (*b == i) {
+                    form.push((if *a == i { *b } else { *a }, e / (&two * d)));
+                }
+            }
+            form.sort_by_key(|(v, _)| *v);
+            let lead = form[0].1.clone();
+            let norm: Form = form.into_iter().map(|(v, c)| (v, c / &lead)).collect();
+            if self.forms.contains(&norm) {
+                return Some(i);
+            }
+        }
+        diagonal.last().copied()
+    }
+
     /// Decomposes `p` (inputs `0..n_in`, outputs after).
     pub fn decompose(&mut self, p: &Polynomial, n_in: usize) -> Decomposed {
         let mut linear = LinearExpr::default();
@@ -143,7 +166,7 @@ impl Forms {
             }
         }
         // Lagrange: while some diagonal entry is non-zero, complete the square on it.
-        while let Some(&(i, _)) = quad.keys().find(|(a, b)| a == b) {
+        while let Some(i) = self.pivot(&quad) {
             let d = quad.remove(&(i, i)).expect("diagonal");
             // d x_i^2 + sum_j e_j x_i x_j + rest = d (x_i + sum_j e_j/(2d) x_j)^2 - (...)
             let mut form: Form = vec![(i, Rational::one())];
