@@ -10,6 +10,9 @@ use std::fmt::Write;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// Stack of each proof-search thread.
+const SEARCH_STACK_BYTES: usize = 256 << 20;
+
 #[derive(Clone, Debug)]
 pub struct ProveOptions {
     /// Per arithmetic goal.
@@ -95,7 +98,15 @@ pub fn prove_problem(
     prover.invariant_override = opts.invariant.clone();
     prover.lemmas = opts.lemmas.clone();
     let start = Instant::now();
-    let result = prover.prove_formula(problem);
+    // The proof search recurses once per rule application (deep on the model's loop bodies) and
+    // runs branches on rayon workers: give every thread a large stack, whatever thread the
+    // caller is on (test threads and rayon's default workers have 2 MiB, too little in debug
+    // builds).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .stack_size(SEARCH_STACK_BYTES)
+        .build()
+        .map_err(|e| format!("cannot start the proof-search threads: {e}"))?;
+    let result = pool.install(|| prover.prove_formula(problem));
     let time_s = start.elapsed().as_secs_f64();
     let (status, failure) = match result {
         Ok(p) => {
