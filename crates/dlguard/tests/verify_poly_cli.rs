@@ -50,15 +50,23 @@ const MAPPING: &str =
     "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n";
 const FIXED: &str = "\"speed\" => \"80*a\"\n";
 
+/// The JSON summary; the exit status must match its verdict (0 safe, 1 unsafe, 3 unknown).
 fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstdout: {}\nstderr: {}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "no JSON on stdout ({e}); exit {:?}\nstdout: {}\nstderr: {}",
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let expected = match v["verdict"].as_str() {
+        Some("safe") => 0,
+        Some("unsafe") => 1,
+        _ => 3,
+    };
+    assert_eq!(out.status.code(), Some(expected), "exit status of {v}");
+    v
 }
 
 fn rat(s: &str) -> (i128, i128) {

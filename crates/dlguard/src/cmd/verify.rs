@@ -2,8 +2,9 @@
 //!
 //! Reads an ONNX network and a VNN-LIB property (the unsafe set), runs the exact star-set
 //! search (`nnv`) and prints `sat` with a counterexample in VNN-COMP's format, `unsat`, or
-//! `unknown`. The specification source is one enum so further formats (NCubeV's
-//! formula/fixed/mapping, dL formulas) can be added as more variants.
+//! `unknown`; with `--spec`/`--spec-kyx` a polynomial property (`nnv::poly`) answered `safe`,
+//! `unsafe` or `unknown`. Exit status: 0 holds (`unsat`/`safe`), 1 counterexample
+//! (`sat`/`unsafe`), 3 undecided, 2 bad input.
 
 use super::{read_file, CmdResult, Failure};
 use nnv::{Mode, Options, Outcome, Progress, Region, Settings, Verdict};
@@ -39,8 +40,9 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// LP backend: `microlp` (direct) or `good_lp` (microlp through good_lp, the reference).
-    #[arg(long, value_enum, default_value_t = LpBackend::Microlp)]
+    /// LP backend: `dense` (the warm-started dense dual simplex, fastest), `microlp` (the library
+    /// solver, cross-check) or `good-lp` (microlp through good_lp, the reference).
+    #[arg(long, value_enum, default_value_t = LpBackend::Dense)]
     pub lp: LpBackend,
     /// Search setting overrides, e.g. `overapprox=false,sample_first=0` (see nnv::Settings).
     #[arg(long, value_name = "NAME=VALUE,...")]
@@ -79,6 +81,7 @@ pub struct Args {
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum LpBackend {
+    Dense,
     Microlp,
     GoodLp,
 }
@@ -175,7 +178,8 @@ pub fn run(args: Args) -> CmdResult {
             &spec,
             &options,
             match args.lp {
-                LpBackend::Microlp => &nnv::lp::MicroLp as &dyn nnv::lp::LpSolver,
+                LpBackend::Dense => &nnv::simplex::DenseSimplex as &dyn nnv::lp::LpSolver,
+                LpBackend::Microlp => &nnv::lp::MicroLp,
                 LpBackend::GoodLp => &nnv::lp::GoodLp,
             },
             &progress,
@@ -195,7 +199,17 @@ pub fn run(args: Args) -> CmdResult {
         return Err(Failure::input(format!("error: writing regions: {e}")));
     }
     print_outcome(&outcome, args.json);
-    Ok(0)
+    Ok(verdict_exit_code(outcome.verdict.as_str()))
+}
+
+/// The exit status of a verdict, as for every verdict command: 0 when the property holds
+/// (`unsat`/`safe`), 1 when a counterexample was found (`sat`/`unsafe`), 3 when undecided.
+fn verdict_exit_code(verdict: &str) -> i32 {
+    match verdict {
+        "unsat" | "safe" => 0,
+        "sat" | "unsafe" => 1,
+        _ => 3,
+    }
 }
 
 fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
@@ -394,6 +408,7 @@ mod verify_poly {
         let show_bar = !args.quiet && std::io::stderr().is_terminal();
         let done = std::sync::atomic::AtomicBool::new(false);
         let lp: &dyn nnv::lp::LpSolver = match args.lp {
+            LpBackend::Dense => &nnv::simplex::DenseSimplex,
             LpBackend::Microlp => &nnv::lp::MicroLp,
             LpBackend::GoodLp => &nnv::lp::GoodLp,
         };
@@ -459,7 +474,7 @@ mod verify_poly {
                 eprintln!("{}: {r}", outcome.verdict);
             }
         }
-        Ok(0)
+        Ok(super::verdict_exit_code(&outcome.verdict))
     }
 
     fn draw(p: &PolyProgress, done: &std::sync::atomic::AtomicBool) {

@@ -1,0 +1,219 @@
+//! `dlguard verify --net N --vnnlib P`: verdicts and exit status, the VNN-COMP counterexample
+//! format, `--json`, the regions JSONL, and bad input (exit 2), on a network the test exports.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dlguard(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dlguard"))
+        .args(args)
+        .output()
+        .expect("run dlguard")
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dlguard-verify-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// y0 = relu(x0) - relu(x1) + relu(x0 + x1) / 4 (exported as float32 ONNX); its maximum over
+/// the input box is found by `max_y0`, independently of the verifier.
+fn tiny_net(dir: &Path) -> (nn::Network, String) {
+    let l1 =
+        nn::Layer::from_f64(2, 3, vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0], vec![0.0; 3], true).unwrap();
+    let l2 = nn::Layer::from_f64(3, 1, vec![1.0, -1.0, 0.25], vec![0.0], false).unwrap();
+    let net = nn::Network::new(vec![l1, l2]).unwrap();
+    let p = dir.join("tiny.onnx");
+    nn::onnx::save(&net, &p, nn::onnx::ExportPrecision::F32).unwrap();
+    (net, p.display().to_string())
+}
+
+/// Dense-grid maximum of y0 over [-1, 1]^2 (the function is piecewise linear with breakpoints
+/// on the grid's lines, so the grid attains the maximum).
+fn max_y0(net: &nn::Network) -> f64 {
+    let mut best = f64::NEG_INFINITY;
+    for i in 0..=40 {
+        for j in 0..=40 {
+            let x = [-1.0 + i as f64 / 20.0, -1.0 + j as f64 / 20.0];
+            best = best.max(net.forward_f64(&x)[0]);
+        }
+    }
+    best
+}
+
+fn property(dir: &Path, name: &str, threshold: f64) -> String {
+    let text = format!(
+        "; unsafe: y0 >= {threshold}\n(declare-const X_0 Real)\n(declare-const X_1 Real)\n(declare-const Y_0 Real)\n\
+         (assert (<= X_0 1.0))\n(assert (>= X_0 -1.0))\n(assert (<= X_1 1.0))\n(assert (>= X_1 -1.0))\n\
+         (assert (>= Y_0 {threshold}))\n"
+    );
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn sat_prints_a_counterexample_that_violates_the_property() {
+    let dir = scratch("sat");
+    let (net, onnx) = tiny_net(&dir);
+    let threshold = max_y0(&net) - 0.1;
+    let prop = property(&dir, "sat.vnnlib", threshold);
+    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop, "--quiet"]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("sat"));
+    // ((X_0 v)\n (X_1 v)\n (Y_0 v)): parse the values back and re-evaluate the network.
+    let rest: String = lines.collect::<Vec<_>>().join(" ");
+    let values: Vec<(String, f64)> = rest
+        .trim()
+        .trim_start_matches('(')
+        .trim_end_matches(')')
+        .split(')')
+        .filter_map(|p| {
+            let p = p.trim().trim_start_matches('(');
+            let (k, v) = p.split_once(' ')?;
+            Some((k.to_string(), v.trim().parse().ok()?))
+        })
+        .collect();
+    let names: Vec<&str> = values.iter().map(|(k, _)| k.as_str()).collect();
+    assert_eq!(names, ["X_0", "X_1", "Y_0"], "{rest}");
+    let x = [values[0].1, values[1].1];
+    assert!(x.iter().all(|v| (-1.0..=1.0).contains(v)));
+    let y = net.forward_f64(&x)[0];
+    assert!(y >= threshold - 1e-9, "y0({x:?}) = {y} < {threshold}");
+    assert!((y - values[2].1).abs() < 1e-6);
+}
+
+#[test]
+fn unsat_and_json_fields() {
+    let dir = scratch("unsat");
+    let (net, onnx) = tiny_net(&dir);
+    let prop = property(&dir, "unsat.vnnlib", max_y0(&net) + 0.1);
+    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop, "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["verdict"], "unsat");
+    assert!(v["counterexample"].is_null());
+    assert!(v["time_s"].as_f64().unwrap() >= 0.0);
+    assert!(v["branches"].as_u64().is_some() && v["lps"].as_u64().is_some());
+    // Every LP backend gives the same verdict.
+    for lp in ["microlp", "good-lp", "dense"] {
+        let out = dlguard(&[
+            "verify", "--net", &onnx, "--vnnlib", &prop, "--json", "--lp", lp,
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert_eq!(v["verdict"], "unsat", "--lp {lp}");
+    }
+}
+
+#[test]
+fn all_regions_jsonl_is_consistent() {
+    let dir = scratch("regions");
+    let (net, onnx) = tiny_net(&dir);
+    let prop = property(&dir, "regions.vnnlib", 0.5);
+    let regions = dir.join("regions.jsonl").display().to_string();
+    let out = dlguard(&[
+        "verify",
+        "--net",
+        &onnx,
+        "--vnnlib",
+        &prop,
+        "--all-regions",
+        "--regions",
+        &regions,
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let text = std::fs::read_to_string(&regions).unwrap();
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect();
+    assert!(!rows.is_empty());
+    for r in &rows {
+        for key in [
+            "A",
+            "b",
+            "M",
+            "c",
+            "witness_input",
+            "witness_input_exact",
+            "witness_output",
+            "disjunct",
+            "status",
+            "pattern",
+        ] {
+            assert!(!r[key].is_null(), "region without {key}: {r}");
+        }
+        let w: Vec<f64> = serde_json::from_value(r["witness_input"].clone()).unwrap();
+        let a: Vec<Vec<f64>> = serde_json::from_value(r["A"].clone()).unwrap();
+        let b: Vec<f64> = serde_json::from_value(r["b"].clone()).unwrap();
+        for (row, bi) in a.iter().zip(&b) {
+            let lhs: f64 = row.iter().zip(&w).map(|(p, q)| p * q).sum();
+            assert!(lhs <= bi + 1e-6, "witness outside its region: {r}");
+        }
+        let m: Vec<Vec<f64>> = serde_json::from_value(r["M"].clone()).unwrap();
+        let c: Vec<f64> = serde_json::from_value(r["c"].clone()).unwrap();
+        let y = net.forward_f64(&w);
+        let affine: f64 = m[0].iter().zip(&w).map(|(p, q)| p * q).sum::<f64>() + c[0];
+        assert!(
+            (affine - y[0]).abs() < 1e-6,
+            "M x + c != network at the witness"
+        );
+        if r["status"] == "certain" {
+            assert!(y[0] >= 0.5 - 1e-9);
+        }
+    }
+    // Sampled unsafe points all lie in some reported region.
+    for i in 0..=20 {
+        for j in 0..=20 {
+            let x = [-1.0 + i as f64 / 10.0, -1.0 + j as f64 / 10.0];
+            if net.forward_f64(&x)[0] < 0.5 + 1e-6 {
+                continue;
+            }
+            let inside = rows.iter().any(|r| {
+                let a: Vec<Vec<f64>> = serde_json::from_value(r["A"].clone()).unwrap();
+                let b: Vec<f64> = serde_json::from_value(r["b"].clone()).unwrap();
+                a.iter().zip(&b).all(|(row, bi)| {
+                    row.iter().zip(&x).map(|(p, q)| p * q).sum::<f64>() <= bi + 1e-6
+                })
+            });
+            assert!(inside, "unsafe point {x:?} in no region");
+        }
+    }
+}
+
+#[test]
+fn bad_input_exits_2_with_location() {
+    let dir = scratch("bad");
+    let (_, onnx) = tiny_net(&dir);
+    let bad = dir.join("bad.vnnlib");
+    std::fs::write(&bad, "(declare-const X_0 Real)\n(assert (<= X_0 1.0)\n").unwrap();
+    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.vnnlib"), "no file name in: {err}");
+    let garbage = dir.join("garbage.onnx");
+    std::fs::write(&garbage, b"not a protobuf").unwrap();
+    let prop = property(&dir, "p.vnnlib", 0.5);
+    let out = dlguard(&[
+        "verify",
+        "--net",
+        garbage.to_str().unwrap(),
+        "--vnnlib",
+        &prop,
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let out = dlguard(&[
+        "verify",
+        "--net",
+        &onnx,
+        "--vnnlib",
+        &prop,
+        "--timeout",
+        "-1",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+}
