@@ -4,7 +4,8 @@
 //! goals with quantifiers go to Z3's default solver (which runs `nlqsat` for quantified NRA).
 //! A verdict of `Valid` comes only from an `unsat` answer on the negated goal.
 //!
-//! Reproducibility. Every query runs in a *fresh* Z3 context. With the `z3` crate's shared
+//! Reproducibility. Every quantifier-free query runs in a *fresh* Z3 context (quantified ones, which
+//! only ModelPlex sends, keep the thread's context and Z3's own timer). With the `z3` crate's shared
 //! thread-local context, the internal ids of the variables depend on everything the thread asked
 //! before, and nlsat's variable order and search heuristics depend on those ids: the same goal could
 //! take 10 ms in one process and time out in another (that was the "Refinement modelNN sometimes
@@ -19,8 +20,8 @@ use std::collections::BTreeMap;
 use z3::ast::Real;
 use z3::{Config, Params, SatResult, Solver, Tactic};
 
-/// Z3 behind the [`ArithOracle`] interface. Each query creates its own Z3 context, so one oracle can
-/// be shared by reference across threads.
+/// Z3 behind the [`ArithOracle`] interface. Z3 contexts are per query or per thread, so one oracle
+/// can be shared by reference across threads.
 #[derive(Clone, Debug, Default)]
 pub struct Z3Oracle;
 
@@ -58,9 +59,15 @@ impl Z3Oracle {
         let quantified = has_quantifier(formula);
         // A fresh context per query (see the module comment); its objects never leave the closure.
         let start = std::time::Instant::now();
-        let r = z3::with_z3_config(&Config::new(), || {
+        let r = if quantified {
+            // Quantified goals (ModelPlex) keep the thread's context and Z3's own timer, as
+            // before: their run times with a fresh context were not measured yet.
             run_query(&script, &vars, quantified, opts, effort)
-        });
+        } else {
+            z3::with_z3_config(&Config::new(), || {
+                run_query(&script, &vars, quantified, opts, effort)
+            })
+        };
         // Profiling aid: `SMT_DUMP=DIR` writes every query as an SMT-LIB file named by its verdict.
         if let (Some(dir), Ok((a, _))) = (std::env::var_os("SMT_DUMP"), &r) {
             use std::hash::{Hash, Hasher};
@@ -109,11 +116,13 @@ fn run_query(
         Tactic::new("qfnra-nlsat").with(&tp).solver()
     };
     let mut p = Params::new();
+    if quantified {
+        if let Some(t) = opts.timeout {
+            p.set_u32("timeout", t.as_millis().clamp(1, u32::MAX as u128) as u32);
+        }
+    }
     if let Some(e) = effort {
         p.set_u32("rlimit", e.0.clamp(1, u32::MAX as u64) as u32);
-    }
-    if quantified {
-        p.set_u32("random_seed", 0);
     }
     solver.set_params(&p);
     solver.from_string(script.to_string());
@@ -125,7 +134,7 @@ fn run_query(
     let handle = ctx.handle();
     let verdict = std::thread::scope(|scope| {
         let (done, wait) = std::sync::mpsc::channel::<()>();
-        if let Some(limit) = opts.timeout {
+        if let (false, Some(limit)) = (quantified, opts.timeout) {
             scope.spawn(move || {
                 if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = wait.recv_timeout(limit) {
                     handle.interrupt();
