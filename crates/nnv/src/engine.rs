@@ -23,12 +23,28 @@
 //! * Fixing a neuron by the interval range of its row over the box uses a margin of
 //!   `tolerance · (1 + |c| + Σ|a| |x|max) + err`, which covers the rounding of the range
 //!   (`γ_{n+1}` times the same magnitude, far below `tolerance`).
-//! * Not certified: the over-approximation (`overapprox_keep`), i.e. the symbolic-interval /
-//!   back-substitution bounds and the rows it hands to its LP, is computed in `f64` with
-//!   round-to-nearest; it uses the rigorous `err` of the star map, and prunes only when the
-//!   bound clears the relative margin `tolerance`, but its own rounding is not bounded
-//!   rigorously. An `unsat` is therefore certified up to that float-guarded relaxation step.
-//!   `overapprox=false` gives a fully certified (and much slower) search.
+//! * The over-approximation (`overapprox_keep`: symbolic-interval / back-substitution bounds
+//!   of the remaining layers, `overapprox`, `backsub_bounds`, `overapprox_every_split`) is
+//!   computed in `f64` with round-to-nearest and only *proposes* prunes (a disjunct's row whose
+//!   float lower bound clears the relative margin `tolerance`, or an infeasible LP over the float
+//!   relaxed rows). With `certify` a proposal is taken only after a rigorous re-check
+//!   (`certify::rigorous_bounds`, `certify::rigorous_row_lower`): the same back-substitution
+//!   redone from the star's map (with its `err`) where every rounding is bounded a priori and
+//!   subtracted from the constant term, so the result `f·x + k` is a true lower bound of the
+//!   exact row on the star. Intermediate pre-activation bounds are widened the same way, so the
+//!   ReLU relaxations chosen from them are valid for the exact network (`c relu(z) >= c z` and
+//!   `>= 0` hold everywhere; `c relu(z) >= c k (z - l)` for `c < 0` with the slope rounded up,
+//!   `k >= u / (u - l)`); a layer step's rounding is `γ Σ_o |a_o| (Σ_j |W_oj| |h_j|max +
+//!   |b_o|)`, the bottom's `Σ |a_j| err_j + γ Σ_j |a_j| (Σ_t |M_jt| |x_t|max + |c_j|)`; inexact
+//!   weights add their enclosure widths, inexact spec coefficients `coeff_err` times the input
+//!   and output magnitudes; the box minimum is rounded down. A row prunes if that minimum
+//!   exceeds `rhs`; an LP prune is redone with the rigorous rows `f·x <= rhs - k` (rounded up),
+//!   certified by the LP's multipliers or a re-solve (exact Farkas check). A failed re-check is
+//!   counted (`certificate_failures`) and the branch is kept. A row re-check first tries
+//!   interval bounds (same error terms) for the layer after the star's, which are cheaper
+//!   (the LP re-check too, with the LP's multipliers). The split order from the float scores
+//!   only steers the search. So with `certify` every pruning step is certified; with
+//!   `certify=false` the over-approximation is trusted up to the margin `tolerance`.
 //! * Every counterexample is re-checked exactly: the witness is converted to rationals, run
 //!   through the exact rational network and the exact unsafe formula. Only a witness that passes
 //!   is `certain` (and only certain witnesses give `sat`); a feasible leaf whose witnesses fail
@@ -138,6 +154,10 @@ struct Star {
     /// from the last contraction (see [`Search::contract`]).
     box_points: Vec<Option<Vec<f64>>>,
 }
+
+/// Rigorous bounds of a star for re-checking the over-approximation's prunes, built on first
+/// use: `[coarse, full]` (see [`certify::rigorous_bounds`]).
+type Rigorous = [Option<certify::RigorousBounds>; 2];
 
 /// How a neuron of the star's layer enters the next layer's linear bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -923,6 +943,8 @@ impl Search<'_> {
         } else {
             self.forward_bounds(star)
         };
+        // Rigorous bounds for re-checking a pruning decision, built at the first one.
+        let mut rigorous: Rigorous = [None, None];
         let tol = self.settings.tolerance;
         let (lo, hi) = (&star.lo, &star.hi);
         let mut keep = Vec::with_capacity(star.live.len());
@@ -944,7 +966,7 @@ impl Search<'_> {
                 }
                 let (fl, _) = box_range(&f[..n], f[n], lo, hi);
                 let margin = slack(tol, &f[..n], f[n] - r.rhs) + r.coeff_err;
-                if fl - r.rhs > margin {
+                if fl - r.rhs > margin && self.row_excludes_proved(star, &mut rigorous, r) {
                     excluded = true;
                     break;
                 }
@@ -962,7 +984,9 @@ impl Search<'_> {
                 rows.extend(lp_rows);
                 let (out, y) =
                     self.solve_duals(LpKind::Overapprox, &rlo, &rhi, &rows, &vec![0.0; n]);
-                if out == LpOutcome::Infeasible && self.infeasible_proved(&rlo, &rhi, &rows, &y) {
+                if out == LpOutcome::Infeasible
+                    && self.overapprox_lp_proved(star, &mut rigorous, d, &rlo, &rhi, &y)
+                {
                     excluded = true;
                 }
             }
@@ -980,6 +1004,117 @@ impl Search<'_> {
         }
         star.live = keep;
         !star.live.is_empty()
+    }
+
+    /// The star as a [`certify::StarMap`] with its decided neurons.
+    fn star_map<'s>(star: &'s Star, decided: &'s [bool]) -> certify::StarMap<'s> {
+        certify::StarMap {
+            layer: star.layer,
+            m: &star.m,
+            c: &star.c,
+            err: &star.err,
+            decided,
+            lo: &star.lo,
+            hi: &star.hi,
+        }
+    }
+
+    fn decided_flags(star: &Star) -> Vec<bool> {
+        let n_cur = star.c.len();
+        (0..n_cur)
+            .map(|j| star.pattern[star.layer].get(j).is_some_and(|&p| p != -1))
+            .collect()
+    }
+
+    /// The rigorous linear lower bounds of every row of a disjunct on the star (building the
+    /// rigorous layer bounds on first use).
+    fn rigorous_rows(
+        &self,
+        star: &Star,
+        rigorous: &mut Rigorous,
+        rows: &[&crate::spec::F64Row],
+        coarse: bool,
+    ) -> Vec<(Vec<f64>, f64)> {
+        let decided = Self::decided_flags(star);
+        let map = Self::star_map(star, &decided);
+        let rb = rigorous[usize::from(!coarse)].get_or_insert_with(|| {
+            // Output bounds only where a row needs the output magnitudes.
+            let outputs = self
+                .group
+                .disjuncts
+                .iter()
+                .any(|d| d.rows.iter().any(|r| r.coeff_err > 0.0));
+            certify::rigorous_bounds(self.net, &map, outputs, coarse)
+        });
+        rows.iter()
+            .map(|r| certify::rigorous_row_lower(self.net, &map, rb, &r.a_x, &r.a_y, r.coeff_err))
+            .collect()
+    }
+
+    /// May the float over-approximation's "row `r` exceeds its bound on the whole box" exclude
+    /// its disjunct? Yes if certification is off, or if the rigorous lower bound of the row
+    /// (exact network, all roundings bounded) exceeds `rhs` too; a failure is counted.
+    fn row_excludes_proved(
+        &self,
+        star: &Star,
+        rigorous: &mut Rigorous,
+        r: &crate::spec::F64Row,
+    ) -> bool {
+        if !self.settings.certify {
+            return true;
+        }
+        // `low > rhs` exactly (the `f64` comparison of two `f64`s is exact; NaN fails); first
+        // with the coarse (cheap) rigorous bounds, then with the full ones.
+        let ok = [true, false].into_iter().any(|coarse| {
+            let (f, k) = self
+                .rigorous_rows(star, rigorous, &[r], coarse)
+                .pop()
+                .expect("one row");
+            certify::box_min_down(&f, k, &star.lo, &star.hi) > r.rhs
+        });
+        if !ok {
+            self.progress.certificate_failures.fetch_add(1, Relaxed);
+        }
+        ok
+    }
+
+    /// May the over-approximation LP's (certified) infeasibility exclude disjunct `d`? Its
+    /// output rows came from the float back-substitution; here they are replaced by the
+    /// rigorous ones `f · x <= rhs - k` (implied by the disjunct on the star), and the LP
+    /// multipliers `y` (or, failing that, a re-solve) must prove that system empty exactly.
+    fn overapprox_lp_proved(
+        &self,
+        star: &Star,
+        rigorous: &mut Rigorous,
+        d: &GroupDisjunct,
+        rlo: &[f64],
+        rhi: &[f64],
+        y: &Option<Vec<f64>>,
+    ) -> bool {
+        if !self.settings.certify {
+            return true;
+        }
+        let refs: Vec<&crate::spec::F64Row> = d.rows.iter().collect();
+        let mut rows = Vec::new();
+        // The LP's own multipliers on the coarse, then on the full rigorous rows; then a re-solve.
+        for coarse in [true, false] {
+            let lows = self.rigorous_rows(star, rigorous, &refs, coarse);
+            rows = self.relaxed(&star.rows);
+            for (r, (f, k)) in d.rows.iter().zip(lows) {
+                rows.push(Row {
+                    a: f,
+                    b: nn::interval::up(r.rhs - k),
+                });
+            }
+            if y.as_ref().is_some_and(|y| {
+                y.len() == rows.len() && certify::certifies_infeasible(rlo, rhi, &rows, y)
+            }) {
+                return true;
+            }
+        }
+        let n = self.n_in();
+        let (out, y2) = self.solve_duals(LpKind::Overapprox, rlo, rhi, &rows, &vec![0.0; n]);
+        out == LpOutcome::Infeasible && self.infeasible_proved(rlo, rhi, &rows, &y2)
     }
 
     /// Adds to `scores` how much splitting each undecided unstable neuron of the star's layer

@@ -46,7 +46,8 @@ pub struct Settings {
     pub interior_witness: bool,
     /// Prune or fix a neuron by an LP only when the LP's multipliers prove it exactly (see
     /// `certify`); otherwise the branch is kept. For an LP backend without multipliers the
-    /// dense simplex re-solves the LP to get them.
+    /// dense simplex re-solves the LP to get them. Also re-checks every prune of the
+    /// over-approximation with rigorously rounded back-substitution bounds before taking it.
     pub certify: bool,
     /// Relative margin for floating-point decisions: a neuron is fixed or a set pruned only when
     /// the float computation clears this margin.
