@@ -4,8 +4,10 @@
 //!
 //! Cheapest first: (1) exact evaluation at the engine's witnesses and at LP interior points;
 //! (2) refutation with tighter relaxations on the region's own LP box (intervals, then one LP
-//! over re-relaxed rows with the exact output map substituted); (3) Z3 `qfnra-nlsat` on the exact
-//! formula with a timeout. A point only makes a region `certain` after the full exact check
+//! over re-relaxed rows with the exact output map substituted, bisected along the square forms
+//! up to `refine_depth`); (3) Z3 `qfnra-nlsat` with a timeout, first on the pieces the bisection
+//! left open (smaller boxes, one output conjunction each, half the budget shared among them),
+//! then with the rest of the budget on the whole region's exact formula. A point only makes a region `certain` after the full exact check
 //! (rational network pass, every exact atom); a Z3 timeout or an irrational model leaves it
 //! `uncertain`. Refutation in (2) is float-guarded like the engine's own pruning (LP results are
 //! used only with a relative margin); refutation in (3) is Z3's `unsat` on exact rationals.
@@ -24,6 +26,9 @@ use num_traits::{Signed, ToPrimitive, Zero};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::time::Instant;
+
+/// Most open branch-and-bound pieces sent to Z3 one by one (more: the whole region at once).
+const MAX_SMT_PIECES: usize = 16;
 
 /// A leaf candidate: one engine region per (cube, activation pattern).
 #[derive(Clone, Debug)]
@@ -60,13 +65,16 @@ pub struct Decision {
 enum Refutation {
     Refuted(String),
     Certain(Vec<Rational>, Vec<Rational>),
-    Open,
+    /// Undecided; the open branch-and-bound pieces per output conjunction `(k, piece)` when
+    /// the search ran (their union covers the region's part that may be unsafe), else empty.
+    Open(Vec<(usize, Tile)>),
 }
 
 enum Bb {
     Refuted,
     Found(Vec<Rational>, Vec<Rational>),
-    Open,
+    /// The pieces whose relaxation stayed feasible at the depth limit.
+    Open(Vec<Tile>),
 }
 
 /// A feasible point of the rows (relaxed by the pruning margin), or `None` when they are
@@ -255,7 +263,7 @@ impl<'a> Decider<'a> {
         let t = Instant::now();
         let refuted = self.refute(cube, leaf, &er, &rows);
         d.time_relax = t.elapsed().as_secs_f64();
-        match refuted {
+        let pieces = match refuted {
             Refutation::Refuted(how) => {
                 d.status = Status::Refuted;
                 d.how = how;
@@ -267,8 +275,8 @@ impl<'a> Decider<'a> {
                 d.witness = Some((x, y));
                 return d;
             }
-            Refutation::Open => {}
-        }
+            Refutation::Open(p) => p,
+        };
         if self.opts.no_smt {
             d.how = "undecided (smt disabled)".into();
             return d;
@@ -288,6 +296,36 @@ impl<'a> Decider<'a> {
             d.time_smt = t.elapsed().as_secs_f64();
             return d;
         }
+        // Z3 on the open branch-and-bound pieces first (smaller boxes, one output conjunction
+        // each), sharing the region's budget; what they leave open gets the rest of it on the
+        // whole region's formula.
+        if !pieces.is_empty() && pieces.len() <= MAX_SMT_PIECES {
+            match self.smt_pieces(cube, &er, &pieces) {
+                Refutation::Refuted(how) => {
+                    d.status = Status::Refuted;
+                    d.how = how;
+                    d.time_smt = t.elapsed().as_secs_f64();
+                    return d;
+                }
+                Refutation::Certain(x, y) => {
+                    d.status = Status::Certain;
+                    d.how = "smt piece".into();
+                    d.witness = Some((x, y));
+                    d.time_smt = t.elapsed().as_secs_f64();
+                    return d;
+                }
+                Refutation::Open(_) => {}
+            }
+        }
+        let left = self.opts.smt_timeout.saturating_sub(t.elapsed());
+        if left < std::time::Duration::from_millis(100) {
+            d.how = "smt unknown: budget spent on the pieces".into();
+            d.time_smt = t.elapsed().as_secs_f64();
+            return d;
+        }
+        let opts = smt::QueryOptions {
+            timeout: Some(left),
+        };
         let (formula, names) = self.smt_formula(cube, &er);
         match smt::Z3Oracle::new().satisfiable(&formula, &opts) {
             Ok(None) => {
@@ -321,6 +359,75 @@ impl<'a> Decider<'a> {
         }
         d.time_smt = t.elapsed().as_secs_f64();
         d
+    }
+
+    /// Z3 on each open piece `(k, tile)`: the region's exact formula restricted to the piece's
+    /// box and form bounds, with the cube's literals and output conjunction `k` only (the
+    /// engine found the leaf's other conjunctions infeasible). Refuted when every piece is
+    /// `unsat`; certain at the first model that passes the exact re-check; otherwise open.
+    /// Each piece gets an equal share of half the region's Z3 budget.
+    fn smt_pieces(&self, cube: &Cube, er: &ExactRegion, pieces: &[(usize, Tile)]) -> Refutation {
+        let n = self.prep.spec.n_inputs();
+        let share = self.opts.smt_timeout / (2 * pieces.len() as u32);
+        let opts = smt::QueryOptions {
+            timeout: Some(share.max(std::time::Duration::from_millis(50))),
+        };
+        let (base, fixed, names) = self.region_formula(cube, er);
+        let sub = |l: &Lit| -> LFormula {
+            let a = self.prep.spec.literal(*l);
+            let p = substitute_outputs(&a.poly, er, n);
+            atom_formula(&p, a.strict, &fixed, &names)
+        };
+        let mut open = false;
+        for (k, piece) in pieces {
+            let mut conj = base.clone();
+            for (&i, name) in &names {
+                let r = &piece.x[i];
+                conj.push(LFormula::Cmp(
+                    CmpOp::Le,
+                    num(&r.lo),
+                    Term::Var(name.clone()),
+                ));
+                conj.push(LFormula::Cmp(
+                    CmpOp::Le,
+                    Term::Var(name.clone()),
+                    num(&r.hi),
+                ));
+            }
+            for a in piece.form_rows(&self.prep.forms) {
+                let p = linear_to_poly(&a.expr);
+                conj.push(atom_formula(&p, a.rel == Rel::Lt, &fixed, &names));
+            }
+            conj.extend(cube.lits.iter().map(sub));
+            conj.extend(cube.mixed[*k].iter().map(sub));
+            match smt::Z3Oracle::new().satisfiable(&and_all(conj), &opts) {
+                Ok(None) => {}
+                Ok(Some(Ok(model))) => {
+                    let x = model.rational_valuation().map(|vals| {
+                        (0..n)
+                            .map(|i| match (names.get(&i), &fixed[i]) {
+                                (_, Some(v)) => v.clone(),
+                                (Some(nm), None) => vals
+                                    .get(nm)
+                                    .cloned()
+                                    .unwrap_or_else(|| piece.x[i].lo.clone()),
+                                (None, None) => piece.x[i].lo.clone(),
+                            })
+                            .collect::<Vec<Rational>>()
+                    });
+                    match x.and_then(|x| self.check_point(cube, er, &x).map(|y| (x, y))) {
+                        Some((x, y)) => return Refutation::Certain(x, y),
+                        None => open = true,
+                    }
+                }
+                _ => open = true,
+            }
+        }
+        if open {
+            Refutation::Open(Vec::new())
+        } else {
+            Refutation::Refuted("smt pieces".into())
+        }
     }
 
     /// The region's exact input rows: the cube's rows and the leaf's phase rows.
@@ -555,7 +662,7 @@ impl<'a> Decider<'a> {
                 .any(|l| !self.prep.relaxed[l.atom].is_linear())
         });
         if nonlinear.is_empty() && !mixed_nonlinear {
-            return Refutation::Open;
+            return Refutation::Open(Vec::new());
         }
         // Tighten the forms' ranges on the region.
         for (k, f) in self.prep.forms.forms.iter().enumerate() {
@@ -564,10 +671,10 @@ impl<'a> Decider<'a> {
                 obj[*v] = to_f(c);
             }
             let Some((a, b)) = self.lp_range(&cube.region.x, &lp_rows, &obj) else {
-                return Refutation::Open;
+                return Refutation::Open(Vec::new());
             };
             let (Some(a), Some(b)) = (Rational::from_float(a), Rational::from_float(b)) else {
-                return Refutation::Open;
+                return Refutation::Open(Vec::new());
             };
             let s = &mut tile.s[k];
             if a > s.lo {
@@ -587,18 +694,18 @@ impl<'a> Decider<'a> {
                 return Refutation::Refuted("interval".into());
             }
         }
-        let mut open = false;
+        let mut open = Vec::new();
         for &k in &leaf.disjuncts {
             match self.branch_and_bound(cube, er, rows, &nonlinear, k, tile.clone(), 0) {
                 Bb::Refuted => {}
                 Bb::Found(x, y) => return Refutation::Certain(x, y),
-                Bb::Open => open = true,
+                Bb::Open(pieces) => open.extend(pieces.into_iter().map(|p| (k, p))),
             }
         }
-        if open {
-            Refutation::Open
-        } else {
+        if open.is_empty() {
             Refutation::Refuted("relaxation".into())
+        } else {
+            Refutation::Open(open)
         }
     }
 
@@ -652,7 +759,7 @@ impl<'a> Decider<'a> {
             }
         }
         if depth >= self.opts.refine_depth {
-            return Bb::Open;
+            return Bb::Open(vec![tile]);
         }
         // Bisect along the form with the largest gap among the involved literals.
         let mut best: Option<(super::tile::SplitOn, Rational)> = None;
@@ -669,20 +776,20 @@ impl<'a> Decider<'a> {
             }
         }
         let Some((on, _)) = best else {
-            return Bb::Open;
+            return Bb::Open(vec![tile]);
         };
-        let mut open = false;
+        let mut open = Vec::new();
         for half in super::tile::bisect(&tile, on, &self.prep.forms) {
             match self.branch_and_bound(cube, er, rows, nonlinear, k, half, depth + 1) {
                 Bb::Refuted => {}
-                Bb::Open => open = true,
+                Bb::Open(p) => open.extend(p),
                 found => return found,
             }
         }
-        if open {
-            Bb::Open
-        } else {
+        if open.is_empty() {
             Bb::Refuted
+        } else {
+            Bb::Open(open)
         }
     }
 

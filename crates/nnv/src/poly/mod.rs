@@ -83,7 +83,7 @@ impl Default for PolyOptions {
             settings: Settings::default(),
             dnf_limit: 4096,
             no_smt: false,
-            refine_depth: 0,
+            refine_depth: 3,
         }
     }
 }
