@@ -89,7 +89,7 @@ fn parts() -> Parts {
 fn nn_monitor_is_correct() {
     let (m, e) = nn_monitor();
     let ctx = e.expand_predicate("ctxtConst", &[]).unwrap();
-    let r = check_correctness(&m, &ctx, &Z3Oracle::new(), &opts());
+    let r = check_correctness(&m, &ctx, &Z3Oracle::shared_context(), &opts());
     assert!(matches!(r, CaseVerdict::Valid { .. }), "{r:?}");
 }
 
@@ -105,7 +105,7 @@ fn simplified_nn_property_is_equivalent_to_invariant_implies_monitor() {
         mon: &p.mon,
         quantified: &q,
     };
-    let r = check.run(&Z3Oracle::new(), &opts());
+    let r = check.run(&Z3Oracle::shared_context(), &opts());
     assert!(matches!(r, EquivalenceVerdict::Proved { .. }), "{r:?}");
 }
 
@@ -127,7 +127,7 @@ fn a_monitor_missing_the_idle_guard_is_not_equivalent() {
         mon: &weak,
         quantified: &q,
     };
-    let r = check.run(&Z3Oracle::new(), &opts());
+    let r = check.run(&Z3Oracle::shared_context(), &opts());
     let EquivalenceVerdict::Refuted(cex) = r else {
         panic!("mutant should be refuted, got {r:?}")
     };

@@ -26,7 +26,7 @@ fn controller_monitor_is_equivalent_to_keymaera_x_golden() {
     let m = synthesize(&program(), &vars(), MonitorKind::Controller).unwrap();
     let golden = logic::parse_formula(GOLDEN).unwrap();
     let eq = Formula::Equiv(Box::new(m.formula.clone()), Box::new(golden));
-    let r = Z3Oracle::new()
+    let r = Z3Oracle::shared_context()
         .valid(&eq, &QueryOptions::default())
         .unwrap();
     assert_eq!(
@@ -43,7 +43,12 @@ fn controller_monitor_is_equivalent_to_keymaera_x_golden() {
 fn controller_monitor_is_correct() {
     let m = synthesize(&program(), &vars(), MonitorKind::Controller).unwrap();
     let assumptions = logic::parse_formula("b>0 & A>=0 & ep>0").unwrap();
-    let r = check_correctness(&m, &assumptions, &Z3Oracle::new(), &QueryOptions::default());
+    let r = check_correctness(
+        &m,
+        &assumptions,
+        &Z3Oracle::shared_context(),
+        &QueryOptions::default(),
+    );
     assert!(matches!(r, CaseVerdict::Valid { .. }), "{r:?}");
 }
 
@@ -54,7 +59,12 @@ fn a_wrong_monitor_fails_the_correctness_check() {
     m.formula =
         logic::parse_formula("xpost=x & vpost=v & apost=A & tpost=0 & v>=0 & 0<=ep").unwrap();
     let assumptions = logic::parse_formula("b>0 & A>0 & ep>0").unwrap();
-    let r = check_correctness(&m, &assumptions, &Z3Oracle::new(), &QueryOptions::default());
+    let r = check_correctness(
+        &m,
+        &assumptions,
+        &Z3Oracle::shared_context(),
+        &QueryOptions::default(),
+    );
     assert!(matches!(r, CaseVerdict::Invalid(_)), "{r:?}");
 }
 

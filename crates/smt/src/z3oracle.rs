@@ -22,8 +22,21 @@ use z3::{Config, Params, SatResult, Solver, Tactic};
 
 /// Z3 behind the [`ArithOracle`] interface. Z3 contexts are per query or per thread, so one oracle
 /// can be shared by reference across threads.
-#[derive(Clone, Debug, Default)]
-pub struct Z3Oracle;
+///
+/// [`Z3Oracle::new`] runs every quantifier-free query in a fresh context (reproducible, see the
+/// module comment); [`Z3Oracle::shared_context`] keeps the thread's context across queries, which
+/// ModelPlex's case prover needs: its long sequences of closely related queries ran more than 10×
+/// slower with fresh contexts (the monitor-correctness check: 37 s shared, over 13 min fresh).
+#[derive(Clone, Debug)]
+pub struct Z3Oracle {
+    fresh_context: bool,
+}
+
+impl Default for Z3Oracle {
+    fn default() -> Self {
+        Z3Oracle::new()
+    }
+}
 
 /// What one Z3 query cost.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -36,7 +49,16 @@ type SatAnswer = Option<Result<Counterexample, String>>;
 
 impl Z3Oracle {
     pub fn new() -> Self {
-        Z3Oracle
+        Z3Oracle {
+            fresh_context: true,
+        }
+    }
+
+    /// An oracle whose quantifier-free queries share the calling thread's Z3 context.
+    pub fn shared_context() -> Self {
+        Z3Oracle {
+            fresh_context: false,
+        }
     }
 
     /// Is `formula` satisfiable? Returns a model when it is.
@@ -59,7 +81,7 @@ impl Z3Oracle {
         let quantified = has_quantifier(formula);
         // A fresh context per query (see the module comment); its objects never leave the closure.
         let start = std::time::Instant::now();
-        let r = if quantified {
+        let r = if quantified || !self.fresh_context {
             // Quantified goals (ModelPlex) keep the thread's context and Z3's own timer, as
             // before: their run times with a fresh context were not measured yet.
             run_query(&script, &vars, quantified, opts, effort)
@@ -136,8 +158,20 @@ fn run_query(
         let (done, wait) = std::sync::mpsc::channel::<()>();
         if let (false, Some(limit)) = (quantified, opts.timeout) {
             scope.spawn(move || {
-                if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = wait.recv_timeout(limit) {
-                    handle.interrupt();
+                use std::sync::mpsc::RecvTimeoutError::Timeout;
+                if let Err(Timeout) = wait.recv_timeout(limit) {
+                    // Interrupt until the query returns: an interrupt that arrives before
+                    // `check` has started is cleared by it, so a single one can be lost and
+                    // leave the query unbounded.
+                    loop {
+                        handle.interrupt();
+                        if !matches!(
+                            wait.recv_timeout(std::time::Duration::from_millis(10)),
+                            Err(Timeout)
+                        ) {
+                            break;
+                        }
+                    }
                 }
             });
         }

@@ -202,7 +202,7 @@ pub fn run(args: Args) -> CmdResult {
     let opts = QueryOptions {
         timeout: Some(Duration::from_secs(args.timeout)),
     };
-    let oracle = Z3Oracle::new();
+    let oracle = Z3Oracle::shared_context();
     let assume = assumptions(entry)?;
 
     let mut json = serde_json::json!({
