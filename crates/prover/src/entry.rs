@@ -1,6 +1,7 @@
 //! Proving archive entries: options, per-entry reports, readable failure output.
 
 use crate::external::{CrossCheck, CrossCheckCounts, ProcessOracle};
+use crate::profile::Profile;
 use crate::tactic::{FailReason, Failure, LemmaStore, Prover};
 use logic::archive::Entry;
 use logic::ast::Formula;
@@ -26,6 +27,8 @@ pub struct ProveOptions {
     /// Lemmas proved by earlier entries of the same run, reusable by weakening (and this entry's
     /// lemmas are added). `None`: the entry is proved on its own.
     pub lemmas: Option<Arc<LemmaStore>>,
+    /// Record every oracle query and report a [`Profile`] per entry.
+    pub profile: bool,
 }
 
 impl Default for ProveOptions {
@@ -36,6 +39,7 @@ impl Default for ProveOptions {
             cross_check_timeout: Duration::from_secs(2),
             invariant: None,
             lemmas: None,
+            profile: false,
         }
     }
 }
@@ -53,15 +57,26 @@ pub struct EntryReport {
     pub name: String,
     pub status: Status,
     pub time_s: f64,
+    /// CPU time (user + system, all threads) of the process while proving the entry; on a loaded
+    /// machine this, not `time_s`, says how much work the entry took.
+    pub cpu_s: f64,
     /// Arithmetic goals sent to the oracles (cache hits not counted).
     pub goals: usize,
+    /// Wall time in oracle queries, summed over the threads (can exceed `time_s`).
     pub arith_s: f64,
+    /// CPU time of the in-process solver.
+    pub arith_cpu_s: f64,
     /// Second opinions on the goals Z3 proved (cross-check mode only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cross_check: Option<CrossCheckCounts>,
     /// Goals closed by lemmas of earlier entries in the same run.
     #[serde(skip_serializing_if = "is_zero")]
     pub lemmas_reused: usize,
+    /// Goals proved from a stored refinement lemma and the safety of the refined program.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub refinements_used: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<Profile>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
     #[serde(skip)]
@@ -97,7 +112,11 @@ pub fn prove_problem(
     );
     prover.invariant_override = opts.invariant.clone();
     prover.lemmas = opts.lemmas.clone();
+    if opts.profile {
+        prover.profile = Some(Default::default());
+    }
     let start = Instant::now();
+    let cpu_start = crate::cpu::process_seconds();
     // The proof search recurses once per rule application (deep on the model's loop bodies) and
     // runs branches on rayon workers: give every thread a large stack, whatever thread the
     // caller is on (test threads and rayon's default workers have 2 MiB, too little in debug
@@ -108,6 +127,7 @@ pub fn prove_problem(
         .map_err(|e| format!("cannot start the proof-search threads: {e}"))?;
     let result = pool.install(|| prover.prove_formula(problem));
     let time_s = start.elapsed().as_secs_f64();
+    let cpu_s = crate::cpu::process_seconds() - cpu_start;
     let (status, failure) = match result {
         Ok(p) => {
             // The kernel proved exactly the problem, from no assumptions.
@@ -127,14 +147,23 @@ pub fn prove_problem(
         name: name.to_string(),
         status,
         time_s,
+        cpu_s,
         goals: prover
             .arith_goals
             .load(std::sync::atomic::Ordering::Relaxed),
         arith_s: prover.arith_seconds(),
+        arith_cpu_s: prover.arith_cpu_seconds(),
         cross_check: second.as_ref().map(CrossCheck::counts),
         lemmas_reused: prover
             .lemmas_reused
             .load(std::sync::atomic::Ordering::Relaxed),
+        refinements_used: prover
+            .refinements_used
+            .load(std::sync::atomic::Ordering::Relaxed),
+        profile: prover
+            .profile
+            .as_ref()
+            .map(|r| crate::profile::summarize(&r.lock().unwrap(), cpu_s)),
         note: None,
         failure,
     })

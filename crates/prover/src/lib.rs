@@ -9,11 +9,13 @@
 //! * [`entry`] — proving archive entries and reporting.
 
 pub mod clear;
+pub mod cpu;
 pub mod entry;
 pub mod external;
 pub mod kernel;
 pub mod ode;
 pub mod ode_tactic;
+pub mod profile;
 pub mod refine_tactic;
 pub mod syntax;
 pub mod tactic;

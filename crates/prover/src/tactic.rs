@@ -4,6 +4,7 @@
 
 use crate::clear;
 use crate::kernel::{self, KernelError, Provable, Sequent};
+use crate::profile::QueryRecord;
 use crate::syntax::{self, Names};
 use logic::ast::{Annotation, CmpOp, Formula, Program, Term};
 use logic::eval::Tri;
@@ -109,19 +110,56 @@ type Limits = (u128, u64);
 /// Certified signs of divisors, by (context used, divisor).
 type SignCache = HashMap<(Vec<Formula>, Poly), Option<Provable>>;
 
-/// Proved sequents with a modality in the succedent, kept across the entries of one archive run:
-/// a later entry whose goal `Γ ⊢ [α]P` has a stored proof of `Γ' ⊢ [α]P` with `Γ' ⊆ Γ` closes it
-/// by weakening (a kernel rule), e.g. the safety theorems reuse the ODE invariance lemma of the
-/// `safeBackT invariant` entry instead of re-proving the ODE step.
+/// Proved sequents with a modality or a refinement in the succedent, kept across the entries of
+/// one archive run:
+/// * a later entry whose goal `Γ ⊢ [α]P` has a stored proof of `Γ' ⊢ [α]P` with `Γ' ⊆ Γ` closes
+///   it by weakening (a kernel rule; annotations ignored), e.g. the safety theorems reuse the ODE
+///   invariance lemma of the `safeBackT invariant` entry instead of re-proving the ODE step;
+/// * a goal `Γ ⊢ [α]P` with a stored refinement `Γ1 ⊢ α <= β` is proved as the paper proves the
+///   NN theorem: from `Γ ⊢ [β]P` (itself from stored lemmas) by the kernel's refinement rule.
 #[derive(Default)]
 pub struct LemmaStore {
+    /// By the succedent with annotations erased.
     by_succ: Mutex<HashMap<Formula, Vec<Provable>>>,
+    /// Refinements `α <= β`, by `α` with annotations erased.
+    refinements: Mutex<HashMap<Program, Vec<Provable>>>,
 }
 
 impl std::fmt::Debug for LemmaStore {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let n: usize = self.by_succ.lock().unwrap().values().map(Vec::len).sum();
-        write!(f, "LemmaStore({n} lemmas)")
+        write!(
+            f,
+            "LemmaStore({} lemmas, {} refinements)",
+            self.len(),
+            count(&self.refinements)
+        )
+    }
+}
+
+fn count<K>(m: &Mutex<HashMap<K, Vec<Provable>>>) -> usize {
+    m.lock().unwrap().values().map(Vec::len).sum()
+}
+
+/// Adds `p` to `list` unless a proof with fewer assumptions is there; drops those with more.
+fn add_minimal(list: &mut Vec<Provable>, p: &Provable) {
+    let ante = &p.conclusion().ante;
+    if list.iter().any(|q| {
+        q.conclusion().succ == p.conclusion().succ
+            && q.conclusion().ante.iter().all(|f| ante.contains(f))
+    }) {
+        return;
+    }
+    list.retain(|q| {
+        q.conclusion().succ != p.conclusion().succ
+            || !ante.iter().all(|f| q.conclusion().ante.contains(f))
+    });
+    list.push(p.clone());
+}
+
+fn erased_program(a: &Program) -> Program {
+    match kernel::erase_formula(&Formula::Box(Box::new(a.clone()), Box::new(Formula::True))) {
+        Formula::Box(a, _) => *a,
+        _ => unreachable!(),
     }
 }
 
@@ -130,32 +168,53 @@ impl LemmaStore {
         Self::default()
     }
 
-    /// A stored proof of `Γ' ⊢ φ` with the goal's succedent `φ` and `Γ' ⊆ Γ`.
+    /// A stored proof of `Γ' ⊢ φ'` with `φ'` the goal's succedent up to annotations and `Γ' ⊆ Γ`.
     pub fn find(&self, goal: &Sequent) -> Option<Provable> {
+        if let Formula::Refines(a, _) = &goal.succ {
+            let key = kernel::erase_formula(&goal.succ);
+            return self
+                .refinements_of(&goal.ante, a)
+                .into_iter()
+                .find(|p| kernel::erase_formula(&p.conclusion().succ) == key);
+        }
         let map = self.by_succ.lock().unwrap();
-        map.get(&goal.succ)?
+        map.get(&kernel::erase_formula(&goal.succ))?
             .iter()
             .find(|p| p.conclusion().ante.iter().all(|f| goal.ante.contains(f)))
             .cloned()
     }
 
-    pub fn add(&self, p: &Provable) {
-        let mut map = self.by_succ.lock().unwrap();
-        let list = map.entry(p.conclusion().succ.clone()).or_default();
-        // A lemma with fewer assumptions makes those with more redundant.
-        let ante = &p.conclusion().ante;
-        if list
-            .iter()
-            .any(|q| q.conclusion().ante.iter().all(|f| ante.contains(f)))
-        {
-            return;
-        }
-        list.retain(|q| !ante.iter().all(|f| q.conclusion().ante.contains(f)));
-        list.push(p.clone());
+    /// Stored refinements `Γ1 ⊢ α' <= β` with `α'` the program `a` up to annotations and
+    /// `Γ1 ⊆ ante`.
+    pub fn refinements_of(&self, ante: &[Formula], a: &Program) -> Vec<Provable> {
+        let map = self.refinements.lock().unwrap();
+        map.get(&erased_program(a))
+            .map(|l| {
+                l.iter()
+                    .filter(|p| p.conclusion().ante.iter().all(|f| ante.contains(f)))
+                    .cloned()
+                    .collect()
+            })
+            .unwrap_or_default()
     }
 
+    pub fn add(&self, p: &Provable) {
+        if let Formula::Refines(a, _) = &p.conclusion().succ {
+            let mut map = self.refinements.lock().unwrap();
+            add_minimal(map.entry(erased_program(a)).or_default(), p);
+            return;
+        }
+        let mut map = self.by_succ.lock().unwrap();
+        add_minimal(
+            map.entry(kernel::erase_formula(&p.conclusion().succ))
+                .or_default(),
+            p,
+        );
+    }
+
+    /// Stored modal lemmas (refinements not counted).
     pub fn len(&self) -> usize {
-        self.by_succ.lock().unwrap().values().map(Vec::len).sum()
+        count(&self.by_succ)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -177,7 +236,12 @@ pub struct Prover<'a> {
     pub lemmas: Option<std::sync::Arc<LemmaStore>>,
     /// Goals closed by a lemma from the store.
     pub lemmas_reused: AtomicUsize,
+    /// Goals proved through a stored refinement (see [`LemmaStore`]).
+    pub refinements_used: AtomicUsize,
     arith_nanos: AtomicU64,
+    arith_cpu_nanos: AtomicU64,
+    /// Every oracle query, when profiling (`None`: not recorded).
+    pub profile: Option<Mutex<Vec<QueryRecord>>>,
 }
 
 impl<'a> Prover<'a> {
@@ -192,12 +256,21 @@ impl<'a> Prover<'a> {
             cache_hits: AtomicUsize::new(0),
             lemmas: None,
             lemmas_reused: AtomicUsize::new(0),
+            refinements_used: AtomicUsize::new(0),
             arith_nanos: AtomicU64::new(0),
+            arith_cpu_nanos: AtomicU64::new(0),
+            profile: None,
         }
     }
 
+    /// Wall time in oracle queries, summed over the threads that ran them.
     pub fn arith_seconds(&self) -> f64 {
         self.arith_nanos.load(Ordering::Relaxed) as f64 / 1e9
+    }
+
+    /// CPU time of the querying threads in oracle queries (the in-process Z3's work).
+    pub fn arith_cpu_seconds(&self) -> f64 {
+        self.arith_cpu_nanos.load(Ordering::Relaxed) as f64 / 1e9
     }
 
     /// Proves `⊢ f`.
@@ -270,12 +343,15 @@ impl<'a> Prover<'a> {
         if let Ok(p) = kernel::close(&goal) {
             return Ok(p);
         }
-        if let (Formula::Box(..), Some(store)) = (&goal.succ, &self.lemmas) {
+        if let (Formula::Box(..) | Formula::Refines(..), Some(store)) = (&goal.succ, &self.lemmas) {
             if let Some(p) = store.find(&goal) {
-                if let Ok(q) = kernel::weaken(&goal, &p) {
+                if let Ok(q) = kernel::weaken_annotations(&goal, &p) {
                     self.lemmas_reused.fetch_add(1, Ordering::Relaxed);
                     return Ok(q);
                 }
+            }
+            if let Some(p) = self.by_stored_refinement(&goal, store, path) {
+                return Ok(p);
             }
             let r = self.prove_split(goal, path);
             if let Ok(p) = &r {
@@ -284,6 +360,56 @@ impl<'a> Prover<'a> {
             return r;
         }
         self.prove_split(goal, path)
+    }
+
+    /// `Γ ⊢ [α]P` from a stored refinement `Γ1 ⊢ α <= β` and a proof of `Γ ⊢ [β]P`, tried only
+    /// when `β` is, after leading `y := *` of variables the goal does not mention, a program with
+    /// a stored proof of `[·]P` (so the detour costs no new loop proof). The paper's proof of the
+    /// NN theorem: the NN loop refines the proven loop after forgetting y1, y2, y3 (Lemma 4).
+    fn by_stored_refinement(
+        &self,
+        goal: &Sequent,
+        store: &LemmaStore,
+        path: &Path,
+    ) -> Option<Provable> {
+        let Formula::Box(a, post) = &goal.succ else {
+            return None;
+        };
+        // Havocs of variables outside Γ and P leave both unchanged, so `[β]P` reduces to `[rest]P`.
+        let mut names = syntax::names_of(goal.ante.iter());
+        syntax::formula_names(post, &mut names);
+        for r in store.refinements_of(&goal.ante, a) {
+            let Formula::Refines(_, b) = &r.conclusion().succ else {
+                continue;
+            };
+            let parts = syntax::flatten_seq(b);
+            let k = parts
+                .iter()
+                .take_while(|p| matches!(p, Program::AssignAny(y) if !names.contains(y)))
+                .count();
+            let Some(rest) = syntax::seq_of(&parts[k..]) else {
+                continue;
+            };
+            let inner = Sequent::new(
+                goal.ante.clone(),
+                Formula::Box(Box::new(rest), post.clone()),
+            );
+            if store.find(&inner).is_none() {
+                continue;
+            }
+            let target = Sequent::new(goal.ante.clone(), Formula::Box(b.clone(), post.clone()));
+            let Ok(pb) = self.prove(
+                target,
+                &push(path, "refinement: the refined program".into()),
+            ) else {
+                continue;
+            };
+            if let Ok(p) = kernel::box_refine(goal, &r, &pb) {
+                self.refinements_used.fetch_add(1, Ordering::Relaxed);
+                return Some(p);
+            }
+        }
+        None
     }
 
     /// [`Prover::prove`] once the antecedent has no top-level conjunctions.
@@ -810,27 +936,60 @@ impl<'a> Prover<'a> {
     fn ask(&self, goal: &Sequent, path: &Path, original: &Sequent) -> Result<Provable, Failure> {
         let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> =
             self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
-        self.arith_goals.fetch_add(1, Ordering::Relaxed);
-        let start = Instant::now();
         let opts = QueryOptions {
             timeout: Some(path.timeout),
         };
-        let r = kernel::close_arith_within(goal, &oracles, &opts, path.effort);
+        let r = self.oracle_call(goal, &oracles, &opts, path);
+        r.map_err(|e| self.fail(path, original, e))
+    }
+
+    /// One query to the kernel's arithmetic rule, counted, timed (wall and thread CPU) and, when
+    /// profiling, recorded.
+    fn oracle_call(
+        &self,
+        goal: &Sequent,
+        oracles: &[(&str, &(dyn ArithOracle + Sync))],
+        opts: &QueryOptions,
+        path: &Path,
+    ) -> Result<Provable, KernelError> {
+        self.arith_goals.fetch_add(1, Ordering::Relaxed);
+        let start = Instant::now();
+        let cpu0 = crate::cpu::thread_seconds();
+        let r = kernel::close_arith_within(goal, oracles, opts, path.effort);
+        let cpu = (crate::cpu::thread_seconds() - cpu0).max(0.0);
+        let wall = start.elapsed();
         self.arith_nanos
-            .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            .fetch_add(wall.as_nanos() as u64, Ordering::Relaxed);
+        self.arith_cpu_nanos
+            .fetch_add((cpu * 1e9) as u64, Ordering::Relaxed);
+        let verdict = match &r {
+            Ok(_) => "valid",
+            Err(KernelError::NotValid(v)) if matches!(**v, Validity::Invalid(_)) => "invalid",
+            Err(_) => "unknown",
+        };
         if std::env::var_os("PROVER_TRACE").is_some() {
             eprintln!(
-                "[prover] {:.3}s {} {}",
-                start.elapsed().as_secs_f64(),
-                match &r {
-                    Ok(_) => "valid",
-                    Err(KernelError::NotValid(_)) => "INVALID",
-                    Err(_) => "unknown",
-                },
+                "[prover] {:.3}s {verdict} {}",
+                wall.as_secs_f64(),
                 path.steps.join(" / ")
             );
         }
-        r.map_err(|e| self.fail(path, original, e))
+        if let Some(records) = &self.profile {
+            let (atoms, vars, degree) = QueryRecord::shape(goal);
+            let tail = path.steps.len().saturating_sub(3);
+            records.lock().unwrap().push(QueryRecord {
+                wall_s: wall.as_secs_f64(),
+                cpu_s: cpu,
+                verdict,
+                quick: path.effort.is_some(),
+                hypotheses: goal.ante.len(),
+                atoms,
+                vars,
+                degree,
+                branch: path.steps[tail..].join(" / "),
+            });
+        }
+        r
     }
 
     /// A proof of `Γ ⊢ d > 0` or `Γ ⊢ d < 0` from the sign-relevant (division-free, low-degree)
@@ -860,11 +1019,11 @@ impl<'a> Prover<'a> {
         let mut result = None;
         for op in [CmpOp::Gt, CmpOp::Lt] {
             let s = Sequent::new(small.clone(), Formula::Cmp(op, d.to_term(), Term::int(0)));
-            self.arith_goals.fetch_add(1, Ordering::Relaxed);
-            let start = Instant::now();
-            let r = kernel::close_arith_within(&s, &oracles, &short_opts, short.effort);
-            self.arith_nanos
-                .fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+            let sign_path = Path {
+                steps: vec![format!("sign of a denominator ({})", self::short(&s.succ))],
+                ..short.clone()
+            };
+            let r = self.oracle_call(&s, &oracles, &short_opts, &sign_path);
             if let Ok(p) = r {
                 // Its context is a subset of the goal's, which is all `clear_div` asks for.
                 result = Some(p);

@@ -48,6 +48,8 @@ fn safety_theorems_reuse_the_invariance_lemma() {
     assert!(!store.is_empty());
     for name in ["ABZ/Safety - Back", "ABZ/Safety Back - NN"] {
         let r = prove_entry(entry(name), &opts).unwrap();
+        // No refinement lemma in the store: the NN loop is proved directly (by its invariant).
+        assert_eq!(r.refinements_used, 0);
         eprintln!(
             "{name}: {:?}, {} goals, {} lemmas reused",
             r.status, r.goals, r.lemmas_reused

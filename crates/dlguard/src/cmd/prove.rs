@@ -32,6 +32,10 @@ pub struct Args {
     /// Loop invariant for an entry, `NAME=FORMULA` (replaces its @invariant; definitions allowed).
     #[arg(long, value_name = "NAME=FORMULA")]
     pub invariant: Vec<String>,
+    /// Record every arithmetic query and report, per entry, where the solver time goes (by
+    /// verdict, quick vs full attempts, degree; the slowest goals) and the CPU time outside it.
+    #[arg(long)]
+    pub profile: bool,
     /// Print machine-readable JSON.
     #[arg(long)]
     pub json: bool,
@@ -100,6 +104,7 @@ pub fn run(args: Args) -> CmdResult {
                 .iter()
                 .find(|(n, _)| *n == e.name)
                 .map(|(_, f)| f.clone()),
+            profile: args.profile,
         };
         let r = prover::prove_entry(e, &opts).map_err(Failure::input)?;
         bar.inc(1);
@@ -110,6 +115,12 @@ pub fn run(args: Args) -> CmdResult {
             prover::Status::Unknown => "UNKNOWN",
         };
         let mut extra = String::new();
+        if r.refinements_used > 0 {
+            extra.push_str(&format!(
+                "; by refinement from earlier entries ({}×)",
+                r.refinements_used
+            ));
+        }
         if r.lemmas_reused > 0 {
             extra.push_str(&format!("; {} lemmas reused", r.lemmas_reused));
         }
@@ -123,9 +134,12 @@ pub fn run(args: Args) -> CmdResult {
             extra.push_str(&format!("; {n}"));
         }
         text.push_str(&format!(
-            "{status:>10}  {}  ({:.2} s, {} arithmetic goals, {:.2} s in arithmetic{extra})\n",
-            r.name, r.time_s, r.goals, r.arith_s,
+            "{status:>10}  {}  ({:.2} s, {:.2} s CPU, {} arithmetic goals, {:.2} s CPU in the solver{extra})\n",
+            r.name, r.time_s, r.cpu_s, r.goals, r.arith_cpu_s,
         ));
+        if let Some(p) = &r.profile {
+            text.push_str(&describe_profile(p));
+        }
         if let Some(f) = &r.failure {
             text.push_str(&prover::entry::describe_failure(f));
         }
@@ -142,4 +156,31 @@ pub fn run(args: Args) -> CmdResult {
         print!("{text}");
     }
     Ok(if all_proved { 0 } else { 1 })
+}
+
+/// The `--profile` summary of one entry, readable.
+fn describe_profile(p: &prover::profile::Profile) -> String {
+    let mut s = format!(
+        "    profile: {} queries, {:.2} s CPU in the solver, {:.2} s CPU outside it; mean {:.1} atoms, {:.1} variables\n",
+        p.all.queries, p.all.cpu_s, p.outside_solver_cpu_s, p.mean_atoms, p.mean_vars
+    );
+    for (k, t) in p.by_kind.iter().chain(p.by_degree.iter()) {
+        s.push_str(&format!(
+            "      {k:<16} {:>5} queries {:>7.2} s CPU\n",
+            t.queries, t.cpu_s
+        ));
+    }
+    for q in &p.slowest {
+        s.push_str(&format!(
+            "      slow: {:.3} s CPU {} {}, {} atoms, {} vars, degree {}: {}\n",
+            q.cpu_s,
+            if q.quick { "quick" } else { "full" },
+            q.verdict,
+            q.atoms,
+            q.vars,
+            q.degree.map_or("-".to_string(), |d| d.to_string()),
+            q.branch
+        ));
+    }
+    s
 }

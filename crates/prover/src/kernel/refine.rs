@@ -359,27 +359,70 @@ pub fn refine_hoist(c: &Sequent) -> Result<Provable, KernelError> {
     ok(c)
 }
 
-/// Safety transfers along refinement: `Γ ⊢ [a]P` from `Γ ⊢ a <= b` and `Γ ⊢ [b]P`.
-pub fn box_refine(
-    c: &Sequent,
-    b: &Program,
-    pr: &Provable,
-    pb: &Provable,
-) -> Result<Provable, KernelError> {
+/// Formulas equal up to program annotations (`@invariant` hints carry no semantics).
+pub fn erase_formula(f: &Formula) -> Formula {
+    let e = |g: &Formula| Box::new(erase_formula(g));
+    match f {
+        Formula::Not(a) => Formula::Not(e(a)),
+        Formula::And(a, b) => Formula::And(e(a), e(b)),
+        Formula::Or(a, b) => Formula::Or(e(a), e(b)),
+        Formula::Imply(a, b) => Formula::Imply(e(a), e(b)),
+        Formula::Equiv(a, b) => Formula::Equiv(e(a), e(b)),
+        Formula::Forall(v, a) => Formula::Forall(v.clone(), e(a)),
+        Formula::Exists(v, a) => Formula::Exists(v.clone(), e(a)),
+        Formula::Box(a, p) => Formula::Box(Box::new(erase(a)), e(p)),
+        Formula::Diamond(a, p) => Formula::Diamond(Box::new(erase(a)), e(p)),
+        Formula::Refines(a, b) => Formula::Refines(Box::new(erase(a)), Box::new(erase(b))),
+        Formula::ProgEq(a, b) => Formula::ProgEq(Box::new(erase(a)), Box::new(erase(b))),
+        Formula::Differential(a) => Formula::Differential(e(a)),
+        other => other.clone(),
+    }
+}
+
+/// Weakening up to annotations: `Γ ⊢ φ` from `Γ' ⊢ φ'` with `Γ' ⊆ Γ` and `φ`, `φ'` equal once
+/// program annotations are erased. Annotations (loop and ODE `@invariant`s) are hints for the
+/// proof search with no effect on a program's runs, so `φ` and `φ'` are the same formula
+/// semantically.
+pub fn weaken_annotations(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
+    let q = p.conclusion();
+    if !q.ante.iter().all(|f| c.ante.contains(f)) {
+        return shape("weaken", "the premise has antecedents the goal lacks");
+    }
+    if erase_formula(&q.succ) != erase_formula(&c.succ) {
+        return shape("weaken", "the premise proves a different formula");
+    }
+    ok(c)
+}
+
+/// Safety transfers along refinement (the paper's route from Lemma 4 to the NN theorem):
+/// `Γ ⊢ [a]P` from `Γ1 ⊢ a' <= b` and `Γ2 ⊢ [b']P`, where `Γ1, Γ2 ⊆ Γ` and `a`/`a'` and `b`/`b'`
+/// are the same programs up to annotations and associativity of `;`.
+///
+/// Soundness: in a state ω satisfying Γ, every run of `a` from ω is a run of `b` (first premise),
+/// and every run of `b` from ω ends in a state satisfying P (second premise), so every run of `a`
+/// ends in P. Annotations do not change runs, and flattening `;` does not either.
+pub fn box_refine(c: &Sequent, pr: &Provable, pb: &Provable) -> Result<Provable, KernelError> {
     let Formula::Box(a, post) = &c.succ else {
         return shape("[]<=", "not [a]P");
     };
-    need(
-        "[]<=",
-        pr,
-        &c.ante,
-        &Formula::Refines(a.clone(), Box::new(b.clone())),
-    )?;
-    need(
-        "[]<=",
-        pb,
-        &c.ante,
-        &Formula::Box(Box::new(b.clone()), post.clone()),
-    )?;
+    let Formula::Refines(a1, b1) = &pr.conclusion().succ else {
+        return shape("[]<=", "the first premise is not a refinement");
+    };
+    let Formula::Box(b2, post2) = &pb.conclusion().succ else {
+        return shape("[]<=", "the second premise is not [b]P");
+    };
+    if !same_program(a, a1) {
+        return shape("[]<=", "the refinement is about another program");
+    }
+    if !same_program(b1, b2) {
+        return shape("[]<=", "the safety premise is about another program");
+    }
+    if erase_formula(post) != erase_formula(post2) {
+        return shape("[]<=", "the safety premise has another postcondition");
+    }
+    let within = |p: &Provable| p.conclusion().ante.iter().all(|f| c.ante.contains(f));
+    if !within(pr) || !within(pb) {
+        return shape("[]<=", "a premise has antecedents the goal lacks");
+    }
     ok(c)
 }

@@ -10,6 +10,7 @@ pub fn archive() -> Option<logic::Archive> {
     Some(logic::parse_archive(path, &src).expect("model parses"))
 }
 
+#[allow(dead_code)] // not every test binary that includes this module uses it
 pub fn check(name: &str, expect: Status) {
     let Some(a) = archive() else {
         eprintln!("SKIP: model not found");
