@@ -140,3 +140,55 @@ fn bad_options_are_input_errors() {
     }
     let _ = std::fs::remove_file(f);
 }
+
+#[test]
+fn profile_reports_cpu_and_queries() {
+    let f = archive_file("profile");
+    let (code, out, err) = prove(&["--json", "--profile", "--entry", "Stopping car"], &f);
+    assert_eq!(code, Some(0), "{err}");
+    let es = entries(&out);
+    let e = &es[0];
+    assert!(e["cpu_s"].as_f64().unwrap() > 0.0, "{e}");
+    assert!(e["arith_cpu_s"].is_f64(), "{e}");
+    let p = &e["profile"];
+    // Every query sent to the oracle is recorded, and its slowest ones are listed.
+    assert_eq!(p["all"]["queries"], e["goals"], "{p}");
+    let slow = p["slowest"].as_array().unwrap();
+    assert!(!slow.is_empty() && slow.len() <= 8, "{p}");
+    assert!(slow[0]["atoms"].as_u64().unwrap() > 0, "{p}");
+    assert!(["valid", "invalid", "unknown"].contains(&slow[0]["verdict"].as_str().unwrap()));
+    // Without --profile there is no profile.
+    let (_, out, _) = prove(&["--json", "--entry", "Stopping car"], &f);
+    assert!(entries(&out)[0].get("profile").is_none());
+    let _ = std::fs::remove_file(f);
+}
+
+/// The NN theorem in an archive run goes through the refinement rule (the lemma and the proven
+/// loop come first in the model), and is also proved on its own (directly).
+#[test]
+fn nn_theorem_by_refinement_in_an_archive_run() {
+    let model = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/highway/abz25.kyx"
+    );
+    let model = PathBuf::from(model);
+    let names = [
+        "ABZ/Safety - Back",
+        "ABZ/Refinement modelNN",
+        "ABZ/Safety Back - NN",
+    ];
+    let mut args = vec!["--json"];
+    for n in &names {
+        args.extend(["--entry", n]);
+    }
+    let (code, out, err) = prove(&args, &model);
+    assert_eq!(code, Some(0), "{err}");
+    let es = entries(&out);
+    assert_eq!(es[2]["name"], names[2]);
+    assert_eq!(es[2]["refinements_used"], 1, "{}", es[2]);
+    let (code, out, err) = prove(&["--json", "--entry", names[2]], &model);
+    assert_eq!(code, Some(0), "{err}");
+    let es = entries(&out);
+    assert!(es[0].get("refinements_used").is_none(), "{}", es[0]);
+    assert!(es[0]["goals"].as_u64().unwrap() > 100, "{}", es[0]);
+}
