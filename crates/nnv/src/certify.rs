@@ -234,18 +234,18 @@ pub struct StarMap<'a> {
 
 /// Unit roundoff `2^-53` is half of `f64::EPSILON`; `gamma(k) >= k u / (1 - k u)` for the
 /// lengths used here (`k u < 10^-6`) and includes a margin of a factor 2.
-fn gamma(k: usize) -> f64 {
+pub(crate) fn gamma(k: usize) -> f64 {
     (k as f64 + 2.0) * f64::EPSILON
 }
 
 /// A non-negative bound computed by sums of non-negative `f64` terms (fewer than `10^5`),
 /// enlarged to cover their own rounding and any underflow.
-fn up_bound(e: f64) -> f64 {
+pub(crate) fn up_bound(e: f64) -> f64 {
     (e * (1.0 + 1e-10) + 1e-290).next_up()
 }
 
 /// A lower bound of the exact `a - e` for `f64` values `a` and `e`.
-fn sub_down(a: f64, e: f64) -> f64 {
+pub(crate) fn sub_down(a: f64, e: f64) -> f64 {
     nn::interval::down(a - e)
 }
 
@@ -259,6 +259,41 @@ pub fn box_min_down(f: &[f64], k: f64, lo: &[f64], hi: &[f64]) -> f64 {
         mag += f[j].abs() * lo[j].abs().max(hi[j].abs());
     }
     sub_down(l, up_bound(gamma(f.len() + 1) * mag))
+}
+
+/// A rigorous upper bound of `max over the box of f · x + k` (exact reals; see
+/// [`box_min_down`]).
+#[allow(clippy::needless_range_loop)] // parallel coefficient arrays
+pub fn box_max_up(f: &[f64], k: f64, lo: &[f64], hi: &[f64]) -> f64 {
+    let (mut u, mut mag) = (k, k.abs());
+    for j in 0..f.len() {
+        let (p, q) = (f[j] * lo[j], f[j] * hi[j]);
+        u += p.max(q);
+        mag += f[j].abs() * lo[j].abs().max(hi[j].abs());
+    }
+    nn::interval::up(u + up_bound(gamma(f.len() + 1) * mag))
+}
+
+/// Rigorous bounds of the star layer's exact pre-activations over the box from its map
+/// (`m_j · x + c_j ± err_j`, the box range rounded outward); `s[j] >= |m_j · x + c_j|`.
+#[allow(clippy::needless_range_loop)] // parallel coefficient arrays
+pub(crate) fn star_layer_bounds(star: &StarMap, s: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = star.lo.len();
+    let n_cur = star.c.len();
+    let (mut bl, mut bu) = (vec![0.0; n_cur], vec![0.0; n_cur]);
+    for j in 0..n_cur {
+        let row = &star.m[j * n..(j + 1) * n];
+        let (mut l, mut u) = (star.c[j], star.c[j]);
+        for t in 0..n {
+            let (p, q) = (row[t] * star.lo[t], row[t] * star.hi[t]);
+            l += p.min(q);
+            u += p.max(q);
+        }
+        let e = up_bound(star.err[j] + gamma(n + 1) * s[j]);
+        bl[j] = sub_down(l, e);
+        bu[j] = nn::interval::up(u + e);
+    }
+    (bl, bu)
 }
 
 /// Upper bounds of `|h_j|` for the post-activations of layer `t` given rigorous pre-activation
@@ -325,29 +360,33 @@ pub fn rigorous_bounds(
     outputs: bool,
     coarse: bool,
 ) -> RigorousBounds {
+    rigorous_bounds_given(net, star, outputs, coarse, None)
+}
+
+/// [`rigorous_bounds`] with the bounds of layer `star.layer + 1` supplied by the caller
+/// (`next`, which must be rigorous bounds of that layer's exact pre-activations on the box, as
+/// the engine's incremental cache provides), which saves their construction, the costliest part.
+pub(crate) fn rigorous_bounds_given(
+    net: &nn::Network,
+    star: &StarMap,
+    outputs: bool,
+    coarse: bool,
+    next: Option<(Vec<f64>, Vec<f64>)>,
+) -> RigorousBounds {
+    let mut next = next;
     let n = star.lo.len();
     let k0 = star.layer;
     let xmax: Vec<f64> = (0..n)
         .map(|t| star.lo[t].abs().max(star.hi[t].abs()))
         .collect();
     let n_cur = net.layers[k0].outputs;
-    let mut s = vec![0.0; n_cur];
-    let (mut bl, mut bu) = (vec![0.0; n_cur], vec![0.0; n_cur]);
-    for j in 0..n_cur {
-        let row = &star.m[j * n..(j + 1) * n];
-        s[j] = up_bound(
-            row.iter().zip(&xmax).map(|(a, x)| a.abs() * x).sum::<f64>() + star.c[j].abs(),
-        );
-        let (mut l, mut u) = (star.c[j], star.c[j]);
-        for t in 0..n {
-            let (p, q) = (row[t] * star.lo[t], row[t] * star.hi[t]);
-            l += p.min(q);
-            u += p.max(q);
-        }
-        let e = up_bound(star.err[j] + gamma(n + 1) * s[j]);
-        bl[j] = sub_down(l, e);
-        bu[j] = nn::interval::up(u + e);
-    }
+    let s: Vec<f64> = (0..n_cur)
+        .map(|j| {
+            let row = &star.m[j * n..(j + 1) * n];
+            up_bound(row.iter().zip(&xmax).map(|(a, x)| a.abs() * x).sum::<f64>() + star.c[j].abs())
+        })
+        .collect();
+    let (bl, bu) = star_layer_bounds(star, &s);
     let mut rb = RigorousBounds {
         bounds: vec![(bl, bu)],
         hmax: Vec::new(),
@@ -366,6 +405,12 @@ pub fn rigorous_bounds(
             vec![f64::INFINITY; layer.outputs],
         );
         let skip = t + 1 == net.layers.len() && !layer.relu && !outputs;
+        if t == k0 + 1 {
+            if let Some(b) = next.take() {
+                rb.bounds.push(b);
+                continue;
+            }
+        }
         if t == k0 + 1 && !skip && coarse {
             let (mag, width) = &rb.mags[0];
             let prev = &rb.bounds[0];
@@ -521,7 +566,7 @@ fn dot_lanes(a: &[f64], b: &[f64], abs_a: bool) -> f64 {
 /// `k >= u / (u - l)` (exact reals) for `l < 0 < u`: the upper ReLU relaxation `k (z - l)` on
 /// `[l, u]` stays valid for any larger slope, so the rounded quotient is enlarged by
 /// `(1 + 2 ε)` and one ulp (each of the two roundings loses at most a factor `1 + u`).
-fn slope_up(l: f64, u: f64) -> f64 {
+pub(crate) fn slope_up(l: f64, u: f64) -> f64 {
     ((u / (u - l)) * (1.0 + 2.0 * f64::EPSILON)).next_up()
 }
 

@@ -57,6 +57,7 @@
 
 use crate::certify;
 use crate::lp::{Lp, LpOutcome, LpSolver, Row};
+use crate::next_bounds::{map_magnitudes, NextLayerBounds, Relax};
 use crate::query::{exact_check, GroupDisjunct, InputGroup};
 use crate::region::{Region, RegionStatus};
 use crate::settings::Settings;
@@ -79,6 +80,20 @@ pub struct Progress {
     pub certificate_failures: AtomicU64,
     /// LPs per purpose, indexed by [`LpKind`].
     pub lps_by_kind: [AtomicU64; LpKind::COUNT],
+    /// Time spent in LP solves (nanoseconds, all threads) and the sum of their row counts
+    /// (for the mean LP size).
+    pub lp_nanos: AtomicU64,
+    pub lp_rows: AtomicU64,
+    /// Stars that reached a leaf (every neuron decided), and subtrees closed (leaves, empty
+    /// stars, stars with no unsafe disjunct reachable).
+    pub leaves: AtomicU64,
+    pub pruned: AtomicU64,
+    /// The most split rows (ReLU phase constraints from splits) of any star so far.
+    pub max_depth: AtomicU64,
+    /// Stars that entered hidden/output layer `k` (`k` capped at 7).
+    pub layer_entries: [AtomicU64; 8],
+    /// Input groups whose search has started.
+    pub groups_started: AtomicU64,
 }
 
 /// What an LP of the search is for (for the statistics in [`Progress::lps_by_kind`]).
@@ -156,30 +171,13 @@ struct Star {
 }
 
 /// Rigorous bounds of a star for re-checking the over-approximation's prunes, built on first
-/// use: `[coarse, full]` (see [`certify::rigorous_bounds`]).
-type Rigorous = [Option<certify::RigorousBounds>; 2];
-
-/// How a neuron of the star's layer enters the next layer's linear bounds.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Relax {
-    /// `h = z` on the star (active, or decided inactive with a zeroed row).
-    Exact,
-    Zero,
-    /// Unstable over the box with pre-activation range `[l, u]`.
-    Triangle(f64, f64),
-}
-
-/// Lower/upper linear functions (over the input, `n + 1` coefficients per neuron) of the
-/// pre-activations of layer `layer + 1`, as the sum of contributions of layer `layer`'s neurons.
-#[derive(Clone, Debug)]
-struct NextLayerBounds {
-    layer: usize,
-    /// The star's layer map when the sums were built (rows of later-zeroed neurons included).
-    m0: Vec<f64>,
-    c0: Vec<f64>,
-    states: Vec<Relax>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
+/// use: `slots[0]` the cheap ones (from `next`, the rigorous bounds of the next layer that the
+/// incremental cache gave, or else with interval bounds for it), `slots[1]` the full ones (see
+/// [`certify::rigorous_bounds`]).
+#[derive(Default)]
+struct Rigorous {
+    next: Option<(Vec<f64>, Vec<f64>)>,
+    slots: [Option<certify::RigorousBounds>; 2],
 }
 
 /// Found counterexample (exact).
@@ -204,6 +202,24 @@ pub struct Search<'a> {
     pub on_region: &'a (dyn Fn(Region) + Sync),
     /// Per layer: the weights split into positive and negative parts (row-major).
     pub split_weights: Vec<(Vec<f64>, Vec<f64>)>,
+    /// Per layer: the weights transposed (column `j`, the weights out of input `j`, contiguous).
+    pub weights_t: Vec<Vec<f64>>,
+}
+
+/// Every layer's weights transposed (see [`Search::weights_t`]).
+pub fn transposed_weights(net: &Network) -> Vec<Vec<f64>> {
+    net.layers
+        .iter()
+        .map(|l| {
+            let mut t = vec![0.0; l.w.len()];
+            for o in 0..l.outputs {
+                for j in 0..l.inputs {
+                    t[j * l.outputs + o] = l.w[o * l.inputs + j];
+                }
+            }
+            t
+        })
+        .collect()
 }
 
 /// Positive and negative parts of every layer's weights (for symbolic interval products).
@@ -238,20 +254,6 @@ fn dot_abs(a: &[f64], x: &[f64]) -> f64 {
 /// computation (sums of at most a few thousand non-negative terms) and underflow.
 fn safe_up(e: f64) -> f64 {
     (e * (1.0 + 1e-10) + 1e-300).next_up()
-}
-
-/// A dot product with four independent partial sums (lets the compiler use SIMD lanes).
-fn dot_unrolled(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 fn dot(a: &[f64], x: &[f64]) -> f64 {
@@ -329,12 +331,18 @@ impl Search<'_> {
     ) -> (LpOutcome, Option<Vec<f64>>) {
         self.progress.lps.fetch_add(1, Relaxed);
         self.progress.lps_by_kind[kind as usize].fetch_add(1, Relaxed);
-        self.lp.minimise_with_duals(&Lp {
+        self.progress.lp_rows.fetch_add(rows.len() as u64, Relaxed);
+        let t = Instant::now();
+        let r = self.lp.minimise_with_duals(&Lp {
             lo,
             hi,
             rows,
             objective,
-        })
+        });
+        self.progress
+            .lp_nanos
+            .fetch_add(t.elapsed().as_nanos() as u64, Relaxed);
+        r
     }
 
     /// Multipliers for a certificate: the backend's, or (for a backend without them) those of
@@ -504,6 +512,7 @@ impl Search<'_> {
 
     /// Runs the search from the root (caller installs the rayon pool).
     pub fn run(&self) {
+        self.progress.groups_started.fetch_add(1, Relaxed);
         let mut root = self.root();
         // The root needs a witness; an empty input region has no counterexample.
         let (rlo, rhi) = self.relaxed_box(&root.lo, &root.hi);
@@ -632,8 +641,14 @@ impl Search<'_> {
             }
             match self.step(&mut star) {
                 Step::Continue => {}
-                Step::Prune => break,
+                Step::Prune => {
+                    self.progress.pruned.fetch_add(1, Relaxed);
+                    break;
+                }
                 Step::Split(other) => {
+                    self.progress
+                        .max_depth
+                        .fetch_max(other.rows.len() as u64, Relaxed);
                     self.progress.open.fetch_add(1, Relaxed);
                     self.progress.branches.fetch_add(1, Relaxed);
                     let other = *other;
@@ -658,6 +673,7 @@ impl Search<'_> {
         let layer_done = next_neuron.is_none();
         if layer_done {
             if last {
+                self.progress.leaves.fetch_add(1, Relaxed);
                 self.leaf(star);
                 return Step::Prune;
             }
@@ -684,6 +700,7 @@ impl Search<'_> {
             star.m = m;
             star.c = c;
             star.layer += 1;
+            self.progress.layer_entries[star.layer.min(7)].fetch_add(1, Relaxed);
             star.neuron = 0;
             star.order = None;
             if self.settings.overapprox && !self.overapprox_keep(star) {
@@ -944,7 +961,10 @@ impl Search<'_> {
             self.forward_bounds(star)
         };
         // Rigorous bounds for re-checking a pruning decision, built at the first one.
-        let mut rigorous: Rigorous = [None, None];
+        let mut rigorous = Rigorous {
+            next: (self.settings.backsub_bounds && bounds.len() > 1).then(|| bounds[1].clone()),
+            ..Rigorous::default()
+        };
         let tol = self.settings.tolerance;
         let (lo, hi) = (&star.lo, &star.hi);
         let mut keep = Vec::with_capacity(star.live.len());
@@ -1037,14 +1057,20 @@ impl Search<'_> {
     ) -> Vec<(Vec<f64>, f64)> {
         let decided = Self::decided_flags(star);
         let map = Self::star_map(star, &decided);
-        let rb = rigorous[usize::from(!coarse)].get_or_insert_with(|| {
+        let next = &rigorous.next;
+        let rb = rigorous.slots[usize::from(!coarse)].get_or_insert_with(|| {
             // Output bounds only where a row needs the output magnitudes.
             let outputs = self
                 .group
                 .disjuncts
                 .iter()
                 .any(|d| d.rows.iter().any(|r| r.coeff_err > 0.0));
-            certify::rigorous_bounds(self.net, &map, outputs, coarse)
+            match next {
+                Some(b) if coarse => {
+                    certify::rigorous_bounds_given(self.net, &map, outputs, false, Some(b.clone()))
+                }
+                _ => certify::rigorous_bounds(self.net, &map, outputs, coarse),
+            }
         });
         rows.iter()
             .map(|r| certify::rigorous_row_lower(self.net, &map, rb, &r.a_x, &r.a_y, r.coeff_err))
@@ -1253,33 +1279,33 @@ impl Search<'_> {
     /// back-substitution through the relaxations of the layers before it (CROWN/DeepPoly style
     /// with the star's exact affine map at the bottom).
     fn backsub_bounds(&self, star: &mut Star) -> Vec<(Vec<f64>, Vec<f64>)> {
-        let n = self.n_in();
         let layers = &self.net.layers;
         let k0 = star.layer;
-        let n_cur = layers[k0].outputs;
-        let (mut bl, mut bu) = (vec![0.0; n_cur], vec![0.0; n_cur]);
-        for j in 0..n_cur {
-            let (l, u) = box_range(&star.m[j * n..(j + 1) * n], star.c[j], &star.lo, &star.hi);
-            bl[j] = l - star.err[j];
-            bu[j] = u + star.err[j];
-        }
-        let mut out = vec![(bl, bu)];
+        // Rigorous bounds of the star's layer and (from the cache, which carries its rounding
+        // errors) of the next one: they serve the rigorous re-check as they are.
+        let decided = Self::decided_flags(star);
+        let map = Self::star_map(star, &decided);
+        let s_mag = map_magnitudes(&map);
+        let mut out = vec![certify::star_layer_bounds(&map, &s_mag)];
         if k0 + 1 < layers.len() {
-            let nb = self.next_layer_bounds(star, &out[0]);
-            let next = &layers[k0 + 1];
-            let s = n + 1;
-            let (mut bl, mut bu) = (vec![0.0; next.outputs], vec![0.0; next.outputs]);
-            for o in 0..next.outputs {
-                let fl = &nb.lower[o * s..(o + 1) * s];
-                let fu = &nb.upper[o * s..(o + 1) * s];
-                bl[o] = box_range(&fl[..n], fl[n] + next.b[o], &star.lo, &star.hi).0;
-                bu[o] = box_range(&fu[..n], fu[n] + next.b[o], &star.lo, &star.hi).1;
-                if bl[o] > bu[o] {
-                    std::mem::swap(&mut bl[o], &mut bu[o]);
-                }
-            }
-            out.push((bl, bu));
+            let h_max: Vec<f64> = if layers[k0 + 1].enclosure.is_some() {
+                let (bl, bu) = &out[0];
+                (0..bl.len())
+                    .map(|j| {
+                        if layers[k0].relu && !decided[j] {
+                            bu[j].max(0.0)
+                        } else {
+                            bl[j].abs().max(bu[j].abs())
+                        }
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let nb = self.next_layer_bounds(star, &out[0].clone(), &s_mag);
+            out.push(nb.layer_bounds(self.net, &star.lo, &star.hi, &h_max));
         }
+        let n = self.n_in();
         let (lo, hi) = (&star.lo, &star.hi);
         for t in k0 + 2..layers.len() {
             let layer = &layers[t];
@@ -1304,165 +1330,22 @@ impl Search<'_> {
         out
     }
 
-    /// The relaxation state of neuron `j` of the star's layer.
-    fn relax_state(
-        star: &Star,
-        layer_relu: bool,
-        j: usize,
-        bounds: &(Vec<f64>, Vec<f64>),
-    ) -> Relax {
-        if !layer_relu || Self::decided(star, j) {
-            return Relax::Exact;
-        }
-        let (l, u) = (bounds.0[j], bounds.1[j]);
-        if l >= 0.0 {
-            Relax::Exact
-        } else if u <= 0.0 {
-            Relax::Zero
-        } else {
-            Relax::Triangle(l, u)
-        }
-    }
-
-    /// Adds `sign *` the contribution of neuron `j` of layer `k0` (relaxation `st`, map row
-    /// `row`, offset `c`) to the linear bounds of every neuron of layer `k0 + 1`.
-    #[allow(clippy::too_many_arguments)]
-    fn add_contribution(
-        &self,
-        k0: usize,
-        lower: &mut [f64],
-        upper: &mut [f64],
-        j: usize,
-        st: Relax,
-        row: &[f64],
-        c: f64,
-        sign: f64,
-    ) {
-        let n = self.n_in();
-        let s = n + 1;
-        let next = &self.net.layers[k0 + 1];
-        let ni = next.inputs;
-        for o in 0..next.outputs {
-            let w = next.w[o * ni + j];
-            if w == 0.0 {
-                continue;
-            }
-            // Slopes and offsets of the lower and upper bound of `w * relu(z_j)` in `z_j`.
-            let ((sl, ol), (su, ou)) = match st {
-                Relax::Exact => ((w, 0.0), (w, 0.0)),
-                Relax::Zero => continue,
-                Relax::Triangle(l, u) => {
-                    let k = u / (u - l);
-                    let lam = if u > -l { 1.0 } else { 0.0 };
-                    // relu(z) >= lam z and relu(z) <= k (z - l).
-                    if w >= 0.0 {
-                        ((w * lam, 0.0), (w * k, -w * k * l))
-                    } else {
-                        ((w * k, -w * k * l), (w * lam, 0.0))
-                    }
-                }
-            };
-            let (fl, fu) = (
-                &mut lower[o * s..(o + 1) * s],
-                &mut upper[o * s..(o + 1) * s],
-            );
-            for t in 0..n {
-                fl[t] += sign * sl * row[t];
-                fu[t] += sign * su * row[t];
-            }
-            fl[n] += sign * (sl * c + ol);
-            fu[n] += sign * (su * c + ou);
-        }
-    }
-
-    /// Can the cached relaxation `old` stand for `new`? A triangle over a wider interval that
-    /// contains the new one is still valid (only looser); keeping it when the interval shrank by
-    /// less than 10% saves the update.
-    fn relax_still_good(old: Relax, new: Relax) -> bool {
-        match (old, new) {
-            (Relax::Triangle(l0, u0), Relax::Triangle(l, u)) => {
-                l0 <= l && u <= u0 && (u - l) >= 0.9 * (u0 - l0)
-            }
-            _ => old == new,
-        }
-    }
-
-    /// The next layer's linear bounds from scratch (the sum of [`Search::add_contribution`]
-    /// over all neurons, computed output row by output row).
-    fn fresh_next_bounds(&self, star: &Star, states: Vec<Relax>) -> NextLayerBounds {
-        let n = self.n_in();
-        let s = n + 1;
-        let next = &self.net.layers[star.layer + 1];
-        let ni = next.inputs;
-        let (wp, wn) = &self.split_weights[star.layer + 1];
-        // Per neuron: lower slope `lam`, upper slope `k` and upper intercept `off` of its ReLU
-        // relaxation in its pre-activation (exact: 1, 1, 0; zero: 0, 0, 0).
-        let (mut lam, mut kk, mut off) = (vec![0.0; ni], vec![0.0; ni], vec![0.0; ni]);
-        for (j, st) in states.iter().enumerate() {
-            match *st {
-                Relax::Exact => {
-                    lam[j] = 1.0;
-                    kk[j] = 1.0;
-                }
-                Relax::Zero => {}
-                Relax::Triangle(l, u) => {
-                    let k = u / (u - l);
-                    lam[j] = if u > -l { 1.0 } else { 0.0 };
-                    kk[j] = k;
-                    off[j] = -k * l;
-                }
-            }
-        }
-        // The star's map transposed: coefficient t of every neuron is contiguous.
-        let mut mt = vec![0.0; s * ni];
-        for j in 0..ni {
-            for t in 0..n {
-                mt[t * ni + j] = star.m[j * n + t];
-            }
-            mt[n * ni + j] = star.c[j];
-        }
-        let mut lower = vec![0.0; next.outputs * s];
-        let mut upper = vec![0.0; next.outputs * s];
-        let (mut alpha, mut beta) = (vec![0.0; ni], vec![0.0; ni]);
-        for o in 0..next.outputs {
-            let p = &wp[o * ni..(o + 1) * ni];
-            let q = &wn[o * ni..(o + 1) * ni];
-            // A positive weight takes the lower relaxation into the lower bound, a negative one
-            // the upper relaxation (and vice versa for the upper bound).
-            for j in 0..ni {
-                alpha[j] = p[j] * lam[j] + q[j] * kk[j];
-                beta[j] = p[j] * kk[j] + q[j] * lam[j];
-            }
-            for t in 0..s {
-                let col = &mt[t * ni..(t + 1) * ni];
-                lower[o * s + t] = dot_unrolled(&alpha, col);
-                upper[o * s + t] = dot_unrolled(&beta, col);
-            }
-            lower[o * s + n] += dot_unrolled(q, &off);
-            upper[o * s + n] += dot_unrolled(p, &off);
-        }
-        NextLayerBounds {
-            layer: star.layer,
-            m0: star.m.clone(),
-            c0: star.c.clone(),
-            states,
-            lower,
-            upper,
-        }
-    }
-
     /// The next layer's linear bounds for the star, reusing (and updating) the parent's.
+    /// `cur` are rigorous bounds of the star layer's pre-activations, `s_mag` its map
+    /// magnitudes ([`map_magnitudes`]).
     fn next_layer_bounds(
         &self,
         star: &mut Star,
         cur: &(Vec<f64>, Vec<f64>),
+        s_mag: &[f64],
     ) -> std::sync::Arc<NextLayerBounds> {
         let n = self.n_in();
         let k0 = star.layer;
         let layer = &self.net.layers[k0];
         let n_cur = layer.outputs;
+        let decided = Self::decided_flags(star);
         let states: Vec<Relax> = (0..n_cur)
-            .map(|j| Self::relax_state(star, layer.relu, j, cur))
+            .map(|j| Relax::of(layer.relu, decided[j], cur.0[j], cur.1[j]))
             .collect();
         let changed: Option<Vec<usize>> = star
             .next_bounds
@@ -1471,7 +1354,7 @@ impl Search<'_> {
             .map(|old| {
                 (0..n_cur)
                     .filter(|&j| {
-                        !Self::relax_still_good(old.states[j], states[j])
+                        !old.states[j].still_good(states[j])
                             || star.m[j * n..(j + 1) * n] != old.m0[j * n..(j + 1) * n]
                             || star.c[j] != old.c0[j]
                     })
@@ -1480,8 +1363,9 @@ impl Search<'_> {
         // Updating costs twice a fresh sum per changed neuron (remove, add), and a fresh sum
         // runs row by row through the weights (cache friendly): rebuild when many changed.
         let fresh = changed.as_ref().is_none_or(|c| 3 * c.len() > n_cur);
+        let map = Self::star_map(star, &decided);
         if fresh {
-            let nb = std::sync::Arc::new(self.fresh_next_bounds(star, states));
+            let nb = std::sync::Arc::new(NextLayerBounds::fresh(self.net, &map, states, s_mag));
             star.next_bounds = Some(nb.clone());
             return nb;
         }
@@ -1492,33 +1376,8 @@ impl Search<'_> {
         }
         let mut nb = (**old).clone();
         for j in changed {
-            let st = Self::relax_state(star, layer.relu, j, cur);
-            let old_row = nb.m0[j * n..(j + 1) * n].to_vec();
-            let old_c = nb.c0[j];
-            self.add_contribution(
-                k0,
-                &mut nb.lower,
-                &mut nb.upper,
-                j,
-                nb.states[j],
-                &old_row,
-                old_c,
-                -1.0,
-            );
-            let row = star.m[j * n..(j + 1) * n].to_vec();
-            self.add_contribution(
-                k0,
-                &mut nb.lower,
-                &mut nb.upper,
-                j,
-                st,
-                &row,
-                star.c[j],
-                1.0,
-            );
-            nb.states[j] = st;
-            nb.m0[j * n..(j + 1) * n].copy_from_slice(&row);
-            nb.c0[j] = star.c[j];
+            let col = &self.weights_t[k0 + 1][j * self.net.layers[k0 + 1].outputs..];
+            nb.update(self.net, &map, j, states[j], col);
         }
         let nb = std::sync::Arc::new(nb);
         star.next_bounds = Some(nb.clone());

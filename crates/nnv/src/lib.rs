@@ -15,6 +15,7 @@ pub mod certify;
 pub mod engine;
 pub mod exact;
 pub mod lp;
+mod next_bounds;
 pub mod poly;
 pub mod query;
 pub mod region;
@@ -122,6 +123,7 @@ pub fn verify(
         builder = builder.num_threads(options.threads);
     }
     let split_weights = engine::split_weights(net);
+    let weights_t = engine::transposed_weights(net);
     let pool = builder
         .build()
         .map_err(|e| VerifyError::Threads(e.to_string()))?;
@@ -143,6 +145,7 @@ pub fn verify(
                 found: &found,
                 on_region,
                 split_weights: split_weights.clone(),
+                weights_t: weights_t.clone(),
             }
             .run();
         }
