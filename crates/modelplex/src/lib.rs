@@ -23,6 +23,7 @@
 pub mod cases;
 pub mod chase;
 pub mod emit;
+pub mod export_spec;
 mod fol;
 pub mod margin;
 pub mod ode;

@@ -127,7 +127,7 @@ pub fn simplify_under(
     simplify(map_atoms(f, &decide))
 }
 
-fn map_atoms(f: Formula, decide: &dyn Fn(&Formula) -> Option<bool>) -> Formula {
+pub(crate) fn map_atoms(f: Formula, decide: &dyn Fn(&Formula) -> Option<bool>) -> Formula {
     let rec = |g: Box<Formula>| Box::new(map_atoms(*g, decide));
     match f {
         Formula::Cmp(..) => match decide(&f) {

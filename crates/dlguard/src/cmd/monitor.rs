@@ -4,6 +4,7 @@ use super::{read_file, CmdResult, Failure};
 use logic::ast::{Formula, Program};
 use logic::Entry;
 use modelplex::cases::CaseVerdict;
+use modelplex::export_spec;
 use modelplex::simplified::{EquivalenceVerdict, SimplifiedCheck};
 use modelplex::{bound_vars, check_correctness, post_name, synthesize, Monitor, MonitorKind};
 use smt::{Counterexample, QueryOptions, Z3Oracle};
@@ -72,6 +73,19 @@ pub struct Args {
     /// Per-query time limit in seconds.
     #[arg(long, default_value_t = 60)]
     pub timeout: u64,
+    /// With `--emit spec`: the simplified invariant over the variables the network observes, a
+    /// predicate `NAME(params)` of the entry or (if the entry has none) of exactly one other entry
+    /// of the archive. The exported property is then `bounds & invariant -> exported monitor`, with
+    /// the context's post-state choices eliminated and two side conditions proved by Z3:
+    /// (a) `assumptions & context -> invariant`, (b) `context & invariant & exported -> monitor`.
+    /// Exit status 3 (nothing emitted) when the export is refused.
+    #[arg(long, value_name = "NAME")]
+    pub invariant: Option<String>,
+    /// With `--emit spec --invariant`: a formula over the network's input (and output) names that
+    /// bounds every input (the verifier needs a box; the artifact's property also orders the other
+    /// cars). It is conjoined to the precondition as an assumption about the observations.
+    #[arg(long, value_name = "FILE")]
+    pub input_bounds: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -332,7 +346,58 @@ pub fn run(args: Args) -> CmdResult {
         Emit::Rust => {
             modelplex::emit::to_rust(&mon).map_err(|e| Failure::input(format!("error: {e}")))?
         }
-        Emit::Spec => spec_archive(entry, &assume, &mon),
+        Emit::Spec => match &args.invariant {
+            None => spec_archive(entry, &assume, &mon),
+            Some(inv_name) => {
+                let t = Instant::now();
+                let ctx = context_formula(entry, args.context.as_deref())?;
+                let invariant = find_invariant(&archive, entry, inv_name)?;
+                let bounds = match &args.input_bounds {
+                    Some(p) => Some(read_formula(p)?),
+                    None => None,
+                };
+                let post: Vec<String> = vars.iter().map(|v| post_name(v)).collect();
+                let input = export_spec::ExportInput {
+                    monitor: &monitor.formula,
+                    post_vars: &post,
+                    context: &ctx.1,
+                    model_assumptions: &assume,
+                    invariant: &invariant,
+                };
+                match export_spec::export(&input, &oracle, &opts) {
+                    Ok(spec) => {
+                        json["export"] = export_json(&spec, &ctx.0, inv_name, t);
+                        for b in spec.branches.iter().filter(|b| b.dead) {
+                            eprintln!(
+                                "warning: under the guard `{}` the monitor rejects the context's choice in every invariant state",
+                                b.guard
+                            );
+                        }
+                        exported_archive(
+                            entry,
+                            &spec,
+                            &ExportNames {
+                                context: &ctx.0,
+                                invariant_name: inv_name,
+                                invariant: &invariant,
+                                bounds: bounds.as_ref(),
+                                bounds_file: args.input_bounds.as_deref(),
+                                renames: &renames,
+                            },
+                        )
+                    }
+                    Err(e) => {
+                        eprintln!("error: export refused: {e}");
+                        if args.json {
+                            json["export"] =
+                                serde_json::json!({"status": "refused", "reason": e.to_string()});
+                            println!("{}", serde_json::to_string_pretty(&json).expect("json"));
+                        }
+                        return Ok(3);
+                    }
+                }
+            }
+        },
     };
     if args.json {
         json["emitted"] = serde_json::Value::String(body);
@@ -346,19 +411,164 @@ pub fn run(args: Args) -> CmdResult {
     Ok(code)
 }
 
+/// The context predicate's name and its expansion (default `monitorContext` when defined).
+fn context_formula(entry: &Entry, name: Option<&str>) -> Result<(String, Formula), Failure> {
+    let name = match name {
+        Some(n) => n.to_string(),
+        None if entry.predicate("monitorContext").is_some() => "monitorContext".to_string(),
+        None => {
+            return Err(Failure::input(format!(
+                "error: --emit spec --invariant needs the context assumptions: entry `{}` defines no `monitorContext`; name a predicate with --context",
+                entry.name
+            )))
+        }
+    };
+    if entry.predicate(&name).is_none() {
+        return Err(Failure::input(format!(
+            "error: entry `{}` defines no predicate `{name}` (--context)",
+            entry.name
+        )));
+    }
+    let f = entry.expand_predicate(&name, &[])?;
+    Ok((name, f))
+}
+
+/// The invariant predicate applied to its own parameter names, from the monitored entry or else
+/// from the one other entry of the archive that defines it.
+fn find_invariant(archive: &logic::Archive, entry: &Entry, name: &str) -> Result<Formula, Failure> {
+    let owner = if entry.predicate(name).is_some() {
+        entry
+    } else {
+        let owners: Vec<&Entry> = archive
+            .entries
+            .iter()
+            .filter(|e| e.predicate(name).is_some())
+            .collect();
+        match owners.as_slice() {
+            [one] => *one,
+            [] => {
+                return Err(Failure::input(format!(
+                    "error: --invariant: no entry of the archive defines a predicate `{name}`"
+                )))
+            }
+            many => {
+                return Err(Failure::input(format!(
+                    "error: --invariant: `{name}` is defined in several entries ({}); define it in `{}`",
+                    many.iter().map(|e| e.name.as_str()).collect::<Vec<_>>().join(", "),
+                    entry.name
+                )))
+            }
+        }
+    };
+    let def = owner.predicate(name).expect("found above");
+    let mut args = Vec::new();
+    for p in def.params.iter().flatten() {
+        match &p.name {
+            Some(n) => args.push(logic::Term::Var(n.clone())),
+            None => {
+                return Err(Failure::input(format!(
+                    "error: --invariant: `{name}` in entry `{}` has an unnamed parameter; name its parameters after the observed variables",
+                    owner.name
+                )))
+            }
+        }
+    }
+    Ok(owner.expand_predicate(name, &args)?)
+}
+
+fn read_formula(path: &std::path::Path) -> Result<Formula, Failure> {
+    let text = read_file(path)?;
+    logic::parser::parse_formula_in(&path.display().to_string(), &text).map_err(Failure::from)
+}
+
+fn export_json(
+    spec: &export_spec::ExportedSpec,
+    context: &str,
+    invariant: &str,
+    started: Instant,
+) -> serde_json::Value {
+    serde_json::json!({
+        "status": "proved",
+        "context": context,
+        "invariant": invariant,
+        "eliminated": spec.eliminated,
+        "outputs": spec.outputs,
+        "equations": spec.equations,
+        "branches": spec.branches,
+        "side_conditions": spec.side_conditions,
+        "monitor": logic::printer::print_formula(&spec.monitor),
+        "time_s": started.elapsed().as_secs_f64(),
+    })
+}
+
+struct ExportNames<'a> {
+    context: &'a str,
+    invariant_name: &'a str,
+    invariant: &'a Formula,
+    bounds: Option<&'a Formula>,
+    bounds_file: Option<&'a std::path::Path>,
+    renames: &'a [(String, String)],
+}
+
+/// The archive `bounds & invariant -> exported` for `dlguard verify --spec-kyx`, with what was
+/// proved and what is assumed in its header.
+fn exported_archive(entry: &Entry, spec: &export_spec::ExportedSpec, n: &ExportNames) -> String {
+    let pre = match n.bounds {
+        Some(b) => Formula::And(Box::new(b.clone()), Box::new(n.invariant.clone())),
+        None => n.invariant.clone(),
+    };
+    let problem = rename(
+        &Formula::Imply(Box::new(pre), Box::new(spec.monitor.clone())),
+        n.renames,
+    );
+    let mut out = format!(
+        "/* Generated by `dlguard monitor --emit spec --invariant {}` from entry \"{}\":\n   {}{} -> exported controller monitor.\n   Eliminated by the context `{}`: {}.\n   Proved by Z3 at export:\n",
+        n.invariant_name,
+        entry.name,
+        n.bounds_file
+            .map(|p| format!("input bounds ({}) & ", p.display()))
+            .unwrap_or_default(),
+        n.invariant_name,
+        n.context,
+        spec.eliminated.join(", "),
+    );
+    for c in &spec.side_conditions {
+        out.push_str(&format!("     {} ({} cases)\n", c.name, c.cases));
+    }
+    out.push_str(&format!(
+        "   Assumed, not proved: the context `{}` (the software around the network){}. */\n",
+        n.context,
+        if n.bounds.is_some() {
+            " and the input bounds"
+        } else {
+            ""
+        }
+    ));
+    out.push_str(&archive_body(entry, &problem));
+    out
+}
+
 /// A self-contained archive whose problem is `assumptions -> monitor`: constants (symbols the
 /// entry declares in Definitions) stay constants, everything else becomes a program variable.
 fn spec_archive(entry: &Entry, assume: &Formula, mon: &Formula) -> String {
     let problem = Formula::Imply(Box::new(assume.clone()), Box::new(mon.clone()));
-    let mut names = free(&problem).into_iter().collect::<Vec<_>>();
-    names.sort();
-    let (consts, vars): (Vec<String>, Vec<String>) = names
-        .into_iter()
-        .partition(|n| entry.definition(n).is_some() && !entry.is_program_var(n));
     let mut out = format!(
         "/* Generated by `dlguard monitor --emit spec` from entry \"{}\": assumptions -> monitor. */\n",
         entry.name
     );
+    out.push_str(&archive_body(entry, &problem));
+    out
+}
+
+/// `ArchiveEntry "<entry> monitor"` with `problem`: constants (symbols the entry declares in
+/// Definitions) stay constants, everything else becomes a program variable.
+fn archive_body(entry: &Entry, problem: &Formula) -> String {
+    let mut names = free(problem).into_iter().collect::<Vec<_>>();
+    names.sort();
+    let (consts, vars): (Vec<String>, Vec<String>) = names
+        .into_iter()
+        .partition(|n| entry.definition(n).is_some() && !entry.is_program_var(n));
+    let mut out = String::new();
     out.push_str(&format!("ArchiveEntry \"{} monitor\"\n", entry.name));
     if !consts.is_empty() {
         out.push_str("  Definitions\n");
@@ -372,7 +582,7 @@ fn spec_archive(entry: &Entry, assume: &Formula, mon: &Formula) -> String {
         out.push_str(&format!("    Real {v};\n"));
     }
     out.push_str("  End.\n  Problem\n    ");
-    out.push_str(&logic::printer::print_formula(&problem));
+    out.push_str(&logic::printer::print_formula(problem));
     out.push_str("\n  End.\nEnd.\n");
     out
 }
