@@ -87,6 +87,9 @@ pub struct Profile {
     /// By verdict, and whether the query was a quick attempt: e.g. `quick unknown` is the time
     /// spent on attempts that gave up and sent the search another way.
     pub by_kind: BTreeMap<String, Totals>,
+    /// By what the query asks: the goal itself, its propositional abstraction, whether its facts
+    /// are contradictory, or the sign of a denominator.
+    pub by_purpose: BTreeMap<String, Totals>,
     /// By the highest atom degree of the goal (`non-polynomial` for rational functions).
     pub by_degree: BTreeMap<String, Totals>,
     /// Mean sequent size of the queries.
@@ -103,6 +106,7 @@ pub fn summarize(records: &[QueryRecord], entry_cpu_s: f64) -> Profile {
     let mut all = Totals::default();
     let mut by_kind: BTreeMap<String, Totals> = BTreeMap::new();
     let mut by_degree: BTreeMap<String, Totals> = BTreeMap::new();
+    let mut by_purpose: BTreeMap<String, Totals> = BTreeMap::new();
     let (mut atoms, mut vars) = (0usize, 0usize);
     for r in records {
         all.add(r);
@@ -112,6 +116,20 @@ pub fn summarize(records: &[QueryRecord], entry_cpu_s: f64) -> Profile {
             .degree
             .map_or("non-polynomial".to_string(), |d| format!("degree {d}"));
         by_degree.entry(deg).or_default().add(r);
+        let last = r.branch.rsplit(" / ").next().unwrap_or("");
+        let purpose = if last == "(propositional abstraction)" {
+            "abstraction"
+        } else if last == "(contradictory facts?)" {
+            "contradiction"
+        } else if last.starts_with("sign of a denominator") {
+            "denominator sign"
+        } else {
+            "goal"
+        };
+        by_purpose
+            .entry(format!("{purpose} {}", r.verdict))
+            .or_default()
+            .add(r);
         atoms += r.atoms;
         vars += r.vars;
     }
@@ -124,6 +142,7 @@ pub fn summarize(records: &[QueryRecord], entry_cpu_s: f64) -> Profile {
         all,
         by_kind,
         by_degree,
+        by_purpose,
         mean_atoms: atoms as f64 / n,
         mean_vars: vars as f64 / n,
         slowest,

@@ -230,6 +230,8 @@ pub struct Prover<'a> {
     pub invariant_override: Option<Formula>,
     cache: Mutex<HashMap<(Sequent, Limits), Result<Provable, Failure>>>,
     sign_cache: Mutex<SignCache>,
+    /// Proved signs of divisors, by divisor (reused when their facts are among a goal's).
+    sign_proofs: Mutex<HashMap<Poly, Vec<Provable>>>,
     pub arith_goals: AtomicUsize,
     pub cache_hits: AtomicUsize,
     /// Proved modal lemmas shared with other entries of the same run (see [`LemmaStore`]).
@@ -252,6 +254,7 @@ impl<'a> Prover<'a> {
             invariant_override: None,
             cache: Mutex::new(HashMap::new()),
             sign_cache: Mutex::new(HashMap::new()),
+            sign_proofs: Mutex::new(HashMap::new()),
             arith_goals: AtomicUsize::new(0),
             cache_hits: AtomicUsize::new(0),
             lemmas: None,
@@ -750,7 +753,15 @@ impl<'a> Prover<'a> {
         }
         // A goal that resists a quick attempt: try to chain it through a hypothesis first.
         if ordered(&goal.succ).is_some() {
-            match self.close_leaf(goal.clone(), &path.quick(QUICK_MS)) {
+            // On a quick path the first attempt uses the path's own limits, so that the attempt
+            // after a failed chain below is a cache hit (an attempt at half the limit first, and
+            // at the full limit after, cost 1.5 times as much on goals that resist both).
+            let first = if path.effort.is_some() {
+                path.clone()
+            } else {
+                path.quick(QUICK_MS)
+            };
+            match self.close_leaf(goal.clone(), &first) {
                 Ok(p) => return Ok(p),
                 Err(f) if !f.is_unknown() => return Err(f),
                 Err(_) => {}
@@ -862,7 +873,10 @@ impl<'a> Prover<'a> {
         // Cheap first: is the goal valid by its Boolean-linear structure alone?
         if let Some(abs) = kernel::abstraction(goal) {
             if abs != *goal {
-                let quick = path.quick(2 * QUICK_MS);
+                let quick = push(
+                    &path.quick(2 * QUICK_MS),
+                    "(propositional abstraction)".into(),
+                );
                 if let Ok(p) = self.ask(&abs, &quick, &abs) {
                     if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
                         return Ok(p);
@@ -871,18 +885,36 @@ impl<'a> Prover<'a> {
             }
         }
         // Cheap too: are the facts contradictory by themselves (an infeasible branch)?
-        if goal.succ != Formula::False && !goal.ante.is_empty() {
-            let contra = Sequent::new(goal.ante.clone(), Formula::False);
-            let quick = path.quick(QUICK_MS);
-            if let Ok(p) = self.close_quietly(&contra, &quick) {
-                let with_false = Sequent::new(with(&goal.ante, Formula::False), goal.succ.clone());
-                if let Ok(pf) = kernel::close(&with_false) {
-                    if let Ok(p) = kernel::cut(goal, &Formula::False, &p, &pf) {
-                        return Ok(p);
-                    }
-                }
+        let contradictory = || {
+            if goal.succ == Formula::False || goal.ante.is_empty() {
+                return None;
             }
+            let contra = Sequent::new(goal.ante.clone(), Formula::False);
+            let quick = push(&path.quick(QUICK_MS), "(contradictory facts?)".into());
+            let p = self.close_quietly(&contra, &quick).ok()?;
+            let with_false = Sequent::new(with(&goal.ante, Formula::False), goal.succ.clone());
+            let pf = kernel::close(&with_false).ok()?;
+            kernel::cut(goal, &Formula::False, &p, &pf).ok()
+        };
+        // With the full limits, check that first (the goal itself could take the whole limit).
+        // A quick attempt asks the goal first and the facts only when the goal is undecided: a
+        // counterexample to the goal shows the facts consistent, and most goals are decided
+        // (measured on the model: 55-60 of ~200 queries per entry were consistency checks
+        // answered "consistent", at about 5 ms each).
+        if path.effort.is_none() {
+            if let Some(p) = contradictory() {
+                return Ok(p);
+            }
+            return self.close_goal(goal, path);
         }
+        match self.close_goal(goal, path) {
+            Err(f) if f.is_unknown() => contradictory().ok_or(f),
+            other => other,
+        }
+    }
+
+    /// Clears denominators with certified signs and asks the oracles.
+    fn close_goal(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
         let mut dens = Vec::new();
         for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
             clear::denominators(f, &mut dens);
@@ -1005,9 +1037,38 @@ impl<'a> Prover<'a> {
             })
             .cloned()
             .collect();
+        // A sign proved before from facts the goal has too: reuse it (weakening).
+        if let Some(ps) = self.sign_proofs.lock().unwrap().get(d) {
+            if let Some(p) = ps
+                .iter()
+                .find(|p| p.conclusion().ante.iter().all(|f| goal.ante.contains(f)))
+            {
+                return Some(p.clone());
+            }
+        }
         let key = (small.clone(), d.clone());
         if let Some(hit) = self.sign_cache.lock().unwrap().get(&key).cloned() {
             return hit;
+        }
+        // First from the facts near `d` (those sharing a variable with it, and those about only
+        // the variables of these): a proof from fewer facts is reusable by more goals, and the
+        // query is smaller. Then from all the sign-relevant facts.
+        let mut vars = syntax::term_free_vars(&d.to_term());
+        let near: Vec<&Formula> = small
+            .iter()
+            .filter(|f| !syntax::free_vars(f).is_disjoint(&vars))
+            .collect();
+        for f in &near {
+            vars.extend(syntax::free_vars(f));
+        }
+        let near: Vec<Formula> = small
+            .iter()
+            .filter(|f| syntax::free_vars(f).is_subset(&vars))
+            .cloned()
+            .collect();
+        let mut contexts = vec![small.clone()];
+        if near.len() < small.len() {
+            contexts.insert(0, near);
         }
         let oracles: Vec<(&str, &(dyn ArithOracle + Sync))> =
             self.oracles.iter().map(|(n, o)| (*n, *o)).collect();
@@ -1017,22 +1078,50 @@ impl<'a> Prover<'a> {
             timeout: Some(short.timeout),
         };
         let mut result = None;
-        for op in [CmpOp::Gt, CmpOp::Lt] {
-            let s = Sequent::new(small.clone(), Formula::Cmp(op, d.to_term(), Term::int(0)));
-            let sign_path = Path {
-                steps: vec![format!("sign of a denominator ({})", self::short(&s.succ))],
-                ..short.clone()
-            };
-            let r = self.oracle_call(&s, &oracles, &short_opts, &sign_path);
-            if let Ok(p) = r {
-                // Its context is a subset of the goal's, which is all `clear_div` asks for.
-                result = Some(p);
-                break;
+        'contexts: for ctx in contexts {
+            for op in [CmpOp::Gt, CmpOp::Lt] {
+                let s = Sequent::new(ctx.clone(), Formula::Cmp(op, d.to_term(), Term::int(0)));
+                let sign_path = Path {
+                    steps: vec![format!("sign of a denominator ({})", self::short(&s.succ))],
+                    ..short.clone()
+                };
+                match self.oracle_call(&s, &oracles, &short_opts, &sign_path) {
+                    Ok(p) => {
+                        // Its context is a subset of the goal's, which is all `clear_div` asks
+                        // for.
+                        result = Some(p);
+                        break 'contexts;
+                    }
+                    // The facts allow `d = 0`: neither sign follows from them.
+                    Err(KernelError::NotValid(v)) if zero_at(d, &v) => continue 'contexts,
+                    Err(_) => {}
+                }
             }
+        }
+        if let Some(p) = &result {
+            self.sign_proofs
+                .lock()
+                .unwrap()
+                .entry(d.clone())
+                .or_default()
+                .push(p.clone());
         }
         self.sign_cache.lock().unwrap().insert(key, result.clone());
         result
     }
+}
+
+/// Is `d` zero at the counterexample of `v` (exact rational values; unassigned names are free,
+/// so only a `d` over assigned names counts)?
+fn zero_at(d: &Poly, v: &Validity) -> bool {
+    let Validity::Invalid(cex) = v else {
+        return false;
+    };
+    let Some(env) = cex.rational_valuation() else {
+        return false;
+    };
+    d.eval(|s| env.get(s.name()).cloned())
+        .is_some_and(|x| x == logic::Rational::from_integer(0.into()))
 }
 
 fn atom_degree(f: &Formula) -> u32 {

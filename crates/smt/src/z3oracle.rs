@@ -154,23 +154,55 @@ fn run_query(
     // of a 1 s limit), which made cheap checks cost their whole limit.
     let ctx = z3::Context::thread_local();
     let handle = ctx.handle();
+    // An effort-limited query also stops once its thread has used `EFFORT_CPU_FACTOR` times the
+    // effort's reference CPU time: nlsat does not count all of its work in `rlimit` (measured on
+    // the model: quick attempts of 0.12 s nominal ran 0.6 s of CPU until the wall-clock backstop),
+    // and CPU time, unlike wall time, hardly depends on the machine's load.
+    let cpu_budget = match (quantified, effort) {
+        (false, Some(e)) => ThreadCpuClock::current().map(|c| {
+            (
+                c,
+                c.seconds() + EFFORT_CPU_FACTOR * e.0 as f64 / Effort::UNITS_PER_SECOND as f64,
+            )
+        }),
+        _ => None,
+    };
     let verdict = std::thread::scope(|scope| {
         let (done, wait) = std::sync::mpsc::channel::<()>();
         if let (false, Some(limit)) = (quantified, opts.timeout) {
             scope.spawn(move || {
                 use std::sync::mpsc::RecvTimeoutError::Timeout;
-                if let Err(Timeout) = wait.recv_timeout(limit) {
-                    // Interrupt until the query returns: an interrupt that arrives before
-                    // `check` has started is cleared by it, so a single one can be lost and
-                    // leave the query unbounded.
-                    loop {
-                        handle.interrupt();
-                        if !matches!(
-                            wait.recv_timeout(std::time::Duration::from_millis(10)),
-                            Err(Timeout)
-                        ) {
+                let deadline = std::time::Instant::now() + limit;
+                // Wait for the wall-clock limit, or poll the querying thread's CPU clock.
+                loop {
+                    let left = deadline.saturating_duration_since(std::time::Instant::now());
+                    if left.is_zero() {
+                        break;
+                    }
+                    let step = if cpu_budget.is_some() {
+                        left.min(CPU_POLL)
+                    } else {
+                        left
+                    };
+                    if !matches!(wait.recv_timeout(step), Err(Timeout)) {
+                        return;
+                    }
+                    if let Some((clock, until)) = cpu_budget {
+                        if clock.seconds() >= until {
                             break;
                         }
+                    }
+                }
+                // Interrupt until the query returns: an interrupt that arrives before
+                // `check` has started is cleared by it, so a single one can be lost and
+                // leave the query unbounded.
+                loop {
+                    handle.interrupt();
+                    if !matches!(
+                        wait.recv_timeout(std::time::Duration::from_millis(10)),
+                        Err(Timeout)
+                    ) {
+                        break;
                     }
                 }
             });
@@ -215,6 +247,37 @@ fn run_query(
         }
     };
     Ok((answer, cost))
+}
+
+/// How many times its reference CPU time an effort-limited query may use (see [`run_query`]).
+pub const EFFORT_CPU_FACTOR: f64 = 2.0;
+
+/// How often the watchdog of an effort-limited query reads the query thread's CPU clock.
+const CPU_POLL: std::time::Duration = std::time::Duration::from_millis(5);
+
+/// The CPU-time clock of one thread, readable from another.
+#[derive(Clone, Copy)]
+struct ThreadCpuClock(libc::clockid_t);
+
+impl ThreadCpuClock {
+    /// The calling thread's clock.
+    fn current() -> Option<Self> {
+        let mut id: libc::clockid_t = 0;
+        // SAFETY: pthread_self is the calling thread; the call only writes `id`.
+        let r = unsafe { libc::pthread_getcpuclockid(libc::pthread_self(), &mut id) };
+        (r == 0).then_some(ThreadCpuClock(id))
+    }
+
+    /// CPU seconds used by the thread (0 if the clock cannot be read). Read only while the
+    /// thread runs its query (the watchdog is scoped inside it).
+    fn seconds(self) -> f64 {
+        // SAFETY: clock_gettime only writes the struct it is given.
+        let mut ts: libc::timespec = unsafe { std::mem::zeroed() };
+        if unsafe { libc::clock_gettime(self.0, &mut ts) } != 0 {
+            return 0.0;
+        }
+        ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    }
 }
 
 fn has_quantifier(f: &Formula) -> bool {
