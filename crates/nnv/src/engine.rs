@@ -94,6 +94,8 @@ pub struct Progress {
     pub layer_entries: [AtomicU64; 8],
     /// Input groups whose search has started.
     pub groups_started: AtomicU64,
+    /// Neurons decided by earlier LPs' multipliers instead of an LP (see `Settings::dual_pool`).
+    pub dual_fixes: AtomicU64,
 }
 
 /// What an LP of the search is for (for the statistics in [`Progress::lps_by_kind`]).
@@ -165,6 +167,10 @@ struct Star {
     /// Order in which the current layer's undecided neurons are taken (by the split score of the
     /// last over-approximation); `None`: index order.
     order: Option<std::sync::Arc<Vec<usize>>>,
+    /// Row multipliers of the star's (and its ancestors') optimal neuron LPs: any `y >= 0` gives
+    /// a lower bound of every objective over the polytope, and rows are only ever appended, so
+    /// an older `y` stays valid with zeros for the newer rows (see [`Search::dual_fix`]).
+    duals: Vec<Vec<f64>>,
     /// Per box bound (`2j`: lower of `x_j`, `2j + 1`: upper): a point of the star attaining it,
     /// from the last contraction (see [`Search::contract`]).
     box_points: Vec<Option<Vec<f64>>>,
@@ -491,6 +497,7 @@ impl Search<'_> {
             hi: self.group.hi.clone(),
             rows: self.group.rows.clone(),
             points: Vec::new(),
+            duals: Vec::new(),
             live: (0..self.group.disjuncts.len()).collect(),
             next_bounds: None,
             order: None,
@@ -779,6 +786,14 @@ impl Search<'_> {
         if need_min || need_max {
             let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
             let rrows = self.relaxed(&star.rows);
+            if let Some(active) = self.dual_fix(star, &rlo, &rhi, &rrows, need_min, need_max) {
+                if active {
+                    Self::keep_neuron(star, i);
+                } else {
+                    Self::zero_neuron(star, i, n);
+                }
+                return Step::Continue;
+            }
             if need_min {
                 let (out, y) = self.solve_duals(LpKind::FixMin, &rlo, &rhi, &rrows, &row);
                 match out {
@@ -795,6 +810,7 @@ impl Search<'_> {
                             return Step::Continue;
                         }
                         self.add_point(star, x);
+                        self.add_dual(star, y);
                     }
                     _ => {}
                 }
@@ -814,6 +830,7 @@ impl Search<'_> {
                             return Step::Continue;
                         }
                         self.add_point(star, x);
+                        self.add_dual(star, y);
                     }
                     _ => {}
                 }
@@ -867,6 +884,86 @@ impl Search<'_> {
             }
         }
         Step::Split(Box::new(other))
+    }
+
+    /// Keeps the multipliers of an optimal neuron LP (see [`Star::duals`]).
+    fn add_dual(&self, star: &mut Star, y: Option<Vec<f64>>) {
+        let Some(y) = y else { return };
+        if self.settings.dual_pool == 0 || y.iter().all(|&v| v <= 0.0) {
+            return;
+        }
+        if star.duals.len() >= self.settings.dual_pool {
+            star.duals.remove(0);
+        }
+        star.duals.push(y);
+    }
+
+    /// Decides neuron `star.neuron` without an LP where an earlier LP's multipliers already
+    /// prove its phase: for `y >= 0`, `a·x >= min over the box of (a + y^T A) x - y^T b` on the
+    /// (relaxed) polytope, for every `a`. The float value only proposes; the exact check
+    /// ([`Search::bound_proved`]) decides, as for an LP optimum. `Some(true)`: active,
+    /// `Some(false)`: inactive. Costs `O(rows · n)` per multiplier vector instead of an LP.
+    fn dual_fix(
+        &self,
+        star: &Star,
+        rlo: &[f64],
+        rhi: &[f64],
+        rrows: &[Row],
+        need_min: bool,
+        need_max: bool,
+    ) -> Option<bool> {
+        if star.duals.is_empty() {
+            return None;
+        }
+        let n = self.n_in();
+        let i = star.neuron;
+        let row = &star.m[i * n..(i + 1) * n];
+        let ci = star.c[i];
+        let err_i = star.err[i];
+        let scale: f64 = row
+            .iter()
+            .zip(star.lo.iter().zip(&star.hi))
+            .map(|(a, (l, h))| a.abs() * l.abs().max(h.abs()))
+            .sum::<f64>();
+        let margin = self.settings.tolerance * (1.0 + ci.abs() + scale) + err_i;
+        let neg: Vec<f64> = row.iter().map(|v| -v).collect();
+        let mut r = vec![0.0; n];
+        for y in &star.duals {
+            // `y^T A` and `y^T b` over the rows the multipliers were computed for.
+            let (mut ya, mut yb) = (vec![0.0; n], 0.0);
+            for (k, &yk) in y.iter().enumerate().take(rrows.len()) {
+                if yk <= 0.0 {
+                    continue;
+                }
+                for t in 0..n {
+                    ya[t] += yk * rrows[k].a[t];
+                }
+                yb += yk * rrows[k].b;
+            }
+            let padded = || {
+                let mut p = y.clone();
+                p.resize(rrows.len(), 0.0);
+                Some(p)
+            };
+            let sides = [
+                (need_min, row, [ci, -err_i], true),
+                (need_max, &neg[..], [-ci, -err_i], false),
+            ];
+            for (want, obj, off, active) in sides {
+                if !want {
+                    continue;
+                }
+                for t in 0..n {
+                    r[t] = obj[t] + ya[t];
+                }
+                let low = box_range(&r, -yb, rlo, rhi).0 + off[0];
+                if low >= margin && self.bound_proved(rlo, rhi, rrows, obj, &off, &padded()) {
+                    self.progress.dual_fixes.fetch_add(1, Relaxed);
+                    return Some(active);
+                }
+            }
+        }
+        None
     }
 
     fn add_point(&self, star: &mut Star, x: Vec<f64>) {

@@ -12,6 +12,9 @@ pub struct Settings {
     pub witness_one_sided: bool,
     /// How many points (LP solutions) a star keeps as sign evidence for the one-sided test.
     pub point_pool: usize,
+    /// How many multiplier vectors of earlier neuron LPs a star keeps to decide later neurons
+    /// without an LP (a certified dual bound; 0 disables it).
+    pub dual_pool: usize,
     /// Before and during the splitting of a layer, bound the remaining layers with symbolic
     /// intervals (linear lower/upper functions of the input) and prune the subtree when no
     /// unsafe disjunct is reachable.
@@ -62,6 +65,7 @@ impl Default for Settings {
             interval_fix: true,
             witness_one_sided: true,
             point_pool: 8,
+            dual_pool: 4,
             overapprox: true,
             overapprox_every_split: true,
             backsub_bounds: true,
@@ -105,6 +109,11 @@ impl Settings {
                 "certify" => self.certify = b()?,
                 "point_pool" => {
                     self.point_pool = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "dual_pool" => {
+                    self.dual_pool = v
                         .parse()
                         .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
                 }

@@ -18,7 +18,7 @@ fn report(p: &nnv::Progress, t0: Instant) {
         .collect();
     let layers: Vec<u64> = p.layer_entries.iter().map(|a| a.load(Relaxed)).collect();
     eprintln!(
-        "[{:6.1} s] groups {} branches {} open {} leaves {} closed {} regions {} depth {} \
+        "[{:6.1} s] groups {} branches {} open {} leaves {} closed {} regions {} depth {} dual-fixes {} \
          stars/layer {layers:?}; LPs {lps} ({}), mean {:.1} us, {:.1} rows",
         t0.elapsed().as_secs_f64(),
         p.groups_started.load(Relaxed),
@@ -28,6 +28,7 @@ fn report(p: &nnv::Progress, t0: Instant) {
         p.pruned.load(Relaxed),
         p.regions_certain.load(Relaxed) + p.regions_uncertain.load(Relaxed),
         p.max_depth.load(Relaxed),
+        p.dual_fixes.load(Relaxed),
         kinds.join(", "),
         p.lp_nanos.load(Relaxed) as f64 / lps as f64 / 1e3,
         p.lp_rows.load(Relaxed) as f64 / lps as f64,
