@@ -539,7 +539,72 @@ impl Search<'_> {
         }
         self.progress.open.fetch_add(1, Relaxed);
         self.progress.branches.fetch_add(1, Relaxed);
-        self.explore(root);
+        let n = self.n_in();
+        if self.mode == Mode::FirstCounterexample
+            && self.settings.overapprox
+            && n <= self.settings.input_split_max_inputs
+        {
+            self.split_input(root, self.settings.input_split_depth);
+        } else {
+            self.explore(root);
+        }
+    }
+
+    /// Input splitting before ReLU splitting (first-counterexample mode, few inputs): bisects
+    /// the star's box along the input with the largest width times first-layer weight mass,
+    /// drops the halves the over-approximation excludes (certified as every prune), and runs the
+    /// ReLU search on the rest after `depth` levels. The halves cover the box (the midpoint
+    /// belongs to both), so nothing is lost; the smaller boxes tighten every interval and
+    /// relaxation bound, which is what makes hard proofs short (as box contraction does).
+    fn split_input(&self, star: Star, depth: usize) {
+        if depth == 0 || self.should_stop() {
+            return self.explore(star);
+        }
+        let n = self.n_in();
+        let l0 = &self.net.layers[0];
+        let j = (0..n)
+            .map(|j| {
+                let mass: f64 = (0..l0.outputs).map(|k| l0.w[k * n + j].abs()).sum();
+                (j, (star.hi[j] - star.lo[j]) * mass)
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+            .map_or(0, |(j, _)| j);
+        let mid = 0.5 * (star.lo[j] + star.hi[j]);
+        if !(star.lo[j] < mid && mid < star.hi[j]) {
+            return self.explore(star);
+        }
+        let mut halves = [star.clone(), star];
+        halves[0].hi[j] = mid;
+        halves[1].lo[j] = mid;
+        let kept: Vec<Star> = halves
+            .into_iter()
+            .filter_map(|mut h| {
+                h.box_points.clear();
+                h.points
+                    .retain(|p| (0..n).all(|t| h.lo[t] <= p[t] && p[t] <= h.hi[t]));
+                self.overapprox_keep(&mut h).then_some(h)
+            })
+            .collect();
+        match kept.len() {
+            0 => {
+                self.progress.pruned.fetch_add(1, Relaxed);
+                self.progress.open.fetch_sub(1, Relaxed);
+            }
+            1 => {
+                let h = kept.into_iter().next().expect("one half");
+                self.split_input(h, depth - 1);
+            }
+            _ => {
+                self.progress.open.fetch_add(1, Relaxed);
+                self.progress.branches.fetch_add(1, Relaxed);
+                let mut it = kept.into_iter();
+                let (a, b) = (it.next().expect("half"), it.next().expect("half"));
+                rayon::join(
+                    || self.split_input(a, depth - 1),
+                    || self.split_input(b, depth - 1),
+                );
+            }
+        }
     }
 
     /// Random simulations; true if a certain counterexample was found.
@@ -1459,7 +1524,7 @@ impl Search<'_> {
             });
         // Updating costs twice a fresh sum per changed neuron (remove, add), and a fresh sum
         // runs row by row through the weights (cache friendly): rebuild when many changed.
-        let fresh = changed.as_ref().is_none_or(|c| 3 * c.len() > n_cur);
+        let fresh = changed.as_ref().is_none_or(|c| 6 * c.len() > n_cur);
         let map = Self::star_map(star, &decided);
         if fresh {
             let nb = std::sync::Arc::new(NextLayerBounds::fresh(self.net, &map, states, s_mag));

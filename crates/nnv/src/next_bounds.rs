@@ -106,18 +106,12 @@ pub(crate) struct NextLayerBounds {
     mag_upper: Vec<f64>,
 }
 
-/// `(slope, offset, relaxation error)` of the lower (`upper = false`) or upper side of
-/// `w relu(z)` under relaxation `(lam, k, off, zmax)`.
-fn side(w: f64, r: (f64, f64, f64, f64), upper: bool) -> (f64, f64, f64) {
-    let (lam, k, off, zmax) = r;
-    // A positive weight takes the lower relaxation into the lower bound, a negative one the
-    // upper relaxation (and vice versa for the upper bound).
-    if (w >= 0.0) != upper {
-        (w * lam, 0.0, 0.0)
-    } else {
-        let s = w * k;
-        (s, w * off, 3.0 * f64::EPSILON * s.abs() * zmax)
-    }
+/// An upper bound of the exact value of a sum of at most 8 non-negative `f64` terms whose
+/// computed (round-to-nearest) value is `x`: each addition loses at most a factor `1 + u`
+/// (`u = 2^-53`), far less than the factor `1 + 10^-14` (itself rounded at most by `1 + u`);
+/// `10^-300` covers underflow.
+fn grow(x: f64) -> f64 {
+    x * (1.0 + 1e-14) + 1e-300
 }
 
 /// `Σ |a_t| x_t` for non-negative `x`.
@@ -290,35 +284,49 @@ impl NextLayerBounds {
         let n = row.len();
         let s = n + 1;
         let next = &net.layers[self.layer + 1];
-        let r = st.slopes();
+        let (lam, k, off, zmax) = st.slopes();
         let s_j = up_bound(dot_abs(row, &self.xmax) + c.abs());
+        let own_err = if sign > 0.0 { err_j } else { 0.0 };
+        let relax = if sign > 0.0 {
+            3.0 * f64::EPSILON * (1.0 + f64::EPSILON) * k * zmax
+        } else {
+            0.0
+        };
         for o in 0..next.outputs {
             let w = w_col[o];
             if w == 0.0 {
                 continue;
             }
-            for upper_side in [false, true] {
-                let (sl, ol, re) = side(w, r, upper_side);
-                let (f, e, mag) = if upper_side {
-                    (&mut self.upper, &mut self.err_upper, &mut self.mag_upper)
-                } else {
-                    (&mut self.lower, &mut self.err_lower, &mut self.mag_lower)
-                };
-                let f = &mut f[o * s..(o + 1) * s];
-                let ss = sign * sl;
-                for t in 0..n {
-                    f[t] += ss * row[t];
-                }
-                f[n] += sign * (sl * c + ol);
-                let step = sl.abs() * s_j + ol.abs();
-                mag[o] = up_bound(mag[o] + step);
-                let own = if sign > 0.0 {
-                    sl.abs() * err_j + re
-                } else {
-                    0.0
-                };
-                e[o] = up_bound(e[o] + own + f64::EPSILON * (2.0 * step + mag[o])) + 1e-300;
+            // The two sides' slopes and offsets (see `side`; one product of each sum is 0).
+            let (p, q) = (w.max(0.0), w.min(0.0));
+            let (sl, su) = (p * lam + q * k, p * k + q * lam);
+            let (ol, ou) = (q * off, p * off);
+            let (fl, fu) = (
+                &mut self.lower[o * s..(o + 1) * s],
+                &mut self.upper[o * s..(o + 1) * s],
+            );
+            let (a, b) = (sign * sl, sign * su);
+            for t in 0..n {
+                fl[t] += a * row[t];
+                fu[t] += b * row[t];
             }
+            fl[n] += sign * (sl * c + ol);
+            fu[n] += sign * (su * c + ou);
+            let (step_l, step_u) = (sl.abs() * s_j + ol.abs(), su.abs() * s_j + ou.abs());
+            self.mag_lower[o] = grow(self.mag_lower[o] + step_l);
+            self.mag_upper[o] = grow(self.mag_upper[o] + step_u);
+            self.err_lower[o] = grow(
+                self.err_lower[o]
+                    + sl.abs() * own_err
+                    + relax * -q
+                    + f64::EPSILON * (2.0 * step_l + self.mag_lower[o]),
+            );
+            self.err_upper[o] = grow(
+                self.err_upper[o]
+                    + su.abs() * own_err
+                    + relax * p
+                    + f64::EPSILON * (2.0 * step_u + self.mag_upper[o]),
+            );
         }
     }
 

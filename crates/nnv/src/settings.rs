@@ -37,6 +37,11 @@ pub struct Settings {
     /// Contract only for networks with at most this many inputs (the LPs grow with `n` while
     /// the benefit shrinks).
     pub contract_max_inputs: usize,
+    /// Bisect the input box this many levels (dropping halves the over-approximation excludes)
+    /// before splitting ReLUs; first-counterexample mode, networks with at most
+    /// `input_split_max_inputs` inputs.
+    pub input_split_depth: usize,
+    pub input_split_max_inputs: usize,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
     /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
     pub sample_first: usize,
@@ -72,6 +77,8 @@ impl Default for Settings {
             overapprox_lp: true,
             contract_box: true,
             contract_max_inputs: 12,
+            input_split_depth: 12,
+            input_split_max_inputs: 8,
             split_by_score: true,
             sample_first: 64,
             attack_restarts: 6,
@@ -109,6 +116,16 @@ impl Settings {
                 "certify" => self.certify = b()?,
                 "point_pool" => {
                     self.point_pool = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "input_split_depth" => {
+                    self.input_split_depth = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "input_split_max_inputs" => {
+                    self.input_split_max_inputs = v
                         .parse()
                         .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
                 }

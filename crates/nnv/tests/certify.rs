@@ -346,3 +346,22 @@ fn certified_overapprox_keeps_verdicts() {
     assert_eq!(o.verdict, Verdict::Sat);
     assert_eq!(o.certificate_failures, 0);
 }
+
+/// Input splitting prunes halves of the box only through the certified over-approximation:
+/// LP lies (every LP "infeasible", or every bound far too high) must not make it answer
+/// `unsat` on the fixed `sat` instance either.
+#[test]
+fn input_splitting_prunes_only_when_certified() {
+    let (net, spec) = instance();
+    for infeasible in [true, false] {
+        let mut opts = options(true);
+        opts.settings.overapprox = true;
+        opts.settings.input_split_depth = 10;
+        let (o, _) = run_lp(&net, &spec, &opts, &Liar { infeasible });
+        assert_ne!(o.verdict, Verdict::Unsat, "liar infeasible={infeasible}");
+        // Honest LPs: the counterexample is found through the split boxes.
+        let (o, _) = run_lp(&net, &spec, &opts, &nnv::simplex::DenseSimplex);
+        assert_eq!(o.verdict, Verdict::Sat);
+        assert_eq!(o.certificate_failures, 0);
+    }
+}

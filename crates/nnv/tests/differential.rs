@@ -206,6 +206,22 @@ fn random_networks_agree_with_milp() {
             .map(|d| milp_min_violation(&net, &boxes, d))
             .fold(f64::INFINITY, f64::min);
         let (o, _) = run(&net, &spec, Mode::FirstCounterexample, 1);
+        // Input splitting (on by default for few inputs) and the multiplier prefilter change
+        // the search, never the verdict.
+        let plain = nnv::Options {
+            threads: 1,
+            settings: nnv::Settings {
+                input_split_depth: 0,
+                dual_pool: 0,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let (o3, _) = run_lp(&net, &spec, &plain, &nnv::simplex::DenseSimplex);
+        assert_eq!(
+            o.verdict, o3.verdict,
+            "case {case}: input splitting changed the verdict"
+        );
         // The good_lp backend (reference) must give the same verdict, with its LP answers
         // trusted (certification off) and certified (multipliers from the dense simplex).
         for certify in [false, true] {

@@ -256,7 +256,9 @@ fn one_instance() {
     }
     let options = nnv::Options {
         threads,
-        timeout: Some(std::time::Duration::from_secs(120)),
+        timeout: Some(std::time::Duration::from_secs(
+            std::env::var("NNV_TIMEOUT").map_or(120, |t| t.parse().unwrap()),
+        )),
         settings,
         ..Default::default()
     };
@@ -284,6 +286,19 @@ fn one_instance() {
         "LPs: {}; certificate failures {}",
         kinds.join(", "),
         o.certificate_failures
+    );
+    let load = |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
+    let lps = load(&progress.lps).max(1);
+    eprintln!(
+        "closed subtrees {} (leaves {}), deepest star {} split rows, stars entering each layer {:?}, \
+         neurons decided by earlier multipliers {}, mean LP {:.1} us with {:.1} rows",
+        load(&progress.pruned),
+        load(&progress.leaves),
+        load(&progress.max_depth),
+        progress.layer_entries.iter().map(load).collect::<Vec<_>>(),
+        load(&progress.dual_fixes),
+        load(&progress.lp_nanos) as f64 / lps as f64 / 1e3,
+        load(&progress.lp_rows) as f64 / lps as f64,
     );
     eprintln!(
         "{name} (layers {:?}): {} in {:.3} s, {} branches, {} LPs",
