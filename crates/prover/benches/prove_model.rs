@@ -30,6 +30,25 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // The whole archive as `dlguard prove` runs it: entries in order, lemmas shared (the safety
+    // theorems reuse the ODE lemma, the NN theorem goes through the refinement rule).
+    g.bench_function("whole archive, lemmas shared", |b| {
+        b.iter(|| {
+            let opts = prover::ProveOptions {
+                lemmas: Some(std::sync::Arc::new(prover::LemmaStore::new())),
+                ..prover::ProveOptions::default()
+            };
+            for e in &archive.entries {
+                let r = prover::prove_entry(e, &opts).unwrap();
+                let expected = if e.name == "ABZ/Simplified NN property" {
+                    prover::Status::NotProved
+                } else {
+                    prover::Status::Proved
+                };
+                assert_eq!(r.status, expected, "{}", e.name);
+            }
+        })
+    });
     g.finish();
 }
 

@@ -112,7 +112,7 @@ pub fn prove_solved(
     for l in &leaves {
         tau_leaves.push(inst(l).ok_or_else(|| pr.unsupported(path, &prem, "substitution"))?);
     }
-    let quick = path.quick(2 * crate::tactic::QUICK_MS);
+    let quick = path.quick(crate::tactic::QUICK_MS);
     let first: Vec<Result<Provable, Failure>> = tau_leaves
         .par_iter()
         .enumerate()
