@@ -156,8 +156,10 @@ fn run_query(
     let handle = ctx.handle();
     // An effort-limited query also stops once its thread has used `EFFORT_CPU_FACTOR` times the
     // effort's reference CPU time: nlsat does not count all of its work in `rlimit` (measured on
-    // the model: quick attempts of 0.12 s nominal ran 0.6 s of CPU until the wall-clock backstop),
-    // and CPU time, unlike wall time, hardly depends on the machine's load.
+    // the model's ODE goals: attempts of 0.12 s and 0.24 s nominal used 0.3 s and 0.6 s of CPU
+    // before the resource limit stopped them), and CPU time, unlike wall time, hardly depends on
+    // the machine's load. No verdict depends on this: effort-limited queries are quick attempts
+    // whose failure only changes the search route.
     let cpu_budget = match (quantified, effort) {
         (false, Some(e)) => ThreadCpuClock::current().map(|c| {
             (
