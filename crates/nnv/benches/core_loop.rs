@@ -1,7 +1,8 @@
 //! Core-loop benchmark: the star-set search on rl_benchmarks instances (when `../shared` is
 //! present) with the dense simplex (and once with the microlp library backend), on a fixed
 //! random network (always), and the all-regions enumeration on a 25-16-16-3 network (the size
-//! of the polynomial-spec targets).
+//! of the polynomial-spec targets). The rl_benchmarks instances include the two that only
+//! input splitting proves (`dubinsrejoin_case_unsafe_25`, `_53`).
 //! Run: `cargo bench -p nnv --bench core_loop`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -112,6 +113,9 @@ fn bench(c: &mut Criterion) {
         ("cartpole", "cartpole_case_unsafe_10"),
         ("dubinsrejoin", "dubinsrejoin_case_unsafe_43"),
         ("dubinsrejoin", "dubinsrejoin_case_unsafe_18"),
+        // Proved only with input splitting (nnenum timed out on both).
+        ("dubinsrejoin", "dubinsrejoin_case_unsafe_25"),
+        ("dubinsrejoin", "dubinsrejoin_case_unsafe_53"),
         ("lunarlander", "lunarlander_case_safe_12"),
     ] {
         let net = nn::onnx::load(&root.join(format!("onnx/{onnx}.onnx"))).unwrap();

@@ -45,6 +45,16 @@
 //!   (the LP re-check too, with the LP's multipliers). The split order from the float scores
 //!   only steers the search. So with `certify` every pruning step is certified; with
 //!   `certify=false` the over-approximation is trusted up to the margin `tolerance`.
+//! * The next layer's linear bounds (`next_bounds`) are cached per star and updated per
+//!   decision; they carry rigorous error terms (map errors, rounded triangle slopes, the
+//!   rounding of the sums and of every incremental update), so the pre-activation bounds of the
+//!   layer after the star's are rigorous as computed and the re-checks above reuse them.
+//! * A neuron may also be fixed by the multipliers of an earlier LP of the star or its
+//!   ancestors (`dual_fix`): any `y >= 0` bounds every objective over the polytope; the float
+//!   bound only proposes, the exact check of `certify` decides, as for an LP optimum.
+//! * Input splitting (`split_input`) bisects the box before ReLU splitting and drops a half only
+//!   when the (certified) over-approximation excludes every disjunct on it; the halves cover the
+//!   box, so no input is lost.
 //! * Every counterexample is re-checked exactly: the witness is converted to rationals, run
 //!   through the exact rational network and the exact unsafe formula. Only a witness that passes
 //!   is `certain` (and only certain witnesses give `sat`); a feasible leaf whose witnesses fail
@@ -539,12 +549,16 @@ impl Search<'_> {
         }
         self.progress.open.fetch_add(1, Relaxed);
         self.progress.branches.fetch_add(1, Relaxed);
-        let n = self.n_in();
-        if self.mode == Mode::FirstCounterexample
-            && self.settings.overapprox
-            && n <= self.settings.input_split_max_inputs
-        {
-            self.split_input(root, self.settings.input_split_depth);
+        // Inputs fixed to a point (width 0) are never split, so only the free ones count.
+        let free = (0..self.n_in())
+            .filter(|&j| root.lo[j] < root.hi[j])
+            .count();
+        let depth = match self.mode {
+            Mode::FirstCounterexample => self.settings.input_split_depth,
+            Mode::AllRegions => self.settings.input_split_depth_all_regions,
+        };
+        if depth > 0 && self.settings.overapprox && free <= self.settings.input_split_max_inputs {
+            self.split_input(root, depth);
         } else {
             self.explore(root);
         }

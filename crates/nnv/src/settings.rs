@@ -42,6 +42,9 @@ pub struct Settings {
     /// `input_split_max_inputs` inputs.
     pub input_split_depth: usize,
     pub input_split_max_inputs: usize,
+    /// Input splitting levels in all-regions mode (leaf regions are then cut at the split
+    /// boxes' faces: more, smaller regions with the same activation patterns).
+    pub input_split_depth_all_regions: usize,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
     /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
     pub sample_first: usize,
@@ -79,6 +82,7 @@ impl Default for Settings {
             contract_max_inputs: 12,
             input_split_depth: 12,
             input_split_max_inputs: 8,
+            input_split_depth_all_regions: 0,
             split_by_score: true,
             sample_first: 64,
             attack_restarts: 6,
@@ -121,6 +125,11 @@ impl Settings {
                 }
                 "input_split_depth" => {
                     self.input_split_depth = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "input_split_depth_all_regions" => {
+                    self.input_split_depth_all_regions = v
                         .parse()
                         .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
                 }

@@ -2,7 +2,9 @@
 //! `highspeed-rew-1-adjusted.onnx`, two-car formula): prints the engine's counters (LPs by
 //! purpose, mean LP time and size, leaves, closed subtrees, depth, stars per layer, input groups)
 //! every few seconds. Ignored (minutes); run with
-//! `NNV_BIG_TIMEOUT=120 cargo test --release -p nnv --test big_network -- --ignored --nocapture`.
+//! `NNV_BIG_TIMEOUT=120 cargo test --release -p nnv --test big_network -- --ignored --nocapture`
+//! (`NNV_SETTINGS=...` overrides engine settings; `NNV_BIG_ENGINE_ONLY=1` exits when the engine
+//! phase ends, before the per-region decisions).
 
 use logic::ncubev::{Source, Spec};
 use nnv::poly::{verify_poly, PolyOptions, PolyProgress, PolySpec};
@@ -89,8 +91,21 @@ fn first_network_all_regions_diagnosis() {
     let t0 = Instant::now();
     let out = std::thread::scope(|s| {
         s.spawn(|| {
+            let engine_only = std::env::var("NNV_BIG_ENGINE_ONLY").is_ok();
             while !done.load(Relaxed) {
-                std::thread::sleep(Duration::from_secs(5));
+                for _ in 0..50 {
+                    std::thread::sleep(Duration::from_millis(100));
+                    let phase = progress.phase.lock().unwrap().clone();
+                    if engine_only && phase == "decide" {
+                        // The engine phase is over; the per-region decisions are not measured.
+                        report(&progress.engine, t0);
+                        eprintln!(
+                            "engine phase done after {:.1} s",
+                            t0.elapsed().as_secs_f64()
+                        );
+                        std::process::exit(0);
+                    }
+                }
                 report(&progress.engine, t0);
             }
         });
