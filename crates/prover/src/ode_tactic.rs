@@ -353,7 +353,8 @@ fn split_on(
     kernel::cut(goal, &split, &p_split, &p_or).map_err(|e| pr.fail(path, goal, e))
 }
 
-/// Direct (quick), then generalized to the state at `τ`, then direct with the full timeout.
+/// Generalized to the state at `τ` (quick), direct (quick), generalized, then direct with the
+/// full timeout.
 #[allow(clippy::too_many_arguments)]
 fn attempt(
     pr: &Prover,
@@ -367,6 +368,13 @@ fn attempt(
     path: &Path,
 ) -> Result<Provable, Failure> {
     let quick = path.quick(2 * crate::tactic::QUICK_MS);
+    // The generalized goal is small (no trajectory, only the facts about the state at τ): when
+    // it holds it is decided in milliseconds, where the direct goal with the whole trajectory
+    // took dozens of case-split queries (measured: safeFrontT's `xl+L <= xf` with the derivative
+    // at τ ≥ 0, 22 ms generalized after 1.6 s of direct attempts).
+    if let Some(p) = generalized(pr, ode, sol, goal, leaves, lemmas, i, extra, &quick) {
+        return Ok(p);
+    }
     match pr.prove(goal.clone(), &quick) {
         Ok(p) => return Ok(p),
         Err(f) if !f.is_unknown() => return Err(f),
