@@ -436,7 +436,8 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 }
 
 /// On the paper's improved network the chain and the artifact's formula give the same verdict.
-/// Takes minutes on the 2-core machine (two all-regions runs), hence ignored by default:
+/// Takes about 12 minutes on the loaded 2-core machine (two all-regions runs of about 6 minutes
+/// each), hence ignored by default:
 /// `cargo test -p dlguard --release --test monitor_chain -- --ignored`.
 #[test]
 #[ignore]
@@ -473,6 +474,9 @@ fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
     let artifact = run(&["--spec", &p("spec/formula-var-cars-arbitrary-cars")]);
     assert_eq!(chain["verdict"], artifact["verdict"], "{chain}\n{artifact}");
     assert_eq!(chain["verdict"], "unsafe");
+    // Same precondition, and postconditions proved equivalent under it: the search sees the
+    // same problem (measured: identical counts, 2534 certain regions in 168 patterns).
+    assert_eq!(chain["regions"], artifact["regions"], "{chain}\n{artifact}");
 }
 
 /// Keeps the scratch directory of the shared export alive until the tests end.

@@ -325,8 +325,35 @@ fn bad_inputs_exit_2() {
 /// networks, so with the artifact's mapping it is rejected with a located error (exit 2) naming
 /// such a variable instead of being verified (see the report for why: the monitor quantifies
 /// over the controller's post-state choice, the NCubeV property has it eliminated).
+/// The conjuncts of the artifact's precondition (`formula-var-cars-arbitrary-cars`) that are not
+/// conjuncts of its simplified property's (`versaille-property.txt`): the input box, the presence
+/// flags and the ordering of the other cars, as input bounds for the exported monitor.
+fn artifact_observation_bounds(shared: &Path) -> String {
+    let read = |n: &str| std::fs::read_to_string(shared.join(n)).unwrap();
+    let pre = |text: &str| match logic::parse_formula(text).unwrap() {
+        logic::Formula::Imply(a, _) => *a,
+        other => panic!("not an implication: {other:?}"),
+    };
+    let mut inv = Vec::new();
+    modelplex::onepoint::flatten_and(pre(&read("spec/versaille-property.txt")), &mut inv);
+    let mut parts = Vec::new();
+    modelplex::onepoint::flatten_and(
+        pre(&read("spec/formula-var-cars-arbitrary-cars")),
+        &mut parts,
+    );
+    parts.retain(|p| !inv.contains(p));
+    logic::printer::print_formula(&modelplex::onepoint::rebuild_and(parts))
+}
+
+/// The chain model -> ModelPlex controller monitor -> exported property -> network verification
+/// runs on the paper's improved network without hand-copied formulas: the exported property is
+/// accepted, the network is found unsafe, and every certain witness, re-evaluated in exact
+/// rationals (exact network, the `fixed` scaling), satisfies the exported precondition and
+/// violates the exported monitor. The engine is cut off after 1 s to keep the test short (a
+/// certain region is an exact counterexample either way; the full comparison with the artifact's
+/// formula is `monitor_chain::chain_agrees_with_the_artifact_formula_on_the_improved_network`).
 #[test]
-fn derived_monitor_on_the_paper_network_is_rejected_with_a_location() {
+fn derived_monitor_on_the_paper_network_verifies() {
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/abz25");
     if !shared.is_dir() {
         eprintln!("SKIP: ../shared/abz25 is absent");
@@ -335,6 +362,7 @@ fn derived_monitor_on_the_paper_network_is_rejected_with_a_location() {
     let dir = scratch("monitor");
     let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/highway/abz25.kyx");
     let model = model.display().to_string();
+    let bounds = write(&dir, "bounds", &artifact_observation_bounds(&shared));
     let out = dlguard(&[
         "monitor",
         &model,
@@ -344,6 +372,12 @@ fn derived_monitor_on_the_paper_network_is_rejected_with_a_location() {
         "ctrl",
         "--emit",
         "spec",
+        "--invariant",
+        "invariantSimplified",
+        "--input-bounds",
+        &bounds,
+        "--rename",
+        "y1post=x1post,y2post=x2post,y3post=x3post",
     ]);
     assert!(
         out.status.success(),
@@ -352,6 +386,7 @@ fn derived_monitor_on_the_paper_network_is_rejected_with_a_location() {
     );
     let kyx = write(&dir, "monitor.kyx", &String::from_utf8_lossy(&out.stdout));
     let p = |n: &str| shared.join(n).display().to_string();
+    let regions = dir.join("regions.jsonl").display().to_string();
     let out = dlguard(&[
         "verify",
         "--net",
@@ -364,9 +399,70 @@ fn derived_monitor_on_the_paper_network_is_rejected_with_a_location() {
         &p("spec/fixed-bmin"),
         "--mapping",
         &p("spec/mapping"),
+        "--timeout",
+        "1",
+        "--smt-timeout",
+        "1",
+        "--regions",
+        &regions,
         "--json",
+        "--quiet",
     ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("is neither fixed nor mapped"), "{err}");
+    let v = json(&out);
+    assert_eq!(v["verdict"], "unsafe", "{v}");
+    let certain = v["regions"]["certain"].as_u64().unwrap();
+    assert!(certain > 0, "{v}");
+
+    // Exact re-check of every certain witness.
+    let text = std::fs::read_to_string(&kyx).unwrap();
+    let archive = logic::parse_archive(&kyx, &text).unwrap();
+    let (pre, post) = match archive.entries[0].expanded_problem().unwrap() {
+        logic::Formula::Imply(a, b) => (*a, *b),
+        other => panic!("{other:?}"),
+    };
+    let fixed = logic::ncubev::parse_fixed(
+        "fixed-bmin",
+        &std::fs::read_to_string(p("spec/fixed-bmin")).unwrap(),
+    )
+    .unwrap();
+    let mapping = logic::ncubev::parse_mapping(
+        "mapping",
+        &std::fs::read_to_string(p("spec/mapping")).unwrap(),
+    )
+    .unwrap();
+    let net = nn::onnx::load(Path::new(&p("nets/nn_small_improved-ld-adjusted.onnx"))).unwrap();
+    let mut checked = 0;
+    for line in std::fs::read_to_string(&regions).unwrap().lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        if r["status"] != "certain" {
+            continue;
+        }
+        let x: Vec<logic::Rational> = r["witness_input_exact"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_str().unwrap().parse().unwrap())
+            .collect();
+        let y = net.forward_exact(&x);
+        let mut env = std::collections::BTreeMap::new();
+        for m in &mapping {
+            let v = match m.role {
+                logic::ncubev::Role::Input => x[m.index - 1].clone(),
+                logic::ncubev::Role::Output => y[m.index - 1].clone(),
+            };
+            env.insert(m.name.clone(), v);
+        }
+        for f in &fixed {
+            let v = logic::eval::eval_term_exact(&f.value, &env).unwrap();
+            env.insert(f.name.clone(), v);
+        }
+        assert_eq!(logic::eval::eval_formula_exact(&pre, &env), Ok(true), "{r}");
+        assert_eq!(
+            logic::eval::eval_formula_exact(&post, &env),
+            Ok(false),
+            "{r}"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked as u64, certain);
 }
