@@ -20,7 +20,7 @@ fn report(p: &nnv::Progress, t0: Instant) {
         .collect();
     let layers: Vec<u64> = p.layer_entries.iter().map(|a| a.load(Relaxed)).collect();
     eprintln!(
-        "[{:6.1} s] groups {} branches {} open {} leaves {} closed {} regions {} depth {} dual-fixes {} \
+        "[{:6.1} s] groups {} branches {} open {} leaves {} closed {} regions {} certain + {} uncertain depth {} dual-fixes {} \
          stars/layer {layers:?}; LPs {lps} ({}), mean {:.1} us, {:.1} rows",
         t0.elapsed().as_secs_f64(),
         p.groups_started.load(Relaxed),
@@ -28,7 +28,8 @@ fn report(p: &nnv::Progress, t0: Instant) {
         p.open.load(Relaxed),
         p.leaves.load(Relaxed),
         p.pruned.load(Relaxed),
-        p.regions_certain.load(Relaxed) + p.regions_uncertain.load(Relaxed),
+        p.regions_certain.load(Relaxed),
+        p.regions_uncertain.load(Relaxed),
         p.max_depth.load(Relaxed),
         p.dual_fixes.load(Relaxed),
         kinds.join(", "),

@@ -88,6 +88,7 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
     };
     let mut compared = 0;
     let mut timeouts: Vec<String> = Vec::new();
+    let mut only_one: Vec<(String, String)> = Vec::new();
     let (mut total, mut slowest) = (0.0f64, 0.0f64);
     let mut nets: HashMap<String, nn::Network> = HashMap::new();
     // Per family: (instances, total s, slowest s); per instance: (s, name, verdict, branches, LPs).
@@ -122,6 +123,13 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
                     "{name}: ours {ours}, a tool says {tool}"
                 );
             }
+        }
+        let one_tool = [a, b]
+            .iter()
+            .any(|t| matches!(t, Some("sat") | Some("unsat")));
+        if one_tool && a != b {
+            // Decided by one tool only (the other timed out): counted, must be decided too.
+            only_one.push((name.clone(), ours.to_string()));
         }
         if a == b && matches!(a, Some("sat") | Some("unsat")) {
             if ours == "unknown" {
@@ -167,12 +175,13 @@ fn rl_benchmarks_agree_with_nnenum_and_abcrown() {
         lines.len().div_ceil(step)
     );
     eprintln!("rl_benchmarks: agreed instances left open by the {INSTANCE_TIMEOUT_S} s timeout: {timeouts:?}");
-    // Every agreed verdict is matched except a few hard dubinsrejoin instances that time out
-    // (see the report); a wrong verdict fails above regardless.
+    eprintln!("rl_benchmarks: decided by one tool only (ours): {only_one:?}");
+    // Every agreed verdict is matched (a wrong verdict fails above regardless), and so is every
+    // instance that only one tool decided (dubinsrejoin unsafe_25 and _53, nnenum timed out;
+    // input splitting proves them; the slowest instance takes < 1 s of the 20 s limit).
     assert!(
-        timeouts.len() <= 8,
-        "{} timeouts: {timeouts:?}",
-        timeouts.len()
+        timeouts.is_empty() && only_one.iter().all(|(_, v)| v != "unknown"),
+        "timeouts: {timeouts:?}, one-tool instances: {only_one:?}"
     );
     assert!(
         compared + timeouts.len() >= 295 / step,
