@@ -464,6 +464,31 @@ pub fn close_by_abstraction(c: &Sequent, p: &Provable) -> Result<Provable, Kerne
     ok(c)
 }
 
+/// `Γ ⊢ φ` when its [`abstraction`] is valid by sign classes ([`signs::decide`]): the conclusion
+/// of [`close_by_abstraction`], with the abstraction decided here instead of by an oracle. Sound
+/// for the same reason as that rule, plus: each abstract atom `z ~ 0` depends only on the sign
+/// class of `z`, the variables are independent, and every class is inhabited, so truth under
+/// every assignment of classes is validity over the reals.
+pub fn close_by_signs(c: &Sequent) -> Result<Provable, KernelError> {
+    let Some(a) = abstraction(c) else {
+        return shape("signs", "quantified or non-arithmetic");
+    };
+    match signs::decide(&a) {
+        SignVerdict::Valid => ok(c),
+        SignVerdict::Invalid => shape("signs", "the abstraction is not valid"),
+        SignVerdict::Undecided => shape("signs", "the abstraction is too large to decide here"),
+    }
+}
+
+/// What [`signs::decide`] says about the sequent's [`abstraction`] (for the proof search: an
+/// invalid abstraction need not be sent to an oracle).
+pub fn abstraction_verdict(c: &Sequent) -> SignVerdict {
+    match abstraction(c) {
+        Some(a) => signs::decide(&a),
+        None => SignVerdict::Undecided,
+    }
+}
+
 /// Clearing denominators: given proofs `Γ ⊢ q > 0` / `Γ ⊢ q < 0` of signs of divisors, from the
 /// cleared sequent (see [`crate::clear`]) conclude `Γ ⊢ φ`. In every state satisfying `Γ` the
 /// certified signs hold, so each rewritten atom is equivalent to the original one there.
@@ -993,3 +1018,5 @@ pub fn ode_dinv(c: &Sequent, pinit: &Provable, pderiv: &Provable) -> Result<Prov
 
 mod refine;
 pub use refine::*;
+mod signs;
+pub use signs::SignVerdict;

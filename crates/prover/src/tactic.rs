@@ -844,12 +844,8 @@ impl<'a> Prover<'a> {
             Err(f) if f.is_unknown() && path.effort.is_none() => {
                 // The quick structural checks may have been cut short: with the full limits here,
                 // retry them before giving up.
-                if let Some(abs) = kernel::abstraction(goal) {
-                    if let Ok(p) = self.ask(&abs, path, &abs) {
-                        if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
-                            return Ok(p);
-                        }
-                    }
+                if let Some(p) = self.by_abstraction(goal, path, true) {
+                    return Ok(p);
                 }
                 if goal.succ != Formula::False && !goal.ante.is_empty() {
                     let contra = Sequent::new(goal.ante.clone(), Formula::False);
@@ -871,18 +867,12 @@ impl<'a> Prover<'a> {
 
     fn close_leaf_attempt(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
         // Cheap first: is the goal valid by its Boolean-linear structure alone?
-        if let Some(abs) = kernel::abstraction(goal) {
-            if abs != *goal {
-                let quick = push(
-                    &path.quick(2 * QUICK_MS),
-                    "(propositional abstraction)".into(),
-                );
-                if let Ok(p) = self.ask(&abs, &quick, &abs) {
-                    if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
-                        return Ok(p);
-                    }
-                }
-            }
+        let quick = push(
+            &path.quick(2 * QUICK_MS),
+            "(propositional abstraction)".into(),
+        );
+        if let Some(p) = self.by_abstraction(goal, &quick, false) {
+            return Ok(p);
         }
         // Cheap too: are the facts contradictory by themselves (an infeasible branch)?
         let contradictory = || {
@@ -953,14 +943,29 @@ impl<'a> Prover<'a> {
 
     /// A quick attempt (abstraction, then the oracles) without further case analysis.
     fn close_quietly(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
-        if let Some(abs) = kernel::abstraction(goal) {
-            if let Ok(p) = self.ask(&abs, path, &abs) {
-                if let Ok(p) = kernel::close_by_abstraction(goal, &p) {
-                    return Ok(p);
-                }
-            }
+        if let Some(p) = self.by_abstraction(goal, path, true) {
+            return Ok(p);
         }
         self.ask(goal, path, goal)
+    }
+
+    /// The goal from its Boolean-linear abstraction: decided by sign classes in the kernel when
+    /// small enough (no oracle call; measured: 300-400 of the ~600 queries of the NN loop's
+    /// direct proof were abstractions, at about 5 ms each), else asked. `same_too`: ask even when
+    /// the abstraction is the goal itself.
+    fn by_abstraction(&self, goal: &Sequent, path: &Path, same_too: bool) -> Option<Provable> {
+        match kernel::abstraction_verdict(goal) {
+            kernel::SignVerdict::Valid => kernel::close_by_signs(goal).ok(),
+            kernel::SignVerdict::Invalid => None,
+            kernel::SignVerdict::Undecided => {
+                let abs = kernel::abstraction(goal)?;
+                if abs == *goal && !same_too {
+                    return None;
+                }
+                let p = self.ask(&abs, path, &abs).ok()?;
+                kernel::close_by_abstraction(goal, &p).ok()
+            }
+        }
     }
 
     /// One oracle call; failures are reported against `original` (the goal before clearing), and

@@ -164,7 +164,12 @@ fn describe_profile(p: &prover::profile::Profile) -> String {
         "    profile: {} queries, {:.2} s CPU in the solver, {:.2} s CPU outside it; mean {:.1} atoms, {:.1} variables\n",
         p.all.queries, p.all.cpu_s, p.outside_solver_cpu_s, p.mean_atoms, p.mean_vars
     );
-    for (k, t) in p.by_kind.iter().chain(p.by_degree.iter()) {
+    for (k, t) in p
+        .by_kind
+        .iter()
+        .chain(p.by_purpose.iter())
+        .chain(p.by_degree.iter())
+    {
         s.push_str(&format!(
             "      {k:<16} {:>5} queries {:>7.2} s CPU\n",
             t.queries, t.cpu_s
