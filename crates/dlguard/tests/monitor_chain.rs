@@ -479,6 +479,42 @@ fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
     assert_eq!(chain["regions"], artifact["regions"], "{chain}\n{artifact}");
 }
 
+#[test]
+fn rename_onto_an_observed_variable_is_bad_input() {
+    let dir = scratch("rename");
+    let bounds = write(&dir, "bounds", SMALL_BOUNDS);
+    let model = model_path().display().to_string();
+    let out = dlguard(&[
+        "monitor",
+        &model,
+        "--entry",
+        ENTRY,
+        "--emit",
+        "spec",
+        "--invariant",
+        "invariantSimplified",
+        "--input-bounds",
+        &bounds,
+        "--rename",
+        "y1post=vf",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("already occurs"), "{}", stderr(&out));
+    // An unknown invariant name is bad input too.
+    let out = dlguard(&[
+        "monitor",
+        &model,
+        "--entry",
+        ENTRY,
+        "--emit",
+        "spec",
+        "--invariant",
+        "noSuchInvariant",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("noSuchInvariant"), "{}", stderr(&out));
+}
+
 /// Keeps the scratch directory of the shared export alive until the tests end.
 #[test]
 fn export_scratch_exists() {

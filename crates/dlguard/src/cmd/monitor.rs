@@ -24,7 +24,10 @@ pub enum Kind {
 pub enum Emit {
     /// The monitor as a dL formula.
     Formula,
-    /// A KeYmaera X archive `assumptions -> monitor`, for `dlguard verify --spec-kyx`.
+    /// A KeYmaera X archive for `dlguard verify --spec-kyx`: with --invariant, `bounds &
+    /// invariant -> exported monitor` over the observed variables and outputs (proved sufficient
+    /// at export); without, the raw `assumptions -> monitor`, which still mentions the prior
+    /// state and the chosen post-state variables.
     Spec,
     /// Rust source: a pure function over f64 inputs with outward-rounded interval evaluation.
     Rust,
@@ -32,7 +35,7 @@ pub enum Emit {
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --kind ctrl\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --kind ctrl \\\n      --rename y1post=x1post,y2post=x2post,y3post=x3post \\\n      --check-against ../shared/abz25/spec/versaille-property.txt\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --emit rust > monitor.rs\n\nExit status with --check-against: 0 proved, 1 refuted (a counterexample is printed), 3 unknown;\n2 on bad input."
+    after_help = "Examples:\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --kind ctrl\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --kind ctrl \\\n      --rename y1post=x1post,y2post=x2post,y3post=x3post \\\n      --check-against ../shared/abz25/spec/versaille-property.txt\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --emit rust > monitor.rs\n  dlguard monitor models/highway/abz25.kyx --entry \"ABZ/NN controller step\" --emit spec \\\n      --invariant invariantSimplified --input-bounds BOUNDS \\\n      --rename y1post=x1post,y2post=x2post,y3post=x3post > monitor.kyx\n  dlguard verify --net NET.onnx --spec-kyx monitor.kyx --entry \"ABZ/NN controller step monitor\" \\\n      --fixed ../shared/abz25/spec/fixed-bmin --mapping ../shared/abz25/spec/mapping\n\nExit status with --check-against: 0 proved, 1 refuted (a counterexample is printed), 3 unknown;\n2 on bad input. With --emit spec --invariant: 3 when the export is refused (a side condition not\nproved, or a variable the network does not observe left in the property)."
 )]
 pub struct Args {
     /// The .kyx archive.
@@ -367,6 +370,12 @@ pub fn run(args: Args) -> CmdResult {
                 match export_spec::export(&input, &oracle, &opts) {
                     Ok(spec) => {
                         json["export"] = export_json(&spec, &ctx.0, inv_name, t);
+                        for c in &spec.side_conditions {
+                            report.push_str(&format!(
+                                "export: {} proved ({} cases, {:.1} s)\n",
+                                c.name, c.cases, c.time_s
+                            ));
+                        }
                         for b in spec.branches.iter().filter(|b| b.dead) {
                             eprintln!(
                                 "warning: under the guard `{}` the monitor rejects the context's choice in every invariant state",
@@ -384,7 +393,7 @@ pub fn run(args: Args) -> CmdResult {
                                 bounds_file: args.input_bounds.as_deref(),
                                 renames: &renames,
                             },
-                        )
+                        )?
                     }
                     Err(e) => {
                         eprintln!("error: export refused: {e}");
@@ -512,15 +521,27 @@ struct ExportNames<'a> {
 
 /// The archive `bounds & invariant -> exported` for `dlguard verify --spec-kyx`, with what was
 /// proved and what is assumed in its header.
-fn exported_archive(entry: &Entry, spec: &export_spec::ExportedSpec, n: &ExportNames) -> String {
+fn exported_archive(
+    entry: &Entry,
+    spec: &export_spec::ExportedSpec,
+    n: &ExportNames,
+) -> Result<String, Failure> {
     let pre = match n.bounds {
         Some(b) => Formula::And(Box::new(b.clone()), Box::new(n.invariant.clone())),
         None => n.invariant.clone(),
     };
-    let problem = rename(
-        &Formula::Imply(Box::new(pre), Box::new(spec.monitor.clone())),
-        n.renames,
-    );
+    let unrenamed = Formula::Imply(Box::new(pre), Box::new(spec.monitor.clone()));
+    // A rename onto a name the property already uses would merge two variables.
+    let used = free(&unrenamed);
+    for (old, new) in n.renames {
+        let moved_away = n.renames.iter().any(|(o, _)| o == new);
+        if used.contains(new) && !moved_away && old != new {
+            return Err(Failure::input(format!(
+                "error: --rename {old}={new}: `{new}` already occurs in the exported property"
+            )));
+        }
+    }
+    let problem = rename(&unrenamed, n.renames);
     let mut out = format!(
         "/* Generated by `dlguard monitor --emit spec --invariant {}` from entry \"{}\":\n   {}{} -> exported controller monitor.\n   Eliminated by the context `{}`: {}.\n   Proved by Z3 at export:\n",
         n.invariant_name,
@@ -545,7 +566,7 @@ fn exported_archive(entry: &Entry, spec: &export_spec::ExportedSpec, n: &ExportN
         }
     ));
     out.push_str(&archive_body(entry, &problem));
-    out
+    Ok(out)
 }
 
 /// A self-contained archive whose problem is `assumptions -> monitor`: constants (symbols the
