@@ -560,6 +560,97 @@ mod tests {
     }
 
     #[test]
+    fn interval_choices_are_proved_for_every_value_or_refused() {
+        let post = ["apost".to_string(), "ypost".to_string()];
+        let context = f("ypost > 0 -> -2 <= apost & apost <= -1");
+        let t = f("x >= 0");
+        let invariant = f("x >= 0");
+        let oracle = smt::Z3Oracle::shared_context();
+        let opts = QueryOptions::default();
+        // Neither atom is decided on the interval, their disjunction holds for every value.
+        let monitor = f("apost*3 <= -4 | apost*3 >= -4");
+        let input = ExportInput {
+            monitor: &monitor,
+            post_vars: &post,
+            context: &context,
+            model_assumptions: &t,
+            invariant: &invariant,
+        };
+        let out = export(&input, &oracle, &opts).unwrap();
+        assert_eq!(out.branches[0].proved_for_every_value, vec!["apost"]);
+        assert_eq!(out.branches[0].monitor, "true");
+        // Only part of the interval is accepted: no quantifier-free export without QE.
+        let monitor = f("apost*3 <= -4");
+        let input = ExportInput {
+            monitor: &monitor,
+            ..input
+        };
+        let err = export(&input, &oracle, &opts).unwrap_err();
+        assert!(
+            matches!(&err, ExportError::Unobserved(m) if m.contains("apost")),
+            "{err}"
+        );
+    }
+
+    fn atom() -> impl proptest::strategy::Strategy<Value = Formula> {
+        use proptest::prelude::*;
+        let ops = prop_oneof![
+            Just(CmpOp::Lt),
+            Just(CmpOp::Le),
+            Just(CmpOp::Eq),
+            Just(CmpOp::Ge),
+            Just(CmpOp::Gt)
+        ];
+        (-2i64..3, -2i64..3, -3i64..4, any::<bool>(), ops).prop_map(|(a, b, c, square, op)| {
+            let x = if square { "x*x" } else { "x" };
+            let text = format!("{a}*{x} + {b}*y + {c} {} 0", op.symbol());
+            f(&text)
+        })
+    }
+
+    fn formula() -> impl proptest::strategy::Strategy<Value = Formula> {
+        use proptest::prelude::*;
+        atom().prop_recursive(3, 12, 2, |inner| {
+            prop_oneof![
+                (inner.clone(), inner.clone())
+                    .prop_map(|(a, b)| Formula::And(Box::new(a), Box::new(b))),
+                (inner.clone(), inner.clone())
+                    .prop_map(|(a, b)| Formula::Or(Box::new(a), Box::new(b))),
+                inner.prop_map(|a| Formula::Not(Box::new(a))),
+            ]
+        })
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// The staged simplification is an equivalence under its hypothesis: differential test
+        /// against exact evaluation on a grid of points that satisfy the hypothesis.
+        #[test]
+        fn staged_simplification_is_equivalent_under_the_hypothesis(g in formula()) {
+            let hyp = f("x >= 0 & y <= x & x*x <= 4");
+            let oracle = smt::Z3Oracle::shared_context();
+            let s = simplify_staged(g.clone(), &hyp, &oracle, &QueryOptions::default());
+            for i in -8..=8 {
+                for j in -8..=8 {
+                    let env: BTreeMap<String, logic::Rational> = [
+                        ("x".to_string(), logic::Rational::new(i.into(), 4.into())),
+                        ("y".to_string(), logic::Rational::new(j.into(), 4.into())),
+                    ]
+                    .into();
+                    if logic::eval::eval_formula_exact(&hyp, &env) != Ok(true) {
+                        continue;
+                    }
+                    proptest::prop_assert_eq!(
+                        logic::eval::eval_formula_exact(&g, &env),
+                        logic::eval::eval_formula_exact(&s, &env),
+                        "{} vs {} at {:?}", print(&g), print(&s), env
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn unobserved_prior_state_is_refused() {
         // The monitor needs the prior value `b`, which the invariant does not mention.
         let monitor = f("apost = 1 & b > 0");
