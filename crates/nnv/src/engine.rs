@@ -553,11 +553,17 @@ impl Search<'_> {
         let free = (0..self.n_in())
             .filter(|&j| root.lo[j] < root.hi[j])
             .count();
-        let depth = match self.mode {
-            Mode::FirstCounterexample => self.settings.input_split_depth,
-            Mode::AllRegions => self.settings.input_split_depth_all_regions,
+        let (depth, max_free) = match self.mode {
+            Mode::FirstCounterexample => (
+                self.settings.input_split_depth,
+                self.settings.input_split_max_inputs,
+            ),
+            Mode::AllRegions => (
+                self.settings.input_split_depth_all_regions,
+                self.settings.input_split_max_inputs_all_regions,
+            ),
         };
-        if depth > 0 && self.settings.overapprox && free <= self.settings.input_split_max_inputs {
+        if depth > 0 && self.settings.overapprox && free <= max_free {
             self.split_input(root, depth);
         } else {
             self.explore(root);

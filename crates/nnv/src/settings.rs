@@ -42,9 +42,15 @@ pub struct Settings {
     /// `input_split_max_inputs` inputs.
     pub input_split_depth: usize,
     pub input_split_max_inputs: usize,
-    /// Input splitting levels in all-regions mode (leaf regions are then cut at the split
-    /// boxes' faces: more, smaller regions with the same activation patterns).
+    /// Input splitting levels in all-regions mode, for at most
+    /// `input_split_max_inputs_all_regions` free (not fixed to a point) inputs. Leaf regions are
+    /// then cut at the split boxes' faces: more, smaller regions with the same activation
+    /// patterns. Halves that hold no unsafe point are dropped before any ReLU is split, which is
+    /// what lets the search reach the unsafe regions of large networks (25-256-256-3) at all.
+    /// Off by default: `nnv::poly` merges leaves by activation pattern and keeps the first
+    /// piece's polytope, which would then miss the other pieces.
     pub input_split_depth_all_regions: usize,
+    pub input_split_max_inputs_all_regions: usize,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
     /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
     pub sample_first: usize,
@@ -83,6 +89,7 @@ impl Default for Settings {
             input_split_depth: 12,
             input_split_max_inputs: 8,
             input_split_depth_all_regions: 0,
+            input_split_max_inputs_all_regions: 25,
             split_by_score: true,
             sample_first: 64,
             attack_restarts: 6,
@@ -130,6 +137,11 @@ impl Settings {
                 }
                 "input_split_depth_all_regions" => {
                     self.input_split_depth_all_regions = v
+                        .parse()
+                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                }
+                "input_split_max_inputs_all_regions" => {
+                    self.input_split_max_inputs_all_regions = v
                         .parse()
                         .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
                 }
