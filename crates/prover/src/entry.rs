@@ -18,7 +18,8 @@ const SEARCH_STACK_BYTES: usize = 256 << 20;
 pub struct ProveOptions {
     /// Per arithmetic goal.
     pub timeout: Duration,
-    /// Re-prove every arithmetic goal with second solver processes (cvc5, then z3's SMT core).
+    /// Re-prove every arithmetic goal with second solver processes (cvc5, then z3's SMT core);
+    /// abstractions are then sent to the oracles too instead of being decided in the kernel.
     pub cross_check: bool,
     /// Per goal and second solver, in cross-check mode.
     pub cross_check_timeout: Duration,
@@ -112,6 +113,7 @@ pub fn prove_problem(
     );
     prover.invariant_override = opts.invariant.clone();
     prover.lemmas = opts.lemmas.clone();
+    prover.decide_signs = !opts.cross_check;
     if opts.profile {
         prover.profile = Some(Default::default());
     }

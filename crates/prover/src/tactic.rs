@@ -244,6 +244,10 @@ pub struct Prover<'a> {
     arith_cpu_nanos: AtomicU64,
     /// Every oracle query, when profiling (`None`: not recorded).
     pub profile: Option<Mutex<Vec<QueryRecord>>>,
+    /// Decide Boolean-linear abstractions in the kernel ([`kernel::close_by_signs`]) instead of
+    /// asking the oracles. Off in cross-check mode, so that every arithmetic fact the proof
+    /// uses is confirmed by a second solver.
+    pub decide_signs: bool,
 }
 
 impl<'a> Prover<'a> {
@@ -263,6 +267,7 @@ impl<'a> Prover<'a> {
             arith_nanos: AtomicU64::new(0),
             arith_cpu_nanos: AtomicU64::new(0),
             profile: None,
+            decide_signs: true,
         }
     }
 
@@ -954,7 +959,12 @@ impl<'a> Prover<'a> {
     /// direct proof were abstractions, at about 5 ms each), else asked. `same_too`: ask even when
     /// the abstraction is the goal itself.
     fn by_abstraction(&self, goal: &Sequent, path: &Path, same_too: bool) -> Option<Provable> {
-        match kernel::abstraction_verdict(goal) {
+        let verdict = if self.decide_signs {
+            kernel::abstraction_verdict(goal)
+        } else {
+            kernel::SignVerdict::Undecided
+        };
+        match verdict {
             kernel::SignVerdict::Valid => kernel::close_by_signs(goal).ok(),
             kernel::SignVerdict::Invalid => None,
             kernel::SignVerdict::Undecided => {
