@@ -275,13 +275,32 @@ fn random_networks_agree_with_milp() {
 
 #[test]
 fn all_regions_are_real_and_cover_sampled_counterexamples() {
+    all_regions_check(0);
+}
+
+/// The same with input splitting before ReLU splitting (regions cut at the split boxes).
+#[test]
+fn all_regions_with_input_splitting_are_real_and_cover_sampled_counterexamples() {
+    all_regions_check(6);
+}
+
+fn all_regions_check(input_split_depth: usize) {
+    let options = nnv::Options {
+        mode: Mode::AllRegions,
+        threads: 2,
+        timeout: Some(std::time::Duration::from_secs(300)),
+        settings: nnv::Settings {
+            input_split_depth_all_regions: input_split_depth,
+            ..Default::default()
+        },
+    };
     let mut rng = Rng(0x0bad_cafe_f00d_1234);
     let mut regions_seen = 0;
     for case in 0..40 {
         let n_in = 1 + case % 2;
         let net = random_net(&mut rng, n_in, &[3, 3], 2);
         let (spec, boxes, _) = random_spec(&mut rng, &net);
-        let (o, regions) = run(&net, &spec, Mode::AllRegions, 2);
+        let (o, regions) = run_with(&net, &spec, &options);
         assert_ne!(o.verdict, Verdict::Unknown("timeout".into()), "case {case}");
         for r in &regions {
             let x: Vec<Rational> = r
@@ -368,6 +387,7 @@ fn all_regions_are_real_and_cover_sampled_counterexamples() {
             assert_eq!(o.verdict, Verdict::Sat, "case {case}");
         }
     }
+    eprintln!("all regions (input split depth {input_split_depth}): {regions_seen} regions");
     assert!(
         regions_seen > 20,
         "only {regions_seen} regions over all cases"
