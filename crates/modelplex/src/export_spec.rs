@@ -119,6 +119,8 @@ struct Choice {
 }
 
 struct Context {
+    /// The post variables the context chooses (see [`chosen_vars`]).
+    chosen: BTreeSet<String>,
     equations: BTreeMap<String, Term>,
     choices: Vec<Choice>,
     facts: Vec<Formula>,
@@ -172,6 +174,7 @@ fn analyse_context(context: &Formula, post: &BTreeSet<String>) -> Result<Context
     flatten_and(context.clone(), &mut conjuncts);
     let chosen = chosen_vars(&conjuncts, post);
     let mut ctx = Context {
+        chosen: chosen.clone(),
         equations: BTreeMap::new(),
         choices: Vec::new(),
         facts: Vec::new(),
@@ -377,10 +380,7 @@ pub fn export(
 ) -> Result<ExportedSpec, ExportError> {
     let post: BTreeSet<String> = input.post_vars.iter().cloned().collect();
     let ctx = analyse_context(input.context, &post)?;
-    let mut chosen: BTreeSet<String> = ctx.equations.keys().cloned().collect();
-    for c in &ctx.choices {
-        chosen.extend(fol::free_vars(&c.choice).intersection(&post).cloned());
-    }
+    let chosen = ctx.chosen.clone();
     let outputs: Vec<String> = input
         .post_vars
         .iter()
