@@ -36,13 +36,29 @@ fn case(dir: &Path, net: &str, formula: &str, fixed: &str) {
     .unwrap_or_else(|d| panic!("{}", d.render()));
     let poly = PolySpec::from_ncubev(&spec).unwrap();
     let network = nn::onnx::load(&dir.join("nets").join(net)).unwrap();
+    // `POLY_BENCH_REGIONS=FILE`: one JSON line per decided region (status, how, cube).
+    let log = std::env::var_os("POLY_BENCH_REGIONS")
+        .map(|p| std::sync::Mutex::new(std::fs::File::create(p).unwrap()));
+    let opts = PolyOptions {
+        timeout: std::env::var("POLY_BENCH_TIMEOUT")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .map(std::time::Duration::from_secs),
+        ..PolyOptions::default()
+    };
     let out = verify_poly(
         &network,
         &poly,
-        &PolyOptions::default(),
-        &nnv::lp::MicroLp,
+        &opts,
+        &nnv::simplex::DenseSimplex,
         &PolyProgress::default(),
-        &|_| {},
+        &|r| {
+            if let Some(f) = &log {
+                use std::io::Write;
+                let line = serde_json::json!({"status": r.status, "how": r.decided_by, "cube": r.cube, "s": r.decide_s});
+                writeln!(f.lock().unwrap(), "{line}").unwrap();
+            }
+        },
     )
     .unwrap();
     println!(
@@ -57,13 +73,18 @@ fn main() {
         eprintln!("SKIP: ../shared/abz25 is absent");
         return;
     }
-    case(
-        &dir,
-        "nn_small_improved-ld-adjusted.onnx",
-        "formula-var-cars-arbitrary-cars",
-        "fixed-bmin",
-    );
-    if std::env::var_os("POLY_BENCH_FIRST").is_some() {
+    // `POLY_BENCH_FIRST=1` adds the first network, `POLY_BENCH_FIRST=only` runs only it;
+    // `POLY_BENCH_TIMEOUT=S` limits each engine run.
+    let first = std::env::var("POLY_BENCH_FIRST").ok();
+    if first.as_deref() != Some("only") {
+        case(
+            &dir,
+            "nn_small_improved-ld-adjusted.onnx",
+            "formula-var-cars-arbitrary-cars",
+            "fixed-bmin",
+        );
+    }
+    if first.is_some() {
         case(
             &dir,
             "highspeed-rew-1-adjusted.onnx",

@@ -77,39 +77,18 @@ enum Bb {
     Open(Vec<Tile>),
 }
 
-/// A feasible point of the rows (relaxed by the pruning margin), or `None` when they are
-/// infeasible even with the margin (float-guarded, as [`lp_infeasible`]).
+/// A float point of the rows, or `None` when they are proved infeasible (exact Farkas check,
+/// [`super::exact_lp`]); NaNs when the LP could not tell.
 fn lp_point(
     lp: &dyn LpSolver,
     x: &[RInterval],
     rows: &[LinearAtom],
     n_in: usize,
 ) -> Option<Vec<f64>> {
-    let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
-    let hi: Vec<f64> = x.iter().map(|r| round_up(&r.hi)).collect();
-    let lp_rows: Vec<Row> = rows
-        .iter()
-        .filter(|a| !a.expr.mentions_outputs())
-        .map(|a| {
-            let r = a.to_f64_row(n_in, 0);
-            let scale: f64 = 1.0 + r.rhs.abs() + r.a_x.iter().map(|v| v.abs()).sum::<f64>();
-            Row {
-                b: r.rhs + 1e-7 * scale + r.coeff_err * scale,
-                a: r.a_x,
-            }
-        })
-        .collect();
-    let obj = vec![0.0; n_in];
-    match lp.minimise(&Lp {
-        lo: &lo,
-        hi: &hi,
-        rows: &lp_rows,
-        objective: &obj,
-    }) {
-        LpOutcome::Optimal { x, .. } => Some(x),
-        // Numerical trouble: "don't know", never a refutation.
-        LpOutcome::Failed(_) => Some(vec![f64::NAN; n_in]),
-        LpOutcome::Infeasible => None,
+    match super::exact_lp::check_infeasible(lp, x, rows, n_in) {
+        super::exact_lp::Feasibility::Infeasible => None,
+        super::exact_lp::Feasibility::Point(p) => Some(p),
+        super::exact_lp::Feasibility::Unknown => Some(vec![f64::NAN; n_in]),
     }
 }
 
@@ -135,6 +114,8 @@ pub struct PolyRegion {
     pub witness_output: Option<Vec<f64>>,
     /// The named physical variables (`fixed` definitions) at the witness.
     pub witness_physical: Option<BTreeMap<String, f64>>,
+    /// Seconds spent deciding: points, relaxations, Z3.
+    pub decide_s: [f64; 3],
 }
 
 pub struct Decider<'a> {
@@ -198,6 +179,41 @@ impl<'a> Decider<'a> {
         self.prep.spec.is_unsafe(x, &y).then_some(y)
     }
 
+    /// [`Decider::check_point`] with membership in the leaf tested by the exact activation
+    /// pattern at `x`: equal patterns put `x` in the leaf's region (a different pattern at a tie
+    /// may too; then this says no and the caller uses the region's rows).
+    fn check_point_by_pattern(
+        &self,
+        cube: &Cube,
+        pattern: &[Vec<i8>],
+        x: &[Rational],
+    ) -> Option<Vec<Rational>> {
+        if x.len() != self.prep.spec.n_inputs()
+            || cube
+                .region
+                .x
+                .iter()
+                .zip(x)
+                .any(|(r, v)| *v < r.lo || *v > r.hi)
+            || !cube.input_rows.iter().all(|a| a.eval(x, &[]))
+        {
+            return None;
+        }
+        let at = crate::exact::pattern_at(self.net, x);
+        let same = at.len() >= pattern.len()
+            && at[..pattern.len()] == *pattern
+            && at[pattern.len()..].iter().all(Vec::is_empty);
+        if !same {
+            return None;
+        }
+        let y = self.net.forward_exact(x);
+        let z: Vec<Rational> = x.iter().chain(&y).cloned().collect();
+        if !cube.lits.iter().all(|l| self.prep.spec.lit_holds(*l, &z)) {
+            return None;
+        }
+        self.prep.spec.is_unsafe(x, &y).then_some(y)
+    }
+
     pub fn decide(&self, leaf: &Leaf) -> Decision {
         let cube = &self.cubes[leaf.cube];
         let mut d = Decision {
@@ -209,14 +225,9 @@ impl<'a> Decider<'a> {
             time_relax: 0.0,
             time_smt: 0.0,
         };
-        let er = match self.exact.region(&leaf.region.pattern) {
-            Ok(er) => er,
-            Err(e) => {
-                d.how = format!("bad pattern: {e}");
-                return d;
-            }
-        };
-        // (1) Points.
+        // (1) Points. The engine's witnesses first, checked by their exact activation pattern
+        // (two exact forward passes: much cheaper than the leaf's exact phase rows and output
+        // map, which only the later steps need).
         let t = Instant::now();
         let mut tried: Vec<Vec<Rational>> = Vec::new();
         for w in &leaf.witnesses {
@@ -224,6 +235,24 @@ impl<'a> Decider<'a> {
                 continue;
             }
             tried.push(w.clone());
+            if let Some(y) = self.check_point_by_pattern(cube, &leaf.region.pattern, w) {
+                d.time_points = t.elapsed().as_secs_f64();
+                d.status = Status::Certain;
+                d.how = "witness".into();
+                d.witness = Some((w.clone(), y));
+                return d;
+            }
+        }
+        let er = match self.exact.region(&leaf.region.pattern) {
+            Ok(er) => er,
+            Err(e) => {
+                d.how = format!("bad pattern: {e}");
+                return d;
+            }
+        };
+        for w in &tried {
+            // A witness on a phase boundary (tie `z = 0`) can be in the leaf with a different
+            // pattern at the point itself.
             if let Some(y) = self.check_point(cube, &er, w) {
                 d.time_points = t.elapsed().as_secs_f64();
                 d.status = Status::Certain;
@@ -233,12 +262,33 @@ impl<'a> Decider<'a> {
             }
         }
         let rows = self.region_rows(cube, &er);
+        let mut thickest = 0.0f64;
+        let mut empty = 0;
+        let n = self.prep.spec.n_inputs();
         for &k in &leaf.disjuncts {
             let mut all = rows.clone();
             all.extend(self.mixed_rows_x(&cube.mixed_rows[k], &er));
-            let Some(centre) = self.interior(&cube.region.x, &all) else {
+            // Rows that are constant on the box (e.g. `y_1 < y_2` where the leaf's exact output
+            // map makes the two outputs identical) are decided exactly.
+            if constant_violation(&all, &cube.region.x) {
+                empty += 1;
+                continue;
+            }
+            let centre = self.interior_radius(&cube.region.x, &all);
+            // A thin piece is often exactly empty: the engine's float LPs kept it because its
+            // rows (differences of nearly tied outputs) were below their tolerance. With the
+            // rows rescaled exactly, a float Farkas ray that checks exactly proves it.
+            if centre.as_ref().is_none_or(|c| c.1 < 1e-9)
+                && super::exact_lp::check_infeasible(self.lp, &cube.region.x, &all, n)
+                    == super::exact_lp::Feasibility::Infeasible
+            {
+                empty += 1;
+                continue;
+            }
+            let Some((centre, radius)) = centre else {
                 continue;
             };
+            thickest = thickest.max(radius);
             if let Some(y) = self.check_point(cube, &er, &centre) {
                 d.time_points = t.elapsed().as_secs_f64();
                 d.status = Status::Certain;
@@ -257,8 +307,39 @@ impl<'a> Decider<'a> {
                     return d;
                 }
             }
+            if let Some((x, y)) = self.local_search(cube, &er, &all, k, &centre) {
+                d.time_points = t.elapsed().as_secs_f64();
+                d.status = Status::Certain;
+                d.how = "local search".into();
+                d.witness = Some((x, y));
+                return d;
+            }
         }
         d.time_points = t.elapsed().as_secs_f64();
+        if empty == leaf.disjuncts.len() {
+            d.status = Status::Refuted;
+            d.how = "farkas".into();
+            return d;
+        }
+        // A leaf thinner than f64 resolves (no ball of radius 1e-9 fits in its linear rows):
+        // typically the float engine kept an exactly empty region of nearly tied outputs. The
+        // exact linear question (Z3 in rationals) settles those; relaxation LPs cannot.
+        let thin = thickest < 1e-9;
+        if thin && !self.opts.no_smt {
+            let t = Instant::now();
+            d.smt_called = true;
+            let opts = smt::QueryOptions {
+                timeout: Some(self.opts.smt_timeout),
+            };
+            let (linear, _) = self.linear_formula(cube, leaf, &er);
+            let empty = matches!(smt::Z3Oracle::new().satisfiable(&linear, &opts), Ok(None));
+            d.time_smt = t.elapsed().as_secs_f64();
+            if empty {
+                d.status = Status::Refuted;
+                d.how = "linear".into();
+                return d;
+            }
+        }
         // (2) Refutation by tighter relaxations on the region's box.
         let t = Instant::now();
         let refuted = self.refute(cube, leaf, &er, &rows);
@@ -284,17 +365,22 @@ impl<'a> Decider<'a> {
         // (3) Z3: first the exact *linear* question (relaxed rows, exact phase rows and output
         // map): leaves that the engine kept only because of its float tolerance are refuted
         // here cheaply; then the exact nonlinear formula.
-        let t = Instant::now();
+        // The clock includes the thin-leaf linear check above (one budget, one time).
+        let t = Instant::now()
+            .checked_sub(std::time::Duration::from_secs_f64(d.time_smt))
+            .unwrap_or_else(Instant::now);
         d.smt_called = true;
         let opts = smt::QueryOptions {
             timeout: Some(self.opts.smt_timeout),
         };
         let (linear, _) = self.linear_formula(cube, leaf, &er);
-        if let Ok(None) = smt::Z3Oracle::new().satisfiable(&linear, &opts) {
-            d.status = Status::Refuted;
-            d.how = "linear".into();
-            d.time_smt = t.elapsed().as_secs_f64();
-            return d;
+        if !thin {
+            if let Ok(None) = smt::Z3Oracle::new().satisfiable(&linear, &opts) {
+                d.status = Status::Refuted;
+                d.how = "linear".into();
+                d.time_smt = t.elapsed().as_secs_f64();
+                return d;
+            }
         }
         // Z3 on the open branch-and-bound pieces first (smaller boxes, one output conjunction
         // each), sharing the region's budget; what they leave open gets the rest of it on the
@@ -449,7 +535,7 @@ impl<'a> Decider<'a> {
                 rel: Rel::Le,
             });
         }
-        rows
+        rows.iter().map(super::exact_lp::normalised).collect()
     }
 
     /// Mixed rows with the exact output map substituted (rows over the inputs only).
@@ -476,17 +562,27 @@ impl<'a> Decider<'a> {
                         }
                     }
                 }
-                LinearAtom {
+                super::exact_lp::normalised(&LinearAtom {
                     expr: e,
                     rel: a.rel,
-                }
+                })
             })
             .collect()
     }
 
     /// A point as far inside the rows as an LP finds (Chebyshev-style centre), as rationals.
     fn interior(&self, x: &[RInterval], rows: &[LinearAtom]) -> Option<Vec<Rational>> {
+        self.interior_radius(x, rows).map(|(c, _)| c)
+    }
+
+    /// [`Decider::interior`] with the float radius of the centre's ball.
+    fn interior_radius(
+        &self,
+        x: &[RInterval],
+        rows: &[LinearAtom],
+    ) -> Option<(Vec<Rational>, f64)> {
         let n = x.len();
+        let rows = &without_flat(rows, x)[..];
         let mut lo: Vec<f64> = x.iter().map(|r| round_up(&r.lo)).collect();
         let mut hi: Vec<f64> = x.iter().map(|r| round_down(&r.hi)).collect();
         for j in 0..n {
@@ -516,8 +612,12 @@ impl<'a> Decider<'a> {
             objective: &obj,
         }) {
             LpOutcome::Optimal { mut x, .. } => {
-                x.pop();
-                x.iter().map(|&v| Rational::from_float(v)).collect()
+                let r = x.pop().unwrap_or(0.0);
+                let c = x
+                    .iter()
+                    .map(|&v| Rational::from_float(v))
+                    .collect::<Option<_>>()?;
+                Some((c, r))
             }
             _ => None,
         }
@@ -532,6 +632,7 @@ impl<'a> Decider<'a> {
         rows: &[LinearAtom],
     ) -> Vec<Vec<Rational>> {
         let n = centre.len();
+        let rows = &without_flat(rows, &cube.region.x)[..];
         let c: Vec<f64> = centre.iter().map(to_f).collect();
         let mut obj = vec![0.0; n];
         let mut any = false;
@@ -602,33 +703,6 @@ impl<'a> Decider<'a> {
             .collect()
     }
 
-    /// Min and max of a linear form over the rows (float LP), widened by a margin.
-    fn lp_range(&self, x: &[RInterval], rows: &[Row], obj: &[f64]) -> Option<(f64, f64)> {
-        let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
-        let hi: Vec<f64> = x.iter().map(|r| round_up(&r.hi)).collect();
-        let neg: Vec<f64> = obj.iter().map(|v| -v).collect();
-        let a = match self.lp.minimise(&Lp {
-            lo: &lo,
-            hi: &hi,
-            rows,
-            objective: obj,
-        }) {
-            LpOutcome::Optimal { value, .. } => value,
-            _ => return None,
-        };
-        let b = match self.lp.minimise(&Lp {
-            lo: &lo,
-            hi: &hi,
-            rows,
-            objective: &neg,
-        }) {
-            LpOutcome::Optimal { value, .. } => -value,
-            _ => return None,
-        };
-        let m = |v: f64| 1e-7 * (1.0 + v.abs());
-        Some((a - m(a), b + m(b)))
-    }
-
     /// Refutation with relaxations recomputed on the region's own (LP) box.
     fn refute(
         &self,
@@ -638,17 +712,6 @@ impl<'a> Decider<'a> {
         rows: &[LinearAtom],
     ) -> Refutation {
         let n = self.prep.spec.n_inputs();
-        let lp_rows: Vec<Row> = rows
-            .iter()
-            .map(|a| {
-                let r = a.to_f64_row(n, 0);
-                let scale: f64 = 1.0 + r.rhs.abs() + r.a_x.iter().map(|v| v.abs()).sum::<f64>();
-                Row {
-                    b: r.rhs + 1e-7 * scale + r.coeff_err * scale,
-                    a: r.a_x,
-                }
-            })
-            .collect();
         let mut tile: Tile = cube.region.clone();
         let nonlinear: Vec<Lit> = cube
             .lits
@@ -666,16 +729,16 @@ impl<'a> Decider<'a> {
         }
         // Tighten the forms' ranges on the region.
         for (k, f) in self.prep.forms.forms.iter().enumerate() {
-            let mut obj = vec![0.0; n];
+            let mut obj = vec![Rational::zero(); n];
             for (v, c) in f {
-                obj[*v] = to_f(c);
+                obj[*v] = c.clone();
             }
-            let Some((a, b)) = self.lp_range(&cube.region.x, &lp_rows, &obj) else {
-                return Refutation::Open(Vec::new());
+            // Exact bounds from the LP's multipliers (valid whatever the float LP did).
+            let Some(range) = super::exact_lp::form_bounds(self.lp, &cube.region.x, rows, &obj)
+            else {
+                return Refutation::Refuted("relaxation (form range)".into());
             };
-            let (Some(a), Some(b)) = (Rational::from_float(a), Rational::from_float(b)) else {
-                return Refutation::Open(Vec::new());
-            };
+            let (a, b) = (range.lo, range.hi);
             let s = &mut tile.s[k];
             if a > s.lo {
                 s.lo = a.min(s.hi.clone());
@@ -758,6 +821,13 @@ impl<'a> Decider<'a> {
                 return Bb::Found(x, y);
             }
         }
+        // Inner approximation: rows that imply the nonlinear literals on this piece; a deep
+        // point of them (Chebyshev centre) is an exact witness candidate.
+        if let Some(x) = self.inner_point(cube, er, rows, nonlinear, k, &tile) {
+            if let Some(y) = self.check_point(cube, er, &x) {
+                return Bb::Found(x, y);
+            }
+        }
         if depth >= self.opts.refine_depth {
             return Bb::Open(vec![tile]);
         }
@@ -791,6 +861,113 @@ impl<'a> Decider<'a> {
         } else {
             Bb::Open(open)
         }
+    }
+
+    /// Trust-region SLP ([`super::search::slp`]) from `start` towards the deepest point of the
+    /// leaf's rows `rows` and the exact nonlinear literals of the cube and of output
+    /// conjunction `k` (outputs substituted by the leaf's exact affine map). Every iterate is a
+    /// candidate for the exact check.
+    fn local_search(
+        &self,
+        cube: &Cube,
+        er: &ExactRegion,
+        rows: &[LinearAtom],
+        k: usize,
+        start: &[Rational],
+    ) -> Option<(Vec<Rational>, Vec<Rational>)> {
+        let n = self.prep.spec.n_inputs();
+        let rows = &without_flat(rows, &cube.region.x)[..];
+        let mut nl = Vec::new();
+        for l in cube.lits.iter().chain(&cube.mixed[k]) {
+            let a = self.prep.spec.literal(*l);
+            let p = substitute_outputs(&a.poly, er, n);
+            if p.degree() >= 2 {
+                nl.push(super::search::Nonlinear { poly: p });
+            }
+        }
+        if nl.is_empty() {
+            return None;
+        }
+        let lp_rows: Vec<Row> = rows
+            .iter()
+            .filter(|a| !a.expr.mentions_outputs())
+            .map(|a| {
+                let r = a.to_f64_row(n, 0);
+                Row { a: r.a_x, b: r.rhs }
+            })
+            .collect();
+        let x = &cube.region.x;
+        let lo: Vec<f64> = x
+            .iter()
+            .map(|r| round_up(&r.lo).min(round_down(&r.hi)))
+            .collect();
+        let hi: Vec<f64> = x
+            .iter()
+            .map(|r| round_down(&r.hi).max(round_up(&r.lo)))
+            .collect();
+        let start: Vec<f64> = start.iter().map(to_f).collect();
+        let mut found = None;
+        super::search::slp(self.lp, &lo, &hi, &lp_rows, &nl, &start, 8, &mut |p| {
+            // Iterates clearly outside (in floats) are not worth an exact network pass; this
+            // only skips candidates, it never accepts one.
+            if super::search::merit(&lp_rows, &nl, p) < -1e-7 {
+                return false;
+            }
+            let Some(x) = p
+                .iter()
+                .map(|&v| Rational::from_float(v))
+                .collect::<Option<Vec<_>>>()
+            else {
+                return false;
+            };
+            if let Some(y) = self.check_point(cube, er, &x) {
+                found = Some((x, y));
+                return true;
+            }
+            let Some(x) = super::search::snap(rows, &cube.region.x, p, 1e-9) else {
+                return false;
+            };
+            match self.check_point(cube, er, &x) {
+                Some(y) => {
+                    found = Some((x, y));
+                    true
+                }
+                None => false,
+            }
+        });
+        found
+    }
+
+    /// The Chebyshev centre of the inner approximation of the leaf on `tile`: the region's exact
+    /// rows, the tile's form bounds (where the inner rows are valid) and, for every nonlinear
+    /// literal of the cube and of output conjunction `k`, one row implying it on the tile (see
+    /// [`super::relax::Decomposed::inner`]). Any exact point of these rows is unsafe; the float
+    /// centre is only a candidate for [`Decider::check_point`].
+    fn inner_point(
+        &self,
+        cube: &Cube,
+        er: &ExactRegion,
+        rows: &[LinearAtom],
+        nonlinear: &[Lit],
+        k: usize,
+        tile: &Tile,
+    ) -> Option<Vec<Rational>> {
+        let mut all: Vec<LinearAtom> = rows.to_vec();
+        all.extend(tile.form_rows(&self.prep.forms));
+        let inner = |l: &Lit| {
+            let r = self.prep.relaxed_lit(*l);
+            if r.is_linear() {
+                self.prep.relax_lit(*l, tile)
+            } else {
+                vec![r.dec.inner(&self.prep.forms, &tile.ranges(), r.atom.strict)]
+            }
+        };
+        for l in nonlinear {
+            all.extend(inner(l));
+        }
+        let mixed: Vec<LinearAtom> = cube.mixed[k].iter().flat_map(inner).collect();
+        all.extend(self.mixed_rows_x(&mixed, er));
+        self.interior(&tile.x, &all)
     }
 
     /// The relaxed linear question in exact rationals: the region's rows and, for one of the
@@ -915,8 +1092,47 @@ impl<'a> Decider<'a> {
             witness_input_exact: we,
             witness_output: wo,
             witness_physical: wp,
+            decide_s: [d.time_points, d.time_relax, d.time_smt],
         }
     }
+}
+
+/// The rows with the box's flat inputs (`lo == hi`, e.g. presence flags and lateral
+/// positions) substituted exactly. A margin LP would otherwise see the row pair of an equality
+/// on a fixed input as zero room and never find an interior point; rows left without inputs
+/// are constants and are dropped (the exact check still tests the original rows).
+fn without_flat(rows: &[LinearAtom], x: &[RInterval]) -> Vec<LinearAtom> {
+    rows.iter()
+        .filter_map(|a| {
+            let mut e = LinearExpr::constant(a.expr.constant.clone());
+            for (v, c) in &a.expr.terms {
+                match v {
+                    Var::Input(i) if x[*i].lo == x[*i].hi => e.constant += c * &x[*i].lo,
+                    _ => {
+                        e.terms.insert(*v, c.clone());
+                    }
+                }
+            }
+            (!e.terms.is_empty()).then(|| LinearAtom {
+                expr: e,
+                rel: a.rel,
+            })
+        })
+        .collect()
+}
+
+/// Whether some row is constant on the box's flat inputs and false there (exact).
+fn constant_violation(rows: &[LinearAtom], x: &[RInterval]) -> bool {
+    rows.iter().any(|a| {
+        let mut c = a.expr.constant.clone();
+        for (v, k) in &a.expr.terms {
+            match v {
+                Var::Input(i) if x[*i].lo == x[*i].hi => c += k * &x[*i].lo,
+                _ => return false,
+            }
+        }
+        c.is_positive() || (a.rel == Rel::Lt && c.is_zero())
+    })
 }
 
 fn num(r: &Rational) -> Term {

@@ -20,8 +20,10 @@
 //!    parallel. Certain / refuted / uncertain; nothing is dropped silently.
 
 pub mod decide;
+pub mod exact_lp;
 pub mod formula;
 pub mod relax;
+pub mod search;
 pub mod skeleton;
 pub mod tile;
 

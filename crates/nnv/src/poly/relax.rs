@@ -428,6 +428,30 @@ impl Decomposed {
     }
 }
 
+impl Decomposed {
+    /// One linear atom that *implies* `self <= 0` (`strict`: `< 0`) on the tile: the linear
+    /// part plus an affine upper bound of every nonlinear term (secants above convex squares,
+    /// the tangent at the range midpoint above concave ones, a McCormick upper envelope for
+    /// products, the interval maximum for other monomials). Valid only for points of the tile
+    /// (box and form ranges): an inner approximation, used to *find* exact witnesses.
+    pub fn inner(&self, forms: &Forms, r: &Ranges, strict: bool) -> LinearAtom {
+        let mut expr = self.linear.clone();
+        for t in &self.terms {
+            let coef = term_coef(t);
+            // Upper bound of coef * t: coef > 0 -> coef * upper(t); else coef * lower(t).
+            let b = bounds(t, forms, r, !coef.is_positive(), 1)
+                .into_iter()
+                .next()
+                .expect("every term has a bound");
+            expr = expr.plus(&b.scale(coef));
+        }
+        LinearAtom {
+            expr,
+            rel: if strict { Rel::Lt } else { Rel::Le },
+        }
+    }
+}
+
 /// A decomposed atom together with its strictness.
 #[derive(Clone, Debug)]
 pub struct RelaxedAtom {

@@ -14,8 +14,8 @@ use super::formula::{Lit, Nnf};
 use super::relax::RInterval;
 use super::tile::{propagate, to_box, Bounds, Tile};
 use super::Prepared;
-use crate::lp::{Lp, LpOutcome, LpSolver, Row};
-use crate::spec::{round_down, round_up, LinearAtom};
+use crate::lp::LpSolver;
+use crate::spec::LinearAtom;
 
 /// One input conjunction of a tile and the mixed conjunctions it is paired with.
 #[derive(Clone, Debug)]
@@ -236,34 +236,11 @@ impl Search<'_> {
     }
 }
 
-/// Float LP test whether input rows are infeasible on a box. Rows are relaxed by a relative
-/// margin and the box rounded outward, so a "yes" from a correct-to-the-margin LP means the
-/// exact rows have no solution either (the same float-guarded argument as the engine's pruning).
+/// Whether input rows are infeasible on a box: a float LP finds a Farkas ray, and only an exact
+/// rational check of it against the exact rows prunes (see [`super::exact_lp`]); when the check
+/// fails the branch is kept.
 pub fn lp_infeasible(lp: &dyn LpSolver, x: &[RInterval], rows: &[LinearAtom], n_in: usize) -> bool {
-    let lo: Vec<f64> = x.iter().map(|r| round_down(&r.lo)).collect();
-    let hi: Vec<f64> = x.iter().map(|r| round_up(&r.hi)).collect();
-    let lp_rows: Vec<Row> = rows
-        .iter()
-        .filter(|a| !a.expr.mentions_outputs())
-        .map(|a| {
-            let r = a.to_f64_row(n_in, 0);
-            let scale: f64 = 1.0 + r.rhs.abs() + r.a_x.iter().map(|v| v.abs()).sum::<f64>();
-            Row {
-                b: r.rhs + 1e-7 * scale + r.coeff_err * scale,
-                a: r.a_x,
-            }
-        })
-        .collect();
-    let obj = vec![0.0; n_in];
-    matches!(
-        lp.minimise(&Lp {
-            lo: &lo,
-            hi: &hi,
-            rows: &lp_rows,
-            objective: &obj,
-        }),
-        LpOutcome::Infeasible
-    )
+    super::exact_lp::check_infeasible(lp, x, rows, n_in) == super::exact_lp::Feasibility::Infeasible
 }
 
 /// Root bounds from the unsafe set's forced linear input literals (`None`: they are
