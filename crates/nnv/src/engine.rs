@@ -461,14 +461,59 @@ impl Search<'_> {
     /// `s_k >= |m_k x + c_k|` on the box and `γ` the dot-product rounding bound of length
     /// `K + 1` (`K` neurons); inactive neurons contribute nothing (their output is exactly 0).
     fn compose_error(&self, star: &Star) -> Vec<f64> {
+        self.compose_error_parts(
+            star.layer + 1,
+            &star.m,
+            &star.c,
+            &star.err,
+            &star.lo,
+            &star.hi,
+        )
+    }
+
+    /// The map `m, c` of layer `t - 1`'s outputs composed with layer `t`: `(W m, W c + b)`,
+    /// summed in the order [`Search::compose_error`] bounds.
+    fn compose(&self, t: usize, m: &[f64], c: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let next = &self.net.layers[t];
         let n = self.n_in();
-        let next = &self.net.layers[star.layer + 1];
+        let mut m2 = vec![0.0; next.outputs * n];
+        let mut c2 = next.b.clone();
+        for o in 0..next.outputs {
+            let w = next.row(o);
+            let mo = &mut m2[o * n..(o + 1) * n];
+            for (k, &wk) in w.iter().enumerate() {
+                if wk == 0.0 {
+                    continue;
+                }
+                let row = &m[k * n..(k + 1) * n];
+                for j in 0..n {
+                    mo[j] += wk * row[j];
+                }
+                c2[o] += wk * c[k];
+            }
+        }
+        (m2, c2)
+    }
+
+    /// [`Search::compose_error`] for the map `m, c` (errors `err`) of layer `t - 1` over the
+    /// box `lo..hi`.
+    fn compose_error_parts(
+        &self,
+        t: usize,
+        m: &[f64],
+        c: &[f64],
+        err: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+    ) -> Vec<f64> {
+        let n = self.n_in();
+        let next = &self.net.layers[t];
         let k = next.inputs;
-        let xmax = Self::box_abs_max(&star.lo, &star.hi);
+        let xmax = Self::box_abs_max(lo, hi);
         let s: Vec<f64> = (0..k)
             .map(|j| {
-                let row = &star.m[j * n..(j + 1) * n];
-                safe_up(dot_abs(row, &xmax) + star.c[j].abs())
+                let row = &m[j * n..(j + 1) * n];
+                safe_up(dot_abs(row, &xmax) + c[j].abs())
             })
             .collect();
         let gamma = (k as f64 + n as f64 + 4.0) * f64::EPSILON;
@@ -479,13 +524,13 @@ impl Search<'_> {
                 let mut mag = next.b[o].abs();
                 for j in 0..k {
                     let a = w[j].abs();
-                    prop += a * star.err[j];
+                    prop += a * err[j];
                     mag += a * s[j];
                 }
                 let mut e = prop + gamma * mag;
                 if let Some(enc) = &next.enclosure {
                     for j in 0..k {
-                        e += (enc.w_hi[o * k + j] - enc.w_lo[o * k + j]) * (s[j] + star.err[j]);
+                        e += (enc.w_hi[o * k + j] - enc.w_lo[o * k + j]) * (s[j] + err[j]);
                     }
                     e += enc.b_hi[o] - enc.b_lo[o];
                 }
@@ -770,24 +815,7 @@ impl Search<'_> {
                 return Step::Prune;
             }
             // Compose with the next layer.
-            let next = &layers[star.layer + 1];
-            let n = self.n_in();
-            let mut m = vec![0.0; next.outputs * n];
-            let mut c = next.b.clone();
-            for o in 0..next.outputs {
-                let w = next.row(o);
-                let mo = &mut m[o * n..(o + 1) * n];
-                for (k, &wk) in w.iter().enumerate() {
-                    if wk == 0.0 {
-                        continue;
-                    }
-                    let row = &star.m[k * n..(k + 1) * n];
-                    for j in 0..n {
-                        mo[j] += wk * row[j];
-                    }
-                    c[o] += wk * star.c[k];
-                }
-            }
+            let (m, c) = self.compose(star.layer + 1, &star.m, &star.c);
             star.err = self.compose_error(star);
             star.m = m;
             star.c = c;
@@ -1748,6 +1776,50 @@ impl Search<'_> {
             .collect()
     }
 
+    /// The whole activation region of `pattern` in the group's input region, as `A x <= b`:
+    /// the box, the group's rows, and one phase row per ReLU neuron (`-(m_j x) <= c_j + err_j`
+    /// for an active one, `m_j x <= -c_j + err_j` for an inactive one, rounded up; `err`
+    /// bounds the float maps over the group's box as in the search), so it contains the exact
+    /// region. With input splitting, the leaves of one pattern in different boxes all report
+    /// this same polytope, which covers every piece (merging leaves by pattern loses nothing).
+    fn pattern_polytope(&self, pattern: &[Vec<i8>]) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let n = self.n_in();
+        let g = self.group;
+        let mut root = self.root();
+        root.rows.clear();
+        let (mut a, mut b) = star_polytope(&root, n);
+        for r in &g.rows {
+            a.push(r.a.clone());
+            b.push(r.b);
+        }
+        let l0 = &self.net.layers[0];
+        let (mut m, mut c, mut err) = (l0.w.clone(), l0.b.clone(), self.first_layer_error());
+        for (t, layer) in self.net.layers.iter().enumerate() {
+            if layer.relu {
+                for j in 0..layer.outputs {
+                    let row = &m[j * n..(j + 1) * n];
+                    if pattern[t][j] == 1 {
+                        a.push(row.iter().map(|v| -v).collect());
+                        b.push((c[j] + err[j]).next_up());
+                    } else {
+                        a.push(row.to_vec());
+                        b.push((-c[j] + err[j]).next_up());
+                        m[j * n..(j + 1) * n].iter_mut().for_each(|v| *v = 0.0);
+                        c[j] = 0.0;
+                        err[j] = 0.0;
+                    }
+                }
+            }
+            if t + 1 == self.net.layers.len() {
+                break;
+            }
+            let e = self.compose_error_parts(t + 1, &m, &c, &err, &g.lo, &g.hi);
+            let (m2, c2) = self.compose(t + 1, &m, &c);
+            (m, c, err) = (m2, c2, e);
+        }
+        (a, b)
+    }
+
     /// A leaf: the network is affine on the star; check every live disjunct.
     fn leaf(&self, star: &Star) {
         let n = self.n_in();
@@ -1800,8 +1872,15 @@ impl Search<'_> {
                     self.progress.regions_uncertain.fetch_add(1, Relaxed);
                 }
             }
+            let polytope = if self.mode == Mode::AllRegions
+                && self.settings.input_split_depth_all_regions > 0
+            {
+                self.pattern_polytope(&star.pattern)
+            } else {
+                star_polytope(star, n)
+            };
             let region = Region::new(
-                star_polytope(star, n),
+                polytope,
                 &star.m,
                 &star.c,
                 n,

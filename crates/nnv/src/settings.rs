@@ -47,8 +47,11 @@ pub struct Settings {
     /// then cut at the split boxes' faces: more, smaller regions with the same activation
     /// patterns. Halves that hold no unsafe point are dropped before any ReLU is split, which is
     /// what lets the search reach the unsafe regions of large networks (25-256-256-3) at all.
-    /// Off by default: `nnv::poly` merges leaves by activation pattern and keeps the first
-    /// piece's polytope, which would then miss the other pieces.
+    /// Every leaf then reports the whole activation region of its pattern (one phase row per
+    /// neuron), so leaves merged by pattern (as `nnv::poly` does) cover all pieces. Off by
+    /// default: on small networks the extra leaves cost more than the splitting saves (the
+    /// `poly_soundness` tests take 28 s instead of 0.6 s); 12 levels let the first ABZ network
+    /// (25-256-256-3, two-car spec) finish its engine phase in about 2 minutes.
     pub input_split_depth_all_regions: usize,
     pub input_split_max_inputs_all_regions: usize,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
