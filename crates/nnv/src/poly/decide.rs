@@ -1113,7 +1113,7 @@ fn without_flat(rows: &[LinearAtom], x: &[RInterval]) -> Vec<LinearAtom> {
                     }
                 }
             }
-            (!e.terms.is_empty()).then(|| LinearAtom {
+            (!e.terms.is_empty()).then_some(LinearAtom {
                 expr: e,
                 rel: a.rel,
             })

@@ -60,7 +60,7 @@ fn dual_bound(
     let mut constant = Rational::zero();
     let mut strict = false;
     for (yi, &ri) in y.iter().zip(index) {
-        if !(*yi > 0.0) || !yi.is_finite() {
+        if yi.is_nan() || *yi <= 0.0 || !yi.is_finite() {
             continue;
         }
         let yr = Rational::from_float(*yi)?;
@@ -227,7 +227,7 @@ pub fn normalised(a: &LinearAtom) -> LinearAtom {
         .values()
         .map(|c| c.abs().to_f64().unwrap_or(0.0))
         .fold(0.0f64, f64::max);
-    if !(max > 0.0) || !max.is_finite() || (1.0..2.0).contains(&max) {
+    if max.is_nan() || max <= 0.0 || !max.is_finite() || (1.0..2.0).contains(&max) {
         return a.clone();
     }
     let k = max.log2().floor() as i64;

@@ -72,6 +72,7 @@ pub fn merit(rows: &[Row], nl: &[Nonlinear], x: &[f64]) -> f64 {
 
 /// Runs up to `iterations` trust-region SLP steps from `start` inside the box `[lo, hi]`,
 /// offering every iterate to `accept` (which stops the search by returning `true`).
+#[allow(clippy::too_many_arguments)]
 pub fn slp(
     lp: &dyn LpSolver,
     lo: &[f64],
