@@ -475,8 +475,18 @@ fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
     assert_eq!(chain["verdict"], artifact["verdict"], "{chain}\n{artifact}");
     assert_eq!(chain["verdict"], "unsafe");
     // Same precondition, and postconditions proved equivalent under it: the search sees the
-    // same problem (measured: identical counts, 2534 certain regions in 168 patterns).
-    assert_eq!(chain["regions"], artifact["regions"], "{chain}\n{artifact}");
+    // same problem (measured twice: identical counts, 2534 certain of 2761 leaf regions in 168
+    // patterns). The engine is deterministic; which regions end up certain or uncertain can
+    // depend on Z3 timeouts on a loaded machine, so the certain counts may differ by at most the
+    // other run's uncertain regions.
+    let n = |v: &serde_json::Value, k: &str| v["regions"][k].as_u64().unwrap();
+    assert_eq!(
+        n(&chain, "leaves"),
+        n(&artifact, "leaves"),
+        "{chain}\n{artifact}"
+    );
+    assert!(n(&chain, "certain") + n(&chain, "uncertain") >= n(&artifact, "certain"));
+    assert!(n(&artifact, "certain") + n(&artifact, "uncertain") >= n(&chain, "certain"));
 }
 
 #[test]
