@@ -328,8 +328,10 @@ impl<'a> Decider<'a> {
         if thin && !self.opts.no_smt {
             let t = Instant::now();
             d.smt_called = true;
+            // A short first try: on a non-empty thin leaf nlsat may spend the whole budget on
+            // this linear question (measured: 10 s `unknown`), which the later steps need.
             let opts = smt::QueryOptions {
-                timeout: Some(self.opts.smt_timeout),
+                timeout: Some(self.opts.smt_timeout / 10),
             };
             let (linear, _) = self.linear_formula(cube, leaf, &er);
             let empty = matches!(smt::Z3Oracle::new().satisfiable(&linear, &opts), Ok(None));
