@@ -56,7 +56,7 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
         &network,
         &poly,
         &PolyOptions::default(),
-        &nnv::lp::MicroLp,
+        &nnv::simplex::DenseSimplex,
         &PolyProgress::default(),
         &|r: &PolyRegion| {
             if r.status == Status::Certain {
@@ -101,8 +101,8 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
     }
 }
 
-/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). Several minutes in
-/// release on the shared 2-core machine (dominated by the per-region Z3 checks), hence ignored:
+/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). About two minutes in
+/// release on the shared 2-core machine (half of it Z3 on thin and hard leaves), hence ignored:
 /// run with `cargo test --release -p nnv --test poly_abz -- --ignored`.
 #[test]
 #[ignore]
