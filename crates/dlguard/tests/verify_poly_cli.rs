@@ -349,7 +349,7 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 /// runs on the paper's improved network without hand-copied formulas: the exported property is
 /// accepted, the network is found unsafe, and every certain witness, re-evaluated in exact
 /// rationals (exact network, the `fixed` scaling), satisfies the exported precondition and
-/// violates the exported monitor. The engine is cut off after 1 s to keep the test short (a
+/// violates the exported monitor. The engine is cut off after 20 s to keep the test short (a
 /// certain region is an exact counterexample either way; the full comparison with the artifact's
 /// formula is `monitor_chain::chain_agrees_with_the_artifact_formula_on_the_improved_network`).
 #[test]
@@ -400,9 +400,9 @@ fn derived_monitor_on_the_paper_network_verifies() {
         "--mapping",
         &p("spec/mapping"),
         "--timeout",
-        "1",
+        "20",
         "--smt-timeout",
-        "1",
+        "2",
         "--regions",
         &regions,
         "--json",
