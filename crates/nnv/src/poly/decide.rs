@@ -264,6 +264,8 @@ impl<'a> Decider<'a> {
         let rows = self.region_rows(cube, &er);
         let mut thickest = 0.0f64;
         let mut empty = 0;
+        // Some piece's linear rows have an exact point (the thin-leaf Z3 check would be `sat`).
+        let mut linear_nonempty = false;
         let n = self.prep.spec.n_inputs();
         for &k in &leaf.disjuncts {
             let mut all = rows.clone();
@@ -278,12 +280,32 @@ impl<'a> Decider<'a> {
             // A thin piece is often exactly empty: the engine's float LPs kept it because its
             // rows (differences of nearly tied outputs) were below their tolerance. With the
             // rows rescaled exactly, a float Farkas ray that checks exactly proves it.
-            if centre.as_ref().is_none_or(|c| c.1 < 1e-9)
-                && super::exact_lp::check_infeasible(self.lp, &cube.region.x, &all, n)
+            if centre.as_ref().is_none_or(|c| c.1 < 1e-9) {
+                if super::exact_lp::check_infeasible(self.lp, &cube.region.x, &all, n)
                     == super::exact_lp::Feasibility::Infeasible
-            {
-                empty += 1;
-                continue;
+                {
+                    empty += 1;
+                    continue;
+                }
+                // No float certificate: the exact simplex settles the piece's linear rows
+                // before any point search is spent on it.
+                match super::exact_simplex::feasible(&cube.region.x, &all) {
+                    super::exact_simplex::Exact::Empty => {
+                        empty += 1;
+                        continue;
+                    }
+                    super::exact_simplex::Exact::Point(p) => {
+                        linear_nonempty = true;
+                        if let Some(y) = self.check_point(cube, &er, &p) {
+                            d.time_points = t.elapsed().as_secs_f64();
+                            d.status = Status::Certain;
+                            d.how = "exact simplex point".into();
+                            d.witness = Some((p, y));
+                            return d;
+                        }
+                    }
+                    super::exact_simplex::Exact::Unknown => {}
+                }
             }
             let Some((centre, radius)) = centre else {
                 continue;
@@ -325,7 +347,7 @@ impl<'a> Decider<'a> {
         // typically the float engine kept an exactly empty region of nearly tied outputs. The
         // exact linear question (Z3 in rationals) settles those; relaxation LPs cannot.
         let thin = thickest < 1e-9;
-        if thin && !self.opts.no_smt {
+        if thin && !linear_nonempty && !self.opts.no_smt {
             let t = Instant::now();
             d.smt_called = true;
             // A short first try: on a non-empty thin leaf nlsat may spend the whole budget on

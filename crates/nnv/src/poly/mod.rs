@@ -21,6 +21,7 @@
 
 pub mod decide;
 pub mod exact_lp;
+pub mod exact_simplex;
 pub mod formula;
 pub mod relax;
 pub mod search;

@@ -1,0 +1,353 @@
+//! Exact linear feasibility of a box and rational rows, by a small dense simplex.
+//!
+//! Used on leaves thinner than `f64` resolves, where float LPs cannot tell an empty region of
+//! nearly tied outputs from a tiny non-empty one. Everything is in exact rationals (no float
+//! enters), with Bland's rule (no cycling). The answer is checked independently of the
+//! tableau before it is returned: a point against every row exactly, emptiness by a Farkas
+//! vector `y >= 0` checked exactly against the original rows. A size or pivot limit, or a
+//! certificate that does not check, gives [`Exact::Unknown`] (the caller falls back to Z3).
+//!
+//! With `u = x - lo >= 0` over the free inputs (fixed inputs substituted), the rows read
+//! `A u <= b` (some strict) plus the box rows `u <= hi - lo`. The strict rows are handled by
+//! maximising `t` in `A_s u + t <= b_s`, `A_n u <= b_n`, `0 <= t <= 1`: the rows are feasible
+//! iff the optimum is positive.
+
+use super::relax::RInterval;
+use crate::spec::{LinearAtom, Rel, Var};
+use crate::Rational;
+use num_traits::{One, Signed, Zero};
+
+/// What [`feasible`] found.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Exact {
+    /// Proved empty (an exactly checked Farkas vector).
+    Empty,
+    /// A point of the box satisfying every row exactly (strict rows strictly).
+    Point(Vec<Rational>),
+    /// Too large, pivot limit, rows over outputs, or a certificate that did not check.
+    Unknown,
+}
+
+/// Largest tableau (rows × columns) attempted.
+const MAX_CELLS: usize = 200_000;
+/// Pivot limit per phase.
+const MAX_PIVOTS: usize = 5_000;
+/// Degenerate pivots in a row after which Bland's rule takes over.
+const DEGENERATE_RUN: usize = 50;
+
+/// Rows over the free inputs: `a · u <= b` (`strict`: `<`).
+struct Rows {
+    a: Vec<Vec<Rational>>,
+    b: Vec<Rational>,
+    strict: Vec<bool>,
+}
+
+/// Is `{x in box : rows}` empty? Rows mentioning outputs give `Unknown`.
+pub fn feasible(x: &[RInterval], rows: &[LinearAtom]) -> Exact {
+    if x.iter().any(|r| r.lo > r.hi) {
+        return Exact::Empty;
+    }
+    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
+    let Some(sys) = shifted_rows(x, rows, &free) else {
+        return Exact::Unknown;
+    };
+    let res = solve(&sys, free.len());
+    match res {
+        Some(Found::Point(u)) => {
+            let mut p: Vec<Rational> = x.iter().map(|r| r.lo.clone()).collect();
+            for (k, &i) in free.iter().enumerate() {
+                p[i] += &u[k];
+            }
+            if point_satisfies(x, rows, &p) {
+                Exact::Point(p)
+            } else {
+                Exact::Unknown
+            }
+        }
+        Some(Found::Farkas(y)) if farkas_checks(&sys, &y) => Exact::Empty,
+        _ => Exact::Unknown,
+    }
+}
+
+/// Does `p` lie in the box and satisfy every row exactly?
+pub fn point_satisfies(x: &[RInterval], rows: &[LinearAtom], p: &[Rational]) -> bool {
+    if p.len() != x.len() || p.iter().zip(x).any(|(v, r)| *v < r.lo || *v > r.hi) {
+        return false;
+    }
+    rows.iter().all(|a| {
+        let mut v = a.expr.constant.clone();
+        for (var, c) in &a.expr.terms {
+            match var {
+                Var::Input(j) => v += c * &p[*j],
+                Var::Output(_) => return false,
+            }
+        }
+        match a.rel {
+            Rel::Le => !v.is_positive(),
+            Rel::Lt => v.is_negative(),
+        }
+    })
+}
+
+/// The rows in `u = x - lo` over the free inputs, plus the box rows `u_k <= hi - lo`.
+fn shifted_rows(x: &[RInterval], rows: &[LinearAtom], free: &[usize]) -> Option<Rows> {
+    let pos: Vec<Option<usize>> = (0..x.len())
+        .map(|i| free.iter().position(|&j| j == i))
+        .collect();
+    let mut sys = Rows {
+        a: Vec::new(),
+        b: Vec::new(),
+        strict: Vec::new(),
+    };
+    for r in rows {
+        // Rows that hold on the whole box are left out (most of a leaf's phase rows): they
+        // cannot make the system empty, and the tableau's size is what the time goes into.
+        if let Some(range) = super::relax::linear_range(&r.expr, x) {
+            let holds = match r.rel {
+                Rel::Le => !range.hi.is_positive(),
+                Rel::Lt => range.hi.is_negative(),
+            };
+            if holds {
+                continue;
+            }
+        }
+        let mut a = vec![Rational::zero(); free.len()];
+        let mut k = r.expr.constant.clone();
+        for (var, c) in &r.expr.terms {
+            let Var::Input(j) = var else { return None };
+            let j = *j;
+            if j >= x.len() {
+                return None;
+            }
+            k += c * &x[j].lo;
+            if let Some(p) = pos[j] {
+                a[p] += c;
+            }
+        }
+        sys.a.push(a);
+        sys.b.push(-k);
+        sys.strict.push(r.rel == Rel::Lt);
+    }
+    for (p, &i) in free.iter().enumerate() {
+        let mut a = vec![Rational::zero(); free.len()];
+        a[p] = Rational::one();
+        sys.a.push(a);
+        sys.b.push(&x[i].hi - &x[i].lo);
+        sys.strict.push(false);
+    }
+    Some(sys)
+}
+
+/// Exactly: `y >= 0`, `y^T A >= 0`, `y^T b <= 0`, and `y^T b < 0` or `y_i > 0` on a strict
+/// row. Then no `u >= 0` satisfies the rows: `0 <= y^T A u <= y^T b`, strictly if a strict row
+/// has weight.
+fn farkas_checks(sys: &Rows, y: &[Rational]) -> bool {
+    if y.len() != sys.a.len() || y.iter().any(Signed::is_negative) {
+        return false;
+    }
+    let n = sys.a.first().map_or(0, Vec::len);
+    for j in 0..n {
+        let s: Rational = y.iter().zip(&sys.a).map(|(yi, a)| yi * &a[j]).sum();
+        if s.is_negative() {
+            return false;
+        }
+    }
+    let yb: Rational = y.iter().zip(&sys.b).map(|(yi, b)| yi * b).sum();
+    let strict_weight = y
+        .iter()
+        .zip(&sys.strict)
+        .any(|(yi, &s)| s && yi.is_positive());
+    yb.is_negative() || (!yb.is_positive() && strict_weight)
+}
+
+enum Found {
+    Point(Vec<Rational>),
+    Farkas(Vec<Rational>),
+}
+
+/// Dense tableau: rows `T u' = rhs` with basis, and the cost row's reduced costs.
+struct Tableau {
+    t: Vec<Vec<Rational>>,
+    rhs: Vec<Rational>,
+    basis: Vec<usize>,
+}
+
+impl Tableau {
+    fn pivot(&mut self, r: usize, c: usize) {
+        let p = self.t[r][c].clone();
+        for v in self.t[r].iter_mut() {
+            *v /= &p;
+        }
+        self.rhs[r] /= &p;
+        let (row, rr) = (self.t[r].clone(), self.rhs[r].clone());
+        for i in 0..self.t.len() {
+            if i == r || self.t[i][c].is_zero() {
+                continue;
+            }
+            let f = self.t[i][c].clone();
+            for (v, w) in self.t[i].iter_mut().zip(&row) {
+                if !w.is_zero() {
+                    *v -= &f * w;
+                }
+            }
+            self.rhs[i] -= &f * &rr;
+        }
+        self.basis[r] = c;
+    }
+
+    /// Reduced costs `c_j - c_B B^{-1} A_j` and the objective value `c_B x_B`.
+    fn reduced(&self, cost: &[Rational]) -> (Vec<Rational>, Rational) {
+        let mut d = cost.to_vec();
+        let mut val = Rational::zero();
+        for (i, &b) in self.basis.iter().enumerate() {
+            if cost[b].is_zero() {
+                continue;
+            }
+            for (dj, tij) in d.iter_mut().zip(&self.t[i]) {
+                *dj -= &cost[b] * tij;
+            }
+            val += &cost[b] * &self.rhs[i];
+        }
+        (d, val)
+    }
+
+    /// Minimises `cost` over the columns `allowed`: Dantzig's rule (most negative reduced
+    /// cost: few pivots), switching to Bland's rule (which cannot cycle) after a run of
+    /// degenerate pivots. `None` at the pivot limit or when unbounded (cannot happen here:
+    /// every variable is bounded).
+    fn minimise(&mut self, cost: &[Rational], allowed: &dyn Fn(usize) -> bool) -> Option<()> {
+        let (mut d, _) = self.reduced(cost);
+        let mut degenerate = 0usize;
+        for _ in 0..MAX_PIVOTS {
+            let bland = degenerate > DEGENERATE_RUN;
+            let mut entering: Option<usize> = None;
+            for j in (0..d.len()).filter(|&j| allowed(j) && d[j].is_negative()) {
+                if bland {
+                    entering = Some(j);
+                    break;
+                }
+                if entering.is_none_or(|e| d[j] < d[e]) {
+                    entering = Some(j);
+                }
+            }
+            let Some(c) = entering else {
+                return Some(());
+            };
+            let mut best: Option<(usize, Rational)> = None;
+            for i in 0..self.t.len() {
+                if !self.t[i][c].is_positive() {
+                    continue;
+                }
+                let ratio = &self.rhs[i] / &self.t[i][c];
+                let better = match &best {
+                    None => true,
+                    Some((bi, br)) => {
+                        ratio < *br || (ratio == *br && self.basis[i] < self.basis[*bi])
+                    }
+                };
+                if better {
+                    best = Some((i, ratio));
+                }
+            }
+            let (r, ratio) = best?;
+            if ratio.is_zero() {
+                degenerate += 1;
+            } else {
+                degenerate = 0;
+            }
+            self.pivot(r, c);
+            // Keep the reduced costs current (cheaper than recomputing them from the basis).
+            let f = d[c].clone();
+            for (dj, w) in d.iter_mut().zip(&self.t[r]) {
+                if !w.is_zero() {
+                    *dj -= &f * w;
+                }
+            }
+        }
+        None
+    }
+}
+
+/// Columns: `n` inputs `u`, then `t`, then one slack per row (the last row is `t <= 1`), then
+/// one artificial per row whose right-hand side is negative.
+fn solve(sys: &Rows, n: usize) -> Option<Found> {
+    let m = sys.a.len() + 1;
+    let t_col = n;
+    let slack = n + 1;
+    let negative: Vec<usize> = (0..sys.b.len())
+        .filter(|&i| sys.b[i].is_negative())
+        .collect();
+    let art = slack + m;
+    let cols = art + negative.len();
+    if m * (cols + 1) > MAX_CELLS {
+        return None;
+    }
+    let mut tab = Tableau {
+        t: vec![vec![Rational::zero(); cols]; m],
+        rhs: vec![Rational::zero(); m],
+        basis: vec![0; m],
+    };
+    for i in 0..m {
+        let (a, b, strict): (&[Rational], Rational, bool) = if i < sys.a.len() {
+            (&sys.a[i], sys.b[i].clone(), sys.strict[i])
+        } else {
+            (&[], Rational::one(), false)
+        };
+        let row = &mut tab.t[i];
+        row[..a.len()].clone_from_slice(a);
+        if strict || i == m - 1 {
+            row[t_col] = Rational::one();
+        }
+        row[slack + i] = Rational::one();
+        tab.rhs[i] = b;
+        tab.basis[i] = slack + i;
+    }
+    for (k, &i) in negative.iter().enumerate() {
+        for v in tab.t[i].iter_mut() {
+            *v = -v.clone();
+        }
+        tab.rhs[i] = -tab.rhs[i].clone();
+        tab.t[i][art + k] = Rational::one();
+        tab.basis[i] = art + k;
+    }
+    // Phase 1: minimise the artificials' sum.
+    let mut cost = vec![Rational::zero(); cols];
+    for c in cost.iter_mut().skip(art) {
+        *c = Rational::one();
+    }
+    tab.minimise(&cost, &|_| true)?;
+    let (d, w) = tab.reduced(&cost);
+    if w.is_positive() {
+        return Some(Found::Farkas(farkas_from(&d, slack, sys.a.len())));
+    }
+    // Drive artificials (at level 0) out of the basis; a row with no other nonzero entry is
+    // redundant and stays with its artificial pinned at 0 (artificials never enter again).
+    for i in 0..m {
+        if tab.basis[i] >= art {
+            if let Some(c) = (0..art).find(|&j| !tab.t[i][j].is_zero()) {
+                tab.pivot(i, c);
+            }
+        }
+    }
+    // Phase 2: maximise `t`.
+    let mut cost = vec![Rational::zero(); cols];
+    cost[t_col] = -Rational::one();
+    tab.minimise(&cost, &|j| j < art)?;
+    let (d, val) = tab.reduced(&cost);
+    if val.is_negative() {
+        let mut u = vec![Rational::zero(); n];
+        for (i, &b) in tab.basis.iter().enumerate() {
+            if b < n {
+                u[b] = tab.rhs[i].clone();
+            }
+        }
+        Some(Found::Point(u))
+    } else {
+        Some(Found::Farkas(farkas_from(&d, slack, sys.a.len())))
+    }
+}
+
+/// The row multipliers read off the slack columns' reduced costs (checked by the caller).
+fn farkas_from(d: &[Rational], slack: usize, rows: usize) -> Vec<Rational> {
+    d[slack..slack + rows].to_vec()
+}
