@@ -9,6 +9,7 @@
 //! are only used for fast approximate passes; the interval pass encloses the exact function
 //! (every rounding is directed outward, and inexact `f64` weights carry enclosures).
 
+pub mod dyadic;
 pub mod exact;
 pub mod interval;
 mod network;

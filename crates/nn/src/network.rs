@@ -31,6 +31,8 @@ pub struct Layer {
     pub enclosure: Option<Enclosure>,
     /// Integer form of the exact weights for the exact pass, built on first use.
     integer: std::sync::OnceLock<crate::exact::IntegerLayer>,
+    /// Dyadic form of the exact weights (`None` inside when one is not dyadic), built on first use.
+    dyadic: std::sync::OnceLock<Option<crate::dyadic::DyadicLayer>>,
 }
 
 /// Outward `f64` bounds on inexactly represented weights.
@@ -80,6 +82,7 @@ impl Layer {
             relu,
             enclosure: None,
             integer: Default::default(),
+            dyadic: Default::default(),
         })
     }
 
@@ -140,12 +143,21 @@ impl Layer {
             relu,
             enclosure,
             integer: Default::default(),
+            dyadic: Default::default(),
         })
     }
 
     pub(crate) fn integer_form(&self) -> &crate::exact::IntegerLayer {
         self.integer
             .get_or_init(|| crate::exact::IntegerLayer::new(&self.w_exact, &self.b_exact))
+    }
+
+    /// Dyadic form of the exact weights for the fast exact passes (`None` when some weight is
+    /// not a dyadic rational).
+    pub fn dyadic_form(&self) -> Option<&crate::dyadic::DyadicLayer> {
+        self.dyadic
+            .get_or_init(|| crate::dyadic::DyadicLayer::new(&self.w_exact, &self.b_exact))
+            .as_ref()
     }
 
     /// Row `i` of the `f64` weight matrix.

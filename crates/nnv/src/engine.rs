@@ -287,9 +287,54 @@ fn box_range(a: &[f64], c: f64, lo: &[f64], hi: &[f64]) -> (f64, f64) {
     (l, u)
 }
 
+/// Removes the rows after the first `keep` (the box rows) that hold on the whole box
+/// `[lo, hi]`: the polytope's intersection with the box is unchanged, and a wide network's
+/// pattern polytope is mostly such rows (neurons stable on the box). A row is dropped only when
+/// an upper bound of its maximum over the box, with the float sum's rounding error bounded,
+/// is at most its right-hand side.
+fn drop_rows_implied_by_box(
+    a: &mut Vec<Vec<f64>>,
+    b: &mut Vec<f64>,
+    keep: usize,
+    lo: &[f64],
+    hi: &[f64],
+) {
+    let mut k = 0;
+    let implied = |row: &[f64], rhs: f64| {
+        let (mut s, mut mag) = (0.0f64, 0.0f64);
+        for j in 0..row.len() {
+            let t = (row[j] * lo[j]).max(row[j] * hi[j]);
+            s += t;
+            mag += t.abs();
+        }
+        // Each product and partial sum errs by at most one ulp of the running magnitude.
+        let err = (row.len() as f64 + 2.0) * f64::EPSILON * mag;
+        s.is_finite() && err.is_finite() && s + err <= rhs
+    };
+    let rows = std::mem::take(a);
+    let rhs = std::mem::take(b);
+    for (row, r) in rows.into_iter().zip(rhs) {
+        if k < keep || !implied(&row, r) {
+            a.push(row);
+            b.push(r);
+        }
+        k += 1;
+    }
+}
+
 impl Search<'_> {
     fn n_in(&self) -> usize {
         self.net.input_dim()
+    }
+
+    /// Input splitting levels in all-regions mode: the setting, for networks with at least
+    /// `input_split_min_relus_all_regions` ReLU neurons, else none.
+    fn all_regions_split_depth(&self) -> usize {
+        if self.net.relu_count() >= self.settings.input_split_min_relus_all_regions {
+            self.settings.input_split_depth_all_regions
+        } else {
+            0
+        }
     }
 
     fn should_stop(&self) -> bool {
@@ -604,7 +649,7 @@ impl Search<'_> {
                 self.settings.input_split_max_inputs,
             ),
             Mode::AllRegions => (
-                self.settings.input_split_depth_all_regions,
+                self.all_regions_split_depth(),
                 self.settings.input_split_max_inputs_all_regions,
             ),
         };
@@ -1817,6 +1862,7 @@ impl Search<'_> {
             let (m2, c2) = self.compose(t + 1, &m, &c);
             (m, c, err) = (m2, c2, e);
         }
+        drop_rows_implied_by_box(&mut a, &mut b, 2 * n, &g.lo, &g.hi);
         (a, b)
     }
 
@@ -1837,15 +1883,22 @@ impl Search<'_> {
                 LpOutcome::Optimal { x, .. } => Some(x),
                 _ => None,
             };
+            // The last exactly evaluated point that failed (reported when none passes, without
+            // a second exact pass).
             let mut certain = None;
-            let mut last_try = x.clone();
+            let mut last_failed = None;
             if let Some(x) = &x {
-                certain = exact_check(self.net, self.group, d, x).ok();
+                match exact_check(self.net, self.group, d, x) {
+                    Ok(p) => certain = Some(p),
+                    Err(p) => last_failed = Some(p),
+                }
             }
             if certain.is_none() && self.settings.interior_witness {
                 if let Some(xi) = self.interior_point(star, d) {
-                    certain = exact_check(self.net, self.group, d, &xi).ok();
-                    last_try = Some(xi);
+                    match exact_check(self.net, self.group, d, &xi) {
+                        Ok(p) => certain = Some(p),
+                        Err(p) => last_failed = Some(p),
+                    }
                 }
             }
             let status = if certain.is_some() {
@@ -1853,12 +1906,10 @@ impl Search<'_> {
             } else {
                 RegionStatus::Uncertain
             };
-            let (xr, yr) = match certain {
+            let (xr, yr) = match certain.or(last_failed) {
                 Some(pair) => pair,
                 None => {
-                    let x = last_try.unwrap_or_else(|| {
-                        (0..n).map(|j| 0.5 * (star.lo[j] + star.hi[j])).collect()
-                    });
+                    let x: Vec<f64> = (0..n).map(|j| 0.5 * (star.lo[j] + star.hi[j])).collect();
                     match exact_check(self.net, self.group, d, &x) {
                         Ok(p) | Err(p) => p,
                     }
@@ -1872,9 +1923,7 @@ impl Search<'_> {
                     self.progress.regions_uncertain.fetch_add(1, Relaxed);
                 }
             }
-            let polytope = if self.mode == Mode::AllRegions
-                && self.settings.input_split_depth_all_regions > 0
-            {
+            let polytope = if self.mode == Mode::AllRegions && self.all_regions_split_depth() > 0 {
                 self.pattern_polytope(&star.pattern)
             } else {
                 star_polytope(star, n)

@@ -12,6 +12,8 @@
 //! weight and input column and a single gcd reduction per layer.
 
 use crate::Rational;
+use ethnum::I256;
+use nn::dyadic::{self, common_twos, max_bits, DyadicLayer};
 use nn::exact::ExactVector;
 use nn::Network;
 use num_bigint::BigInt;
@@ -30,6 +32,8 @@ pub struct ExactRegion {
     /// Output map rows (`n_out x n_in`): on the region, `y = m x + c`.
     pub m: Vec<Vec<Rational>>,
     pub c: Vec<Rational>,
+    /// The activation pattern the region was built from.
+    pub pattern: Vec<Vec<i8>>,
 }
 
 impl ExactRegion {
@@ -94,6 +98,8 @@ struct IntLayer {
 pub struct ExactNetwork {
     n_in: usize,
     layers: Vec<IntLayer>,
+    /// The weights as dyadics for the fast path (`None` when some weight is not dyadic).
+    dyadic: Option<Vec<DyadicLayer>>,
 }
 
 impl ExactNetwork {
@@ -115,9 +121,15 @@ impl ExactNetwork {
                 }
             })
             .collect();
+        let dyadic = net
+            .layers
+            .iter()
+            .map(|l| l.dyadic_form().cloned())
+            .collect();
         ExactNetwork {
             n_in: net.input_dim(),
             layers,
+            dyadic,
         }
     }
 
@@ -155,6 +167,65 @@ impl ExactNetwork {
     /// The exact phase rows and output map of `pattern` (see [`crate::Region::pattern`]).
     pub fn region(&self, pattern: &[Vec<i8>]) -> Result<ExactRegion, PatternError> {
         self.check(pattern)?;
+        Ok(self
+            .region_dyadic(pattern)
+            .unwrap_or_else(|| self.region_bigint(pattern)))
+    }
+
+    /// [`ExactNetwork::region`] in 256-bit dyadic arithmetic (no gcd, no allocation per
+    /// product); `None` when a weight is not dyadic or a bit-length bound is exceeded (see
+    /// [`nn::dyadic`]). Rows are divided by their common power of two only.
+    fn region_dyadic(&self, pattern: &[Vec<i8>]) -> Option<ExactRegion> {
+        let dyadic = self.dyadic.as_ref()?;
+        let n = self.n_in;
+        let s = n + 1;
+        let mut map = vec![I256::ZERO; n * s];
+        for j in 0..n {
+            map[j * s + j] = I256::ONE;
+        }
+        let mut exp = 0u32;
+        let mut rows = Vec::new();
+        let mut origin = Vec::new();
+        for (k, (l, dl)) in self.layers.iter().zip(dyadic).enumerate() {
+            let (mut next, e) = dl.affine(l.inputs, l.outputs, &map, s, exp, max_bits(&map))?;
+            if l.relu {
+                for o in 0..l.outputs {
+                    let z = &mut next[o * s..(o + 1) * s];
+                    let active = pattern[k][o] == 1;
+                    let shift = common_twos(z).min(255);
+                    let sign = if active { -1 } else { 1 };
+                    let q =
+                        |v: &I256| Rational::from_integer(dyadic::to_bigint(&(*v >> shift)) * sign);
+                    // sign * (a x + c) <= 0  <=>  sign * a x <= -sign * c.
+                    rows.push((z[..n].iter().map(q).collect(), -q(&z[n])));
+                    origin.push((k, o));
+                    if !active {
+                        z.iter_mut().for_each(|v| *v = I256::ZERO);
+                    }
+                }
+            }
+            let shift = common_twos(&next).min(e);
+            if shift > 0 {
+                next.iter_mut().for_each(|v| *v >>= shift);
+            }
+            exp = e - shift;
+            map = next;
+        }
+        let n_out = self.layers.last().map(|l| l.outputs).unwrap_or(0);
+        let q = |v: &I256| dyadic::to_rational(v, exp);
+        Some(ExactRegion {
+            pattern: pattern.to_vec(),
+            rows,
+            origin,
+            m: (0..n_out)
+                .map(|o| map[o * s..o * s + n].iter().map(q).collect())
+                .collect(),
+            c: (0..n_out).map(|o| q(&map[o * s + n])).collect(),
+        })
+    }
+
+    /// [`ExactNetwork::region`] in `BigInt` arithmetic (any rational weights).
+    fn region_bigint(&self, pattern: &[Vec<i8>]) -> ExactRegion {
         let n = self.n_in;
         let s = n + 1;
         // Current map: rows of `s` integer numerators (input coefficients, constant) over `den`;
@@ -203,14 +274,15 @@ impl ExactNetwork {
         }
         let n_out = self.layers.last().map(|l| l.outputs).unwrap_or(0);
         let q = |v: &BigInt| Rational::new(v.clone(), den.clone());
-        Ok(ExactRegion {
+        ExactRegion {
+            pattern: pattern.to_vec(),
             rows,
             origin,
             m: (0..n_out)
                 .map(|o| map[o * s..o * s + n].iter().map(q).collect())
                 .collect(),
             c: (0..n_out).map(|o| q(&map[o * s + n])).collect(),
-        })
+        }
     }
 }
 
@@ -264,24 +336,7 @@ pub fn region_constraints(net: &Network, pattern: &[Vec<i8>]) -> Result<ExactReg
 /// The activation pattern of the exact network at `x` (ties `z = 0` count as active), in the
 /// layout of [`crate::Region::pattern`].
 pub fn pattern_at(net: &Network, x: &[Rational]) -> Vec<Vec<i8>> {
-    let mut v = x.to_vec();
-    let mut out = Vec::with_capacity(net.layers.len());
-    for l in &net.layers {
-        let z: Vec<Rational> = (0..l.outputs)
-            .map(|o| dot(&l.w_exact[o * l.inputs..(o + 1) * l.inputs], &v) + &l.b_exact[o])
-            .collect();
-        if l.relu {
-            out.push(z.iter().map(|z| i8::from(!z.is_negative())).collect());
-            v = z
-                .into_iter()
-                .map(|z| if z.is_negative() { Rational::zero() } else { z })
-                .collect();
-        } else {
-            out.push(Vec::new());
-            v = z;
-        }
-    }
-    out
+    nn::exact::forward_with_pattern(net, x).1
 }
 
 #[cfg(test)]
@@ -308,6 +363,28 @@ mod tests {
         Network::new(layers).unwrap()
     }
 
+    /// Independent oracle: the pattern by per-neuron rational dot products.
+    fn pattern_at_by_rationals(net: &Network, x: &[Rational]) -> Vec<Vec<i8>> {
+        let mut v = x.to_vec();
+        let mut out = Vec::with_capacity(net.layers.len());
+        for l in &net.layers {
+            let z: Vec<Rational> = (0..l.outputs)
+                .map(|o| dot(&l.w_exact[o * l.inputs..(o + 1) * l.inputs], &v) + &l.b_exact[o])
+                .collect();
+            if l.relu {
+                out.push(z.iter().map(|z| i8::from(!z.is_negative())).collect());
+                v = z
+                    .into_iter()
+                    .map(|z| if z.is_negative() { Rational::zero() } else { z })
+                    .collect();
+            } else {
+                out.push(Vec::new());
+                v = z;
+            }
+        }
+        out
+    }
+
     proptest! {
         /// At any exact point, the region of the point's own pattern contains it and its map
         /// gives the exact network output.
@@ -327,6 +404,68 @@ mod tests {
             prop_assert_eq!(r.rows.len(), net.relu_count());
             prop_assert!(r.contains(&x));
             prop_assert_eq!(r.output(&x), net.forward_exact(&x));
+        }
+
+        /// The integer forward pass's pattern equals the rational oracle's, ties included
+        /// (inputs on a coarse grid hit `z = 0` often).
+        #[test]
+        fn integer_pattern_matches_rational_oracle(
+            vals in proptest::collection::vec(-4i32..4, 8..64),
+            xs in proptest::collection::vec(-4i32..4, 3),
+            hidden in proptest::collection::vec(1usize..6, 1..4),
+        ) {
+            let mut dims = vec![3];
+            dims.extend(hidden);
+            dims.push(2);
+            let net = net_from(&dims, &vals);
+            let x: Vec<Rational> = xs.iter().map(|&v| Rational::new(v.into(), 2.into())).collect();
+            prop_assert_eq!(pattern_at(&net, &x), pattern_at_by_rationals(&net, &x));
+        }
+
+        /// The dyadic fast path and the `BigInt` path give the same region: equal output maps,
+        /// and each phase row equal up to a positive factor.
+        #[test]
+        fn dyadic_region_equals_bigint_region(
+            vals in proptest::collection::vec(-40i32..40, 8..64),
+            bits in proptest::collection::vec(0u8..3, 0..8),
+            hidden in proptest::collection::vec(1usize..6, 1..4),
+        ) {
+            let mut dims = vec![3];
+            dims.extend(hidden);
+            dims.push(2);
+            let net = net_from(&dims, &vals);
+            let en = ExactNetwork::new(&net);
+            let mut bit = bits.iter().cycle();
+            let pattern: Vec<Vec<i8>> = net
+                .layers
+                .iter()
+                .map(|l| {
+                    if l.relu {
+                        (0..l.outputs).map(|_| i8::from(*bit.next().unwrap_or(&1) > 0)).collect()
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect();
+            let fast = en.region_dyadic(&pattern).expect("dyadic weights");
+            let slow = en.region_bigint(&pattern);
+            prop_assert_eq!(&fast.m, &slow.m);
+            prop_assert_eq!(&fast.c, &slow.c);
+            prop_assert_eq!(&fast.origin, &slow.origin);
+            for ((fa, fb), (sa, sb)) in fast.rows.iter().zip(&slow.rows) {
+                let f: Vec<&Rational> = fa.iter().chain(std::iter::once(fb)).collect();
+                let g: Vec<&Rational> = sa.iter().chain(std::iter::once(sb)).collect();
+                let k = f.iter().zip(&g).find(|(p, _)| !p.is_zero()).map(|(p, q)| (*q).clone() / (*p).clone());
+                match k {
+                    None => prop_assert!(g.iter().all(|v| v.is_zero())),
+                    Some(k) => {
+                        prop_assert!(k.is_positive());
+                        for (p, q) in f.iter().zip(&g) {
+                            prop_assert_eq!((*p).clone() * &k, (*q).clone());
+                        }
+                    }
+                }
+            }
         }
 
         /// Flipping one phase excludes points where that neuron's pre-activation is nonzero.

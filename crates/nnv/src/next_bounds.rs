@@ -537,7 +537,7 @@ mod tests {
                 points.push((0..N).map(|t| st.lo[t] + rng.next() * (st.hi[t] - st.lo[t])).collect());
             }
             for (k, x) in points.iter().enumerate() {
-                for signs in [0u32, u32::MAX, k as u32 * 0x9e37_79b9] {
+                for signs in [0u32, u32::MAX, (k as u32).wrapping_mul(0x9e37_79b9)] {
                     let z = exact_next(&net, &st, x, signs);
                     for o in 0..NEXT {
                         prop_assert!(q(bl[o]) <= z[o], "lower bound {} above exact at {x:?}", bl[o]);

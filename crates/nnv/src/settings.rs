@@ -49,11 +49,14 @@ pub struct Settings {
     /// what lets the search reach the unsafe regions of large networks (25-256-256-3) at all.
     /// Every leaf then reports the whole activation region of its pattern (one phase row per
     /// neuron), so leaves merged by pattern (as `nnv::poly` does) cover all pieces. Off by
-    /// default: on small networks the extra leaves cost more than the splitting saves (the
-    /// `poly_soundness` tests take 28 s instead of 0.6 s); 12 levels let the first ABZ network
-    /// (25-256-256-3, two-car spec) finish its engine phase in about 2 minutes.
+    /// Applied only to networks with at least `input_split_min_relus_all_regions` ReLU neurons:
+    /// on small networks the extra leaves cost more than the splitting saves (the
+    /// `poly_soundness` tests take 28 s instead of 0.6 s, the improved ABZ network 16-16 gets
+    /// slower), while 12 levels let the first ABZ network (25-256-256-3, two-car spec) finish
+    /// its engine phase in about 2 minutes, where without them it reaches no unsafe leaf.
     pub input_split_depth_all_regions: usize,
     pub input_split_max_inputs_all_regions: usize,
+    pub input_split_min_relus_all_regions: usize,
     /// Simulate this many random inputs (plus the box centre) before the search and check them
     /// exactly; finds easy counterexamples without any LP (first-counterexample mode only).
     pub sample_first: usize,
@@ -91,8 +94,9 @@ impl Default for Settings {
             contract_max_inputs: 12,
             input_split_depth: 12,
             input_split_max_inputs: 8,
-            input_split_depth_all_regions: 0,
+            input_split_depth_all_regions: 12,
             input_split_max_inputs_all_regions: 25,
+            input_split_min_relus_all_regions: 128,
             split_by_score: true,
             sample_first: 64,
             attack_restarts: 6,
@@ -113,6 +117,10 @@ impl Settings {
             let (k, v) = item
                 .split_once('=')
                 .ok_or_else(|| format!("setting `{item}` is not of the form name=value"))?;
+            let count = || {
+                v.parse::<usize>()
+                    .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))
+            };
             let b = || {
                 v.parse::<bool>()
                     .map_err(|_| format!("setting `{k}` needs true or false, got `{v}`"))
@@ -128,41 +136,18 @@ impl Settings {
                 "split_by_score" => self.split_by_score = b()?,
                 "interior_witness" => self.interior_witness = b()?,
                 "certify" => self.certify = b()?,
-                "point_pool" => {
-                    self.point_pool = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
-                "input_split_depth" => {
-                    self.input_split_depth = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
-                "input_split_depth_all_regions" => {
-                    self.input_split_depth_all_regions = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
+                "point_pool" => self.point_pool = count()?,
+                "input_split_depth" => self.input_split_depth = count()?,
+                "input_split_depth_all_regions" => self.input_split_depth_all_regions = count()?,
                 "input_split_max_inputs_all_regions" => {
-                    self.input_split_max_inputs_all_regions = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                    self.input_split_max_inputs_all_regions = count()?
                 }
-                "input_split_max_inputs" => {
-                    self.input_split_max_inputs = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
+                "input_split_min_relus_all_regions" => {
+                    self.input_split_min_relus_all_regions = count()?
                 }
-                "dual_pool" => {
-                    self.dual_pool = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
-                "sample_first" => {
-                    self.sample_first = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
+                "input_split_max_inputs" => self.input_split_max_inputs = count()?,
+                "dual_pool" => self.dual_pool = count()?,
+                "sample_first" => self.sample_first = count()?,
                 "tolerance" => {
                     self.tolerance = v
                         .parse::<f64>()
@@ -172,26 +157,10 @@ impl Settings {
                             format!("setting `{k}` needs a non-negative number, got `{v}`")
                         })?
                 }
-                "contract_max_inputs" => {
-                    self.contract_max_inputs = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
-                "attack_restarts" => {
-                    self.attack_restarts = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
-                "attack_steps" => {
-                    self.attack_steps = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
-                "dnf_limit" => {
-                    self.dnf_limit = v
-                        .parse()
-                        .map_err(|_| format!("setting `{k}` needs a count, got `{v}`"))?
-                }
+                "contract_max_inputs" => self.contract_max_inputs = count()?,
+                "attack_restarts" => self.attack_restarts = count()?,
+                "attack_steps" => self.attack_steps = count()?,
+                "dnf_limit" => self.dnf_limit = count()?,
                 _ => return Err(format!("unknown setting `{k}`")),
             }
         }

@@ -291,6 +291,8 @@ fn all_regions_check(input_split_depth: usize) {
         timeout: Some(std::time::Duration::from_secs(300)),
         settings: nnv::Settings {
             input_split_depth_all_regions: input_split_depth,
+            // The networks here are small; split them anyway.
+            input_split_min_relus_all_regions: 0,
             ..Default::default()
         },
     };

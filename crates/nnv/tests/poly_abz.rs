@@ -83,7 +83,8 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
             .iter()
             .map(|s| s.parse().unwrap())
             .collect();
-        let y = network.forward_exact(&x);
+        // The `BigInt` pass, independent of the dyadic fast path the pipeline uses.
+        let y = nn::exact::forward_bigint(&network, &x).0;
         let mut env: BTreeMap<String, Rational> = BTreeMap::new();
         for (n, v) in spec.inputs.iter().zip(&x) {
             env.insert(n.clone(), v.clone());
@@ -101,9 +102,9 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
     }
 }
 
-/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). About two minutes in
-/// release on the shared 2-core machine (half of it Z3 on thin and hard leaves), hence ignored:
-/// run with `cargo test --release -p nnv --test poly_abz -- --ignored`.
+/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). About a minute in release
+/// on the 2-core machine, hence ignored: run with
+/// `cargo test --release -p nnv --test poly_abz -- --ignored`.
 #[test]
 #[ignore]
 fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
@@ -115,7 +116,8 @@ fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
     );
 }
 
-/// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). Slow: tens of minutes in release.
+/// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). About five minutes in release on the
+/// 2-core machine (the witness re-check in `BigInt` arithmetic included).
 #[test]
 #[ignore]
 fn first_network_two_cars_is_unsafe_with_exact_witnesses() {

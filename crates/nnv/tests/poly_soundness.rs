@@ -62,47 +62,23 @@ fn in_region(net: &Network, r: &PolyRegion, x: &[Rational]) -> bool {
     if !inside {
         return false;
     }
-    // Ties (pre-activation exactly 0) may be on either side.
-    let pat = nnv::exact::pattern_at(net, x);
-    let mut v = x.to_vec();
-    for (k, l) in net.layers.iter().enumerate() {
-        let z: Vec<Rational> = (0..l.outputs)
-            .map(|o| {
-                l.w_exact[o * l.inputs..(o + 1) * l.inputs]
-                    .iter()
-                    .zip(&v)
-                    .map(|(w, x)| w * x)
-                    .sum::<Rational>()
-                    + &l.b_exact[o]
-            })
-            .collect();
-        if l.relu {
-            for o in 0..l.outputs {
-                if z[o] != Rational::from_integer(0.into()) && pat[k][o] != r.pattern[k][o] {
-                    return false;
-                }
-            }
-            v = z
-                .into_iter()
-                .map(|z| {
-                    if z < Rational::from_integer(0.into()) {
-                        Rational::from_integer(0.into())
-                    } else {
-                        z
-                    }
-                })
-                .collect();
-        } else {
-            v = z;
-        }
-    }
-    true
+    // Exactly inside the pattern's activation region (its phase rows are non-strict, so a
+    // tie `z = 0` may be on either side).
+    nnv::exact::region_constraints(net, &r.pattern)
+        .unwrap()
+        .contains(x)
 }
 
 /// Dense grid check of soundness and witness validity; returns the number of unsafe points.
 fn check(net: &Network, spec: &PolySpec, steps: i64) -> usize {
+    check_with(net, spec, steps, nnv::Settings::default())
+}
+
+/// [`check`] with the given engine settings.
+fn check_with(net: &Network, spec: &PolySpec, steps: i64, settings: nnv::Settings) -> usize {
     let opts = PolyOptions {
         smt_timeout: std::time::Duration::from_secs(5),
+        settings,
         ..PolyOptions::default()
     };
     let (out, regions) = run(net, spec, &opts);
@@ -173,6 +149,24 @@ fn disk_unsafe_set_is_covered() {
     );
 }
 
+/// The same with the engine's all-regions input splitting forced on (the default applies it to
+/// wide networks only): leaves cut at the split boxes, merged by pattern, still cover every
+/// unsafe point.
+#[test]
+fn disk_unsafe_set_is_covered_with_input_splitting() {
+    let n = net(
+        &[2, 4, 3, 1],
+        &[3, -5, 7, 2, -1, 4, -6, 5, 1, -3, 2, 8, -4, 6, -2, 3, 5, -7],
+    );
+    let s = spec(DISK, &["a", "b"], &["y0"]);
+    let settings = nnv::Settings {
+        input_split_depth_all_regions: 4,
+        input_split_min_relus_all_regions: 0,
+        ..Default::default()
+    };
+    assert!(check_with(&n, &s, 40, settings) > 0);
+}
+
 #[test]
 fn hyperbola_unsafe_set_is_covered() {
     let n = net(&[2, 5, 2], &[2, -3, 5, -1, 4, 1, -2, 6, -5, 3, 2, -4, 1, 7]);
@@ -240,4 +234,24 @@ fn always_brake_network_is_safe() {
     let (out, _) = run(&bad, &s, &PolyOptions::default());
     assert_eq!(out.verdict, "unsafe", "{out:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A run out of time is `unknown` (or `unsafe` with what it found), never `safe`, and says why.
+#[test]
+fn timeout_gives_unknown_not_safe() {
+    let n = net(
+        &[2, 4, 3, 1],
+        &[3, -5, 7, 2, -1, 4, -6, 5, 1, -3, 2, 8, -4, 6, -2, 3, 5, -7],
+    );
+    let s = spec(DISK, &["a", "b"], &["y0"]);
+    let opts = PolyOptions {
+        timeout: Some(std::time::Duration::ZERO),
+        ..PolyOptions::default()
+    };
+    let (out, regions) = run(&n, &s, &opts);
+    assert_ne!(out.verdict, "safe");
+    assert!(out.reason.as_deref().is_some_and(|r| r.contains("timeout")));
+    assert!(regions
+        .iter()
+        .all(|r| r.status != Status::Refuted || r.decided_by != "timeout"));
 }

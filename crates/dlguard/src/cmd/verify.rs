@@ -22,7 +22,9 @@ pub struct Args {
     /// The property in VNN-LIB 1.0 (its assertions describe the unsafe set).
     #[arg(long, value_name = "PROP.vnnlib")]
     pub vnnlib: Option<PathBuf>,
-    /// Give up after this many seconds and answer `unknown`.
+    /// Give up after this many seconds and answer `unknown`. With a polynomial spec it bounds
+    /// the whole run: leaves still undecided then are written as `uncertain` (`"decided_by":
+    /// "timeout"`), and the verdict is `unknown`, or `unsafe` if a certain region was found.
     #[arg(long, value_name = "S")]
     pub timeout: Option<f64>,
     /// Worker threads (default: one per core).

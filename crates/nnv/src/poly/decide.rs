@@ -62,6 +62,24 @@ pub struct Decision {
     pub time_smt: f64,
 }
 
+/// `Decision::how` of a leaf left undecided at the run's deadline.
+pub const TIMEOUT: &str = "timeout";
+
+impl Decision {
+    /// An `uncertain` leaf the run's deadline left undecided.
+    pub fn timed_out() -> Decision {
+        Decision {
+            status: Status::Uncertain,
+            how: TIMEOUT.into(),
+            witness: None,
+            smt_called: false,
+            time_points: 0.0,
+            time_relax: 0.0,
+            time_smt: 0.0,
+        }
+    }
+}
+
 enum Refutation {
     Refuted(String),
     Certain(Vec<Rational>, Vec<Rational>),
@@ -168,10 +186,15 @@ impl<'a> Decider<'a> {
         {
             return None;
         }
-        if !cube.input_rows.iter().all(|a| a.eval(x, &[])) || !er.contains(x) {
+        if !cube.input_rows.iter().all(|a| a.eval(x, &[])) {
             return None;
         }
-        let y = self.net.forward_exact(x);
+        // Membership: the exact pattern at `x` equal to the leaf's puts `x` on the right side
+        // of every phase row; otherwise (a tie `z = 0` read the other way) the rows decide.
+        let (y, at) = nn::exact::forward_with_pattern(self.net, x);
+        if !same_pattern(&at, &er.pattern) && !er.contains(x) {
+            return None;
+        }
         let z: Vec<Rational> = x.iter().chain(&y).cloned().collect();
         if !cube.lits.iter().all(|l| self.prep.spec.lit_holds(*l, &z)) {
             return None;
@@ -199,14 +222,10 @@ impl<'a> Decider<'a> {
         {
             return None;
         }
-        let at = crate::exact::pattern_at(self.net, x);
-        let same = at.len() >= pattern.len()
-            && at[..pattern.len()] == *pattern
-            && at[pattern.len()..].iter().all(Vec::is_empty);
-        if !same {
+        let (y, at) = nn::exact::forward_with_pattern(self.net, x);
+        if !same_pattern(&at, pattern) {
             return None;
         }
-        let y = self.net.forward_exact(x);
         let z: Vec<Rational> = x.iter().chain(&y).cloned().collect();
         if !cube.lits.iter().all(|l| self.prep.spec.lit_holds(*l, &z)) {
             return None;
@@ -1119,6 +1138,14 @@ impl<'a> Decider<'a> {
             decide_s: [d.time_points, d.time_relax, d.time_smt],
         }
     }
+}
+
+/// `at` (a full pattern from [`nn::exact::forward_with_pattern`]) is `pattern`, which may leave
+/// out the trailing entry of a linear output layer.
+fn same_pattern(at: &[Vec<i8>], pattern: &[Vec<i8>]) -> bool {
+    at.len() >= pattern.len()
+        && at[..pattern.len()] == *pattern
+        && at[pattern.len()..].iter().all(Vec::is_empty)
 }
 
 /// The rows with the box's flat inputs (`lo == hi`, e.g. presence flags and lateral

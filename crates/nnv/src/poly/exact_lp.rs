@@ -231,16 +231,28 @@ pub fn normalised(a: &LinearAtom) -> LinearAtom {
         return a.clone();
     }
     let k = max.log2().floor() as i64;
-    let two = num_bigint::BigInt::from(2);
-    let p = Rational::from_integer(num_traits::pow(two, k.unsigned_abs() as usize));
-    let s = if k > 0 {
-        Rational::from_integer(1.into()) / p
+    let mut expr = a.expr.clone();
+    for c in expr.terms.values_mut() {
+        *c = times_pow2(c, -k);
+    }
+    expr.constant = times_pow2(&expr.constant, -k);
+    LinearAtom { expr, rel: a.rel }
+}
+
+/// `r * 2^k`, reduced without a gcd: in a reduced `p / q` only the powers of two moved between
+/// numerator and denominator can cancel.
+pub fn times_pow2(r: &Rational, k: i64) -> Rational {
+    let (p, q) = (r.numer(), r.denom());
+    if p.is_zero() || k == 0 {
+        return r.clone();
+    }
+    let k_abs = k.unsigned_abs();
+    if k > 0 {
+        let s = q.trailing_zeros().unwrap_or(0).min(k_abs);
+        Rational::new_raw(p << (k_abs - s) as usize, q >> s as usize)
     } else {
-        p
-    };
-    LinearAtom {
-        expr: a.expr.clone().scale(&s),
-        rel: a.rel,
+        let s = p.trailing_zeros().unwrap_or(0).min(k_abs);
+        Rational::new_raw(p >> s as usize, q << (k_abs - s) as usize)
     }
 }
 
@@ -252,6 +264,19 @@ mod tests {
 
     fn r(n: i64, d: i64) -> Rational {
         Rational::new(n.into(), d.into())
+    }
+
+    proptest! {
+        /// The gcd-free power-of-two scaling equals the rational product and stays reduced.
+        #[test]
+        fn times_pow2_is_the_reduced_product(p in -10_000i64..10_000, q in 1i64..10_000, k in -70i64..70) {
+            let x = r(p, q);
+            let two = Rational::from_integer(2.into());
+            let want = x.clone() * num_traits::pow(if k >= 0 { two.clone() } else { Rational::from_integer(1.into()) / two }, k.unsigned_abs() as usize);
+            let got = times_pow2(&x, k);
+            prop_assert_eq!(got.numer(), want.numer());
+            prop_assert_eq!(got.denom(), want.denom());
+        }
     }
 
     /// `sum c_i x_i + k (rel) 0`.

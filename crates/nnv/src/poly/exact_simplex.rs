@@ -51,7 +51,7 @@ pub fn feasible(x: &[RInterval], rows: &[LinearAtom]) -> Exact {
     let Some(sys) = shifted_rows(x, rows, &free) else {
         return Exact::Unknown;
     };
-    let res = solve(&sys, free.len());
+    let res = solve_lazily(&sys, free.len());
     match res {
         Some(Found::Point(u)) => {
             let mut p: Vec<Rational> = x.iter().map(|r| r.lo.clone()).collect();
@@ -158,6 +158,57 @@ fn farkas_checks(sys: &Rows, y: &[Rational]) -> bool {
         .zip(&sys.strict)
         .any(|(yi, &s)| s && yi.is_positive());
     yb.is_negative() || (!yb.is_positive() && strict_weight)
+}
+
+/// Rows added per round of [`solve_lazily`].
+const ROWS_PER_ROUND: usize = 16;
+
+/// [`solve`] by constraint generation: start with the box rows, solve, add the rows the
+/// sub-problem's point violates most, repeat. Sound both ways: a Farkas vector of a subset of
+/// the rows (extended by zeros) is one of all rows, and the point is returned only when it
+/// satisfies every row (the caller checks it once more against the original rows). A leaf's
+/// thin piece has hundreds of phase rows of which a few decide; the full tableau's cost grows
+/// with the square of the row count.
+fn solve_lazily(sys: &Rows, n: usize) -> Option<Found> {
+    let m = sys.a.len();
+    let boxes = m - n;
+    let mut chosen: Vec<usize> = (boxes..m).collect();
+    loop {
+        let sub = Rows {
+            a: chosen.iter().map(|&i| sys.a[i].clone()).collect(),
+            b: chosen.iter().map(|&i| sys.b[i].clone()).collect(),
+            strict: chosen.iter().map(|&i| sys.strict[i]).collect(),
+        };
+        match solve(&sub, n)? {
+            Found::Farkas(y) => {
+                let mut full = vec![Rational::zero(); m];
+                for (k, &i) in chosen.iter().enumerate() {
+                    full[i] = y.get(k).cloned().unwrap_or_default();
+                }
+                return Some(Found::Farkas(full));
+            }
+            Found::Point(u) => {
+                let mut violated: Vec<(Rational, usize)> = (0..boxes)
+                    .filter(|i| !chosen.contains(i))
+                    .filter_map(|i| {
+                        let v: Rational = sys.a[i]
+                            .iter()
+                            .zip(&u)
+                            .map(|(a, x)| a * x)
+                            .sum::<Rational>()
+                            - &sys.b[i];
+                        let bad = v.is_positive() || (sys.strict[i] && v.is_zero());
+                        bad.then_some((v, i))
+                    })
+                    .collect();
+                if violated.is_empty() {
+                    return Some(Found::Point(u));
+                }
+                violated.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+                chosen.extend(violated.iter().take(ROWS_PER_ROUND).map(|(_, i)| *i));
+            }
+        }
+    }
 }
 
 enum Found {

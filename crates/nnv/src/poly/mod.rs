@@ -49,7 +49,8 @@ use tile::Tile;
 pub struct PolyOptions {
     /// Worker threads for the engine and the decisions (0: one per core).
     pub threads: usize,
-    /// Overall limit for the engine search.
+    /// Overall limit for the run: the engine search gets what is left after tiling, and leaves
+    /// not decided by then are reported `uncertain` (decided by `timeout`), never dropped.
     pub timeout: Option<Duration>,
     /// Z3 limit per region.
     pub smt_timeout: Duration,
@@ -480,7 +481,7 @@ pub fn verify_poly(
     let engine_opts = Options {
         mode: Mode::AllRegions,
         threads: opts.threads,
-        timeout: opts.timeout,
+        timeout: opts.timeout.map(|t| t.saturating_sub(start.elapsed())),
         settings: Settings {
             // Sampling only helps first-counterexample mode.
             sample_first: 0,
@@ -550,10 +551,19 @@ pub fn verify_poly(
     let counts = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
     let smt_calls = AtomicU64::new(0);
     let times = Mutex::new([0.0f64; 3]);
+    let deadline = opts.timeout.map(|t| start + t);
+    let decisions_timed_out = std::sync::atomic::AtomicBool::new(false);
     pool.install(|| {
         use rayon::prelude::*;
         leaves.par_iter().for_each(|leaf| {
-            let d = decider.decide(leaf);
+            let d = if deadline.is_some_and(|d| Instant::now() >= d) {
+                decide::Decision::timed_out()
+            } else {
+                decider.decide(leaf)
+            };
+            if d.how == decide::TIMEOUT {
+                decisions_timed_out.store(true, Relaxed);
+            }
             let i = match d.status {
                 Status::Certain => 0,
                 Status::Uncertain => 1,
@@ -591,10 +601,11 @@ pub fn verify_poly(
     outcome.refuted = counts[2].load(Relaxed);
     outcome.patterns = certain_patterns.into_inner().expect("lock").len();
     outcome.smt_calls = smt_calls.load(Relaxed);
+    let timed_out = engine_timed_out || decisions_timed_out.load(Relaxed);
     outcome.verdict = if outcome.certain > 0 {
         "unsafe".into()
-    } else if outcome.uncertain > 0 || engine_timed_out {
-        outcome.reason = Some(if engine_timed_out {
+    } else if outcome.uncertain > 0 || timed_out {
+        outcome.reason = Some(if timed_out {
             "timeout".into()
         } else {
             format!("{} undecided region(s)", outcome.uncertain)
@@ -603,8 +614,11 @@ pub fn verify_poly(
     } else {
         "safe".into()
     };
-    if engine_timed_out && outcome.certain > 0 {
-        outcome.reason = Some("timeout: the region enumeration is incomplete".into());
+    if timed_out && outcome.certain > 0 {
+        outcome.reason = Some(
+            "timeout: the region enumeration or the decisions are incomplete (undecided leaves are uncertain)"
+                .into(),
+        );
     }
     outcome.time_s = start.elapsed().as_secs_f64();
     outcome.time_breakdown = tb;
