@@ -4,7 +4,7 @@
 //! is non-empty iff it has a vertex; the strict rows hold somewhere on `P` iff they hold at the
 //! centroid of its vertices (a relative-interior point, which avoids every proper face).
 
-use nnv::poly::exact_simplex::{feasible, Exact};
+use nnv::poly::exact_simplex::{feasible, feasible_seeded, Exact};
 use nnv::poly::relax::RInterval;
 use nnv::spec::{LinearAtom, LinearExpr, Rel, Var};
 use nnv::Rational;
@@ -146,8 +146,23 @@ fn brute_force_feasible(bx: &[RInterval], rows: &[LinearAtom]) -> bool {
 }
 
 fn check(bx: &[RInterval], rows: &[LinearAtom]) -> Result<(), TestCaseError> {
+    check_seeded(bx, rows, &[])
+}
+
+/// [`check`] with the constraint generation seeded by the rows `seed` (any seed gives the
+/// same, correct answer).
+fn check_seeded(
+    bx: &[RInterval],
+    rows: &[LinearAtom],
+    seed: &[usize],
+) -> Result<(), TestCaseError> {
     let expected = brute_force_feasible(bx, rows);
-    match feasible(bx, rows) {
+    let got = if seed.is_empty() {
+        feasible(bx, rows)
+    } else {
+        feasible_seeded(bx, rows, seed)
+    };
+    match got {
         Exact::Empty => prop_assert!(!expected, "simplex says empty, a point exists"),
         Exact::Point(p) => {
             prop_assert!(expected, "simplex found a point, reference says empty");
@@ -198,6 +213,19 @@ proptest! {
             all.push(atom(&neg, -*k, *s2));
         }
         check(&bx, &all)?;
+    }
+
+    #[test]
+    fn seeded_agrees_with_vertex_enumeration(
+        his in prop::array::uniform3(1i64..4),
+        fixed in -2i64..3,
+        rows in prop::collection::vec((prop::array::uniform3(-3i64..4), -6i64..7, any::<bool>()), 1..7),
+        seed in prop::collection::vec(0usize..10, 1..5),
+    ) {
+        let bx = boxed(&his, fixed);
+        let all: Vec<LinearAtom> = rows.iter().map(|(c, k, s)| atom(c, *k, *s)).collect();
+        // Indices past the rows are ignored, as are duplicates.
+        check_seeded(&bx, &all, &seed)?;
     }
 }
 

@@ -300,15 +300,16 @@ impl<'a> Decider<'a> {
             // rows (differences of nearly tied outputs) were below their tolerance. With the
             // rows rescaled exactly, a float Farkas ray that checks exactly proves it.
             if centre.as_ref().is_none_or(|c| c.1 < 1e-9) {
-                if super::exact_lp::check_infeasible(self.lp, &cube.region.x, &all, n)
-                    == super::exact_lp::Feasibility::Infeasible
-                {
+                let (feasibility, hint) =
+                    super::exact_lp::check_infeasible_with_hint(self.lp, &cube.region.x, &all, n);
+                if feasibility == super::exact_lp::Feasibility::Infeasible {
                     empty += 1;
                     continue;
                 }
                 // No float certificate: the exact simplex settles the piece's linear rows
-                // before any point search is spent on it.
-                match super::exact_simplex::feasible(&cube.region.x, &all) {
+                // before any point search is spent on it, starting from the rows the float LP
+                // found decisive.
+                match super::exact_simplex::feasible_seeded(&cube.region.x, &all, &hint) {
                     super::exact_simplex::Exact::Empty => {
                         empty += 1;
                         continue;

@@ -118,8 +118,21 @@ pub fn check_infeasible(
     rows: &[LinearAtom],
     n: usize,
 ) -> Feasibility {
+    check_infeasible_with_hint(lp, x, rows, n).0
+}
+
+/// [`check_infeasible`], with the rows the float LP found decisive (indices into `rows`): the
+/// support of its Farkas vector when that did not check exactly, else the rows tight or
+/// violated at its point. A hint for an exact method ([`super::exact_simplex::feasible_seeded`]);
+/// it decides nothing.
+pub fn check_infeasible_with_hint(
+    lp: &dyn LpSolver,
+    x: &[RInterval],
+    rows: &[LinearAtom],
+    n: usize,
+) -> (Feasibility, Vec<usize>) {
     if x.iter().any(|r| r.lo > r.hi) {
-        return Feasibility::Infeasible;
+        return (Feasibility::Infeasible, Vec::new());
     }
     let rows: Vec<LinearAtom> = rows.iter().map(normalised).collect();
     let rows = &rows[..];
@@ -133,15 +146,33 @@ pub fn check_infeasible(
         objective: &obj,
     };
     match solve(lp, &problem) {
-        (LpOutcome::Optimal { x, .. }, _) => Feasibility::Point(x),
+        (LpOutcome::Optimal { x, .. }, _) => {
+            let tight = lp_rows
+                .iter()
+                .zip(&index)
+                .filter(|(r, _)| {
+                    let ax: f64 = r.a.iter().zip(&x).map(|(a, v)| a * v).sum();
+                    let scale = 1.0 + r.b.abs() + r.a.iter().map(|v| v.abs()).sum::<f64>();
+                    r.b - ax <= 1e-9 * scale
+                })
+                .map(|(_, &i)| i)
+                .collect();
+            (Feasibility::Point(x), tight)
+        }
         (LpOutcome::Infeasible, Some(y)) => {
             if farkas(x, rows, &index, &y) {
-                Feasibility::Infeasible
+                (Feasibility::Infeasible, Vec::new())
             } else {
-                Feasibility::Unknown
+                let support = y
+                    .iter()
+                    .zip(&index)
+                    .filter(|(v, _)| **v > 0.0)
+                    .map(|(_, &i)| i)
+                    .collect();
+                (Feasibility::Unknown, support)
             }
         }
-        _ => Feasibility::Unknown,
+        _ => (Feasibility::Unknown, Vec::new()),
     }
 }
 

@@ -44,14 +44,27 @@ struct Rows {
 
 /// Is `{x in box : rows}` empty? Rows mentioning outputs give `Unknown`.
 pub fn feasible(x: &[RInterval], rows: &[LinearAtom]) -> Exact {
+    feasible_seeded(x, rows, &[])
+}
+
+/// [`feasible`], with the constraint generation started from the rows `seed` (indices into
+/// `rows`, e.g. a float LP's decisive rows): the answer is the same, found in fewer rounds
+/// when the seed is good.
+pub fn feasible_seeded(x: &[RInterval], rows: &[LinearAtom], seed: &[usize]) -> Exact {
     if x.iter().any(|r| r.lo > r.hi) {
         return Exact::Empty;
     }
     let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
-    let Some(sys) = shifted_rows(x, rows, &free) else {
+    let Some((sys, origin)) = shifted_rows(x, rows, &free) else {
         return Exact::Unknown;
     };
-    let res = solve_lazily(&sys, free.len());
+    let start: Vec<usize> = origin
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.is_some_and(|o| seed.contains(&o)))
+        .map(|(i, _)| i)
+        .collect();
+    let res = solve_lazily(&sys, free.len(), &start);
     match res {
         Some(Found::Point(u)) => {
             let mut p: Vec<Rational> = x.iter().map(|r| r.lo.clone()).collect();
@@ -90,7 +103,12 @@ pub fn point_satisfies(x: &[RInterval], rows: &[LinearAtom], p: &[Rational]) -> 
 }
 
 /// The rows in `u = x - lo` over the free inputs, plus the box rows `u_k <= hi - lo`.
-fn shifted_rows(x: &[RInterval], rows: &[LinearAtom], free: &[usize]) -> Option<Rows> {
+/// With each system row's index in `rows` (`None` for the box rows).
+fn shifted_rows(
+    x: &[RInterval],
+    rows: &[LinearAtom],
+    free: &[usize],
+) -> Option<(Rows, Vec<Option<usize>>)> {
     let pos: Vec<Option<usize>> = (0..x.len())
         .map(|i| free.iter().position(|&j| j == i))
         .collect();
@@ -99,7 +117,8 @@ fn shifted_rows(x: &[RInterval], rows: &[LinearAtom], free: &[usize]) -> Option<
         b: Vec::new(),
         strict: Vec::new(),
     };
-    for r in rows {
+    let mut origin = Vec::new();
+    for (ri, r) in rows.iter().enumerate() {
         // Rows that hold on the whole box are left out (most of a leaf's phase rows): they
         // cannot make the system empty, and the tableau's size is what the time goes into.
         if let Some(range) = super::relax::linear_range(&r.expr, x) {
@@ -127,6 +146,7 @@ fn shifted_rows(x: &[RInterval], rows: &[LinearAtom], free: &[usize]) -> Option<
         sys.a.push(a);
         sys.b.push(-k);
         sys.strict.push(r.rel == Rel::Lt);
+        origin.push(Some(ri));
     }
     for (p, &i) in free.iter().enumerate() {
         let mut a = vec![Rational::zero(); free.len()];
@@ -134,8 +154,9 @@ fn shifted_rows(x: &[RInterval], rows: &[LinearAtom], free: &[usize]) -> Option<
         sys.a.push(a);
         sys.b.push(&x[i].hi - &x[i].lo);
         sys.strict.push(false);
+        origin.push(None);
     }
-    Some(sys)
+    Some((sys, origin))
 }
 
 /// Exactly: `y >= 0`, `y^T A >= 0`, `y^T b <= 0`, and `y^T b < 0` or `y_i > 0` on a strict
@@ -169,10 +190,11 @@ const ROWS_PER_ROUND: usize = 16;
 /// satisfies every row (the caller checks it once more against the original rows). A leaf's
 /// thin piece has hundreds of phase rows of which a few decide; the full tableau's cost grows
 /// with the square of the row count.
-fn solve_lazily(sys: &Rows, n: usize) -> Option<Found> {
+fn solve_lazily(sys: &Rows, n: usize, start: &[usize]) -> Option<Found> {
     let m = sys.a.len();
     let boxes = m - n;
-    let mut chosen: Vec<usize> = (boxes..m).collect();
+    let mut chosen: Vec<usize> = start.iter().copied().filter(|&i| i < boxes).collect();
+    chosen.extend(boxes..m);
     loop {
         let sub = Rows {
             a: chosen.iter().map(|&i| sys.a[i].clone()).collect(),
