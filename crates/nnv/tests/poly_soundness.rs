@@ -127,6 +127,12 @@ fn check_with(net: &Network, spec: &PolySpec, steps: i64, settings: nnv::Setting
     if out.verdict == "unsafe" {
         assert!(out.certain > 0 && out.patterns > 0);
     }
+    assert!(out.engine_pieces >= out.leaf_regions);
+    assert_eq!(
+        out.certain + out.uncertain + out.refuted,
+        out.leaf_regions,
+        "every leaf is reported once"
+    );
     unsafe_points
 }
 

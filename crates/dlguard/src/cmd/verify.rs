@@ -442,6 +442,7 @@ mod verify_poly {
                     "refuted": outcome.refuted,
                     "patterns": outcome.patterns,
                     "leaves": outcome.leaf_regions,
+                    "pieces": outcome.engine_pieces,
                 },
                 "time_breakdown": outcome.time_breakdown,
                 "tiles": outcome.tiles,
@@ -460,8 +461,8 @@ mod verify_poly {
             println!("{}", outcome.verdict);
             let t = &outcome.time_breakdown;
             println!(
-                "regions: {} certain, {} uncertain, {} refuted ({} leaves, {} activation patterns with a certain counterexample)",
-                outcome.certain, outcome.uncertain, outcome.refuted, outcome.leaf_regions, outcome.patterns
+                "regions: {} certain, {} uncertain, {} refuted ({} leaves from {} engine pieces, {} activation patterns with a certain counterexample)",
+                outcome.certain, outcome.uncertain, outcome.refuted, outcome.leaf_regions, outcome.engine_pieces, outcome.patterns
             );
             println!(
                 "tiles {}, cubes {}, engine disjuncts {}, smt calls {}",

@@ -319,6 +319,10 @@ pub struct PolyOutcome {
     pub tiles: usize,
     pub cubes: usize,
     pub engine_disjuncts: usize,
+    /// Region pieces the engine reported (per input-split box and output conjunction), before
+    /// they are merged into leaves by cube and activation pattern: the tiling-dependent count.
+    pub engine_pieces: u64,
+    /// Leaves: one per (cube, activation pattern), each decided once.
     pub leaf_regions: u64,
     pub certain: u64,
     pub uncertain: u64,
@@ -440,6 +444,7 @@ pub fn verify_poly(
         tiles: 0,
         cubes: 0,
         engine_disjuncts: 0,
+        engine_pieces: 0,
         leaf_regions: 0,
         certain: 0,
         uncertain: 0,
@@ -515,7 +520,9 @@ pub fn verify_poly(
     let t = Instant::now();
     let mut leaves: Vec<decide::Leaf> = Vec::new();
     let mut index: HashMap<(usize, Vec<Vec<i8>>), usize> = HashMap::new();
-    for r in regions.into_inner().expect("lock") {
+    let regions = regions.into_inner().expect("lock");
+    outcome.engine_pieces = regions.len() as u64;
+    for r in regions {
         let (ci, k) = origin[r.disjunct];
         let key = (ci, r.pattern.clone());
         match index.get(&key) {
