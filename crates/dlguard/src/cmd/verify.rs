@@ -88,6 +88,17 @@ pub enum LpBackend {
     GoodLp,
 }
 
+impl LpBackend {
+    /// The solver behind the `--lp` choice.
+    fn solver(self) -> &'static dyn nnv::lp::LpSolver {
+        match self {
+            LpBackend::Dense => &nnv::simplex::DenseSimplex,
+            LpBackend::Microlp => &nnv::lp::MicroLp,
+            LpBackend::GoodLp => &nnv::lp::GoodLp,
+        }
+    }
+}
+
 /// Where the specification comes from.
 enum SpecSource<'a> {
     VnnLib(&'a Path),
@@ -147,27 +158,8 @@ pub fn run(args: Args) -> CmdResult {
         timeout,
         settings,
     };
-    let writer = match &args.regions {
-        Some(p) => Some(Mutex::new(std::io::BufWriter::new(
-            std::fs::File::create(p).map_err(|e| {
-                Failure::input(format!("error: cannot create {}: {e}", p.display()))
-            })?,
-        ))),
-        None => None,
-    };
-    let write_error = Mutex::new(None::<String>);
-    let on_region = |r: Region| {
-        if let Some(w) = &writer {
-            let line = serde_json::to_string(&r).expect("regions serialise");
-            let mut w = w.lock().expect("lock");
-            if let Err(e) = writeln!(w, "{line}") {
-                write_error
-                    .lock()
-                    .expect("lock")
-                    .get_or_insert(e.to_string());
-            }
-        }
-    };
+    let writer = RegionWriter::create(args.regions.as_deref())?;
+    let on_region = |r: Region| writer.write(&r);
     let progress = Progress::default();
     let show_bar = !args.quiet && std::io::stderr().is_terminal();
     let done = std::sync::atomic::AtomicBool::new(false);
@@ -179,11 +171,7 @@ pub fn run(args: Args) -> CmdResult {
             &net,
             &spec,
             &options,
-            match args.lp {
-                LpBackend::Dense => &nnv::simplex::DenseSimplex as &dyn nnv::lp::LpSolver,
-                LpBackend::Microlp => &nnv::lp::MicroLp,
-                LpBackend::GoodLp => &nnv::lp::GoodLp,
-            },
+            args.lp.solver(),
             &progress,
             &on_region,
         );
@@ -191,17 +179,60 @@ pub fn run(args: Args) -> CmdResult {
         r
     })
     .map_err(|e| Failure::input(format!("error: {e}")))?;
-    if let Some(w) = writer {
-        w.into_inner()
-            .expect("lock")
-            .flush()
-            .map_err(|e| Failure::input(format!("error: writing regions: {e}")))?;
-    }
-    if let Some(e) = write_error.into_inner().expect("lock") {
-        return Err(Failure::input(format!("error: writing regions: {e}")));
-    }
+    writer.finish()?;
     print_outcome(&outcome, args.json);
     Ok(verdict_exit_code(outcome.verdict.as_str()))
+}
+
+/// The regions JSONL file (when asked for), shared by the worker threads: each region is one
+/// line; the first write error is kept and reported by [`RegionWriter::finish`] (exit 2), so
+/// no region is lost silently.
+struct RegionWriter {
+    out: Option<Mutex<std::io::BufWriter<std::fs::File>>>,
+    error: Mutex<Option<String>>,
+}
+
+impl RegionWriter {
+    fn create(path: Option<&Path>) -> Result<RegionWriter, Failure> {
+        let out = match path {
+            Some(p) => Some(Mutex::new(std::io::BufWriter::new(
+                std::fs::File::create(p).map_err(|e| {
+                    Failure::input(format!("error: cannot create {}: {e}", p.display()))
+                })?,
+            ))),
+            None => None,
+        };
+        Ok(RegionWriter {
+            out,
+            error: Mutex::new(None),
+        })
+    }
+
+    fn write<T: serde::Serialize>(&self, region: &T) {
+        if let Some(w) = &self.out {
+            let line = serde_json::to_string(region).expect("regions serialise");
+            let mut w = w.lock().expect("lock");
+            if let Err(e) = writeln!(w, "{line}") {
+                self.error
+                    .lock()
+                    .expect("lock")
+                    .get_or_insert(e.to_string());
+            }
+        }
+    }
+
+    fn finish(self) -> Result<(), Failure> {
+        if let Some(w) = self.out {
+            w.into_inner()
+                .expect("lock")
+                .flush()
+                .map_err(|e| Failure::input(format!("error: writing regions: {e}")))?;
+        }
+        match self.error.into_inner().expect("lock") {
+            Some(e) => Err(Failure::input(format!("error: writing regions: {e}"))),
+            None => Ok(()),
+        }
+    }
 }
 
 /// The exit status of a verdict, as for every verdict command: 0 when the property holds
@@ -285,13 +316,12 @@ fn print_outcome(o: &Outcome, json: bool) {
 
 /// `verify --spec` / `--spec-kyx`: polynomial properties, every counterexample region.
 mod verify_poly {
-    use super::{read_file, Args, CmdResult, Failure, LpBackend};
+    use super::{read_file, Args, CmdResult, Failure};
     use logic::ncubev::{Source, Spec};
     use nnv::poly::{PolyOptions, PolyProgress, PolyRegion, PolySpec};
-    use std::io::{IsTerminal, Write};
+    use std::io::IsTerminal;
     use std::path::Path;
     use std::sync::atomic::Ordering::Relaxed;
-    use std::sync::Mutex;
     use std::time::Duration;
 
     fn required<'a>(p: &'a Option<std::path::PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
@@ -382,38 +412,17 @@ mod verify_poly {
             no_smt: args.no_smt,
             ..PolyOptions::default()
         };
-        let writer = match &args.regions {
-            Some(p) => Some(Mutex::new(std::io::BufWriter::new(
-                std::fs::File::create(p).map_err(|e| {
-                    Failure::input(format!("error: cannot create {}: {e}", p.display()))
-                })?,
-            ))),
-            None => None,
-        };
-        let write_error = Mutex::new(None::<String>);
+        let writer = super::RegionWriter::create(args.regions.as_deref())?;
+        // Refuted leaves are counted, not written: they hold no counterexample.
         let on_region = |r: &PolyRegion| {
-            if r.status == nnv::poly::Status::Refuted {
-                return;
-            }
-            if let Some(w) = &writer {
-                let line = serde_json::to_string(r).expect("regions serialise");
-                let mut w = w.lock().expect("lock");
-                if let Err(e) = writeln!(w, "{line}") {
-                    write_error
-                        .lock()
-                        .expect("lock")
-                        .get_or_insert(e.to_string());
-                }
+            if r.status != nnv::poly::Status::Refuted {
+                writer.write(r);
             }
         };
         let progress = PolyProgress::default();
         let show_bar = !args.quiet && std::io::stderr().is_terminal();
         let done = std::sync::atomic::AtomicBool::new(false);
-        let lp: &dyn nnv::lp::LpSolver = match args.lp {
-            LpBackend::Dense => &nnv::simplex::DenseSimplex,
-            LpBackend::Microlp => &nnv::lp::MicroLp,
-            LpBackend::GoodLp => &nnv::lp::GoodLp,
-        };
+        let lp = args.lp.solver();
         let outcome = std::thread::scope(|scope| {
             if show_bar {
                 scope.spawn(|| draw(&progress, &done));
@@ -423,15 +432,7 @@ mod verify_poly {
             r
         })
         .map_err(|e| Failure::input(format!("error: {e}")))?;
-        if let Some(w) = writer {
-            w.into_inner()
-                .expect("lock")
-                .flush()
-                .map_err(|e| Failure::input(format!("error: writing regions: {e}")))?;
-        }
-        if let Some(e) = write_error.into_inner().expect("lock") {
-            return Err(Failure::input(format!("error: writing regions: {e}")));
-        }
+        writer.finish()?;
         if args.json {
             let mut obj = serde_json::json!({
                 "verdict": outcome.verdict,

@@ -712,15 +712,7 @@ impl<'a> Decider<'a> {
         if !any {
             return Vec::new();
         }
-        let x = &cube.region.x;
-        let lo: Vec<f64> = x
-            .iter()
-            .map(|r| round_up(&r.lo).min(round_down(&r.hi)))
-            .collect();
-        let hi: Vec<f64> = x
-            .iter()
-            .map(|r| round_down(&r.hi).max(round_up(&r.lo)))
-            .collect();
+        let (lo, hi) = inner_float_box(&cube.region.x);
         let lp_rows: Vec<Row> = rows
             .iter()
             .map(|a| {
@@ -940,15 +932,7 @@ impl<'a> Decider<'a> {
                 Row { a: r.a_x, b: r.rhs }
             })
             .collect();
-        let x = &cube.region.x;
-        let lo: Vec<f64> = x
-            .iter()
-            .map(|r| round_up(&r.lo).min(round_down(&r.hi)))
-            .collect();
-        let hi: Vec<f64> = x
-            .iter()
-            .map(|r| round_down(&r.hi).max(round_up(&r.lo)))
-            .collect();
+        let (lo, hi) = inner_float_box(&cube.region.x);
         let start: Vec<f64> = start.iter().map(to_f).collect();
         let mut found = None;
         super::search::slp(self.lp, &lo, &hi, &lp_rows, &nl, &start, 8, &mut |p| {
@@ -1139,6 +1123,21 @@ impl<'a> Decider<'a> {
             decide_s: [d.time_points, d.time_relax, d.time_smt],
         }
     }
+}
+
+/// The box rounded inward to `f64` (a point search's bounds: its points are candidates for the
+/// exact check, so inward is the side that wastes none; a box thinner than one `f64` step
+/// collapses onto one of its ends).
+fn inner_float_box(x: &[RInterval]) -> (Vec<f64>, Vec<f64>) {
+    let lo = x
+        .iter()
+        .map(|r| round_up(&r.lo).min(round_down(&r.hi)))
+        .collect();
+    let hi = x
+        .iter()
+        .map(|r| round_down(&r.hi).max(round_up(&r.lo)))
+        .collect();
+    (lo, hi)
 }
 
 /// `at` (a full pattern from [`nn::exact::forward_with_pattern`]) is `pattern`, which may leave
