@@ -436,8 +436,8 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 }
 
 /// On the paper's improved network the chain and the artifact's formula give the same verdict.
-/// Takes about 12 minutes on the loaded 2-core machine (two all-regions runs of about 6 minutes
-/// each), hence ignored by default:
+/// Takes about 35 s in release on the 2-core machine (two all-regions runs and the export's Z3
+/// side conditions), hence ignored by default:
 /// `cargo test -p dlguard --release --test monitor_chain -- --ignored`.
 #[test]
 #[ignore]
