@@ -437,10 +437,8 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 
 /// On the paper's improved network the chain and the artifact's formula give the same verdict.
 /// Takes about 35 s in release on the 2-core machine (two all-regions runs and the export's Z3
-/// side conditions), hence ignored by default:
-/// `cargo test -p dlguard --release --test monitor_chain -- --ignored`.
+/// side conditions).
 #[test]
-#[ignore]
 fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
     let Some(shared) = shared() else {
         eprintln!("SKIP: ../shared/abz25 is absent");

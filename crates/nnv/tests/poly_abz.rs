@@ -102,11 +102,9 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
     }
 }
 
-/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). About a minute in release
-/// on the 2-core machine, hence ignored: run with
-/// `cargo test --release -p nnv --test poly_abz -- --ignored`.
+/// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). About 15 s in release on
+/// the 2-core machine.
 #[test]
-#[ignore]
 fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
     paper_check(
         "nn_small_improved-ld-adjusted.onnx",
@@ -116,10 +114,9 @@ fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
     );
 }
 
-/// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). About five minutes in release on the
+/// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). About 2.5 minutes in release on the
 /// 2-core machine (the witness re-check in `BigInt` arithmetic included).
 #[test]
-#[ignore]
 fn first_network_two_cars_is_unsafe_with_exact_witnesses() {
     paper_check(
         "highspeed-rew-1-adjusted.onnx",
