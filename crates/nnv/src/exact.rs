@@ -224,8 +224,9 @@ impl ExactNetwork {
         })
     }
 
-    /// [`ExactNetwork::region`] in `BigInt` arithmetic (any rational weights).
-    fn region_bigint(&self, pattern: &[Vec<i8>]) -> ExactRegion {
+    /// [`ExactNetwork::region`] in `BigInt` arithmetic (any rational weights): the fallback of
+    /// the dyadic path, public as its reference (tests and the `exact_pass` benchmark).
+    pub fn region_bigint(&self, pattern: &[Vec<i8>]) -> ExactRegion {
         let n = self.n_in;
         let s = n + 1;
         // Current map: rows of `s` integer numerators (input coefficients, constant) over `den`;
