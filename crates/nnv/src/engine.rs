@@ -307,8 +307,11 @@ fn drop_rows_implied_by_box(
             s += t;
             mag += t.abs();
         }
-        // Each product and partial sum errs by at most one ulp of the running magnitude.
-        let err = (row.len() as f64 + 2.0) * f64::EPSILON * mag;
+        // Each product and partial sum errs by at most half an ulp of the running magnitude
+        // (bounded by twice that here), plus half the smallest subnormal per product should it
+        // underflow.
+        let n = row.len() as f64;
+        let err = (n + 2.0) * f64::EPSILON * mag + (n + 1.0) * f64::from_bits(1);
         s.is_finite() && err.is_finite() && s + err <= rhs
     };
     let rows = std::mem::take(a);
@@ -2005,4 +2008,47 @@ fn star_polytope(star: &Star, n: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
         b.push(r.b);
     }
     (a, b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::drop_rows_implied_by_box;
+    use crate::Rational;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// A dropped row holds (in exact rationals) at every box corner, hence on the whole box;
+        /// the box rows are always kept.
+        #[test]
+        fn dropped_rows_hold_on_the_box(
+            rows in proptest::collection::vec(
+                (proptest::collection::vec(-1e3f64..1e3, 3), -3e3f64..3e3), 1..12),
+            lo in proptest::collection::vec(-2.0f64..0.0, 3),
+            width in proptest::collection::vec(0.0f64..2.0, 3),
+        ) {
+            let hi: Vec<f64> = lo.iter().zip(&width).map(|(l, w)| l + w).collect();
+            let keep = 2;
+            let mut a: Vec<Vec<f64>> = rows.iter().map(|r| r.0.clone()).collect();
+            let mut b: Vec<f64> = rows.iter().map(|r| r.1).collect();
+            let (a0, b0) = (a.clone(), b.clone());
+            drop_rows_implied_by_box(&mut a, &mut b, keep, &lo, &hi);
+            let q = |v: f64| Rational::from_float(v).unwrap();
+            let mut kept = 0;
+            for (i, (row, rhs)) in a0.iter().zip(&b0).enumerate() {
+                let present = kept < a.len() && a[kept] == *row && b[kept] == *rhs;
+                if present {
+                    kept += 1;
+                    continue;
+                }
+                prop_assert!(i >= keep, "box row {i} dropped");
+                for mask in 0..8u32 {
+                    let s: Rational = (0..3)
+                        .map(|j| q(row[j]) * q(if mask >> j & 1 == 1 { hi[j] } else { lo[j] }))
+                        .sum();
+                    prop_assert!(s <= q(*rhs), "dropped row {i} fails at corner {mask}");
+                }
+            }
+            prop_assert_eq!(kept, a.len());
+        }
+    }
 }

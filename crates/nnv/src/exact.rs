@@ -364,6 +364,14 @@ mod tests {
         Network::new(layers).unwrap()
     }
 
+    /// A network from 3 inputs through the `hidden` ReLU layers to 2 outputs.
+    fn net_3_to_2(hidden: &[usize], vals: &[i32]) -> Network {
+        let mut dims = vec![3];
+        dims.extend_from_slice(hidden);
+        dims.push(2);
+        net_from(&dims, vals)
+    }
+
     /// Independent oracle: the pattern by per-neuron rational dot products.
     fn pattern_at_by_rationals(net: &Network, x: &[Rational]) -> Vec<Vec<i8>> {
         let mut v = x.to_vec();
@@ -395,10 +403,7 @@ mod tests {
             xs in proptest::collection::vec(-64i32..64, 3),
             hidden in proptest::collection::vec(1usize..6, 1..4),
         ) {
-            let mut dims = vec![3];
-            dims.extend(hidden);
-            dims.push(2);
-            let net = net_from(&dims, &vals);
+            let net = net_3_to_2(&hidden, &vals);
             let x: Vec<Rational> = xs.iter().map(|&v| Rational::new(v.into(), 16.into())).collect();
             let pattern = pattern_at(&net, &x);
             let r = region_constraints(&net, &pattern).unwrap();
@@ -415,10 +420,7 @@ mod tests {
             xs in proptest::collection::vec(-4i32..4, 3),
             hidden in proptest::collection::vec(1usize..6, 1..4),
         ) {
-            let mut dims = vec![3];
-            dims.extend(hidden);
-            dims.push(2);
-            let net = net_from(&dims, &vals);
+            let net = net_3_to_2(&hidden, &vals);
             let x: Vec<Rational> = xs.iter().map(|&v| Rational::new(v.into(), 2.into())).collect();
             prop_assert_eq!(pattern_at(&net, &x), pattern_at_by_rationals(&net, &x));
         }
@@ -431,10 +433,7 @@ mod tests {
             bits in proptest::collection::vec(0u8..3, 0..8),
             hidden in proptest::collection::vec(1usize..6, 1..4),
         ) {
-            let mut dims = vec![3];
-            dims.extend(hidden);
-            dims.push(2);
-            let net = net_from(&dims, &vals);
+            let net = net_3_to_2(&hidden, &vals);
             let en = ExactNetwork::new(&net);
             let mut bit = bits.iter().cycle();
             let pattern: Vec<Vec<i8>> = net
