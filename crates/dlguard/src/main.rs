@@ -40,8 +40,24 @@ enum Command {
     Train(cmd::train::Args),
 }
 
+/// The stack of the thread that runs a command. Long chains in generated archives and specs
+/// (thousands of `->`, `;` or `+`) make deep trees, and several passes over them recurse; the
+/// parsers bound the depth, and this stack holds that depth
+/// in every pass. It is virtual memory: only what is used is committed.
+const COMMAND_STACK_BYTES: usize = 1 << 30;
+
 fn main() {
     let cli = Cli::parse();
+    let worker = std::thread::Builder::new()
+        .name("dlguard".into())
+        .stack_size(COMMAND_STACK_BYTES)
+        .spawn(move || run(cli))
+        .expect("start the command thread");
+    let code = worker.join().unwrap_or(101);
+    std::process::exit(code);
+}
+
+fn run(cli: Cli) -> i32 {
     let result = match cli.command {
         Command::Check(a) => cmd::check::run(a),
         Command::Parse(a) => cmd::parse::run(a),
@@ -54,10 +70,10 @@ fn main() {
         Command::Train(a) => cmd::train::run(a),
     };
     match result {
-        Ok(code) => std::process::exit(code),
+        Ok(code) => code,
         Err(failure) => {
             eprintln!("{}", failure.message.trim_end());
-            std::process::exit(failure.code);
+            failure.code
         }
     }
 }

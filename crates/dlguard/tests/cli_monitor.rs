@@ -115,3 +115,26 @@ fn emitted_rust_compiles_and_agrees_with_exact_evaluation() {
     let out = Command::new(&exe).output().unwrap();
     assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), "true false");
 }
+
+/// Contradictory input bounds would make every exported property vacuous: refused.
+#[test]
+fn contradictory_input_bounds_are_refused() {
+    let p = std::env::temp_dir().join(format!("dlguard-bounds-{}.txt", std::process::id()));
+    std::fs::write(&p, "0 <= xf & xf <= -1").unwrap();
+    let bounds = p.display().to_string();
+    let mut a = NN.to_vec();
+    a.extend([
+        "--kind",
+        "ctrl",
+        "--emit",
+        "spec",
+        "--invariant",
+        "invariantSimplified",
+        "--input-bounds",
+        &bounds,
+    ]);
+    let (code, _, err) = dlguard(&a);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("contradictory"), "{err}");
+    let _ = std::fs::remove_file(p);
+}

@@ -192,3 +192,58 @@ fn nn_theorem_by_refinement_in_an_archive_run() {
     assert!(es[0].get("refinements_used").is_none(), "{}", es[0]);
     assert!(es[0]["goals"].as_u64().unwrap() > 100, "{}", es[0]);
 }
+
+/// The review's false formulas through the front door: the archive checker rejects the ones
+/// that mix symbol kinds or write a variable twice in one ODE (exit 2, located), and the prover
+/// refutes the others with a counterexample (exit 1). None is reported proved.
+#[test]
+fn false_theorems_are_rejected_or_refuted() {
+    let cases: [(&str, &str, i32, &str); 6] = [
+        ("", "x() = x", 2, ":2:16:"),
+        ("", "x() = 0 -> [x := *;] x = 0", 2, ":2:22:"),
+        (
+            "Definitions Real x_0(); End. ProgramVariables Real x; End.",
+            "x >= 3 & x_0() <= 2 -> [x := *;] false",
+            1,
+            "x_0 = 2",
+        ),
+        (
+            "Definitions Real tau_0(); End. ProgramVariables Real x; End.",
+            "tau_0() < 0 -> [{x' = 1}] x < -100",
+            1,
+            "counterexample (re-checked",
+        ),
+        (
+            "Definitions HP a; End. ProgramVariables Real x; End.",
+            "[a;]false -> [{x := x + 1;}*@invariant(true)][a;]false",
+            1,
+            "NOT PROVED",
+        ),
+        (
+            "",
+            "x = 0 -> [{x' = 1, x' = -1}] x = 0",
+            2,
+            "appears twice in one ODE",
+        ),
+    ];
+    for (i, (decls, problem, code, expect)) in cases.iter().enumerate() {
+        let p = std::env::temp_dir().join(format!("dlguard-false-{i}-{}.kyx", std::process::id()));
+        std::fs::write(
+            &p,
+            format!("ArchiveEntry \"f{i}\"\n {decls} Problem {problem} End.\nEnd.\n")
+                .replace("\n  Problem", "\n Problem"),
+        )
+        .unwrap();
+        let (status, stdout, stderr) = prove(&["--timeout", "5"], &p);
+        let all = format!("{stdout}{stderr}");
+        assert_eq!(status, Some(*code), "{problem}: {all}");
+        assert!(
+            all.contains(expect),
+            "{problem}: expected {expect:?} in {all}"
+        );
+        assert!(!stdout.contains("    proved"), "{problem}: {all}");
+        let (_, json, _) = prove(&["--json", "--timeout", "5"], &p);
+        assert!(!json.contains("\"proved\""), "{problem}: {json}");
+        let _ = std::fs::remove_file(p);
+    }
+}

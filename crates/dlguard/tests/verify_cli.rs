@@ -217,3 +217,210 @@ fn bad_input_exits_2_with_location() {
     ]);
     assert_eq!(out.status.code(), Some(2), "{out:?}");
 }
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A graph ending in ArgMax outputs an action index: its scores are verified only on request,
+/// and the report says so.
+#[test]
+fn argmax_graphs_need_scores_and_say_so() {
+    let dir = scratch("argmax");
+    let net = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../nn/tests/data/sb3_argmax.onnx")
+        .display()
+        .to_string();
+    let mut text = String::new();
+    for i in 0..6 {
+        text.push_str(&format!("(declare-const X_{i} Real)\n"));
+    }
+    for j in 0..3 {
+        text.push_str(&format!("(declare-const Y_{j} Real)\n"));
+    }
+    for i in 0..6 {
+        text.push_str(&format!(
+            "(assert (<= X_{i} 1.0))\n(assert (>= X_{i} -1.0))\n"
+        ));
+    }
+    text.push_str("(assert (>= Y_0 1000000.0))\n");
+    let prop = write(&dir, "scores.vnnlib", &text);
+    let out = dlguard(&["verify", "--net", &net, "--vnnlib", &prop]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("ArgMax"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("--scores"), "{}", stderr(&out));
+    let out = dlguard(&[
+        "verify", "--net", &net, "--vnnlib", &prop, "--scores", "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "unsat");
+    assert_eq!(v["network_output"], "scores");
+    assert_eq!(v["certified"], true);
+}
+
+/// The property's variables are the network's, exactly, in both directions.
+#[test]
+fn dimension_mismatches_are_refused() {
+    let dir = scratch("dims");
+    let (_, onnx) = tiny_net(&dir);
+    let box2 = "(assert (<= X_0 1.0))\n(assert (>= X_0 -1.0))\n(assert (<= X_1 1.0))\n(assert (>= X_1 -1.0))\n";
+    let cases = [
+        (
+            "(declare-const X_0 Real)\n(declare-const Y_0 Real)\n(assert (<= X_0 1.0))\n(assert (>= X_0 -1.0))\n(assert (>= Y_0 5.0))\n".to_string(),
+            "the specification has 1 inputs (X_0 .. X_0) but the network has 2",
+        ),
+        (
+            format!("(declare-const X_0 Real)\n(declare-const X_1 Real)\n(declare-const Y_0 Real)\n(declare-const Y_1 Real)\n{box2}(assert (>= Y_1 5.0))\n"),
+            "the specification has 2 outputs (Y_0 .. Y_1) but the network has 1",
+        ),
+    ];
+    for (i, (text, expect)) in cases.iter().enumerate() {
+        let prop = write(&dir, &format!("d{i}.vnnlib"), text);
+        let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop]);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(stderr(&out).contains(expect), "{}", stderr(&out));
+    }
+}
+
+/// An unsafe set that is empty before the network is looked at is reported as vacuous (exit 3),
+/// not as `unsat`.
+#[test]
+fn vacuous_properties_are_not_unsat() {
+    let dir = scratch("vacuous");
+    let (_, onnx) = tiny_net(&dir);
+    let text = "(declare-const X_0 Real)\n(declare-const X_1 Real)\n(declare-const Y_0 Real)\n\
+                (assert (>= X_0 1.0))\n(assert (<= X_0 0.0))\n(assert (<= X_1 1.0))\n(assert (>= X_1 -1.0))\n\
+                (assert (>= Y_0 -100.0))\n";
+    let prop = write(&dir, "empty-box.vnnlib", text);
+    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop, "--json"]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"], "vacuous", "{v}");
+    assert!(v["reason"].as_str().unwrap().contains("empty"), "{v}");
+    // A box that is empty in one disjunct only: the other disjunct is still searched.
+    let text = "(declare-const X_0 Real)\n(declare-const X_1 Real)\n(declare-const Y_0 Real)\n\
+                (assert (or (and (>= X_0 1.0) (<= X_0 0.0) (<= X_1 1.0) (>= X_1 -1.0))\n\
+                            (and (>= X_0 -1.0) (<= X_0 1.0) (<= X_1 1.0) (>= X_1 -1.0))))\n\
+                (assert (>= Y_0 -100.0))\n";
+    let prop = write(&dir, "half.vnnlib", text);
+    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+}
+
+/// `tolerance=0` keeps the answers (the interval decisions have a rounding floor), and an
+/// uncertified run says so and does not exit 0.
+#[test]
+fn settings_cannot_remove_the_soundness_margin() {
+    let dir = scratch("settings");
+    let (net, onnx) = tiny_net(&dir);
+    let top = max_y0(&net);
+    let unsat = property(&dir, "unsat.vnnlib", top + 0.05);
+    let sat = property(&dir, "sat.vnnlib", top - 0.05);
+    let with_setting = |prop: &str, setting: &str, extra: &[&str]| {
+        let mut args = vec![
+            "verify",
+            "--net",
+            &onnx,
+            "--vnnlib",
+            prop,
+            "--setting",
+            setting,
+        ];
+        args.extend_from_slice(extra);
+        dlguard(&args)
+    };
+    for (prop, code) in [(&unsat, 0), (&sat, 1)] {
+        let out = with_setting(prop, "tolerance=0", &[]);
+        assert_eq!(out.status.code(), Some(code), "{}", stderr(&out));
+    }
+    let out = with_setting(&unsat, "certify=false", &[]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("unsat (uncertified)"));
+    let out = with_setting(&unsat, "certify=false", &["--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["certified"], false, "{v}");
+}
+
+/// The polynomial path: a contradictory precondition or a postcondition that always holds is
+/// vacuous (exit 3), and a fixed network variable is refused (exit 2).
+#[test]
+fn polynomial_front_door() {
+    let dir = scratch("poly");
+    let (_, onnx) = tiny_net(&dir);
+    let mapping = write(
+        &dir,
+        "mapping",
+        "\"x0\" => (Input, 1),\n\"x1\" => (Input, 2),\n\"y0\" => (Output, 1)\n",
+    );
+    let fixed = write(&dir, "fixed", "\"c\" => 1\n");
+    let in_box = "-1 <= x0 & x0 <= 1 & -1 <= x1 & x1 <= 1";
+    let run = |formula: &str, fixed: &str, extra: &[&str]| {
+        let mut args = vec![
+            "verify",
+            "--net",
+            &onnx,
+            "--spec",
+            formula,
+            "--fixed",
+            fixed,
+            "--mapping",
+            &mapping,
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        dlguard(&args)
+    };
+    for (i, formula) in [
+        "1 <= x0 & x0 <= 0 & -1 <= x1 & x1 <= 1 -> y0 <= c".to_string(),
+        format!("{in_box} -> 0 <= c"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let f = write(&dir, &format!("f{i}"), formula);
+        let out = run(&f, &fixed, &["--json"]);
+        assert_eq!(out.status.code(), Some(3), "{formula}: {}", stderr(&out));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["verdict"], "vacuous", "{formula}: {v}");
+    }
+    // A real property on the same files is decided as before.
+    let f = write(&dir, "real", &format!("{in_box} -> y0 <= 100"));
+    let out = run(&f, &fixed, &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    // Fixing the output.
+    let bad = write(&dir, "bad-fixed", "\"c\" => 1,\n\"y0\" => 10000\n");
+    let out = run(&f, &bad, &[]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("`y0` is a network output"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn empty_shield_speed_interval_is_refused() {
+    let net = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../nets/improved.onnx")
+        .display()
+        .to_string();
+    let out = dlguard(&[
+        "evaluate",
+        "--net",
+        &net,
+        "--episodes",
+        "1",
+        "--invariant-speeds",
+        "40",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("lo <= hi"), "{}", stderr(&out));
+}

@@ -315,6 +315,11 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
             source: source.clone(),
         };
         check_unique(p, &entry)?;
+        check_depth(
+            p,
+            Some((&entry.problem, &entry.problem_span)),
+            &entry.definitions,
+        )?;
         return Ok(Archive {
             shared_definitions: Vec::new(),
             entries: vec![entry],
@@ -329,11 +334,13 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
         );
     }
     let shared = decls.defs;
+    check_depth(p, None, &shared)?;
     let mut entries = Vec::new();
     while entry_kind(p.peek()).is_some() {
         let mut e = entry(p, source)?;
         e.shared_definitions = shared.clone();
         check_unique(p, &e)?;
+        check_depth(p, Some((&e.problem, &e.problem_span)), &e.definitions)?;
         entries.push(e);
     }
     p.finish()?;
@@ -342,6 +349,31 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
         entries,
         source: source.clone(),
     })
+}
+
+/// The first character of a span (errors about a whole, possibly huge, block point there).
+fn start_of(span: &Range<usize>) -> Range<usize> {
+    span.start..span.start + 1
+}
+
+/// No tree of the problem or the definitions may be deeper than
+/// [`crate::parser::MAX_TREE_DEPTH`] (shared definitions are checked once, not per entry).
+fn check_depth(p: &Parser, problem: Option<(&Formula, &Span)>, defs: &[Definition]) -> PResult<()> {
+    use crate::ast::Node;
+    if let Some((f, span)) = problem {
+        crate::parser::check_tree_depth(Node::Formula(f))
+            .or_else(|m| p.fatal(start_of(&span.0), m))?;
+    }
+    for d in defs {
+        let node = match &d.body {
+            Some(DefBody::Term(t)) => Node::Term(t),
+            Some(DefBody::Formula(f)) => Node::Formula(f),
+            Some(DefBody::Program(q) | DefBody::Implicit(q)) => Node::Program(q),
+            None => continue,
+        };
+        crate::parser::check_tree_depth(node).or_else(|m| p.fatal(start_of(&d.span.0), m))?;
+    }
+    Ok(())
 }
 
 /// Names must be unique across ProgramVariables and Definitions (shared ones included).

@@ -117,7 +117,9 @@ pub trait Domain: Clone {
     fn compare(op: CmpOp, a: &Self, b: &Self) -> Tri;
 }
 
-/// Where variable values come from. Both `x` and the constant symbol `x()` are looked up as `x`.
+/// Where variable values come from, by [`crate::symbols::Symbol::key`]: the variable `x` is
+/// looked up as `"x"` and the constant symbol `x()` as `"x()"` (two different symbols, as in
+/// KeYmaera X and in the SMT translation).
 pub trait Valuation<D> {
     fn value(&self, name: &str) -> Option<D>;
 }
@@ -329,7 +331,8 @@ pub fn eval_term<D: Domain, V: Valuation<D> + ?Sized>(t: &Term, env: &V) -> Resu
         Term::Number(r) => D::constant(r),
         Term::Var(x) => env.value(x).ok_or_else(|| EvalError::Unbound(x.clone()))?,
         Term::FuncApp(f, args) if args.is_empty() => {
-            env.value(f).ok_or_else(|| EvalError::Unbound(f.clone()))?
+            let key = crate::symbols::nullary_key(f);
+            env.value(&key).ok_or(EvalError::Unbound(key))?
         }
         Term::Neg(a) => eval_term(a, env)?.neg(),
         Term::Add(a, b) => eval_term(a, env)?.add(&eval_term(b, env)?),
@@ -398,83 +401,26 @@ pub fn eval_formula<D: Domain, V: Valuation<D> + ?Sized>(
     })
 }
 
-/// The names a valuation must assign to evaluate the arithmetic part of a formula: variables
-/// and nullary function symbols in its comparison atoms (quantified names included).
+/// The keys a valuation must assign to evaluate the arithmetic part of a formula: variables
+/// and nullary function symbols (`A()` as `"A()"`, see [`crate::symbols::Symbol::key`]) in its
+/// comparison atoms, quantified names included.
 pub fn names_in_formula(f: &Formula) -> std::collections::BTreeSet<String> {
-    fn term(t: &Term, out: &mut std::collections::BTreeSet<String>) {
-        match t {
-            Term::Var(x) => {
-                out.insert(x.clone());
-            }
-            Term::FuncApp(g, args) => {
-                if args.is_empty() {
-                    out.insert(g.clone());
-                }
-                args.iter().for_each(|a| term(a, out));
-            }
-            Term::Neg(a) | Term::Differential(a) => term(a, out),
-            Term::Add(a, b)
-            | Term::Sub(a, b)
-            | Term::Mul(a, b)
-            | Term::Div(a, b)
-            | Term::Pow(a, b)
-            | Term::Pair(a, b) => {
-                term(a, out);
-                term(b, out);
-            }
-            Term::Number(_) | Term::DiffSymbol(_) | Term::Dot(_) => {}
-        }
-    }
-    fn formula(f: &Formula, out: &mut std::collections::BTreeSet<String>) {
-        match f {
-            Formula::Cmp(_, a, b) => {
-                term(a, out);
-                term(b, out);
-            }
-            Formula::Not(a) | Formula::Forall(_, a) | Formula::Exists(_, a) => formula(a, out),
-            Formula::And(a, b)
-            | Formula::Or(a, b)
-            | Formula::Imply(a, b)
-            | Formula::Equiv(a, b) => {
-                formula(a, out);
-                formula(b, out);
-            }
-            Formula::Box(_, a) | Formula::Diamond(_, a) => formula(a, out),
-            _ => {}
-        }
-    }
-    let mut out = std::collections::BTreeSet::new();
-    formula(f, &mut out);
-    out
+    crate::symbols::arith_keys(f)
 }
 
-/// Whether the name occurs anywhere in the formula (conservative: any construct the evaluator
-/// cannot see into counts as an occurrence).
+/// Whether the name occurs anywhere in the formula as a symbol of any kind (conservative: any
+/// construct the evaluator cannot see into counts as an occurrence).
 fn occurs_in_formula(x: &str, f: &Formula) -> bool {
     match f {
-        Formula::True | Formula::False => false,
-        Formula::Cmp(_, a, b) => occurs_in_term(x, a) || occurs_in_term(x, b),
+        Formula::True | Formula::False | Formula::Cmp(..) => {
+            crate::symbols::names_in_formula(f).contains(x)
+        }
         Formula::Not(a) => occurs_in_formula(x, a),
         Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
             occurs_in_formula(x, a) || occurs_in_formula(x, b)
         }
         Formula::Forall(_, a) | Formula::Exists(_, a) => occurs_in_formula(x, a),
         _ => true,
-    }
-}
-
-fn occurs_in_term(x: &str, t: &Term) -> bool {
-    match t {
-        Term::Number(_) | Term::Dot(_) => false,
-        Term::Var(v) | Term::DiffSymbol(v) => v == x,
-        Term::FuncApp(f, args) => f == x || args.iter().any(|a| occurs_in_term(x, a)),
-        Term::Neg(a) | Term::Differential(a) => occurs_in_term(x, a),
-        Term::Add(a, b)
-        | Term::Sub(a, b)
-        | Term::Mul(a, b)
-        | Term::Div(a, b)
-        | Term::Pow(a, b)
-        | Term::Pair(a, b) => occurs_in_term(x, a) || occurs_in_term(x, b),
     }
 }
 
@@ -627,7 +573,7 @@ mod tests {
     fn unbound_variable_is_named() {
         let env: BTreeMap<String, Rational> = BTreeMap::new();
         match eval_term_exact(&Term::FuncApp("A".into(), vec![]), &env) {
-            Err(EvalError::Unbound(n)) => assert_eq!(n, "A"),
+            Err(EvalError::Unbound(n)) => assert_eq!(n, "A()"),
             other => panic!("{other:?}"),
         }
     }

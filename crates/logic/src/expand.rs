@@ -257,15 +257,33 @@ impl Entry {
 
     /// Expands the entry's definitions in any formula (e.g. a predicate body or an invariant).
     pub fn expand_formula(&self, f: &Formula) -> Result<Formula, Diagnostic> {
-        Expander::new(self).formula(f).map_err(|d| *d)
+        let e = Expander::new(self).formula(f).map_err(|d| *d)?;
+        Ok(self.constants().formula(&e))
     }
 
     pub fn expand_term(&self, t: &Term) -> Result<Term, Diagnostic> {
-        Expander::new(self).term(t).map_err(|d| *d)
+        let e = Expander::new(self).term(t).map_err(|d| *d)?;
+        Ok(self.constants().term(&e))
     }
 
     pub fn expand_program(&self, p: &Program) -> Result<Program, Diagnostic> {
-        Expander::new(self).program(p).map_err(|d| *d)
+        let e = Expander::new(self).program(p).map_err(|d| *d)?;
+        Ok(self.constants().program(&e))
+    }
+
+    /// The declared, undefined nullary constants (`Real A;`, `Real A();`).
+    fn constants(&self) -> UnifyConstants {
+        UnifyConstants(
+            self.all_definitions()
+                .filter(|d| {
+                    d.sort == crate::archive::Sort::Real
+                        && d.arity() == 0
+                        && d.body.is_none()
+                        && d.interpretation.is_none()
+                })
+                .map(|d| d.name.clone())
+                .collect(),
+        )
     }
 
     /// The fully expanded body of predicate `name` applied to `args`.
@@ -281,6 +299,111 @@ impl Entry {
             Some(_) => Formula::Pred(name.to_string(), Some(args.to_vec())),
         };
         self.expand_formula(&call)
+    }
+}
+
+/// One spelling for each declared constant: a constant declared `Real A;` may be written `A` or
+/// `A()`, and both mean the same symbol (as in KeYmaera X), so after expansion every `A()` is
+/// written `A`. Applied to fully expanded expressions only, where no definition parameter is
+/// left that could capture the name; the sort check forbids quantifying over, assigning or
+/// differentiating a declared constant, so `A` is never bound and stays rigid.
+struct UnifyConstants(std::collections::HashSet<String>);
+
+impl UnifyConstants {
+    fn term(&self, t: &Term) -> Term {
+        t.rewrite(&mut |t| match t {
+            Term::FuncApp(f, args) if args.is_empty() && self.0.contains(f) => {
+                Some(Term::Var(f.clone()))
+            }
+            _ => None,
+        })
+    }
+
+    fn formula(&self, f: &Formula) -> Formula {
+        if self.0.is_empty() {
+            return f.clone();
+        }
+        let b = |x: &Formula| Box::new(self.formula(x));
+        match f {
+            Formula::True | Formula::False => f.clone(),
+            Formula::Cmp(op, x, y) => Formula::Cmp(*op, self.term(x), self.term(y)),
+            Formula::Not(g) => Formula::Not(b(g)),
+            Formula::And(..) | Formula::Or(..) => {
+                // Long chains of conjuncts/disjuncts: iterate instead of recursing.
+                let is_and = matches!(f, Formula::And(..));
+                let mut parts = Vec::new();
+                let mut cur = f;
+                while let (Formula::And(l, r), true) | (Formula::Or(l, r), false) = (cur, is_and) {
+                    parts.push(self.formula(l));
+                    cur = r;
+                }
+                let mut acc = self.formula(cur);
+                while let Some(l) = parts.pop() {
+                    acc = if is_and {
+                        Formula::And(Box::new(l), Box::new(acc))
+                    } else {
+                        Formula::Or(Box::new(l), Box::new(acc))
+                    };
+                }
+                acc
+            }
+            Formula::Imply(x, y) => Formula::Imply(b(x), b(y)),
+            Formula::Equiv(x, y) => Formula::Equiv(b(x), b(y)),
+            Formula::Forall(vs, g) => Formula::Forall(vs.clone(), b(g)),
+            Formula::Exists(vs, g) => Formula::Exists(vs.clone(), b(g)),
+            Formula::Box(p, g) => Formula::Box(Box::new(self.program(p)), b(g)),
+            Formula::Diamond(p, g) => Formula::Diamond(Box::new(self.program(p)), b(g)),
+            Formula::Pred(n, args) => Formula::Pred(
+                n.clone(),
+                args.as_ref()
+                    .map(|a| a.iter().map(|t| self.term(t)).collect()),
+            ),
+            Formula::Refines(x, y) => {
+                Formula::Refines(Box::new(self.program(x)), Box::new(self.program(y)))
+            }
+            Formula::ProgEq(x, y) => {
+                Formula::ProgEq(Box::new(self.program(x)), Box::new(self.program(y)))
+            }
+            Formula::Differential(g) => Formula::Differential(b(g)),
+        }
+    }
+
+    fn annotations(&self, ann: &[Annotation]) -> Vec<Annotation> {
+        ann.iter()
+            .map(|a| match a {
+                Annotation::Invariant(fs) => {
+                    Annotation::Invariant(fs.iter().map(|f| self.formula(f)).collect())
+                }
+                Annotation::Variant(fs) => {
+                    Annotation::Variant(fs.iter().map(|f| self.formula(f)).collect())
+                }
+            })
+            .collect()
+    }
+
+    fn program(&self, p: &Program) -> Program {
+        if self.0.is_empty() {
+            return p.clone();
+        }
+        let b = |x: &Program| Box::new(self.program(x));
+        match p {
+            Program::Assign(x, e) => Program::Assign(x.clone(), self.term(e)),
+            Program::AssignAny(_) | Program::Const(_) => p.clone(),
+            Program::Test(q) => Program::Test(self.formula(q)),
+            Program::Ode(ode) => Program::Ode(OdeSystem {
+                equations: ode
+                    .equations
+                    .iter()
+                    .map(|(x, e)| (x.clone(), self.term(e)))
+                    .collect(),
+                domain: ode.domain.as_ref().map(|q| self.formula(q)),
+                annotations: self.annotations(&ode.annotations),
+            }),
+            Program::Choice(x, y) => Program::Choice(b(x), b(y)),
+            Program::Seq(x, y) => Program::Seq(b(x), b(y)),
+            Program::Loop(x, ann) => Program::Loop(b(x), self.annotations(ann)),
+            Program::If(q, x, y) => Program::If(self.formula(q), b(x), y.as_ref().map(|y| b(y))),
+        }
     }
 }
 

@@ -18,7 +18,7 @@ pub mod poly;
 pub mod printer;
 pub mod sorts;
 pub mod subst;
-pub mod vars;
+pub mod symbols;
 
 pub use archive::{parse_archive, Archive, Entry, EntryKind};
 pub use ast::{CmpOp, Formula, Program, Rational, Term};

@@ -25,6 +25,26 @@ use num_traits::{One, Zero};
 /// 2 MiB thread stack even in debug builds (tested), and is far beyond real models.
 pub const MAX_DEPTH: usize = 128;
 
+/// Maximum depth of a parsed tree. Chains (`a -> b -> ...`, `x := 1; x := 2; ...`,
+/// `x + x + ...`) are read without recursion but build trees as deep as they are long, and the
+/// passes over a tree (check, expansion, printing, the prover) recurse. Up to this depth they fit
+/// the 1 GiB stack `dlguard` runs its commands on (measured in release builds: chains of 200,000
+/// pass every command); deeper input is a located error, never a stack overflow. Library users
+/// that process deep trees need a large stack too.
+pub const MAX_TREE_DEPTH: usize = 100_000;
+
+/// An error when `node` is deeper than [`MAX_TREE_DEPTH`].
+pub(crate) fn check_tree_depth(node: crate::ast::Node) -> Result<(), String> {
+    let d = crate::ast::tree_depth(node, MAX_TREE_DEPTH);
+    if d > MAX_TREE_DEPTH {
+        Err(format!(
+            "this expression is nested more than {MAX_TREE_DEPTH} levels deep (long chains of `->`, `;`, `+` and the like count one level per link); split it into definitions"
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// A parse failure. `Backtrack` lets an enclosing ordered choice try its next alternative; the
 /// details live in the parser's furthest-failure record. `Fatal` aborts the whole parse.
 #[derive(Debug)]
@@ -685,9 +705,18 @@ impl<'a> Parser<'a> {
 
     #[allow(clippy::type_complexity)]
     fn ode_body(&mut self) -> PResult<(Vec<(String, Term)>, Option<Formula>)> {
-        let mut eqs = Vec::new();
+        let mut eqs: Vec<(String, Term)> = Vec::new();
         loop {
+            let at = self.toks[self.pos].span.clone();
             let x = self.ident()?;
+            if eqs.iter().any(|(y, _)| *y == x) {
+                // KeYmaera X rejects an ODE that writes a variable twice: `{x'=1, x'=-1}` has no
+                // meaning (summing the right-hand sides would be wrong).
+                return self.fatal(
+                    at,
+                    format!("`{x}'` appears twice in one ODE: each variable may have one equation"),
+                );
+            }
             self.expect(Tok::Prime)?;
             self.expect(Tok::Eq)?;
             let e = self.term()?;
@@ -802,6 +831,18 @@ fn parse_whole<T: Send>(
     })
 }
 
+/// [`parse_whole`] for a tree, with the depth limit.
+fn parse_tree<T: Send>(
+    file: &str,
+    src: &str,
+    f: impl FnOnce(&mut Parser) -> PResult<T> + Send,
+    node: impl FnOnce(&T) -> crate::ast::Node<'_>,
+) -> Result<T, Diagnostic> {
+    let v = parse_whole(file, src, f)?;
+    check_tree_depth(node(&v)).map_err(|m| Diagnostic::new(file, src, 0..src.len().min(1), m))?;
+    Ok(v)
+}
+
 /// Parses a formula; a whole `Problem ... End.` block is accepted too.
 pub fn parse_formula(src: &str) -> Result<Formula, Diagnostic> {
     parse_formula_in("<input>", src)
@@ -809,23 +850,33 @@ pub fn parse_formula(src: &str) -> Result<Formula, Diagnostic> {
 
 /// [`parse_formula`] with a file name for diagnostics.
 pub fn parse_formula_in(file: &str, src: &str) -> Result<Formula, Diagnostic> {
-    parse_whole(file, src, |p| {
-        if p.peek() == Tok::Problem {
-            p.bump();
-            let f = p.formula()?;
-            p.expect(Tok::End)?;
-            p.expect(Tok::Dot)?;
-            Ok(f)
-        } else {
-            p.formula()
-        }
-    })
+    parse_tree(
+        file,
+        src,
+        |p| {
+            if p.peek() == Tok::Problem {
+                p.bump();
+                let f = p.formula()?;
+                p.expect(Tok::End)?;
+                p.expect(Tok::Dot)?;
+                Ok(f)
+            } else {
+                p.formula()
+            }
+        },
+        |f| crate::ast::Node::Formula(f),
+    )
 }
 
 pub fn parse_term(src: &str) -> Result<Term, Diagnostic> {
-    parse_whole("<input>", src, |p| p.term())
+    parse_tree("<input>", src, |p| p.term(), |t| crate::ast::Node::Term(t))
 }
 
 pub fn parse_program(src: &str) -> Result<Program, Diagnostic> {
-    parse_whole("<input>", src, |p| p.program())
+    parse_tree(
+        "<input>",
+        src,
+        |p| p.program(),
+        |q| crate::ast::Node::Program(q),
+    )
 }

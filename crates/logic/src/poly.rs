@@ -50,8 +50,8 @@ fn expansion_bound(k: u64, n: u64) -> u64 {
     c as u64
 }
 
-/// What a polynomial ranges over. `x` and `x()` are different symbols (as in KeYmaera X), but a
-/// valuation assigns both by their name.
+/// What a polynomial ranges over. `x` and `x()` are different symbols (as in KeYmaera X), with
+/// different keys ([`Symbol::key`]) in valuations.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Symbol {
     /// A variable `x`, or a constant symbol written without parentheses.
@@ -70,6 +70,15 @@ impl Symbol {
         match self {
             Symbol::Var(n) => Term::Var(n.clone()),
             Symbol::Const(n) => Term::FuncApp(n.clone(), Vec::new()),
+        }
+    }
+    /// The valuation and SMT key ([`crate::symbols::Symbol::key`]): `x` for the variable, `x()`
+    /// for the constant. Look values up by this, never by [`Symbol::name`], which is the same
+    /// for both.
+    pub fn key(&self) -> String {
+        match self {
+            Symbol::Var(n) => n.clone(),
+            Symbol::Const(n) => crate::symbols::nullary_key(n),
         }
     }
 }

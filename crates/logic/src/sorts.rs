@@ -11,6 +11,7 @@ use crate::archive::{DefBody, Definition, Entry, Sort};
 use crate::ast::{Annotation, Formula, Program, Term};
 use crate::diag::Diagnostic;
 use crate::lexer::{tokenize, Tok};
+use crate::symbols::Symbol;
 use std::collections::HashMap;
 use std::ops::Range;
 
@@ -27,6 +28,10 @@ struct Ctx<'e> {
     dots_allowed: bool,
     /// Inside `@invariant(...)`, where KeYmaera X allows `old(e)` (the value before the ODE).
     in_annotation: bool,
+    /// The kind each undeclared name was first used as (entries without `ProgramVariables`
+    /// infer their symbols): one name may not be two symbols, e.g. the variable `x` and the
+    /// constant `x()`, which KeYmaera X rejects too.
+    inferred: HashMap<String, Symbol>,
 }
 
 type R = Result<(), Box<Diagnostic>>;
@@ -37,6 +42,8 @@ enum Occ {
     Any,
     Assigned,
     Applied,
+    /// Not followed by `(`.
+    Bare,
 }
 
 impl<'e> Ctx<'e> {
@@ -59,6 +66,7 @@ impl<'e> Ctx<'e> {
                     Occ::Any => true,
                     Occ::Assigned => matches!(next, Some(Tok::Assign | Tok::Prime)),
                     Occ::Applied => next == Some(Tok::LParen),
+                    Occ::Bare => next != Some(Tok::LParen),
                 };
                 let span = (t.span.start + base)..(t.span.end + base);
                 if hit {
@@ -74,7 +82,31 @@ impl<'e> Ctx<'e> {
         self.scope.iter().any(|v| v == x)
     }
 
-    fn variable(&self, x: &str, occ: Occ) -> R {
+    /// Records that the undeclared name of `sym` is used as that symbol; an error when it was
+    /// used as a symbol of another kind (or arity) before.
+    fn infer(&mut self, sym: Symbol, occ: Occ) -> R {
+        let name = sym.name().to_string();
+        match self.inferred.get(&name) {
+            Some(prev) if *prev != sym => Err(self.err(
+                &name,
+                occ,
+                format!(
+                    "`{name}` is used both as the {} `{prev}` and as the {} `{sym}`: one name \
+                     may only stand for one symbol",
+                    prev.kind_name(),
+                    sym.kind_name()
+                ),
+            )),
+            Some(_) => Ok(()),
+            None => {
+                self.inferred.insert(name, sym);
+                Ok(())
+            }
+        }
+    }
+
+    fn variable(&mut self, x: &str, occ: Occ) -> R {
+        // Parameters are local, and quantified names were inferred as variables at their binder.
         if self.in_scope(x) || self.entry.is_program_var(x) {
             return Ok(());
         }
@@ -101,14 +133,14 @@ impl<'e> Ctx<'e> {
                 occ,
                 format!("undeclared variable `{x}`: declare it in ProgramVariables or Definitions"),
             )),
-            None => Ok(()),
+            None => self.infer(Symbol::Var(x.to_string()), occ),
         }
     }
 
     fn term(&mut self, t: &Term) -> R {
         match t {
             Term::Number(_) => Ok(()),
-            Term::Var(x) => self.variable(x, Occ::Any),
+            Term::Var(x) => self.variable(x, Occ::Bare),
             Term::DiffSymbol(x) => {
                 if self.defs.contains_key(x.as_str()) && !self.in_scope(x) {
                     return Err(self.err(
@@ -171,7 +203,9 @@ impl<'e> Ctx<'e> {
                         Occ::Applied,
                         format!("`{f}` is a variable, not a function: write `{f}` without `()`"),
                     )),
-                    None if !self.strict => Ok(()),
+                    None if !self.strict => {
+                        self.infer(Symbol::Func(f.clone(), args.len()), Occ::Applied)
+                    }
                     None => Err(self.err(
                         f,
                         Occ::Applied,
@@ -225,6 +259,11 @@ impl<'e> Ctx<'e> {
                         ));
                     }
                 }
+                for v in vs {
+                    if !self.entry.is_program_var(v) {
+                        self.infer(Symbol::Var(v.clone()), Occ::Any)?;
+                    }
+                }
                 let n = self.scope.len();
                 self.scope.extend(vs.iter().cloned());
                 let r = self.formula(g);
@@ -272,7 +311,13 @@ impl<'e> Ctx<'e> {
                             format!("term used as formula: `{p}` is a variable, not a predicate"),
                         ))
                     }
-                    None if !self.strict => Ok(()),
+                    None if !self.strict => {
+                        let sym = match args {
+                            Some(a) => Symbol::Pred(p.clone(), a.len()),
+                            None => Symbol::Predicational(p.clone()),
+                        };
+                        self.infer(sym, Occ::Any)
+                    }
                     None => Err(self.err(
                         p,
                         Occ::Any,
@@ -287,7 +332,7 @@ impl<'e> Ctx<'e> {
         }
     }
 
-    fn assigned(&self, x: &str) -> R {
+    fn assigned(&mut self, x: &str) -> R {
         if let Some(d) = self.defs.get(x) {
             return Err(self.err(
                 x,
@@ -357,7 +402,7 @@ impl<'e> Ctx<'e> {
                     Occ::Any,
                     format!("`{a}` is not a program (it is declared as a function or predicate)"),
                 )),
-                None if !self.strict => Ok(()),
+                None if !self.strict => self.infer(Symbol::ProgramConst(a.clone()), Occ::Any),
                 None => Err(self.err(
                     a,
                     Occ::Any,
@@ -383,6 +428,7 @@ impl Entry {
             scope: Vec::new(),
             dots_allowed: true,
             in_annotation: false,
+            inferred: HashMap::new(),
         };
         for d in self.all_definitions() {
             ctx.region = d.span.0.clone();

@@ -6,7 +6,9 @@
 //! general (a loop or ODE writes them), so there a would-be capture is reported as a [`Clash`].
 
 use crate::ast::{Annotation, Formula, OdeSystem, Program, Term};
-use crate::vars::{bound_vars, free_vars, term_vars, VarSet};
+use crate::symbols::{
+    bound_vars, free_vars, fresh_name, names_in_formula, names_in_term, term_vars, VarSet,
+};
 use std::collections::{BTreeSet, HashMap};
 
 /// Maps variables and dot terms to replacement terms.
@@ -50,38 +52,17 @@ pub fn subst_term(t: &Term, s: &Subst) -> Term {
     if s.is_empty() {
         return t.clone();
     }
-    let b = |x: &Term| Box::new(subst_term(x, s));
-    match t {
-        Term::Number(_) => t.clone(),
-        Term::Var(x) => s.vars.get(x).cloned().unwrap_or_else(|| t.clone()),
+    t.rewrite(&mut |t| match t {
+        Term::Var(x) => s.vars.get(x).cloned(),
         Term::DiffSymbol(x) => match s.vars.get(x) {
             // Substituting e for x turns x' into the differential (e)'.
-            Some(Term::Var(y)) => Term::DiffSymbol(y.clone()),
-            Some(e) => Term::Differential(Box::new(e.clone())),
-            None => t.clone(),
+            Some(Term::Var(y)) => Some(Term::DiffSymbol(y.clone())),
+            Some(e) => Some(Term::Differential(Box::new(e.clone()))),
+            None => None,
         },
-        Term::Dot(d) => s.dots.get(d).cloned().unwrap_or_else(|| t.clone()),
-        Term::FuncApp(f, args) => {
-            Term::FuncApp(f.clone(), args.iter().map(|a| subst_term(a, s)).collect())
-        }
-        Term::Neg(a) => Term::Neg(b(a)),
-        Term::Add(x, y) => Term::Add(b(x), b(y)),
-        Term::Sub(x, y) => Term::Sub(b(x), b(y)),
-        Term::Mul(x, y) => Term::Mul(b(x), b(y)),
-        Term::Div(x, y) => Term::Div(b(x), b(y)),
-        Term::Pow(x, y) => Term::Pow(b(x), b(y)),
-        Term::Pair(x, y) => Term::Pair(b(x), b(y)),
-        Term::Differential(x) => Term::Differential(b(x)),
-    }
-}
-
-/// A variable name not in `avoid`, derived from `base` (valid as a KeYmaera X identifier).
-pub fn fresh_name(base: &str, avoid: &BTreeSet<String>) -> String {
-    let stem = base.split('_').next().unwrap_or(base);
-    (0..)
-        .map(|k| format!("{stem}_{k}"))
-        .find(|n| !avoid.contains(n))
-        .expect("an unused name exists")
+        Term::Dot(d) => s.dots.get(d).cloned(),
+        _ => None,
+    })
 }
 
 pub fn subst_formula(f: &Formula, s: &Subst) -> Result<Formula, Clash> {
@@ -109,8 +90,11 @@ pub fn subst_formula(f: &Formula, s: &Subst) -> Result<Formula, Clash> {
             }
             relevant.dots = inner.dots.clone();
             let danger = relevant.range_vars();
-            let mut avoid: BTreeSet<String> = fv_body.names.clone();
-            avoid.extend(danger.names.iter().cloned());
+            // Fresh against every symbol of every kind in the body and the replacements.
+            let mut avoid: BTreeSet<String> = names_in_formula(g);
+            for t in relevant.vars.values().chain(relevant.dots.values()) {
+                avoid.extend(names_in_term(t));
+            }
             avoid.extend(vs.iter().cloned());
             avoid.extend(inner.vars.keys().cloned());
             let mut renaming = Subst::default();

@@ -319,7 +319,7 @@ fn bare_formula_and_lone_problem_are_one_entry() {
 
 #[test]
 fn free_and_bound_variables() {
-    use logic::vars::{bound_vars, free_vars, must_bound_vars, program_free_vars, VarSet};
+    use logic::symbols::{bound_vars, free_vars, must_bound_vars, program_free_vars, VarSet};
     let f = parse_formula("\\forall y (y > x) & [x:=z; {v'=a & v>=0}] x > v + w").unwrap();
     assert_eq!(free_vars(&f), VarSet::from_names(["x", "z", "v", "a", "w"]));
     let p = logic::parse_program("{x'=v, v'=a & v>=0}").unwrap();
@@ -392,6 +392,97 @@ fn deepest_accepted_trees_are_processed() {
         assert_eq!(x, e.problem);
         let printed = print_archive(&a);
         assert_eq!(parse_archive("p.kyx", &printed).unwrap(), a, "{kind}");
-        let _ = logic::vars::free_vars(&x);
+        let _ = logic::symbols::free_vars(&x);
     }
+}
+
+/// KeYmaera X rejects an ODE that writes a variable twice; the error points at the second `x'`.
+#[test]
+fn ode_writing_a_variable_twice_is_rejected() {
+    for src in [
+        "x = 0 -> [{x' = 1, x' = -1}] x = 0",
+        "[{x' = v, v' = a, x' = 2 & v >= 0}] x >= 0",
+    ] {
+        let e = parse_formula(src).unwrap_err();
+        assert!(
+            e.message.contains("appears twice in one ODE"),
+            "{}",
+            e.message
+        );
+        let col = e.line_col().1;
+        assert_eq!(&src[col - 1..col + 1], "x'", "{src}: {}", e.message);
+    }
+    let e = parse_archive(
+        "d.kyx",
+        "ArchiveEntry \"d\"\n ProgramVariables Real x; End.\n Problem [{x'=1, x'=2}]x>0 End.\nEnd.",
+    )
+    .unwrap_err();
+    assert_eq!(e.line_col(), (3, 18), "{}", e.message);
+    // Distinct variables are fine.
+    parse_formula("[{x' = v, v' = a}] x >= 0").unwrap();
+}
+
+/// One name, one symbol: an entry may not use `x` both as a variable and as the constant `x()`
+/// (nor as a function, predicate or program of another kind), as in KeYmaera X.
+#[test]
+fn one_name_is_one_symbol() {
+    for (problem, at) in [
+        ("x() = x", "x"),
+        ("x() = 0 -> [x := *;] x = 0", "x"),
+        ("\\forall x (x > 0) -> x() > 0", "x"),
+        ("f(x) > 0 & f > 0", "f"),
+        ("p() & p(x)", "p"),
+        ("[a;]true & a > 0", "a"),
+        ("P & P() ", "P"),
+    ] {
+        let src = format!("ArchiveEntry \"k\"\n Problem {problem} End.\nEnd.");
+        let a = parse_archive("k.kyx", &src).unwrap_or_else(|e| panic!("{}", e.render()));
+        let e = a.entries[0].check().unwrap_err();
+        assert!(
+            e.message.contains("is used both as"),
+            "{problem}: {}",
+            e.message
+        );
+        assert!(
+            e.message.contains(&format!("`{at}`")),
+            "{problem}: {}",
+            e.message
+        );
+        assert_eq!(e.line_col().0, 2, "{problem}");
+    }
+    // With ProgramVariables, a variable applied as a function is an error too.
+    let src = "ArchiveEntry \"k\"\n ProgramVariables Real x; End.\n Problem x() = x End.\nEnd.";
+    let e = parse_archive("k.kyx", src).unwrap().entries[0]
+        .check()
+        .unwrap_err();
+    assert!(
+        e.message.contains("is a variable, not a function"),
+        "{}",
+        e.message
+    );
+    // Uses of one kind are fine.
+    for ok in [
+        "x() = 0 -> x() >= 0",
+        "f(x) > f(y)",
+        "x = 0 -> [x := *;] x = 0",
+    ] {
+        let src = format!("ArchiveEntry \"k\"\n Problem {ok} End.\nEnd.");
+        parse_archive("k.kyx", &src).unwrap().entries[0]
+            .check()
+            .unwrap();
+    }
+}
+
+/// A constant declared `Real A;` may be written `A` or `A()`: the same symbol, one spelling
+/// after expansion (so the prover, the SMT translation and evaluation see one symbol).
+#[test]
+fn declared_constants_have_one_spelling_after_expansion() {
+    let src = "ArchiveEntry \"c\"\n Definitions Real A; Real B(); Real f(Real x) = x + A(); End.\n \
+               ProgramVariables Real x; End.\n Problem A() > 0 & B > 0 -> [x := f(x);] x > A End.\nEnd.";
+    let a = parse_archive("c.kyx", src).unwrap_or_else(|e| panic!("{}", e.render()));
+    let x = a.entries[0].expanded_problem().unwrap();
+    assert_eq!(
+        x,
+        parse_formula("A > 0 & B > 0 -> [x := x + A;] x > A").unwrap()
+    );
 }

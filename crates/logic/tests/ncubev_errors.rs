@@ -242,7 +242,50 @@ fn substitution_is_transitive_and_exact() {
     assert_eq!(s.outputs, ["y"]);
 }
 
+/// Multi-byte characters next to the two-byte operators' first bytes, and 3-4 byte characters
+/// anywhere, used to slice inside a character (a panic).
+#[test]
+fn non_ascii_characters_are_located_errors() {
+    for src in [
+        "(é",
+        "\"é",
+        "x <= €",
+        "𝔸 > 1",
+        "x <= 1 & (\u{1F600})",
+        "\"x\" => (é",
+        "é",
+    ] {
+        for r in [
+            parse_formula("f", src).err(),
+            parse_fixed("f", src).err(),
+            parse_mapping("f", src).err(),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            let _ = r.render();
+        }
+    }
+    let d = parse_formula("f", "x <= 1 & (€ > 2)").unwrap_err();
+    assert!(d.message.contains('€'), "{}", d.message);
+}
+
 proptest! {
+    #[test]
+    fn unicode_input_never_panics(parts in prop::collection::vec(
+        prop_oneof![Just("(".to_string()), Just("\"".to_string()), Just("=".to_string()), "\\PC"],
+        0..40,
+    )) {
+        let src: String = parts.concat();
+        for r in [
+            parse_formula("f", &src).err(),
+            parse_fixed("f", &src).err(),
+            parse_mapping("f", &src).err(),
+        ].into_iter().flatten() {
+            let _ = r.render();
+        }
+    }
+
     #[test]
     fn arbitrary_input_never_panics(src in "[ -~\\n]{0,200}") {
         let _ = parse_formula("f", &src);
@@ -255,5 +298,25 @@ proptest! {
         if let Err(d) = parse_formula("f", &src) {
             let _ = d.render();
         }
+    }
+}
+
+/// Fixing a network variable would replace what the network computes by a constant (the
+/// review turned the first network's `unsafe` into `safe` that way): refused, located.
+#[test]
+fn a_network_variable_cannot_be_fixed() {
+    for (fixed, role) in [
+        ("\"y\" => 10000\n", "output"),
+        ("\"c\" => 2,\n\"x\" => 1\n", "input"),
+    ] {
+        let d = spec("x <= 1 -> y >= 0", fixed, MAPPING).unwrap_err();
+        assert!(d.message.contains("cannot be fixed"), "{}", d.message);
+        assert!(
+            d.message.contains(&format!("network {role}")),
+            "{}",
+            d.message
+        );
+        assert!(d.message.contains("line"), "{}", d.message);
+        assert_eq!(d.file, "fixed");
     }
 }

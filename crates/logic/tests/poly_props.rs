@@ -12,7 +12,7 @@ use proptest::prelude::*;
 use std::collections::BTreeMap;
 
 fn eval_poly(p: &Poly, pt: &BTreeMap<String, Rational>) -> Rational {
-    p.eval(|s: &Symbol| pt.get(s.name()).cloned())
+    p.eval(|s: &Symbol| pt.get(&s.key()).cloned())
         .expect("all symbols are assigned")
 }
 
@@ -68,7 +68,7 @@ proptest! {
                 prop_assert!(p.degree() <= 1);
                 let mut v = aff.constant.clone();
                 for (s, c) in &aff.coefficients {
-                    v += c * &pt[s.name()];
+                    v += c * &pt[&s.key()];
                 }
                 prop_assert_eq!(v, eval_poly(&p, &pt));
             }

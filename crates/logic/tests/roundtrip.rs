@@ -117,7 +117,10 @@ fn program_at(depth: u32) -> BoxedStrategy<Program> {
         prop::option::of(f.clone()),
         annotations(f.clone()),
     )
-        .prop_map(|(equations, domain, annotations)| {
+        .prop_map(|(mut equations, domain, annotations)| {
+            // One equation per variable (the parser rejects `{x'=1, x'=2}`).
+            let mut seen = std::collections::BTreeSet::new();
+            equations.retain(|(x, _)| seen.insert(x.clone()));
             Program::Ode(OdeSystem {
                 equations,
                 domain,

@@ -77,11 +77,19 @@ fn or(a: Option<bool>, b: Option<bool>) -> Option<bool> {
 }
 "#;
 
-/// Rust source of a module with `Inputs` (one `f64` field per free variable, in name order),
+/// Rust source of a module with `Inputs` (one `f64` field per free variable and per constant
+/// symbol `A()`, named `A_const`, in name order),
 /// `eval(&Inputs) -> Option<bool>` (three-valued) and `check(&Inputs) -> bool`.
 pub fn to_rust(formula: &Formula) -> Result<String, EmitError> {
-    let vars: BTreeSet<String> = fol::free_vars_checked(formula)
+    let mut vars: BTreeSet<String> = fol::free_vars_checked(formula)
         .ok_or_else(|| EmitError::Unsupported("a modal formula".into()))?;
+    // Constant symbols `A()` get their own fields (`A_const`): they are not the variable `A`.
+    let mut syms = BTreeSet::new();
+    logic::symbols::formula_symbols(formula, &mut syms);
+    vars.extend(syms.iter().filter_map(|s| match s {
+        logic::symbols::Symbol::Func(n, 0) => Some(const_field(n)),
+        _ => None,
+    }));
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -98,6 +106,12 @@ pub fn to_rust(formula: &Formula) -> Result<String, EmitError> {
     formula_code(&mut out, formula)?;
     out.push_str("\n}\n\n/// `true` only when the monitor definitely holds.\npub fn check(i: &Inputs) -> bool {\n    eval(i) == Some(true)\n}\n");
     Ok(out)
+}
+
+/// The field of the constant symbol `v()`: `v_const`, which no KeYmaera X variable can be called
+/// (an underscore may only be followed by digits there).
+fn const_field(v: &str) -> String {
+    format!("{v}_const")
 }
 
 fn rust_ident(v: &str) -> String {
@@ -190,7 +204,7 @@ fn term_code(out: &mut String, t: &Term) -> Result<(), EmitError> {
             let _ = write!(out, "Iv::point(i.{})", rust_ident(v));
         }
         Term::FuncApp(v, args) if args.is_empty() => {
-            let _ = write!(out, "Iv::point(i.{})", rust_ident(v));
+            let _ = write!(out, "Iv::point(i.{})", const_field(v));
         }
         Term::Neg(a) => {
             term_code(out, a)?;

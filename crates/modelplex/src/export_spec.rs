@@ -390,8 +390,8 @@ pub fn export(
     let mut observed = fol::free_vars(input.invariant);
     observed.extend(outputs.iter().cloned());
 
-    let mut names = fol::free_vars(input.monitor);
-    names.extend(fol::free_vars(input.context));
+    let mut names = fol::all_names(input.monitor);
+    names.extend(fol::all_names(input.context));
     let mut fresh = Fresh::avoiding(names);
     let base = fol::subst_formula(input.monitor, &ctx.equations, &mut fresh);
     let facts = rebuild_and(ctx.facts.clone());

@@ -5,14 +5,21 @@
 use logic::ast::{Formula, Term};
 use std::collections::{BTreeMap, BTreeSet};
 
-/// Adds the variables of `t` to `out` (`logic::vars`).
+/// Adds the variables of `t` to `out` ([`logic::symbols`]; function symbols are rigid and not
+/// variables).
 pub fn term_vars(t: &Term, out: &mut BTreeSet<String>) {
-    out.extend(logic::vars::term_vars(t).names);
+    out.extend(logic::symbols::term_vars(t).names);
 }
 
-/// Free variables of a first-order formula (`logic::vars`).
+/// Free variables of a first-order formula ([`logic::symbols`]). A predicational would make the
+/// set "everything"; callers that must know use [`free_vars_checked`].
 pub fn free_vars(f: &Formula) -> BTreeSet<String> {
-    logic::vars::free_vars(f).names
+    logic::symbols::free_vars(f).names
+}
+
+/// The names of every symbol of every kind in the formula: what fresh names must avoid.
+pub fn all_names(f: &Formula) -> BTreeSet<String> {
+    logic::symbols::names_in_formula(f)
 }
 
 fn to_subst(s: &BTreeMap<String, Term>) -> logic::subst::Subst {
@@ -31,38 +38,9 @@ pub fn subst_formula(f: &Formula, s: &BTreeMap<String, Term>, _fresh: &mut Fresh
         .expect("substitution into a first-order formula cannot clash with a program")
 }
 
-/// A supply of names that occur nowhere in the input: `x_1`, `x_2`, ... (KeYmaera X's indexed
-/// names), skipping any name already taken.
-#[derive(Default, Clone, Debug)]
-pub struct Fresh {
-    taken: BTreeSet<String>,
-}
-
-impl Fresh {
-    pub fn avoiding(taken: BTreeSet<String>) -> Self {
-        Fresh { taken }
-    }
-
-    pub fn reserve(&mut self, name: &str) {
-        self.taken.insert(name.to_string());
-    }
-
-    pub fn name(&mut self, base: &str) -> String {
-        let stem = match base.rsplit_once('_') {
-            Some((s, idx)) if !s.is_empty() && idx.bytes().all(|b| b.is_ascii_digit()) => s,
-            _ => base,
-        };
-        let stem = stem.trim_end_matches('_');
-        for i in 0.. {
-            let cand = format!("{stem}_{i}");
-            if !self.taken.contains(&cand) {
-                self.taken.insert(cand.clone());
-                return cand;
-            }
-        }
-        unreachable!()
-    }
-}
+/// A supply of names that occur nowhere in the input: `x_0`, `x_1`, ... (KeYmaera X's indexed
+/// names), skipping any name already taken ([`logic::symbols::FreshNames`]).
+pub type Fresh = logic::symbols::FreshNames;
 
 /// Free variables, or `None` when the formula has modalities or program comparisons.
 pub fn free_vars_checked(f: &Formula) -> Option<BTreeSet<String>> {
@@ -81,5 +59,6 @@ pub fn free_vars_checked(f: &Formula) -> Option<BTreeSet<String>> {
             _ => true,
         }
     }
-    first_order(f).then(|| free_vars(f))
+    let fv = logic::symbols::free_vars(f);
+    (first_order(f) && !fv.top).then_some(fv.names)
 }

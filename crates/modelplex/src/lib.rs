@@ -54,6 +54,8 @@ pub enum MonitorError {
     UnsolvableOde(String),
     #[error("monitored variable `{0}` does not occur in the program")]
     UnknownVariable(String),
+    #[error("monitored variable `{0}`: its post-state name `{1}` is already used in the program")]
+    PostNameTaken(String, String),
 }
 
 /// A synthesised monitor: a first-order formula over the prior state, the `xpost` variables and
@@ -79,98 +81,11 @@ pub fn post_name(x: &str) -> String {
 
 /// Variables a program may write (assignments and ODE left-hand sides); the default monitored set.
 pub fn bound_vars(p: &Program) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    bound_into(p, &mut out);
-    out
-}
-
-fn bound_into(p: &Program, out: &mut BTreeSet<String>) {
-    match p {
-        Program::Assign(x, _) | Program::AssignAny(x) => {
-            out.insert(x.clone());
-        }
-        Program::Ode(sys) => out.extend(sys.equations.iter().map(|(x, _)| x.clone())),
-        Program::Test(_) | Program::Const(_) => {}
-        Program::Choice(a, b) | Program::Seq(a, b) => {
-            bound_into(a, out);
-            bound_into(b, out);
-        }
-        Program::Loop(a, _) => bound_into(a, out),
-        Program::If(_, a, b) => {
-            bound_into(a, out);
-            if let Some(b) = b {
-                bound_into(b, out);
-            }
-        }
-    }
-}
-
-fn program_names(p: &Program, out: &mut BTreeSet<String>) {
-    let f = |g: &Formula, out: &mut BTreeSet<String>| {
-        collect_formula_names(g, out);
-    };
-    match p {
-        Program::Assign(x, e) => {
-            out.insert(x.clone());
-            fol::term_vars(e, out);
-        }
-        Program::AssignAny(x) => {
-            out.insert(x.clone());
-        }
-        Program::Test(q) => f(q, out),
-        Program::Ode(sys) => {
-            for (x, e) in &sys.equations {
-                out.insert(x.clone());
-                fol::term_vars(e, out);
-            }
-            if let Some(q) = &sys.domain {
-                f(q, out);
-            }
-        }
-        Program::Const(c) => {
-            out.insert(c.clone());
-        }
-        Program::Choice(a, b) | Program::Seq(a, b) => {
-            program_names(a, out);
-            program_names(b, out);
-        }
-        Program::Loop(a, _) => program_names(a, out),
-        Program::If(q, a, b) => {
-            f(q, out);
-            program_names(a, out);
-            if let Some(b) = b {
-                program_names(b, out);
-            }
-        }
-    }
-}
-
-fn collect_formula_names(f: &Formula, out: &mut BTreeSet<String>) {
-    match f {
-        Formula::Forall(vs, b) | Formula::Exists(vs, b) => {
-            out.extend(vs.iter().cloned());
-            collect_formula_names(b, out);
-        }
-        Formula::Box(p, b) | Formula::Diamond(p, b) => {
-            program_names(p, out);
-            collect_formula_names(b, out);
-        }
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            collect_formula_names(a, out);
-            collect_formula_names(b, out);
-        }
-        Formula::Not(a) | Formula::Differential(a) => collect_formula_names(a, out),
-        Formula::Cmp(_, a, b) => {
-            fol::term_vars(a, out);
-            fol::term_vars(b, out);
-        }
-        Formula::Pred(_, Some(args)) => args.iter().for_each(|t| fol::term_vars(t, out)),
-        Formula::Pred(_, None) | Formula::True | Formula::False => {}
-        Formula::Refines(a, b) | Formula::ProgEq(a, b) => {
-            program_names(a, out);
-            program_names(b, out);
-        }
-    }
+    logic::symbols::bound_vars(p)
+        .names
+        .into_iter()
+        .filter(|n| !n.ends_with('\''))
+        .collect()
 }
 
 /// The monitor conjecture `<α>(x1post = x1 & ...)`.
@@ -195,13 +110,18 @@ pub fn synthesize(
     monitored: &[String],
     kind: MonitorKind,
 ) -> Result<Monitor, MonitorError> {
-    let mut names = BTreeSet::new();
-    program_names(program, &mut names);
+    // Every name of every kind in the program (logic::symbols): fresh names avoid them all.
+    let mut names = logic::symbols::names_in_program(program);
+    let mut symbols = BTreeSet::new();
+    logic::symbols::program_symbols(program, &mut symbols);
     for x in monitored {
-        if !names.contains(x) {
+        if !symbols.contains(&logic::symbols::Symbol::Var(x.clone())) {
             return Err(MonitorError::UnknownVariable(x.clone()));
         }
-        names.insert(post_name(x));
+        let post = post_name(x);
+        if !names.insert(post.clone()) {
+            return Err(MonitorError::PostNameTaken(x.clone(), post));
+        }
     }
     let mut fresh = Fresh::avoiding(names);
     let plant = match kind {
@@ -231,8 +151,9 @@ pub fn check_correctness(
     oracle: &dyn ArithOracle,
     opts: &QueryOptions,
 ) -> cases::CaseVerdict {
-    let mut names = free_vars(&monitor.raw);
-    names.extend(free_vars(&monitor.formula));
+    let mut names = fol::all_names(&monitor.raw);
+    names.extend(fol::all_names(&monitor.formula));
+    names.extend(fol::all_names(assumptions));
     let mut fresh = Fresh::avoiding(names);
     let target = simplify::drop_undefined(onepoint::instantiate_positive(
         monitor.raw.clone(),
@@ -244,13 +165,7 @@ pub fn check_correctness(
 
 /// The comparison with its sides swapped: `a op b` iff `b flip(op) a`.
 pub(crate) fn flip(op: CmpOp) -> CmpOp {
-    match op {
-        CmpOp::Lt => CmpOp::Gt,
-        CmpOp::Le => CmpOp::Ge,
-        CmpOp::Gt => CmpOp::Lt,
-        CmpOp::Ge => CmpOp::Le,
-        other => other,
-    }
+    op.flipped()
 }
 
 /// Free variables of a first-order formula (for callers building equivalence checks).

@@ -134,7 +134,7 @@ impl SimplifiedCheck<'_> {
             .map(|(k, v)| (k.clone(), Term::Number(v.clone())))
             .collect();
         let body = Formula::Imply(Box::new(self.inv.clone()), Box::new(self.mon.clone()));
-        let mut fresh = Fresh::avoiding(fol::free_vars(&body));
+        let mut fresh = Fresh::avoiding(fol::all_names(&body));
         let inst = fol::subst_formula(&body, &fixed, &mut fresh);
         let mut prover = CaseProver::new(oracle, opts.clone());
         matches!(prover.prove(vec![], inst), CaseVerdict::Valid { .. })
@@ -167,7 +167,7 @@ impl SimplifiedCheck<'_> {
                 .zip(&candidates)
                 .map(|((q, &i), c)| (q.clone(), c[i].clone()))
                 .collect();
-            let mut fresh = Fresh::avoiding(fol::free_vars(self.inv));
+            let mut fresh = Fresh::avoiding(fol::all_names(self.inv));
             let inst = fol::subst_formula(self.inv, &w, &mut fresh);
             if let CaseVerdict::Valid { leaves } =
                 prover.prove(vec![self.ctx.clone(), self.pre.clone()], inst)

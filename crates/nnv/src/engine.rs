@@ -21,8 +21,11 @@
 //!   failed check is counted (`Progress::certificate_failures`) and the branch is split or kept.
 //!   This covers the root, the neuron-fixing LPs, the leaf LPs and the over-approximation LP.
 //! * Fixing a neuron by the interval range of its row over the box uses a margin of
-//!   `tolerance · (1 + |c| + Σ|a| |x|max) + err`, which covers the rounding of the range
-//!   (`γ_{n+1}` times the same magnitude, far below `tolerance`).
+//!   `t · (1 + |c| + Σ|a| |x|max) + err` with `t = max(tolerance, 2γ_{n+2})` (`range_margin`),
+//!   which covers the rounding of the range for every `tolerance`, 0 included.
+//! * Input atoms over several inputs become float rows whose right-hand side is rounded up and
+//!   widened by the coefficients' rounding error times the box magnitude (`query::groups`), so
+//!   the float polytope contains the exact one.
 //! * The over-approximation (`overapprox_keep`: symbolic-interval / back-substitution bounds
 //!   of the remaining layers, `overapprox`, `backsub_bounds`, `overapprox_every_split`) is
 //!   computed in `f64` with round-to-nearest and only *proposes* prunes (a disjunct's row whose
@@ -255,6 +258,15 @@ enum Step {
     Continue,
     Split(Box<Star>),
     Prune,
+}
+
+/// The relative margin of a float decision about an affine form over `n` inputs evaluated on a
+/// box: the configured `tolerance`, but never less than twice the rounding of the evaluation
+/// itself (`γ_{n+2}`, the dot-product bound of the range and its margin), so the interval
+/// decisions stay sound even with `tolerance=0`.
+fn range_margin(tolerance: f64, n: usize) -> f64 {
+    let k = (n + 2) as f64 * f64::EPSILON;
+    tolerance.max(2.0 * k / (1.0 - k))
 }
 
 fn slack(tol: f64, a: &[f64], b: f64) -> f64 {
@@ -910,7 +922,7 @@ impl Search<'_> {
     fn decide_neuron(&self, star: &mut Star) -> Step {
         let n = self.n_in();
         let i = star.neuron;
-        let tol = self.settings.tolerance;
+        let tol = range_margin(self.settings.tolerance, n);
         let row: Vec<f64> = star.m[i * n..(i + 1) * n].to_vec();
         let ci = star.c[i];
         let scale: f64 = row
@@ -918,7 +930,7 @@ impl Search<'_> {
             .zip(star.lo.iter().zip(&star.hi))
             .map(|(a, (l, h))| a.abs() * l.abs().max(h.abs()))
             .sum::<f64>();
-        // The float margin covers the rounding of `box_range` (far below `tol`); `err_i` covers
+        // The float margin covers the rounding of `box_range` (`range_margin`); `err_i` covers
         // the difference between the float map and the exact pre-activation.
         let err_i = star.err[i];
         let margin = tol * (1.0 + ci.abs() + scale) + err_i;
@@ -1086,7 +1098,7 @@ impl Search<'_> {
             .zip(star.lo.iter().zip(&star.hi))
             .map(|(a, (l, h))| a.abs() * l.abs().max(h.abs()))
             .sum::<f64>();
-        let margin = self.settings.tolerance * (1.0 + ci.abs() + scale) + err_i;
+        let margin = range_margin(self.settings.tolerance, n) * (1.0 + ci.abs() + scale) + err_i;
         let neg: Vec<f64> = row.iter().map(|v| -v).collect();
         let mut r = vec![0.0; n];
         for y in &star.duals {

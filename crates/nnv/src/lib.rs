@@ -66,6 +66,9 @@ pub enum Verdict {
     Unsat,
     /// Timeout, or feasible regions without an exactly checked witness.
     Unknown(String),
+    /// The unsafe set is empty before the network is looked at (every disjunct's input box is
+    /// empty, or the formula is false): the property holds, but says nothing about the network.
+    Vacuous(String),
 }
 
 impl Verdict {
@@ -74,6 +77,7 @@ impl Verdict {
             Verdict::Sat => "sat",
             Verdict::Unsat => "unsat",
             Verdict::Unknown(_) => "unknown",
+            Verdict::Vacuous(_) => "vacuous",
         }
     }
 }
@@ -90,6 +94,9 @@ pub struct Outcome {
     pub regions_certain: u64,
     pub regions_uncertain: u64,
     pub time_s: f64,
+    /// Every pruning step was certified exactly (`Settings::certify`). Without it an `unsat`
+    /// rests on float LP answers and is reported as uncertified.
+    pub certified: bool,
 }
 
 /// Errors that are the user's input's fault.
@@ -114,6 +121,22 @@ pub fn verify(
 ) -> Result<Outcome, VerifyError> {
     let start = Instant::now();
     let groups = query::groups(net, spec, options.settings.dnf_limit)?;
+    if groups.is_empty() {
+        return Ok(Outcome {
+            verdict: Verdict::Vacuous(
+                "the unsafe set is empty without the network: every disjunct's input box is empty, or the formula is false"
+                    .into(),
+            ),
+            counterexample: None,
+            branches: 0,
+            lps: 0,
+            certificate_failures: 0,
+            regions_certain: 0,
+            regions_uncertain: 0,
+            time_s: start.elapsed().as_secs_f64(),
+            certified: true,
+        });
+    }
     let deadline = options.timeout.map(|t| start + t);
     let stop = AtomicBool::new(false);
     let timed_out = AtomicBool::new(false);
@@ -172,5 +195,6 @@ pub fn verify(
         regions_certain: progress.regions_certain.load(Relaxed),
         regions_uncertain: uncertain,
         time_s: start.elapsed().as_secs_f64(),
+        certified: options.settings.certify,
     })
 }

@@ -35,9 +35,9 @@ pub struct GroupDisjunct {
 /// Errors turning a specification into search problems.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum QueryError {
-    #[error("the specification has {spec} inputs but the network has {net}")]
+    #[error("the specification has {spec} inputs (X_0 .. X_{last}) but the network has {net}", last = spec.saturating_sub(1))]
     InputDim { spec: usize, net: usize },
-    #[error("the specification has {spec} outputs but the network has {net}")]
+    #[error("the specification has {spec} outputs (Y_0 .. Y_{last}) but the network has {net}", last = spec.saturating_sub(1))]
     OutputDim { spec: usize, net: usize },
     #[error("input X_{var} has no {side} bound in disjunct {disjunct} (input regions must be bounded boxes)")]
     Unbounded {
@@ -52,14 +52,15 @@ pub enum QueryError {
 /// Builds the input groups of a specification for a network.
 pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputGroup>, QueryError> {
     let (n_in, n_out) = (net.input_dim(), net.output_dim());
-    // Specifications may declare fewer variables than the network has (unused ones); more is an error.
-    if spec.n_inputs > n_in {
+    // The declared variables are the network's, exactly: a property over fewer outputs (or
+    // inputs) is about another network.
+    if spec.n_inputs != n_in {
         return Err(QueryError::InputDim {
             spec: spec.n_inputs,
             net: n_in,
         });
     }
-    if spec.n_outputs > n_out {
+    if spec.n_outputs != n_out {
         return Err(QueryError::OutputDim {
             spec: spec.n_outputs,
             net: n_out,
@@ -84,6 +85,7 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
         let mut lo_ex: Vec<Option<Rational>> = vec![None; n_in];
         let mut hi_ex: Vec<Option<Rational>> = vec![None; n_in];
         let mut rows = Vec::new();
+        let mut coeff_errs = Vec::new();
         for a in &d.input_atoms {
             if a.expr.terms.len() == 1 {
                 let (&v, c) = a.expr.terms.iter().next().expect("one term");
@@ -102,7 +104,15 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
                 continue;
             }
             let r = a.to_f64_row(n_in, n_out);
+            coeff_errs.push(r.coeff_err);
             rows.push(Row { a: r.a_x, b: r.rhs });
+        }
+        // A disjunct whose input box is empty (exactly: some lower bound above its upper bound)
+        // holds nowhere; it is dropped, and a query with nothing left is vacuous.
+        let empty =
+            (0..n_in).any(|i| matches!((&lo_ex[i], &hi_ex[i]), (Some(l), Some(h)) if l > h));
+        if empty {
+            continue;
         }
         let mut g = InputGroup {
             input_atoms: d.input_atoms,
@@ -128,6 +138,17 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
             g.hi[i] = round_up(h);
             g.inner_lo[i] = round_up(l);
             g.inner_hi[i] = round_down(h);
+        }
+        // The rows' coefficients are the exact ones rounded to `f64`, each off by at most
+        // `coeff_err` (relative to the largest); over the box the row's value is then off by at
+        // most `coeff_err · Σ |x|max`, so widening `b` by that (rounded up, with a factor for
+        // the rounding of the sum) keeps every exact point of the atom inside the float row.
+        let magnitude: f64 = (0..n_in).map(|i| g.lo[i].abs().max(g.hi[i].abs())).sum();
+        for (row, err) in g.rows.iter_mut().zip(coeff_errs) {
+            if err > 0.0 {
+                let widen = err * magnitude * (1.0 + 4.0 * (n_in as f64 + 2.0) * f64::EPSILON);
+                row.b = (row.b + widen.next_up()).next_up();
+            }
         }
         out.push(g);
     }

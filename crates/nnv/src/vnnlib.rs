@@ -30,6 +30,9 @@ struct Reader<'a> {
     src: &'a str,
 }
 
+/// The deepest nesting of parentheses a VNN-LIB file may have.
+pub const MAX_NESTING: usize = 1_000;
+
 impl Reader<'_> {
     fn err(&self, span: Range<usize>, msg: impl Into<String>) -> Diagnostic {
         Diagnostic::new(self.file, self.src, span, msg)
@@ -48,6 +51,14 @@ impl Reader<'_> {
                     }
                 }
                 b'(' => {
+                    // The formula reader recurses over the nesting: bound it (VNN-COMP files
+                    // nest a few levels; 10,000 nested `(and` used to overflow the stack).
+                    if stack.len() > MAX_NESTING {
+                        return Err(self.err(
+                            i..i + 1,
+                            format!("more than {MAX_NESTING} nested parentheses"),
+                        ));
+                    }
                     stack.push((Vec::new(), i));
                     i += 1;
                 }

@@ -138,13 +138,7 @@ fn quotient(t: &Term) -> Option<Quotient> {
 }
 
 fn flip(op: CmpOp) -> CmpOp {
-    match op {
-        CmpOp::Lt => CmpOp::Gt,
-        CmpOp::Le => CmpOp::Ge,
-        CmpOp::Gt => CmpOp::Lt,
-        CmpOp::Ge => CmpOp::Le,
-        o => o,
-    }
+    op.flipped()
 }
 
 /// The denominator factors of every atom in `f` that are not constants (for tactics that want to
@@ -192,9 +186,11 @@ pub fn clear_formula(f: &Formula, signs: &[(Poly, Sign)]) -> Formula {
             let kept: Vec<(Poly, Sign)> = signs
                 .iter()
                 .filter(|(p, _)| {
-                    p.symbols()
-                        .iter()
-                        .all(|s| !vs.iter().any(|v| v == s.name()))
+                    p.symbols().iter().all(|s| match s {
+                        logic::poly::Symbol::Var(n) => !vs.contains(n),
+                        // Constants are rigid: a quantifier never binds them.
+                        logic::poly::Symbol::Const(_) => true,
+                    })
                 })
                 .cloned()
                 .collect();
@@ -225,15 +221,11 @@ fn clear_atom(op: CmpOp, a: &Term, b: &Term, signs: &[(Poly, Sign)]) -> Option<F
     // (num ~flipped 0) for D < 0.
     let op = if negative { flip(op) } else { op };
     if let Some(c) = d.num.as_constant() {
-        let holds = match op {
-            CmpOp::Eq => c.is_zero(),
-            CmpOp::Ne => !c.is_zero(),
-            CmpOp::Lt => c.is_negative(),
-            CmpOp::Le => !c.is_positive(),
-            CmpOp::Gt => c.is_positive(),
-            CmpOp::Ge => !c.is_negative(),
-        };
-        return Some(if holds { Formula::True } else { Formula::False });
+        return Some(if op.holds_against_zero(&c) {
+            Formula::True
+        } else {
+            Formula::False
+        });
     }
     Some(Formula::Cmp(op, d.num.to_term(), Term::int(0)))
 }

@@ -30,6 +30,9 @@ pub struct ProveOptions {
     pub lemmas: Option<Arc<LemmaStore>>,
     /// Record every oracle query and report a [`Profile`] per entry.
     pub profile: bool,
+    /// Names the prover's invented names avoid besides those of the problem (the entry's
+    /// declarations; [`prove_entry`] fills them in).
+    pub reserved: std::collections::BTreeSet<String>,
 }
 
 impl Default for ProveOptions {
@@ -41,6 +44,7 @@ impl Default for ProveOptions {
             invariant: None,
             lemmas: None,
             profile: false,
+            reserved: Default::default(),
         }
     }
 }
@@ -51,6 +55,9 @@ pub enum Status {
     Proved,
     NotProved,
     Unknown,
+    /// The proof search returned a proof of something other than the problem (or one with open
+    /// assumptions): a bug in the prover, never a verdict about the problem.
+    InternalError,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -114,6 +121,7 @@ pub fn prove_problem(
     prover.invariant_override = opts.invariant.clone();
     prover.lemmas = opts.lemmas.clone();
     prover.decide_signs = !opts.cross_check;
+    prover.reserved = opts.reserved.clone();
     if opts.profile {
         prover.profile = Some(Default::default());
     }
@@ -130,21 +138,7 @@ pub fn prove_problem(
     let result = pool.install(|| prover.prove_formula(problem));
     let time_s = start.elapsed().as_secs_f64();
     let cpu_s = crate::cpu::process_seconds() - cpu_start;
-    let (status, failure) = match result {
-        Ok(p) => {
-            // The kernel proved exactly the problem, from no assumptions.
-            debug_assert!(p.conclusion().ante.is_empty() && p.conclusion().succ == *problem);
-            (Status::Proved, None)
-        }
-        Err(f) => (
-            if f.is_unknown() {
-                Status::Unknown
-            } else {
-                Status::NotProved
-            },
-            Some(f),
-        ),
-    };
+    let (status, failure, note) = verdict(result, problem);
     Ok(EntryReport {
         name: name.to_string(),
         status,
@@ -166,9 +160,41 @@ pub fn prove_problem(
             .profile
             .as_ref()
             .map(|r| crate::profile::summarize(&r.lock().unwrap(), cpu_s)),
-        note: None,
+        note,
         failure,
     })
+}
+
+/// The entry's verdict from the proof search's result. The final check, in every build: the
+/// kernel proved exactly the problem, from no assumptions. Anything else is a bug in the proof
+/// search and is reported as one ([`Status::InternalError`]), never as "proved".
+fn verdict(
+    result: Result<crate::Provable, Failure>,
+    problem: &Formula,
+) -> (Status, Option<Failure>, Option<String>) {
+    match result {
+        Ok(p) if p.conclusion().ante.is_empty() && p.conclusion().succ == *problem => {
+            (Status::Proved, None, None)
+        }
+        Ok(p) => (
+            Status::InternalError,
+            None,
+            Some(format!(
+                "internal error: the proof search returned a proof of `{}`, not of the problem; \
+                 this is a bug in dlguard, and the problem is NOT proved",
+                crate::tactic::short(&p.conclusion().as_formula())
+            )),
+        ),
+        Err(f) => (
+            if f.is_unknown() {
+                Status::Unknown
+            } else {
+                Status::NotProved
+            },
+            Some(f),
+            None,
+        ),
+    }
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -178,8 +204,10 @@ fn is_zero(n: &usize) -> bool {
 /// Proves one archive entry (definitions expanded; tactic blocks are not used).
 pub fn prove_entry(entry: &Entry, opts: &ProveOptions) -> Result<EntryReport, String> {
     let problem = entry.expanded_problem().map_err(|d| d.render())?;
-    let mut r = prove_problem(&entry.name, &problem, opts)?;
-    if !entry.tactics.is_empty() {
+    let mut opts = opts.clone();
+    opts.reserved.extend(entry.declared_names());
+    let mut r = prove_problem(&entry.name, &problem, &opts)?;
+    if !entry.tactics.is_empty() && r.note.is_none() {
         r.note = Some("tactic not used".into());
     }
     Ok(r)
@@ -233,4 +261,26 @@ pub fn describe_failure(f: &Failure) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::{self, Sequent};
+
+    #[test]
+    fn a_proof_of_another_formula_is_an_internal_error() {
+        let problem = logic::parse_formula("x > 0").unwrap();
+        let other = kernel::close(&Sequent::new(vec![], Formula::True)).unwrap();
+        let (status, _, note) = verdict(Ok(other), &problem);
+        assert_eq!(status, Status::InternalError);
+        assert!(note.unwrap().contains("internal error"));
+        // A proof with open assumptions is not a proof of the problem either.
+        let assumed = kernel::close(&Sequent::new(vec![problem.clone()], problem.clone())).unwrap();
+        assert_eq!(verdict(Ok(assumed), &problem).0, Status::InternalError);
+        // The proof of exactly the problem is accepted.
+        let t = Formula::True;
+        let exact = kernel::close(&Sequent::new(vec![], t.clone())).unwrap();
+        assert_eq!(verdict(Ok(exact), &t).0, Status::Proved);
+    }
 }

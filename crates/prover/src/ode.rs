@@ -16,12 +16,15 @@ use std::collections::BTreeMap;
 /// is not in the supported class.
 pub fn solve(equations: &[(String, Term)], s: &str) -> Result<BTreeMap<String, Poly>, String> {
     let ode_vars: Vec<&String> = equations.iter().map(|(x, _)| x).collect();
+    if let Some(i) = (1..ode_vars.len()).find(|&i| ode_vars[..i].contains(&ode_vars[i])) {
+        return Err(format!("the ODE writes {} twice", ode_vars[i]));
+    }
     let mut rhs = Vec::new();
     for (x, e) in equations {
         let p = Poly::from_term(e)
             .map_err(|err| format!("right-hand side of {x}' is not a polynomial: {err}"))?;
         for sym in p.symbols() {
-            if sym.name() == s {
+            if sym == Symbol::Var(s.to_string()) {
                 return Err(format!("the time name {s} occurs in the ODE"));
             }
         }

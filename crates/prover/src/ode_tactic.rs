@@ -22,8 +22,7 @@ pub fn prove_by_dinv(
         r.map_err(|e| pr.unsupported(path, g, &e.to_string()))
     };
     let Some((first, rest)) = invs.split_first() else {
-        let gc =
-            kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
+        let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone()));
         let q = ode.domain.clone().unwrap_or(Formula::True);
         let p = pr.prove(
             Sequent::new(with(&gc, q), post.clone()),
@@ -75,7 +74,7 @@ fn prove_dinv(
         return k(kernel::box_and(goal, &pa, &pb));
     }
     let cond = kernel::ode_dinv_condition(ode, f).map_err(|w| pr.unsupported(path, goal, &w))?;
-    let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone())).unwrap_or_default();
+    let gc = kernel::constant_context(&goal.ante, &Program::Ode(ode.clone()));
     let q = ode.domain.clone().unwrap_or(Formula::True);
     let pinit = pr.prove(
         Sequent::new(goal.ante.clone(), f.clone()),
@@ -402,7 +401,7 @@ fn generalized(
     let mut rename = BTreeMap::new();
     let mut sigma = BTreeMap::new();
     for (x, _) in &ode.equations {
-        let xt = crate::syntax::fresh_name(&format!("{x}_at"), &names);
+        let xt = pr.fresh(&format!("{x}_at"), names.clone());
         names.insert(xt.clone());
         rename.insert(x.clone(), Term::Var(xt.clone()));
         sigma.insert(xt, sol.get(x)?.clone());
@@ -420,9 +419,12 @@ fn generalized(
         .ante
         .iter()
         .filter(|f| {
-            crate::syntax::free_vars(f)
-                .iter()
-                .all(|v| !ode_vars.contains(&v) && !time_names.contains(v))
+            let fv = crate::syntax::free_vars(f);
+            !fv.top
+                && fv
+                    .names
+                    .iter()
+                    .all(|v| !ode_vars.contains(&v) && !time_names.contains(v))
         })
         .cloned()
         .collect();

@@ -35,7 +35,7 @@ impl QueryRecord {
         for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
             atom_stats(f, &mut atoms, &mut degree);
         }
-        let vars = crate::syntax::free_vars(&goal.as_formula()).len();
+        let vars = crate::syntax::free_vars(&goal.as_formula()).names.len();
         (atoms, vars, degree)
     }
 }

@@ -21,8 +21,7 @@ pub fn prove_refinement(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Prov
     let k = |r| pr_k(pr, path, goal, r);
     // Loops.
     if let (Program::Loop(ab, _), Program::Loop(bb, _)) = (&**a, &**b) {
-        let gc = kernel::constant_context(&goal.ante, ab)
-            .ok_or_else(|| pr.unsupported(path, goal, "unexpanded constant"))?;
+        let gc = kernel::constant_context(&goal.ante, ab);
         let inner = Sequent::new(gc, Formula::Refines(ab.clone(), bb.clone()));
         let p = prove_refinement(pr, &inner, &push(path, "loop monotonicity".into()))?;
         return k(kernel::refine_loop(goal, &p));
@@ -75,7 +74,7 @@ pub fn prove_refinement(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Prov
                 ),
                 path,
             )?;
-            let gc = kernel::constant_context(&goal.ante, &a1).unwrap_or_default();
+            let gc = kernel::constant_context(&goal.ante, &a1);
             let a2 = syntax::seq_of(&fa[kl..]).unwrap();
             let b2 = syntax::seq_of(&fb[kr..]).unwrap();
             let p2 = k(kernel::refine_refl(&Sequent::new(
@@ -89,7 +88,7 @@ pub fn prove_refinement(pr: &Prover, goal: &Sequent, path: &Path) -> Result<Prov
                 goal.ante.clone(),
                 Formula::Refines(Box::new(fa[0].clone()), Box::new(fb[0].clone())),
             )))?;
-            let gc = kernel::constant_context(&goal.ante, &fa[0]).unwrap_or_default();
+            let gc = kernel::constant_context(&goal.ante, &fa[0]);
             let a2 = syntax::seq_of(&fa[1..]).unwrap();
             let b2 = syntax::seq_of(&fb[1..]).unwrap();
             let p2 = prove_refinement(

@@ -1,196 +1,42 @@
-//! Syntactic operations the kernel relies on: variable sets, capture-avoiding substitution,
-//! fresh names. This is trusted code (the kernel's rules are only as sound as these functions), so
-//! it is kept small and conservative: when in doubt, a substitution is refused rather than guessed.
+//! Syntactic operations the kernel relies on: first-order substitution and program shapes. Names,
+//! free and bound variables and fresh names come from [`logic::symbols`], the one definition
+//! every component shares (re-exported here for the kernel's convenience). This is trusted code
+//! (the kernel's rules are only as sound as these functions), so it is kept small and
+//! conservative: when in doubt, a substitution is refused rather than guessed.
 
-use logic::ast::{Annotation, Formula, OdeSystem, Program, Term};
+use logic::ast::{Formula, OdeSystem, Program, Term};
 use std::collections::{BTreeMap, BTreeSet};
 
 pub type Names = BTreeSet<String>;
 
-/// Every name that occurs in a term as a variable (free or not: terms have no binders).
-/// Nullary constant symbols `A()` are not variables and are not included.
-pub fn term_vars(t: &Term, out: &mut Names) {
-    match t {
-        Term::Number(_) | Term::Dot(_) => {}
-        Term::Var(x) => {
-            out.insert(x.clone());
-        }
-        Term::DiffSymbol(x) => {
-            out.insert(format!("{x}'"));
-        }
-        Term::FuncApp(_, args) => args.iter().for_each(|a| term_vars(a, out)),
-        Term::Neg(a) | Term::Differential(a) => term_vars(a, out),
-        Term::Add(a, b)
-        | Term::Sub(a, b)
-        | Term::Mul(a, b)
-        | Term::Div(a, b)
-        | Term::Pow(a, b)
-        | Term::Pair(a, b) => {
-            term_vars(a, out);
-            term_vars(b, out);
-        }
-    }
-}
+pub use logic::symbols::{fresh_name, VarSet};
 
-/// Every variable name occurring anywhere in a formula (free, bound, in programs, in binders).
-/// Used for freshness: a name not in this set cannot clash with anything in the formula.
-pub fn formula_names(f: &Formula, out: &mut Names) {
-    match f {
-        Formula::True | Formula::False => {}
-        Formula::Cmp(_, a, b) => {
-            term_vars(a, out);
-            term_vars(b, out);
-        }
-        Formula::Not(a) | Formula::Differential(a) => formula_names(a, out),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            formula_names(a, out);
-            formula_names(b, out);
-        }
-        Formula::Forall(vs, a) | Formula::Exists(vs, a) => {
-            out.extend(vs.iter().cloned());
-            formula_names(a, out);
-        }
-        Formula::Box(p, a) | Formula::Diamond(p, a) => {
-            program_names(p, out);
-            formula_names(a, out);
-        }
-        Formula::Pred(_, args) => {
-            if let Some(args) = args {
-                args.iter().for_each(|a| term_vars(a, out));
-            }
-        }
-        Formula::Refines(a, b) | Formula::ProgEq(a, b) => {
-            program_names(a, out);
-            program_names(b, out);
-        }
-    }
-}
-
-pub fn program_names(p: &Program, out: &mut Names) {
-    match p {
-        Program::Assign(x, e) => {
-            out.insert(x.clone());
-            term_vars(e, out);
-        }
-        Program::AssignAny(x) => {
-            out.insert(x.clone());
-        }
-        Program::Test(q) => formula_names(q, out),
-        Program::Ode(ode) => {
-            for (x, e) in &ode.equations {
-                out.insert(x.clone());
-                out.insert(format!("{x}'"));
-                term_vars(e, out);
-            }
-            if let Some(q) = &ode.domain {
-                formula_names(q, out);
-            }
-            annotation_names(&ode.annotations, out);
-        }
-        Program::Choice(a, b) | Program::Seq(a, b) => {
-            program_names(a, out);
-            program_names(b, out);
-        }
-        Program::Loop(a, anns) => {
-            program_names(a, out);
-            annotation_names(anns, out);
-        }
-        Program::If(q, a, b) => {
-            formula_names(q, out);
-            program_names(a, out);
-            if let Some(b) = b {
-                program_names(b, out);
-            }
-        }
-        // A program constant could stand for anything: the kernel refuses unexpanded constants
-        // where it matters (see `bound_vars`).
-        Program::Const(_) => {}
-    }
-}
-
-fn annotation_names(anns: &[Annotation], out: &mut Names) {
-    for a in anns {
-        match a {
-            Annotation::Invariant(fs) | Annotation::Variant(fs) => {
-                fs.iter().for_each(|f| formula_names(f, out))
-            }
-        }
-    }
-}
-
-/// Names occurring anywhere in a list of formulas.
+/// The names of every symbol of every kind (variables, differential symbols, functions,
+/// predicates, predicationals, program constants) occurring anywhere in the formulas: a name not
+/// in this set clashes with nothing in them ([`logic::symbols::names_in_formulas`]).
 pub fn names_of<'a>(fs: impl IntoIterator<Item = &'a Formula>) -> Names {
-    let mut out = Names::new();
-    for f in fs {
-        formula_names(f, &mut out);
-    }
-    out
+    logic::symbols::names_in_formulas(fs)
 }
 
-/// The variables a program may write (its bound variables). `None` for a program containing an
-/// unexpanded program constant, whose effect is unknown.
-pub fn bound_vars(p: &Program) -> Option<Names> {
-    let mut out = Names::new();
-    collect_bound(p, &mut out).then_some(out)
+/// The names of every symbol occurring in a program ([`logic::symbols::names_in_program`]).
+pub fn program_names(p: &Program) -> Names {
+    logic::symbols::names_in_program(p)
 }
 
-fn collect_bound(p: &Program, out: &mut Names) -> bool {
-    match p {
-        Program::Assign(x, _) | Program::AssignAny(x) => {
-            out.insert(x.clone());
-            true
-        }
-        Program::Test(_) => true,
-        Program::Ode(ode) => {
-            for (x, _) in &ode.equations {
-                out.insert(x.clone());
-                out.insert(format!("{x}'"));
-            }
-            true
-        }
-        Program::Choice(a, b) | Program::Seq(a, b) => {
-            collect_bound(a, out) && collect_bound(b, out)
-        }
-        Program::Loop(a, _) => collect_bound(a, out),
-        Program::If(_, a, b) => {
-            collect_bound(a, out) && b.as_ref().is_none_or(|b| collect_bound(b, out))
-        }
-        Program::Const(_) => false,
-    }
+/// Free variables of a formula: the state symbols its truth may depend on, `top` when it
+/// contains a predicational or a program constant ([`logic::symbols::free_vars`]).
+pub fn free_vars(f: &Formula) -> VarSet {
+    logic::symbols::free_vars(f)
 }
 
-/// Free variables of a formula, over-approximated for modal formulas (every name in a program
-/// counts as free). Over-approximation is the safe direction for every use in the kernel
-/// (keeping a context fact across a loop, freshness).
-pub fn free_vars(f: &Formula) -> Names {
-    let mut out = Names::new();
-    collect_free(f, &mut out);
-    out
+/// The variables a program may write (`top` for a program constant).
+pub fn bound_vars(p: &Program) -> VarSet {
+    logic::symbols::bound_vars(p)
 }
 
-fn collect_free(f: &Formula, out: &mut Names) {
-    match f {
-        Formula::Forall(vs, a) | Formula::Exists(vs, a) => {
-            let mut inner = Names::new();
-            collect_free(a, &mut inner);
-            for v in vs {
-                inner.remove(v);
-            }
-            out.extend(inner);
-        }
-        Formula::Not(a) | Formula::Differential(a) => collect_free(a, out),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            collect_free(a, out);
-            collect_free(b, out);
-        }
-        other => formula_names(other, out),
-    }
-}
-
+/// The variables of a term (function symbols are rigid and not included).
 pub fn term_free_vars(t: &Term) -> Names {
-    let mut out = Names::new();
-    term_vars(t, &mut out);
-    out
+    logic::symbols::term_vars(t).names
 }
 
 /// Is the formula first-order real arithmetic (no modalities, predicates, differentials)?
@@ -221,22 +67,10 @@ fn term_is_arith(t: &Term) -> bool {
 
 /// Simultaneous substitution of terms for variables in a term.
 pub fn subst_term(t: &Term, map: &BTreeMap<String, Term>) -> Term {
-    let r = |a: &Term| Box::new(subst_term(a, map));
-    match t {
-        Term::Var(x) => map.get(x).cloned().unwrap_or_else(|| t.clone()),
-        Term::Number(_) | Term::Dot(_) | Term::DiffSymbol(_) => t.clone(),
-        Term::FuncApp(f, args) => {
-            Term::FuncApp(f.clone(), args.iter().map(|a| subst_term(a, map)).collect())
-        }
-        Term::Neg(a) => Term::Neg(r(a)),
-        Term::Differential(a) => Term::Differential(r(a)),
-        Term::Add(a, b) => Term::Add(r(a), r(b)),
-        Term::Sub(a, b) => Term::Sub(r(a), r(b)),
-        Term::Mul(a, b) => Term::Mul(r(a), r(b)),
-        Term::Div(a, b) => Term::Div(r(a), r(b)),
-        Term::Pow(a, b) => Term::Pow(r(a), r(b)),
-        Term::Pair(a, b) => Term::Pair(r(a), r(b)),
-    }
+    t.rewrite(&mut |t| match t {
+        Term::Var(x) => map.get(x).cloned(),
+        _ => None,
+    })
 }
 
 /// Simultaneous capture-avoiding substitution in a first-order formula. Returns `None` when the
@@ -283,16 +117,6 @@ pub fn subst1(f: &Formula, x: &str, t: &Term) -> Option<Formula> {
     let mut m = BTreeMap::new();
     m.insert(x.to_string(), t.clone());
     subst_formula(f, &m)
-}
-
-/// A name based on `base` that occurs in none of `taken`.
-pub fn fresh_name(base: &str, taken: &Names) -> String {
-    let stem = base.trim_end_matches(|c: char| c.is_ascii_digit() || c == '_');
-    let stem = if stem.is_empty() { "v" } else { stem };
-    (0..)
-        .map(|i| format!("{stem}_{i}"))
-        .find(|n| !taken.contains(n))
-        .expect("infinitely many candidates")
 }
 
 /// Conjunction of a list (True when empty).

@@ -248,6 +248,10 @@ pub struct Prover<'a> {
     /// asking the oracles. Off in cross-check mode, so that every arithmetic fact the proof
     /// uses is confirmed by a second solver.
     pub decide_signs: bool,
+    /// Names the tactics' fresh names avoid besides those of the goal: the entry's declarations
+    /// and definitions (soundness only needs freshness for the goal, which the kernel checks;
+    /// this keeps invented names from looking like the user's).
+    pub reserved: Names,
 }
 
 impl<'a> Prover<'a> {
@@ -268,7 +272,14 @@ impl<'a> Prover<'a> {
             arith_cpu_nanos: AtomicU64::new(0),
             profile: None,
             decide_signs: true,
+            reserved: Names::new(),
         }
+    }
+
+    /// A name based on `base`, fresh for `taken` (a goal's names) and the reserved names.
+    pub(crate) fn fresh(&self, base: &str, mut taken: Names) -> String {
+        taken.extend(self.reserved.iter().cloned());
+        syntax::fresh_name(base, &taken)
     }
 
     /// Wall time in oracle queries, summed over the threads that ran them.
@@ -353,7 +364,7 @@ impl<'a> Prover<'a> {
         }
         if let (Formula::Box(..) | Formula::Refines(..), Some(store)) = (&goal.succ, &self.lemmas) {
             if let Some(p) = store.find(&goal) {
-                if let Ok(q) = kernel::weaken_annotations(&goal, &p) {
+                if let Ok(q) = kernel::weaken(&goal, &p) {
                     self.lemmas_reused.fetch_add(1, Ordering::Relaxed);
                     return Ok(q);
                 }
@@ -384,8 +395,7 @@ impl<'a> Prover<'a> {
             return None;
         };
         // Havocs of variables outside Γ and P leave both unchanged, so `[β]P` reduces to `[rest]P`.
-        let mut names = syntax::names_of(goal.ante.iter());
-        syntax::formula_names(post, &mut names);
+        let names = syntax::names_of(goal.ante.iter().chain(std::iter::once(&**post)));
         for r in store.refinements_of(&goal.ante, a) {
             let Formula::Refines(_, b) = &r.conclusion().succ else {
                 continue;
@@ -457,9 +467,8 @@ impl<'a> Prover<'a> {
             }
             Formula::Forall(vs, body) => {
                 let x = &vs[0];
-                let ctx_free: Names = goal.ante.iter().flat_map(syntax::free_vars).collect();
-                let y = if ctx_free.contains(x) {
-                    syntax::fresh_name(x, &goal.names())
+                let y = if goal.ante.iter().any(|f| syntax::free_vars(f).contains(x)) {
+                    self.fresh(x, goal.names())
                 } else {
                     x.clone()
                 };
@@ -481,6 +490,18 @@ impl<'a> Prover<'a> {
             Formula::Refines(..) => crate::refine_tactic::prove_refinement(self, &goal, path),
             f if syntax::is_first_order(f) && goal.ante.iter().all(syntax::is_first_order) => {
                 self.prove_arith(goal, path)
+            }
+            // An arithmetic goal with modal or uninterpreted facts: the arithmetic cannot use
+            // them, so hide them (weakening) and prove the rest.
+            f if syntax::is_first_order(f) => {
+                let ante = goal
+                    .ante
+                    .iter()
+                    .filter(|a| syntax::is_first_order(a))
+                    .cloned()
+                    .collect();
+                let p = self.prove(Sequent::new(ante, goal.succ.clone()), path)?;
+                self.k(path, &goal, kernel::weaken(&goal, &p))
             }
             _ => Err(self.unsupported(
                 path,
@@ -527,20 +548,18 @@ impl<'a> Prover<'a> {
                         return self.k(path, goal, kernel::box_assign(goal, &p));
                     }
                 }
-                let x0 = syntax::fresh_name(x, &goal.names());
-                let ante = rename_ctx(&goal.ante, x, &x0)
-                    .ok_or_else(|| self.unsupported(path, goal, "[:=] context"))?;
+                let x0 = self.fresh(x, goal.names());
+                let ante = kernel::rename_context(&goal.ante, x, &x0);
                 let old = BTreeMap::from([(x.clone(), Term::Var(x0.clone()))]);
                 let eq = Formula::Cmp(CmpOp::Eq, Term::Var(x.clone()), syntax::subst_term(e, &old));
                 let p = self.prove(Sequent::new(with(&ante, eq), post.clone()), path)?;
-                self.k(path, goal, kernel::box_assign_eq(goal, &x0, &p))
+                self.k(path, goal, kernel::box_update(goal, &x0, &p))
             }
             Program::AssignAny(x) => {
-                let x0 = syntax::fresh_name(x, &goal.names());
-                let ante = rename_ctx(&goal.ante, x, &x0)
-                    .ok_or_else(|| self.unsupported(path, goal, "[:*] context"))?;
+                let x0 = self.fresh(x, goal.names());
+                let ante = kernel::rename_context(&goal.ante, x, &x0);
                 let p = self.prove(Sequent::new(ante, post.clone()), path)?;
-                self.k(path, goal, kernel::box_havoc(goal, &x0, &p))
+                self.k(path, goal, kernel::box_update(goal, &x0, &p))
             }
             Program::Test(q) => {
                 let p = self.prove(
@@ -573,25 +592,24 @@ impl<'a> Prover<'a> {
                 {
                     let front = syntax::seq_of(&parts[..parts.len() - 1]).unwrap();
                     let ode = parts.last().unwrap().clone();
-                    if let Some(gc) = kernel::constant_context(&goal.ante, &front) {
-                        let lemma = Sequent::new(with(&gc, post.clone()), sub(&ode, post));
-                        if let Ok(p2) = self
-                            .prove_memo(lemma, &push(path, "ODE keeps the postcondition".into()))
-                        {
-                            let g1 = Sequent::new(goal.ante.clone(), sub(&front, post));
-                            let p1 = self.prove(
-                                g1,
-                                &push(
-                                    path,
-                                    "discrete part re-establishes the postcondition".into(),
-                                ),
-                            )?;
-                            return self.k(
+                    let gc = kernel::constant_context(&goal.ante, &front);
+                    let lemma = Sequent::new(with(&gc, post.clone()), sub(&ode, post));
+                    if let Ok(p2) =
+                        self.prove_memo(lemma, &push(path, "ODE keeps the postcondition".into()))
+                    {
+                        let g1 = Sequent::new(goal.ante.clone(), sub(&front, post));
+                        let p1 = self.prove(
+                            g1,
+                            &push(
                                 path,
-                                goal,
-                                kernel::box_seq_cut(goal, parts.len() - 1, post, &p1, &p2),
-                            );
-                        }
+                                "discrete part re-establishes the postcondition".into(),
+                            ),
+                        )?;
+                        return self.k(
+                            path,
+                            goal,
+                            kernel::box_seq_cut(goal, parts.len() - 1, post, &p1, &p2),
+                        );
                     }
                 }
                 let inner = sub(l, &sub(r, post));
@@ -633,8 +651,7 @@ impl<'a> Prover<'a> {
                             )
                         })?,
                 };
-                let gc = kernel::constant_context(&goal.ante, body)
-                    .ok_or_else(|| self.unsupported(path, goal, "unexpanded program constant"))?;
+                let gc = kernel::constant_context(&goal.ante, body);
                 let inner = with(&gc, j.clone());
                 let init = Sequent::new(goal.ante.clone(), j.clone());
                 let step = Sequent::new(inner.clone(), sub(body, &j));
@@ -653,11 +670,10 @@ impl<'a> Prover<'a> {
                 self.k(path, goal, kernel::loop_inv(goal, &j, &pi, &ps, &pu))
             }
             Program::Ode(ode) => {
-                let names = goal.names();
-                let tau = syntax::fresh_name("tau", &names);
-                let mut n2 = names.clone();
-                n2.insert(tau.clone());
-                let s = syntax::fresh_name("s", &n2);
+                let mut names = goal.names();
+                let tau = self.fresh("tau", names.clone());
+                names.insert(tau.clone());
+                let s = self.fresh("s", names);
                 match kernel::ode_solve_premise(goal, &tau, &s) {
                     Ok((ante, succ)) => {
                         let cx = push(path, "ODE solution".into());
@@ -687,6 +703,12 @@ impl<'a> Prover<'a> {
                         crate::ode_tactic::prove_by_dinv(self, goal, ode, &invs, post, path)
                     }
                 }
+            }
+            // An uninterpreted program may do anything: only a postcondition it cannot change
+            // (no free variables) can be shown, by vacuity.
+            Program::Const(_) if syntax::free_vars(post).is_empty() => {
+                let p = self.prove(Sequent::new(goal.ante.clone(), post.clone()), path)?;
+                self.k(path, goal, kernel::box_vacuous(goal, &p))
             }
             Program::Const(n) => {
                 Err(self.unsupported(path, goal, &format!("unexpanded program constant {n}")))
@@ -723,13 +745,13 @@ impl<'a> Prover<'a> {
         // (the solver handles propositional structure itself; splitting multiplies goals).
         // Split the most relevant disjunction first: the one with the fewest variables that the
         // goal does not mention (facts about overwritten values come last).
-        let succ_vars = syntax::free_vars(&goal.succ);
+        let succ_vars = syntax::free_vars(&goal.succ).names;
         let best = goal
             .ante
             .iter()
             .enumerate()
             .filter(|(_, f)| matches!(f, Formula::Or(..)))
-            .min_by_key(|(_, f)| syntax::free_vars(f).difference(&succ_vars).count())
+            .min_by_key(|(_, f)| syntax::free_vars(f).names.difference(&succ_vars).count())
             .map(|(i, _)| i);
         if let Some(i) = best {
             let quick = path.quick(QUICK_MS);
@@ -786,25 +808,24 @@ impl<'a> Prover<'a> {
     /// a strict hypothesis. Each part is small, where the whole goal mixes both cars' motion.
     fn chain(&self, goal: &Sequent, path: &Path) -> Option<Provable> {
         let (lo, hi, strict) = ordered(&goal.succ)?;
-        let goal_vars = syntax::free_vars(&goal.succ);
-        let mut candidates: Vec<(usize, Term, Term, bool)> = goal
+        let goal_vars = syntax::free_vars(&goal.succ).names;
+        let mut candidates: Vec<(usize, Term, Term, &Formula)> = goal
             .ante
             .iter()
-            .filter_map(ordered)
-            .filter(|(_, _, s)| *s || !strict)
-            .map(|(c, d, s)| {
+            .filter_map(|h| ordered(h).map(|o| (o, h)))
+            .filter(|((_, _, s), _)| *s || !strict)
+            .map(|((c, d, _), h)| {
                 let f = Formula::Cmp(CmpOp::Le, c.clone(), d.clone());
-                let shared = syntax::free_vars(&f).intersection(&goal_vars).count();
-                (shared, c, d, s)
+                let shared = syntax::free_vars(&f).names.intersection(&goal_vars).count();
+                (shared, c, d, h)
             })
             .filter(|(shared, ..)| *shared > 0)
             .collect();
         candidates.sort_by_key(|c| std::cmp::Reverse(c.0));
         let limit = path.quick(8 * QUICK_MS);
-        for (_, c, d, s) in candidates.into_iter().take(3) {
+        for (_, c, d, hyp) in candidates.into_iter().take(3) {
             let left = Formula::Cmp(CmpOp::Le, lo.clone(), c.clone());
             let right = Formula::Cmp(CmpOp::Le, d.clone(), hi.clone());
-            let hyp = Formula::Cmp(if s { CmpOp::Lt } else { CmpOp::Le }, c, d);
             let relevant = |f: &Formula| {
                 let vs = syntax::free_vars(f);
                 let ante: Vec<Formula> = goal
@@ -815,18 +836,70 @@ impl<'a> Prover<'a> {
                     .collect();
                 Sequent::new(ante, f.clone())
             };
-            let cx = push(&limit, format!("chain through {}", short(&hyp)));
+            let cx = push(&limit, format!("chain through {}", short(hyp)));
             let Ok(p1) = self.prove(relevant(&left), &push(&cx, "lower part".into())) else {
                 continue;
             };
             let Ok(p2) = self.prove(relevant(&right), &push(&cx, "upper part".into())) else {
                 continue;
             };
-            if let Ok(q) = kernel::order_trans(goal, &p1, &p2) {
+            if let Some(q) = self.transitivity(goal, hyp, (&left, &p1), (&right, &p2), &cx) {
                 return Some(q);
             }
         }
         None
+    }
+
+    /// Concludes `Γ ⊢ lo ⊲ hi` from proofs of `lo ≤ c` and `d ≤ hi` (from parts of `Γ`) and the
+    /// hypothesis `c ◁ d ∈ Γ`, by derived reasoning only: the schematic lemma
+    /// `A ≤ C, C ◁ D, D ≤ H ⊢ A ⊲ H` over fixed variable names (linear, so the oracle decides
+    /// it at once, and identical for every use, so it is asked once per run), instantiated with
+    /// `A, C, D, H := lo, c, d, hi` by the kernel's substitution rule, then two cuts.
+    fn transitivity(
+        &self,
+        goal: &Sequent,
+        hyp: &Formula,
+        (left, p1): (&Formula, &Provable),
+        (right, p2): (&Formula, &Provable),
+        path: &Path,
+    ) -> Option<Provable> {
+        let (lo, hi, _) = ordered(&goal.succ)?;
+        let (c, d, _) = ordered(hyp)?;
+        let v = |n: &str| Term::Var(n.to_string());
+        // The schematic atoms keep the orientation of the goal's and the hypothesis' own atoms.
+        let schematic = |f: &Formula, small: &str, big: &str| match f {
+            Formula::Cmp(op @ (CmpOp::Lt | CmpOp::Le), _, _) => Formula::Cmp(*op, v(small), v(big)),
+            Formula::Cmp(op, _, _) => Formula::Cmp(*op, v(big), v(small)),
+            _ => unreachable!("ordered"),
+        };
+        let lemma = Sequent::new(
+            vec![
+                Formula::Cmp(CmpOp::Le, v("transA"), v("transC")),
+                schematic(hyp, "transC", "transD"),
+                Formula::Cmp(CmpOp::Le, v("transD"), v("transH")),
+            ],
+            schematic(&goal.succ, "transA", "transH"),
+        );
+        let sigma = BTreeMap::from([
+            ("transA".to_string(), lo),
+            ("transC".to_string(), c),
+            ("transD".to_string(), d),
+            ("transH".to_string(), hi),
+        ]);
+        let pl = self.close_leaf(lemma, &path.quick(QUICK_MS)).ok()?;
+        let instance = Sequent::new(
+            vec![left.clone(), hyp.clone(), right.clone()],
+            goal.succ.clone(),
+        );
+        let pi = kernel::instantiate(&instance, &sigma, &pl).ok()?;
+        let both = Sequent::new(
+            with(&with(&goal.ante, left.clone()), right.clone()),
+            goal.succ.clone(),
+        );
+        let pb = kernel::weaken(&both, &pi).ok()?;
+        let one = Sequent::new(with(&goal.ante, left.clone()), goal.succ.clone());
+        let po = kernel::cut(&one, right, p2, &pb).ok()?;
+        kernel::cut(goal, left, p1, &po).ok()
     }
 
     /// Clears denominators whose signs can be certified, then asks the oracles (cached).
@@ -1002,7 +1075,7 @@ impl<'a> Prover<'a> {
         self.arith_goals.fetch_add(1, Ordering::Relaxed);
         let start = Instant::now();
         let cpu0 = crate::cpu::thread_seconds();
-        let r = kernel::close_arith_within(goal, oracles, opts, path.effort);
+        let r = kernel::close_arith(goal, oracles, opts, path.effort);
         let cpu = (crate::cpu::thread_seconds() - cpu0).max(0.0);
         let wall = start.elapsed();
         self.arith_nanos
@@ -1071,14 +1144,14 @@ impl<'a> Prover<'a> {
         let mut vars = syntax::term_free_vars(&d.to_term());
         let near: Vec<&Formula> = small
             .iter()
-            .filter(|f| !syntax::free_vars(f).is_disjoint(&vars))
+            .filter(|f| !syntax::free_vars(f).names.is_disjoint(&vars))
             .collect();
         for f in &near {
-            vars.extend(syntax::free_vars(f));
+            vars.extend(syntax::free_vars(f).names);
         }
         let near: Vec<Formula> = small
             .iter()
-            .filter(|f| syntax::free_vars(f).is_subset(&vars))
+            .filter(|f| syntax::free_vars(f).names.is_subset(&vars))
             .cloned()
             .collect();
         let mut contexts = vec![small.clone()];
@@ -1135,7 +1208,7 @@ fn zero_at(d: &Poly, v: &Validity) -> bool {
     let Some(env) = cex.rational_valuation() else {
         return false;
     };
-    d.eval(|s| env.get(s.name()).cloned())
+    d.eval(|s| env.get(&s.key()).cloned())
         .is_some_and(|x| x == logic::Rational::from_integer(0.into()))
 }
 
@@ -1190,9 +1263,10 @@ pub fn confirm(goal: &Sequent, values: &BTreeMap<String, smt::ModelValue>) -> Op
             smt::ModelValue::Algebraic { .. } => return None,
         }
     }
-    // Variables the solver left unconstrained do not matter; give them 0.
-    for n in goal.names() {
-        env.entry(n)
+    // Symbols the solver left unconstrained do not matter; give them 0 (by key: `x` and `x()`
+    // are different symbols).
+    for k in logic::symbols::arith_keys(&goal.as_formula()) {
+        env.entry(k)
             .or_insert_with(|| logic::Rational::from_integer(0.into()));
     }
     match kleene(&goal.as_formula(), &env) {
@@ -1222,7 +1296,16 @@ fn kleene(f: &Formula, env: &BTreeMap<String, logic::Rational>) -> Tri {
     }
 }
 
-use kernel::ordered;
+/// `a ~ b` with `~` an order comparison, as `(lo, hi, strict)` meaning `lo < hi` / `lo ≤ hi`.
+pub fn ordered(f: &Formula) -> Option<(Term, Term, bool)> {
+    match f {
+        Formula::Cmp(CmpOp::Lt, a, b) => Some((a.clone(), b.clone(), true)),
+        Formula::Cmp(CmpOp::Le, a, b) => Some((a.clone(), b.clone(), false)),
+        Formula::Cmp(CmpOp::Gt, a, b) => Some((b.clone(), a.clone(), true)),
+        Formula::Cmp(CmpOp::Ge, a, b) => Some((b.clone(), a.clone(), false)),
+        _ => None,
+    }
+}
 
 fn find_equation(ante: &[Formula]) -> Option<(usize, String, Term)> {
     for (i, f) in ante.iter().enumerate() {
@@ -1249,20 +1332,6 @@ pub(crate) fn push(path: &Path, s: String) -> Path {
     let mut p = path.clone();
     p.steps.push(s);
     p
-}
-
-fn rename_ctx(ante: &[Formula], x: &str, x0: &str) -> Option<Vec<Formula>> {
-    ante.iter()
-        .map(|f| {
-            let mut n = Names::new();
-            syntax::formula_names(f, &mut n);
-            if n.contains(x) {
-                syntax::subst1(f, x, &Term::Var(x0.to_string()))
-            } else {
-                Some(f.clone())
-            }
-        })
-        .collect()
 }
 
 fn conjunct_count(f: &Formula) -> usize {

@@ -37,20 +37,21 @@ fn second_opinions_block_only_by_disagreeing() {
     }));
     let undecided = Fixed(Validity::Unknown("gave up".into()));
     let g = squares_nonneg();
-    assert!(kernel::close_arith(&g, &[("z3", &z3)], &opts).is_ok());
-    assert!(kernel::close_arith(&g, &[("z3", &z3), ("u", &undecided)], &opts).is_ok());
+    assert!(kernel::close_arith(&g, &[("z3", &z3)], &opts, None).is_ok());
+    assert!(kernel::close_arith(&g, &[("z3", &z3), ("u", &undecided)], &opts, None).is_ok());
     assert!(matches!(
         kernel::close_arith(
             &g,
             &[("z3", &z3), ("u", &undecided), ("r", &refuting)],
-            &opts
+            &opts,
+            None
         ),
         Err(KernelError::Disagree(_))
     ));
     // The first oracle decides: a second "valid" cannot make an undecided goal proved.
     let valid = Fixed(Validity::Valid);
     assert!(matches!(
-        kernel::close_arith(&g, &[("u", &undecided), ("v", &valid)], &opts),
+        kernel::close_arith(&g, &[("u", &undecided), ("v", &valid)], &opts, None),
         Err(KernelError::Unknown(_))
     ));
 }

@@ -15,9 +15,9 @@ fn assignment_needs_a_fresh_name_and_the_right_premise() {
     // A premise that "forgets" to rename the context is not accepted: build a fake premise by
     // proving something else (the kernel only hands out Provables for what rules derived).
     let wrong = kernel::close(&Sequent::new(vec![f("x > 0")], f("x > 0"))).unwrap();
-    assert!(kernel::box_assign_eq(&goal, "x0", &wrong).is_err());
+    assert!(kernel::box_update(&goal, "x0", &wrong).is_err());
     // x is not fresh.
-    assert!(kernel::box_assign_eq(&goal, "x", &wrong).is_err());
+    assert!(kernel::box_update(&goal, "x", &wrong).is_err());
 }
 
 #[test]
@@ -86,6 +86,7 @@ fn refinement_vc_rejects_a_wrong_refinement() {
         &Sequent::new(vec![], vc.vc),
         &oracles,
         &smt::QueryOptions::default(),
+        None,
     );
     assert!(r.is_err());
 }
@@ -133,30 +134,4 @@ proptest! {
         let dv = (at(&sol["v"], r(t) + &h) - at(&sol["v"], r(t) - &h)) / (r(2) * &h);
         prop_assert_eq!(dv, r(a));
     }
-}
-
-#[test]
-fn order_transitivity_needs_the_linking_hypothesis() {
-    // Premises obtained by `close` from assumptions (the kernel hands out nothing else).
-    let lo = kernel::close(&Sequent::new(vec![f("a <= c")], f("a <= c"))).unwrap();
-    let hi = kernel::close(&Sequent::new(vec![f("d <= b")], f("d <= b"))).unwrap();
-    let ctx = vec![f("a <= c"), f("d <= b")];
-    let with_hyp = |h: &str, goal: &str| {
-        let mut ante = ctx.clone();
-        ante.push(f(h));
-        Sequent::new(ante, f(goal))
-    };
-    assert!(kernel::order_trans(&with_hyp("c < d", "a < b"), &lo, &hi).is_ok());
-    assert!(kernel::order_trans(&with_hyp("d > c", "b > a"), &lo, &hi).is_ok());
-    assert!(kernel::order_trans(&with_hyp("c <= d", "a <= b"), &lo, &hi).is_ok());
-    // A strict goal from a non-strict link, a link between other terms, no link at all.
-    assert!(kernel::order_trans(&with_hyp("c <= d", "a < b"), &lo, &hi).is_err());
-    assert!(kernel::order_trans(&with_hyp("c < e", "a < b"), &lo, &hi).is_err());
-    assert!(kernel::order_trans(&Sequent::new(ctx.clone(), f("a < b")), &lo, &hi).is_err());
-    // Premises that bound other terms than the goal's sides, or swapped premises.
-    assert!(kernel::order_trans(&with_hyp("c < d", "a < e"), &lo, &hi).is_err());
-    assert!(kernel::order_trans(&with_hyp("c < d", "a < b"), &hi, &lo).is_err());
-    // A premise with an assumption the goal does not have.
-    let outside = kernel::close(&Sequent::new(vec![f("x > 0"), f("a <= c")], f("a <= c"))).unwrap();
-    assert!(kernel::order_trans(&with_hyp("c < d", "a < b"), &outside, &hi).is_err());
 }

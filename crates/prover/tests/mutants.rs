@@ -50,7 +50,7 @@ fn mutant_n(from: &str, to: &str, entry: &str, n: usize) {
             env.insert(k.clone(), q.clone());
         }
     }
-    for n in f.goal.names() {
+    for n in logic::symbols::arith_keys(&f.goal.as_formula()) {
         env.entry(n)
             .or_insert_with(|| logic::Rational::from_integer(0.into()));
     }

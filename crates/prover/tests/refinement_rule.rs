@@ -66,9 +66,9 @@ fn weakening_ignores_annotations_only() {
     let p = assumed("[{x := x + 1;}*]x > 0");
     let ctx = vec![f("[{x := x + 1;}*]x > 0"), f("z = 1")];
     let annotated = Sequent::new(ctx.clone(), f("[{x := x + 1;}*@invariant(x > 0)]x > 0"));
-    assert!(kernel::weaken_annotations(&annotated, &p).is_ok());
+    assert!(kernel::weaken(&annotated, &p).is_ok());
     let other_body = Sequent::new(ctx.clone(), f("[{x := x + 2;}*]x > 0"));
-    assert!(kernel::weaken_annotations(&other_body, &p).is_err());
+    assert!(kernel::weaken(&other_body, &p).is_err());
     let missing = Sequent::new(vec![f("z = 1")], f("[{x := x + 1;}*]x > 0"));
-    assert!(kernel::weaken_annotations(&missing, &p).is_err());
+    assert!(kernel::weaken(&missing, &p).is_err());
 }

@@ -1,4 +1,9 @@
 //! Translation of first-order real arithmetic (the `logic` AST) to SMT-LIB2.
+//!
+//! Names: every arithmetic symbol becomes the SMT-LIB constant named by its
+//! [`logic::symbols::Symbol::key`], quoted: the variable `x` is `|x|` and the nullary function
+//! symbol `x()` is `|x()|`. They are different symbols in dL, so they must be different here: a
+//! quantifier over `x` binds `|x|` only and can never capture the constant `x()`.
 
 use logic::ast::{CmpOp, Formula, Term};
 use num_traits::{Signed, ToPrimitive};
@@ -16,80 +21,42 @@ pub enum SmtLibError {
     Exponent(String),
 }
 
-/// An SMT-LIB2 script that declares every free variable of `formula` as a real constant and asserts
-/// `formula` (the caller passes the *negation* of a validity goal). Returns the script and the names.
+/// An SMT-LIB2 script that declares every free arithmetic symbol of `formula` as a real constant
+/// and asserts `formula` (the caller passes the *negation* of a validity goal). Returns the script
+/// and the declared symbols' keys (`x`, `A()`; see the module comment).
 ///
 /// Division is passed through as SMT-LIB `/`. In SMT-LIB, `x/0` is an unspecified (but fixed) total
 /// function; a formula found *valid* is therefore valid for every interpretation of division by zero,
 /// so passing division through never makes a validity verdict unsound.
 pub fn to_smtlib_assertion(formula: &Formula) -> Result<(String, Vec<String>), SmtLibError> {
-    let mut free = BTreeSet::new();
-    collect_free(formula, &mut Vec::new(), &mut free)?;
+    // The body first: it rejects anything that is not real arithmetic.
+    let mut body = String::new();
+    formula_to(&mut body, formula)?;
+    // Free variables and every nullary constant (constants are never bound), by key.
+    let mut free: BTreeSet<String> = logic::symbols::free_vars(formula).names;
+    let mut syms = BTreeSet::new();
+    logic::symbols::formula_symbols(formula, &mut syms);
+    free.extend(syms.iter().filter_map(|s| match s {
+        logic::symbols::Symbol::Func(_, 0) => s.key(),
+        _ => None,
+    }));
     let mut out = String::new();
     for v in &free {
         let _ = writeln!(out, "(declare-const {} Real)", symbol(v));
     }
-    let mut body = String::new();
-    formula_to(&mut body, formula)?;
     let _ = writeln!(out, "(assert {body})");
     Ok((out, free.into_iter().collect()))
 }
 
-/// Quotes every symbol, so that dL names never clash with SMT-LIB keywords.
-fn symbol(name: &str) -> String {
-    format!("|{name}|")
+/// Quotes every symbol key, so that dL names never clash with SMT-LIB keywords (a key has no `|`
+/// or `\\`: identifiers are letters, digits and `_`, and a nullary key adds `()`).
+fn symbol(key: &str) -> String {
+    format!("|{key}|")
 }
 
-fn collect_free(
-    f: &Formula,
-    bound: &mut Vec<String>,
-    out: &mut BTreeSet<String>,
-) -> Result<(), SmtLibError> {
-    match f {
-        Formula::True | Formula::False => Ok(()),
-        Formula::Cmp(_, a, b) => {
-            term_free(a, bound, out)?;
-            term_free(b, bound, out)
-        }
-        Formula::Not(a) => collect_free(a, bound, out),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            collect_free(a, bound, out)?;
-            collect_free(b, bound, out)
-        }
-        Formula::Forall(vs, body) | Formula::Exists(vs, body) => {
-            let n = bound.len();
-            bound.extend(vs.iter().cloned());
-            let r = collect_free(body, bound, out);
-            bound.truncate(n);
-            r
-        }
-        other => Err(SmtLibError::NotArithmetic(format!("{other:?}"))),
-    }
-}
-
-fn term_free(t: &Term, bound: &[String], out: &mut BTreeSet<String>) -> Result<(), SmtLibError> {
-    match t {
-        Term::Number(_) => Ok(()),
-        Term::Var(v) => {
-            if !bound.contains(v) {
-                out.insert(v.clone());
-            }
-            Ok(())
-        }
-        // A constant symbol `A()` is an arithmetic constant like `A`.
-        Term::FuncApp(name, args) if args.is_empty() => {
-            if !bound.contains(name) {
-                out.insert(name.clone());
-            }
-            Ok(())
-        }
-        Term::Neg(a) => term_free(a, bound, out),
-        Term::Add(a, b) | Term::Sub(a, b) | Term::Mul(a, b) | Term::Div(a, b) | Term::Pow(a, b) => {
-            term_free(a, bound, out)?;
-            term_free(b, bound, out)
-        }
-        other => Err(SmtLibError::NotArithmetic(format!("{other:?}"))),
-    }
+/// The key of a term that is a single arithmetic symbol.
+fn key_of(t: &Term) -> Option<String> {
+    logic::symbols::arith_symbol(t).and_then(|s| s.key())
 }
 
 fn formula_to(out: &mut String, f: &Formula) -> Result<(), SmtLibError> {
@@ -172,8 +139,9 @@ fn term_to(out: &mut String, t: &Term) -> Result<(), SmtLibError> {
                 out.push(')');
             }
         }
-        Term::Var(v) => out.push_str(&symbol(v)),
-        Term::FuncApp(name, args) if args.is_empty() => out.push_str(&symbol(name)),
+        Term::Var(_) | Term::FuncApp(..) if key_of(t).is_some() => {
+            out.push_str(&symbol(&key_of(t).expect("checked")))
+        }
         Term::Neg(a) => {
             out.push_str("(- ");
             term_to(out, a)?;
@@ -260,6 +228,23 @@ mod tests {
         let (script, free) = to_smtlib_assertion(&f).unwrap();
         assert_eq!(free, vec!["y".to_string()]);
         assert!(script.contains("(forall ((|x| Real))"), "{script}");
+    }
+
+    #[test]
+    fn constants_and_variables_of_one_name_are_different_smt_symbols() {
+        // `\forall x (x() = x)` must not read as `\forall x (x = x)`.
+        let f = Formula::Forall(
+            vec!["x".into()],
+            Box::new(Formula::Cmp(
+                CmpOp::Eq,
+                Term::FuncApp("x".into(), vec![]),
+                Term::var("x"),
+            )),
+        );
+        let (script, free) = to_smtlib_assertion(&f).unwrap();
+        assert_eq!(free, vec!["x()".to_string()]);
+        assert!(script.contains("(declare-const |x()| Real)"), "{script}");
+        assert!(script.contains("(= |x()| |x|)"), "{script}");
     }
 
     #[test]

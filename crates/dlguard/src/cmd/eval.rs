@@ -39,7 +39,8 @@ pub struct Args {
     pub json: bool,
 }
 
-/// Parses `x=1,v=2.5,c=-1/3` into exact values (each value is a constant KeYmaera X term).
+/// Parses `x=1,v=2.5,c=-1/3,A()=2` into exact values (each value is a constant KeYmaera X term),
+/// keyed as valuations are ([`logic::symbols::Symbol::key`]).
 fn parse_point(at: &str) -> Result<BTreeMap<String, Rational>, Failure> {
     let mut point = BTreeMap::new();
     for item in at.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -49,11 +50,13 @@ fn parse_point(at: &str) -> Result<BTreeMap<String, Rational>, Failure> {
             ))
         })?;
         let name = name.trim();
-        let valid = name
+        // A variable `x`, or a constant symbol `A()` (a different symbol: logic::symbols).
+        let ident = name.strip_suffix("()").unwrap_or(name);
+        let valid = ident
             .chars()
             .next()
             .is_some_and(|c| c.is_alphabetic() || c == '_')
-            && name.chars().all(|c| c.is_alphanumeric() || c == '_');
+            && ident.chars().all(|c| c.is_alphanumeric() || c == '_');
         if !valid {
             return Err(Failure::input(format!(
                 "error: --at: `{name}` is not a variable name"
@@ -130,7 +133,16 @@ pub fn run(args: Args) -> CmdResult {
         entry.expand_predicate(&args.formula, &params)?
     };
     let point = parse_point(&args.at)?;
-    let missing: Vec<String> = logic::eval::names_in_formula(&formula)
+    let needed = logic::eval::names_in_formula(&formula);
+    // A value for a name the formula does not mention is a typo, not a no-op.
+    if let Some(extra) = point.keys().find(|k| !needed.contains(*k)) {
+        return Err(Failure::input(format!(
+            "error: --at: `{}` does not mention `{extra}` (it needs {})",
+            args.formula,
+            needed.iter().cloned().collect::<Vec<_>>().join(", ")
+        )));
+    }
+    let missing: Vec<String> = needed
         .into_iter()
         .filter(|n| !point.contains_key(n))
         .collect();

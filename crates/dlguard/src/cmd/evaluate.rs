@@ -68,6 +68,12 @@ pub fn run(args: Args) -> CmdResult {
     if args.episodes == 0 {
         return Err(Failure::input("error: --episodes must be positive"));
     }
+    let (lo, hi) = (args.invariant_speeds[0], args.invariant_speeds[1]);
+    if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+        return Err(Failure::input(format!(
+            "error: --invariant-speeds {lo},{hi}: need finite bounds with lo <= hi (an empty speed interval would make the shield's invariant check reject every state, so it would never intervene)"
+        )));
+    }
     let archive = load_model(args.model.as_deref())?;
     let entry = archive
         .entries

@@ -42,6 +42,22 @@ pub fn read_file(path: &std::path::Path) -> Result<String, Failure> {
 
 pub type CmdResult = Result<i32, Failure>;
 
+/// The largest time limit a flag accepts, in seconds (11.6 days): larger values overflow the
+/// clocks of the solvers and of `std::time` (`--timeout 1e19` used to panic).
+pub const MAX_SECONDS: f64 = 1e6;
+
+/// A time limit from a command-line flag: a positive number of seconds up to [`MAX_SECONDS`].
+/// Zero is refused because the solvers read it as "no limit".
+pub fn seconds(flag: &str, v: f64) -> Result<std::time::Duration, Failure> {
+    if v.is_finite() && v > 0.0 && v <= MAX_SECONDS {
+        Ok(std::time::Duration::from_secs_f64(v))
+    } else {
+        Err(Failure::input(format!(
+            "error: {flag} {v}: need a number of seconds in (0, {MAX_SECONDS:e}]"
+        )))
+    }
+}
+
 /// The bundled highway model, so that commands have a default model on a fresh clone and from
 /// any working directory.
 pub const BUNDLED_MODEL: &str = include_str!("../../../../models/highway/abz25.kyx");

@@ -10,7 +10,7 @@ use modelplex::{bound_vars, check_correctness, post_name, synthesize, Monitor, M
 use smt::{Counterexample, QueryOptions, Z3Oracle};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Kind {
@@ -215,9 +215,23 @@ pub fn run(args: Args) -> CmdResult {
     let monitor: Monitor =
         synthesize(&program, &vars, kind).map_err(|e| Failure::input(format!("error: {e}")))?;
     let renames = renamer(&args.rename)?;
+    // Renaming a name the monitor does not have is a typo, not a no-op.
+    let monitor_names = logic::symbols::names_in_formula(&monitor.formula);
+    if let Some((a, _)) = renames.iter().find(|(a, _)| !monitor_names.contains(a)) {
+        let mut known: Vec<&String> = monitor_names.iter().collect();
+        known.truncate(30);
+        return Err(Failure::input(format!(
+            "error: --rename: the monitor has no variable `{a}` (it has {})",
+            known
+                .iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
     let mon = rename(&monitor.formula, &renames);
     let opts = QueryOptions {
-        timeout: Some(Duration::from_secs(args.timeout)),
+        timeout: Some(super::seconds("--timeout", args.timeout as f64)?),
     };
     let oracle = Z3Oracle::shared_context();
     let assume = assumptions(entry)?;
@@ -356,7 +370,20 @@ pub fn run(args: Args) -> CmdResult {
                 let ctx = context_formula(entry, args.context.as_deref())?;
                 let invariant = find_invariant(&archive, entry, inv_name)?;
                 let bounds = match &args.input_bounds {
-                    Some(p) => Some(read_formula(p)?),
+                    Some(p) => {
+                        let b = read_formula(p)?;
+                        // Contradictory bounds would make every exported property vacuous.
+                        let none_fits = Formula::Not(Box::new(b.clone()));
+                        if let Ok(smt::Validity::Valid) =
+                            smt::ArithOracle::valid(&oracle, &none_fits, &opts)
+                        {
+                            return Err(Failure::input(format!(
+                                "error: {}: the input bounds are contradictory: no input satisfies them",
+                                p.display()
+                            )));
+                        }
+                        Some(b)
+                    }
                     None => None,
                 };
                 let post: Vec<String> = vars.iter().map(|v| post_name(v)).collect();

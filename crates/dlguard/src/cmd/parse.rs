@@ -5,14 +5,17 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard parse models/highway/abz25.kyx\n  dlguard parse models/highway/abz25.kyx --json\n  dlguard parse --legacy old.kyx > new.kyx"
+    after_help = "Examples:\n  dlguard parse models/highway/abz25.kyx\n  dlguard parse models/highway/abz25.kyx --json [--pretty]\n  dlguard parse --legacy old.kyx > new.kyx"
 )]
 pub struct Args {
     /// The .kyx archive to parse.
     pub file: PathBuf,
-    /// Print the AST as JSON.
+    /// Print the AST as JSON (compact, streamed: its size is linear in the archive's).
     #[arg(long)]
     pub json: bool,
+    /// With --json: indent the output (its size then grows with the nesting depth).
+    #[arg(long, requires = "json")]
+    pub pretty: bool,
     /// Read the legacy KeYmaera X 4 archive syntax; the output is in the current syntax.
     #[arg(long)]
     pub legacy: bool,
@@ -27,9 +30,23 @@ pub fn run(args: Args) -> CmdResult {
         logic::parse_archive(&file, &src)?
     };
     if args.json {
-        let json = serde_json::to_string_pretty(&archive)
-            .map_err(|e| super::Failure::input(format!("error: cannot encode JSON: {e}")))?;
-        super::check::write_stdout(&format!("{json}\n"));
+        use std::io::Write;
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        let written = if args.pretty {
+            serde_json::to_writer_pretty(&mut out, &archive)
+        } else {
+            serde_json::to_writer(&mut out, &archive)
+        };
+        // A closed pipe (`| head`) is not an error of the input; other failures are reported.
+        match written.map_err(std::io::Error::from).and_then(|_| {
+            writeln!(out)?;
+            out.flush()
+        }) {
+            Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                return Err(super::Failure::input(format!("error: writing JSON: {e}")));
+            }
+            _ => {}
+        }
     } else {
         super::check::write_stdout(&logic::printer::print_archive(&archive));
     }

@@ -3,7 +3,6 @@
 
 use super::{CmdResult, Failure};
 use std::path::PathBuf;
-use std::time::Duration;
 
 #[derive(clap::Args)]
 #[command(
@@ -42,16 +41,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> CmdResult {
-    for (flag, v) in [
-        ("--timeout", args.timeout),
-        ("--cross-check-timeout", args.cross_check_timeout),
-    ] {
-        if !(v.is_finite() && v > 0.0 && v < 1e6) {
-            return Err(Failure::input(format!(
-                "error: {flag} must be a positive number of seconds, got {v}"
-            )));
-        }
-    }
+    let timeout = super::seconds("--timeout", args.timeout)?;
+    let cross_check_timeout = super::seconds("--cross-check-timeout", args.cross_check_timeout)?;
     let src = super::read_file(&args.file)?;
     let file = args.file.display().to_string();
     let archive = logic::parse_archive(&file, &src)?;
@@ -92,27 +83,33 @@ pub fn run(args: Args) -> CmdResult {
     let lemmas = (!args.no_reuse).then(|| std::sync::Arc::new(prover::LemmaStore::new()));
     let mut reports = Vec::new();
     let mut all_proved = true;
+    let mut internal_error = false;
+    let mut not_proved = false;
     let mut text = String::new();
     for e in selected {
         bar.set_message(e.name.clone());
         let opts = prover::ProveOptions {
-            timeout: Duration::from_secs_f64(args.timeout),
+            timeout,
             cross_check: args.cross_check,
-            cross_check_timeout: Duration::from_secs_f64(args.cross_check_timeout),
+            cross_check_timeout,
             lemmas: lemmas.clone(),
             invariant: overrides
                 .iter()
                 .find(|(n, _)| *n == e.name)
                 .map(|(_, f)| f.clone()),
             profile: args.profile,
+            reserved: Default::default(),
         };
         let r = prover::prove_entry(e, &opts).map_err(Failure::input)?;
         bar.inc(1);
         all_proved &= r.status == prover::Status::Proved;
+        internal_error |= r.status == prover::Status::InternalError;
+        not_proved |= r.status == prover::Status::NotProved;
         let status = match r.status {
             prover::Status::Proved => "proved",
             prover::Status::NotProved => "NOT PROVED",
             prover::Status::Unknown => "UNKNOWN",
+            prover::Status::InternalError => "INTERNAL ERROR",
         };
         let mut extra = String::new();
         if r.refinements_used > 0 {
@@ -155,7 +152,20 @@ pub fn run(args: Args) -> CmdResult {
     } else {
         print!("{text}");
     }
-    Ok(if all_proved { 0 } else { 1 })
+    if internal_error {
+        eprintln!(
+            "error: internal error in the prover: a proof search returned a proof of another formula; the entries marked INTERNAL ERROR are not proved"
+        );
+        return Ok(3);
+    }
+    // 1 when an entry is not proved (refuted or unsupported), else 3 when one is undecided.
+    Ok(if all_proved {
+        0
+    } else if not_proved {
+        1
+    } else {
+        3
+    })
 }
 
 /// The `--profile` summary of one entry, readable.

@@ -7,6 +7,9 @@ use highway::HighwayEnv;
 use std::io::Write;
 use std::time::Instant;
 
+/// The highest simulation frequency `--sim-freq` accepts (steps per second).
+const MAX_SIM_FREQ: u32 = 10_000;
+
 // Parsed once per process; boxing the large variant would buy nothing.
 #[allow(clippy::large_enum_variant)]
 #[derive(clap::Subcommand)]
@@ -251,6 +254,13 @@ fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
         cfg.duration = finite("duration", d)?;
     }
     if let Some(f) = a.sim_freq {
+        // highway-env integrates at 15 Hz by default; 10 kHz is far beyond any use and keeps a
+        // trace finite (4294967295 Hz ran forever).
+        if !(1..=MAX_SIM_FREQ).contains(&f) {
+            return Err(Failure::input(format!(
+                "error: --sim-freq {f}: need 1 to {MAX_SIM_FREQ} steps per second"
+            )));
+        }
         cfg.simulation_frequency = f;
     }
     cfg.policy_frequency = a.policy_freq;
@@ -266,8 +276,16 @@ fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
                     a.accel_range
                 )));
             }
+            let (lo, hi) = (finite("accel-range", r[0])?, finite("accel-range", r[1])?);
+            // highway-env's DiscreteAction spreads its actions over [lo, hi]; a reversed or
+            // absurdly large range is an input error, not a silent NaN trace.
+            if !(lo < hi && lo.abs() <= 1e3 && hi.abs() <= 1e3) {
+                return Err(Failure::input(format!(
+                    "error: --accel-range {lo},{hi}: need lo < hi within [-1000, 1000] m/s²"
+                )));
+            }
             ActionConfig::Discrete {
-                acceleration_range: (finite("accel-range", r[0])?, finite("accel-range", r[1])?),
+                acceleration_range: (lo, hi),
             }
         }
         ActionKind::Meta => {

@@ -6,7 +6,7 @@
 //! `unsafe` or `unknown`. Exit status: 0 holds (`unsat`/`safe`), 1 counterexample
 //! (`sat`/`unsafe`), 3 undecided, 2 bad input.
 
-use super::{read_file, CmdResult, Failure};
+use super::{read_file, seconds, CmdResult, Failure};
 use nnv::{Mode, Options, Outcome, Progress, Region, Settings, Verdict};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -22,18 +22,21 @@ pub struct Args {
     /// The property in VNN-LIB 1.0 (its assertions describe the unsafe set).
     #[arg(long, value_name = "PROP.vnnlib")]
     pub vnnlib: Option<PathBuf>,
-    /// Give up after this many seconds and answer `unknown`. With a polynomial spec it bounds
+    /// Give up after this many seconds and answer `unknown` (default one hour; the paper's
+    /// first network takes about 3 minutes with all regions). With a polynomial spec it bounds
     /// the whole run: leaves still undecided then are written as `uncertain` (`"decided_by":
     /// "timeout"`), and the verdict is `unknown`, or `unsafe` if a certain region was found.
-    #[arg(long, value_name = "S")]
-    pub timeout: Option<f64>,
+    #[arg(long, value_name = "S", default_value_t = 3600.0)]
+    pub timeout: f64,
     /// Worker threads (default: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub threads: usize,
     /// Enumerate every region containing a counterexample instead of stopping at the first.
     #[arg(long)]
     pub all_regions: bool,
-    /// Write regions as JSON lines to this file (streamed while searching).
+    /// Write regions as JSON lines to this file (streamed while searching; a region of a
+    /// 25-input network takes about 100 KB with its polytope, so all-regions runs on the paper's
+    /// networks write hundreds of MB; the size is reported at the end).
     #[arg(long, value_name = "OUT.jsonl")]
     pub regions: Option<PathBuf>,
     /// Print one JSON object instead of text.
@@ -79,6 +82,45 @@ pub struct Args {
     /// Do not call Z3 (regions not decided cheaply stay uncertain).
     #[arg(long)]
     pub no_smt: bool,
+    /// Verify the scores that a graph's trailing ArgMax ranks, instead of refusing the graph.
+    /// A graph ending in ArgMax outputs an action index, not scores; its outputs `Y_j` (and the
+    /// mapping's output names) mean the scores only with this flag, and the JSON then says
+    /// `"network_output": "scores"`.
+    #[arg(long)]
+    pub scores: bool,
+}
+
+/// The network as the property must read it: a graph ending in ArgMax is refused unless
+/// `--scores` says that the property is about the scores before it (never silently).
+fn load_network(args: &Args) -> Result<nn::Network, Failure> {
+    let net = nn::onnx::load(&args.net)
+        .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
+    if net.argmax_stripped && !args.scores {
+        return Err(Failure::input(format!(
+            "error: {}: the graph ends in ArgMax, so its output is an action index, not the {} \
+             scores the property's outputs would refer to; pass --scores to verify the property \
+             against the scores that the ArgMax ranks",
+            args.net.display(),
+            net.output_dim()
+        )));
+    }
+    if net.argmax_stripped && !args.quiet && !args.json {
+        eprintln!(
+            "note: {}: verifying the {} scores before the graph's ArgMax (--scores)",
+            args.net.display(),
+            net.output_dim()
+        );
+    }
+    Ok(net)
+}
+
+/// What the property's outputs refer to (for the JSON report).
+fn network_output(net: &nn::Network) -> &'static str {
+    if net.argmax_stripped {
+        "scores"
+    } else {
+        "outputs"
+    }
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -125,20 +167,11 @@ pub fn run(args: Args) -> CmdResult {
             .apply_overrides(s)
             .map_err(|e| Failure::input(format!("error: --setting: {e}")))?;
     }
-    let timeout = match args.timeout {
-        Some(t) if t.is_finite() && t >= 0.0 => Some(Duration::from_secs_f64(t)),
-        Some(t) => {
-            return Err(Failure::input(format!(
-                "error: --timeout {t}: need seconds >= 0"
-            )))
-        }
-        None => None,
-    };
+    let timeout = Some(seconds("--timeout", args.timeout)?);
     if args.spec.is_some() || args.spec_kyx.is_some() {
         return verify_poly::run(&args, settings, timeout);
     }
-    let net = nn::onnx::load(&args.net)
-        .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
+    let net = load_network(&args)?;
     let source = match &args.vnnlib {
         Some(p) => SpecSource::VnnLib(p),
         None => {
@@ -161,7 +194,7 @@ pub fn run(args: Args) -> CmdResult {
     let writer = RegionWriter::create(args.regions.as_deref())?;
     let on_region = |r: Region| writer.write(&r);
     let progress = Progress::default();
-    let show_bar = !args.quiet && std::io::stderr().is_terminal();
+    let show_bar = !args.quiet && !args.json;
     let done = std::sync::atomic::AtomicBool::new(false);
     let outcome = std::thread::scope(|scope| {
         if show_bar {
@@ -179,9 +212,12 @@ pub fn run(args: Args) -> CmdResult {
         r
     })
     .map_err(|e| Failure::input(format!("error: {e}")))?;
-    writer.finish()?;
-    print_outcome(&outcome, args.json);
-    Ok(verdict_exit_code(outcome.verdict.as_str()))
+    writer.finish(args.quiet || args.json)?;
+    print_outcome(&outcome, args.json, network_output(&net));
+    Ok(verdict_exit_code(
+        outcome.verdict.as_str(),
+        outcome.certified,
+    ))
 }
 
 /// The regions JSONL file (when asked for), shared by the worker threads: each region is one
@@ -190,6 +226,10 @@ pub fn run(args: Args) -> CmdResult {
 struct RegionWriter {
     out: Option<Mutex<std::io::BufWriter<std::fs::File>>>,
     error: Mutex<Option<String>>,
+    /// Lines and bytes written (reported at the end: the file can get large).
+    written: std::sync::atomic::AtomicU64,
+    bytes: std::sync::atomic::AtomicU64,
+    path: Option<PathBuf>,
 }
 
 impl RegionWriter {
@@ -205,6 +245,9 @@ impl RegionWriter {
         Ok(RegionWriter {
             out,
             error: Mutex::new(None),
+            written: Default::default(),
+            bytes: Default::default(),
+            path: path.map(Path::to_path_buf),
         })
     }
 
@@ -212,6 +255,8 @@ impl RegionWriter {
         if let Some(w) = &self.out {
             let line = serde_json::to_string(region).expect("regions serialise");
             let mut w = w.lock().expect("lock");
+            self.written.fetch_add(1, Relaxed);
+            self.bytes.fetch_add(line.len() as u64 + 1, Relaxed);
             if let Err(e) = writeln!(w, "{line}") {
                 self.error
                     .lock()
@@ -221,7 +266,16 @@ impl RegionWriter {
         }
     }
 
-    fn finish(self) -> Result<(), Failure> {
+    /// Flushes the file and, unless `quiet`, says how much was written.
+    fn finish(self, quiet: bool) -> Result<(), Failure> {
+        if let (Some(p), false) = (&self.path, quiet) {
+            eprintln!(
+                "regions: {} lines, {:.1} MB written to {}",
+                self.written.load(Relaxed),
+                self.bytes.load(Relaxed) as f64 / 1e6,
+                p.display()
+            );
+        }
         if let Some(w) = self.out {
             w.into_inner()
                 .expect("lock")
@@ -236,16 +290,31 @@ impl RegionWriter {
 }
 
 /// The exit status of a verdict, as for every verdict command: 0 when the property holds
-/// (`unsat`/`safe`), 1 when a counterexample was found (`sat`/`unsafe`), 3 when undecided.
-fn verdict_exit_code(verdict: &str) -> i32 {
+/// (`unsat`/`safe`, certified), 1 when a counterexample was found (`sat`/`unsafe`; always exactly
+/// checked), 3 when undecided, vacuous, or a "holds" without certificates (`certify=false`).
+fn verdict_exit_code(verdict: &str, certified: bool) -> i32 {
     match verdict {
-        "unsat" | "safe" => 0,
+        "unsat" | "safe" if certified => 0,
         "sat" | "unsafe" => 1,
         _ => 3,
     }
 }
 
-fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
+/// Shows `message()` until `done`: a spinner on a terminal, else (logs, CI) a plain line every
+/// [`PROGRESS_LINE_EVERY`], so that long runs are never silent.
+fn report_progress(message: &dyn Fn() -> String, done: &std::sync::atomic::AtomicBool) {
+    let start = std::time::Instant::now();
+    if !std::io::stderr().is_terminal() {
+        let mut next = PROGRESS_LINE_EVERY;
+        while !done.load(Relaxed) {
+            std::thread::sleep(Duration::from_millis(100));
+            if start.elapsed() >= next {
+                eprintln!("[{:.0} s] {}", start.elapsed().as_secs_f64(), message());
+                next += PROGRESS_LINE_EVERY;
+            }
+        }
+        return;
+    }
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
     bar.set_style(
@@ -253,21 +322,33 @@ fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
             .expect("valid template"),
     );
     while !done.load(Relaxed) {
-        bar.set_message(format!(
-            "regions {} (+{} uncertain) | branches open {} | branches {} | LPs {}",
-            progress.regions_certain.load(Relaxed),
-            progress.regions_uncertain.load(Relaxed),
-            progress.open.load(Relaxed),
-            progress.branches.load(Relaxed),
-            progress.lps.load(Relaxed),
-        ));
+        bar.set_message(message());
         bar.tick();
         std::thread::sleep(Duration::from_millis(100));
     }
     bar.finish_and_clear();
 }
 
-fn print_outcome(o: &Outcome, json: bool) {
+/// How often a run whose stderr is not a terminal prints a progress line.
+const PROGRESS_LINE_EVERY: Duration = Duration::from_secs(10);
+
+fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
+    report_progress(
+        &|| {
+            format!(
+                "regions {} (+{} uncertain) | branches open {} | branches {} | LPs {}",
+                progress.regions_certain.load(Relaxed),
+                progress.regions_uncertain.load(Relaxed),
+                progress.open.load(Relaxed),
+                progress.branches.load(Relaxed),
+                progress.lps.load(Relaxed),
+            )
+        },
+        done,
+    );
+}
+
+fn print_outcome(o: &Outcome, json: bool, network_output: &str) {
     let cex = o.counterexample.as_ref().map(|c| {
         (
             c.input
@@ -288,14 +369,23 @@ fn print_outcome(o: &Outcome, json: bool) {
             "lps": o.lps,
             "regions": {"certain": o.regions_certain, "uncertain": o.regions_uncertain},
             "counterexample": cex.as_ref().map(|(x, y)| serde_json::json!({"input": x, "output": y})),
+            "network_output": network_output,
+            "certified": o.certified,
         });
-        if let Verdict::Unknown(reason) = &o.verdict {
+        if let Verdict::Unknown(reason) | Verdict::Vacuous(reason) = &o.verdict {
             obj["reason"] = serde_json::Value::String(reason.clone());
         }
         println!("{obj}");
         return;
     }
-    println!("{}", o.verdict.as_str());
+    if o.verdict == Verdict::Unsat && !o.certified {
+        println!("unsat (uncertified)");
+        eprintln!(
+            "note: certify=false: the prunes rest on float LP answers, not on checked certificates"
+        );
+    } else {
+        println!("{}", o.verdict.as_str());
+    }
     if let Some((x, y)) = cex {
         let mut parts: Vec<String> = x
             .iter()
@@ -309,17 +399,16 @@ fn print_outcome(o: &Outcome, json: bool) {
         );
         println!("({})", parts.join("\n "));
     }
-    if let Verdict::Unknown(reason) = &o.verdict {
-        eprintln!("unknown: {reason}");
+    if let Verdict::Unknown(reason) | Verdict::Vacuous(reason) = &o.verdict {
+        eprintln!("{}: {reason}", o.verdict.as_str());
     }
 }
 
 /// `verify --spec` / `--spec-kyx`: polynomial properties, every counterexample region.
 mod verify_poly {
-    use super::{read_file, Args, CmdResult, Failure};
+    use super::{load_network, network_output, read_file, Args, CmdResult, Failure};
     use logic::ncubev::{Source, Spec};
     use nnv::poly::{PolyOptions, PolyProgress, PolyRegion, PolySpec};
-    use std::io::IsTerminal;
     use std::path::Path;
     use std::sync::atomic::Ordering::Relaxed;
     use std::time::Duration;
@@ -389,14 +478,8 @@ mod verify_poly {
         }
         let poly = PolySpec::from_ncubev(&spec)
             .map_err(|e| Failure::input(format!("error: {formula_name}: {e}")))?;
-        let net = nn::onnx::load(&args.net)
-            .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
-        if !(args.smt_timeout.is_finite() && args.smt_timeout > 0.0) {
-            return Err(Failure::input(format!(
-                "error: --smt-timeout {}: need seconds > 0",
-                args.smt_timeout
-            )));
-        }
+        let net = load_network(args)?;
+        let smt_timeout = super::super::seconds("--smt-timeout", args.smt_timeout)?;
         if !(args.max_gap.is_finite() && args.max_gap > 0.0) {
             return Err(Failure::input(format!(
                 "error: --max-gap {}: need a fraction > 0",
@@ -406,7 +489,7 @@ mod verify_poly {
         let opts = PolyOptions {
             threads: args.threads,
             timeout,
-            smt_timeout: Duration::from_secs_f64(args.smt_timeout),
+            smt_timeout,
             max_gap: args.max_gap,
             settings,
             no_smt: args.no_smt,
@@ -420,7 +503,7 @@ mod verify_poly {
             }
         };
         let progress = PolyProgress::default();
-        let show_bar = !args.quiet && std::io::stderr().is_terminal();
+        let show_bar = !args.quiet && !args.json;
         let done = std::sync::atomic::AtomicBool::new(false);
         let lp = args.lp.solver();
         let outcome = std::thread::scope(|scope| {
@@ -432,7 +515,7 @@ mod verify_poly {
             r
         })
         .map_err(|e| Failure::input(format!("error: {e}")))?;
-        writer.finish()?;
+        writer.finish(args.quiet || args.json)?;
         if args.json {
             let mut obj = serde_json::json!({
                 "verdict": outcome.verdict,
@@ -453,13 +536,19 @@ mod verify_poly {
                 "engine_lps": outcome.engine_lps,
                 "smt_calls": outcome.smt_calls,
                 "skeleton": outcome.skeleton,
+                "network_output": network_output(&net),
+                "certified": outcome.certified,
             });
             if let Some(r) = &outcome.reason {
                 obj["reason"] = serde_json::Value::String(r.clone());
             }
             println!("{obj}");
         } else {
-            println!("{}", outcome.verdict);
+            if outcome.verdict == "safe" && !outcome.certified {
+                println!("safe (uncertified)");
+            } else {
+                println!("{}", outcome.verdict);
+            }
             let t = &outcome.time_breakdown;
             println!(
                 "regions: {} certain, {} uncertain, {} refuted ({} leaves from {} engine pieces, {} activation patterns with a certain counterexample)",
@@ -478,29 +567,27 @@ mod verify_poly {
                 eprintln!("{}: {r}", outcome.verdict);
             }
         }
-        Ok(super::verdict_exit_code(&outcome.verdict))
+        Ok(super::verdict_exit_code(
+            &outcome.verdict,
+            outcome.certified,
+        ))
     }
 
     fn draw(p: &PolyProgress, done: &std::sync::atomic::AtomicBool) {
-        let bar = indicatif::ProgressBar::new_spinner();
-        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
-                .expect("valid template"),
+        super::report_progress(
+            &|| {
+                let phase = p.phase.lock().expect("lock").clone();
+                format!(
+                    "{phase} | engine regions {} | branches {} | decided {}/{} | certain {}",
+                    p.engine.regions_certain.load(Relaxed)
+                        + p.engine.regions_uncertain.load(Relaxed),
+                    p.engine.branches.load(Relaxed),
+                    p.decided.load(Relaxed),
+                    p.to_decide.load(Relaxed),
+                    p.certain.load(Relaxed),
+                )
+            },
+            done,
         );
-        while !done.load(Relaxed) {
-            let phase = p.phase.lock().expect("lock").clone();
-            bar.set_message(format!(
-                "{phase} | engine regions {} | branches {} | decided {}/{} | certain {}",
-                p.engine.regions_certain.load(Relaxed) + p.engine.regions_uncertain.load(Relaxed),
-                p.engine.branches.load(Relaxed),
-                p.decided.load(Relaxed),
-                p.to_decide.load(Relaxed),
-                p.certain.load(Relaxed),
-            ));
-            bar.tick();
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        bar.finish_and_clear();
     }
 }

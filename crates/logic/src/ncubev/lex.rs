@@ -98,7 +98,12 @@ pub fn lex(file: &str, src: &str, range: Range<usize>) -> Result<Vec<Token>, Dia
             }
             continue;
         }
-        let two = if i + 1 < end { &src[i..i + 2] } else { "" };
+        // Two-byte operators are ASCII; `get` is `None` inside a multi-byte character.
+        let two = if i + 1 < end {
+            src.get(i..i + 2).unwrap_or("")
+        } else {
+            ""
+        };
         let (tok, len) = match two {
             "->" => (Tok::Imply, 2),
             "<=" => (Tok::Le, 2),

@@ -73,6 +73,24 @@ impl Spec {
             Diagnostic::new(mapping.name, mapping.text, span, msg)
         };
 
+        // A network variable cannot be fixed: fixing an output would replace what the network
+        // computes by a constant (and could turn an unsafe network "safe").
+        for e in &fixed_entries {
+            if let Some(m) = mapping_entries.iter().find(|m| m.name == e.name) {
+                let (line, _) = line_col(mapping.text, m.span.start);
+                let role = match m.role {
+                    Role::Input => "input",
+                    Role::Output => "output",
+                };
+                return Err(fdiag(
+                    e.name_span.clone(),
+                    format!(
+                        "`{}` is a network {role} ({}, line {line}) and cannot be fixed",
+                        e.name, mapping.name
+                    ),
+                ));
+            }
+        }
         let resolved = resolve_fixed(&fixed_entries, fixed.text, &fdiag)?;
         let mut warnings = Vec::new();
         let mut constants = Vec::new();
@@ -178,17 +196,12 @@ impl Spec {
         }
         for m in &mapping_entries {
             if !free.contains(&m.name) {
-                let why = if by_name.contains_key(m.name.as_str()) {
-                    " (it is fixed, so it is substituted away)"
-                } else {
-                    ""
-                };
                 warnings.push(warning(
                     mapping.name,
                     mapping.text,
                     m.span.start,
                     format!(
-                        "mapped variable `{}` does not occur in the formula after substitution{why}",
+                        "mapped variable `{}` does not occur in the formula after substitution",
                         m.name
                     ),
                 ));
@@ -439,47 +452,19 @@ fn check_mapping(
     Ok(lists)
 }
 
-/// Variables (names of `Var` and nullary `FuncApp`) in first-occurrence order.
+/// Variables (and nullary constants, by [`crate::symbols::Symbol::key`]; NCubeV files have
+/// none) in first-occurrence order.
 fn term_vars(t: &Term) -> Vec<String> {
     let mut out = Vec::new();
-    collect_term_vars(t, &mut out);
+    crate::symbols::arith_keys_in_order(t, &mut out);
     out
-}
-
-fn collect_term_vars(t: &Term, out: &mut Vec<String>) {
-    match t {
-        Term::Var(x) => {
-            if !out.contains(x) {
-                out.push(x.clone());
-            }
-        }
-        Term::FuncApp(f, args) => {
-            if args.is_empty() && !out.contains(f) {
-                out.push(f.clone());
-            }
-            for a in args {
-                collect_term_vars(a, out);
-            }
-        }
-        Term::Neg(a) | Term::Differential(a) => collect_term_vars(a, out),
-        Term::Add(a, b)
-        | Term::Sub(a, b)
-        | Term::Mul(a, b)
-        | Term::Div(a, b)
-        | Term::Pow(a, b)
-        | Term::Pair(a, b) => {
-            collect_term_vars(a, out);
-            collect_term_vars(b, out);
-        }
-        Term::Number(_) | Term::DiffSymbol(_) | Term::Dot(_) => {}
-    }
 }
 
 fn term_vars_formula(f: &Formula) -> Vec<String> {
     let mut out = Vec::new();
     for_each_atom(f, &mut |_, l, r| {
-        collect_term_vars(l, &mut out);
-        collect_term_vars(r, &mut out);
+        crate::symbols::arith_keys_in_order(l, &mut out);
+        crate::symbols::arith_keys_in_order(r, &mut out);
     });
     out
 }
@@ -498,20 +483,10 @@ fn for_each_atom(f: &Formula, visit: &mut dyn FnMut(crate::ast::CmpOp, &Term, &T
 }
 
 fn substitute_term(t: &Term, map: &HashMap<&str, &Term>) -> Term {
-    let b = |x: &Term| Box::new(substitute_term(x, map));
-    match t {
-        Term::Var(x) => match map.get(x.as_str()) {
-            Some(v) => (*v).clone(),
-            None => t.clone(),
-        },
-        Term::Neg(a) => Term::Neg(b(a)),
-        Term::Add(x, y) => Term::Add(b(x), b(y)),
-        Term::Sub(x, y) => Term::Sub(b(x), b(y)),
-        Term::Mul(x, y) => Term::Mul(b(x), b(y)),
-        Term::Div(x, y) => Term::Div(b(x), b(y)),
-        Term::Pow(x, y) => Term::Pow(b(x), b(y)),
-        _ => t.clone(),
-    }
+    t.rewrite(&mut |t| match t {
+        Term::Var(x) => map.get(x.as_str()).map(|v| (*v).clone()),
+        _ => None,
+    })
 }
 
 fn substitute_formula(f: &Formula, map: &HashMap<&str, &Term>) -> Formula {

@@ -2,7 +2,6 @@
 
 use super::{Poly, PolyError, RatFn};
 use crate::ast::{CmpOp, Formula, Term};
-use num_traits::{Signed, Zero};
 
 /// A polynomial constraint `poly op 0`.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -32,25 +31,12 @@ impl Constraint {
 }
 
 fn holds(op: CmpOp, c: &crate::ast::Rational) -> bool {
-    match op {
-        CmpOp::Eq => c.is_zero(),
-        CmpOp::Ne => !c.is_zero(),
-        CmpOp::Lt => c.is_negative(),
-        CmpOp::Le => !c.is_positive(),
-        CmpOp::Gt => c.is_positive(),
-        CmpOp::Ge => !c.is_negative(),
-    }
+    op.holds_against_zero(c)
 }
 
 /// The comparison that holds of `-a ~ -b` when `a op b` holds (multiplying by a negative).
 pub fn flip(op: CmpOp) -> CmpOp {
-    match op {
-        CmpOp::Lt => CmpOp::Gt,
-        CmpOp::Le => CmpOp::Ge,
-        CmpOp::Gt => CmpOp::Lt,
-        CmpOp::Ge => CmpOp::Le,
-        o => o,
-    }
+    op.flipped()
 }
 
 fn atom(op: CmpOp, p: &Poly) -> Formula {

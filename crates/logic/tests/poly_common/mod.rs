@@ -99,7 +99,7 @@ pub fn formula(divisions: bool) -> impl Strategy<Value = Formula> {
 /// A point assigning x, y, z and a.
 pub fn point() -> impl Strategy<Value = BTreeMap<String, Rational>> {
     prop::collection::vec(small_rational(), 4).prop_map(|v| {
-        ["x", "y", "z", "a"]
+        ["x", "y", "z", "a()"]
             .iter()
             .map(|s| s.to_string())
             .zip(v)
@@ -120,7 +120,7 @@ pub fn rational_box() -> impl Strategy<Value = BTreeMap<String, (Rational, Ratio
         4,
     )
     .prop_map(|v| {
-        ["x", "y", "z", "a"]
+        ["x", "y", "z", "a()"]
             .iter()
             .map(|s| s.to_string())
             .zip(v.into_iter().map(|(lo, w)| (lo.clone(), lo + w)))

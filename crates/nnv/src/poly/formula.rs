@@ -10,7 +10,7 @@
 use crate::spec::Var;
 use crate::Rational;
 use logic::ast::{CmpOp, Formula as LFormula};
-use logic::poly::{Poly, Symbol};
+use logic::poly::Poly;
 use num_traits::{Signed, Zero};
 use std::collections::{BTreeMap, HashMap};
 
@@ -390,11 +390,10 @@ fn convert_poly(p: &Poly, index: &HashMap<String, usize>) -> Result<Polynomial, 
     for (m, c) in p.terms() {
         let mut mono: Mono = Vec::new();
         for (s, e) in m.factors() {
-            let name = match s {
-                Symbol::Var(n) | Symbol::Const(n) => n,
-            };
+            // By key: a constant `A()` is not the variable `A` (logic::symbols).
+            let name = s.key();
             let v = *index
-                .get(name)
+                .get(&name)
                 .ok_or_else(|| PolySpecError::Unmapped(name.clone()))?;
             mono.push((v, e));
         }

@@ -312,7 +312,7 @@ pub struct TimeBreakdown {
 /// Result of [`verify_poly`].
 #[derive(Clone, Debug, Serialize)]
 pub struct PolyOutcome {
-    /// `safe`, `unsafe` or `unknown`.
+    /// `safe`, `unsafe`, `unknown` or `vacuous` (the unsafe set is empty without the network).
     pub verdict: String,
     pub reason: Option<String>,
     pub time_s: f64,
@@ -334,6 +334,9 @@ pub struct PolyOutcome {
     pub engine_lps: u64,
     pub skeleton: skeleton::SkeletonStats,
     pub time_breakdown: TimeBreakdown,
+    /// The engine's prunes were all certified exactly (`Settings::certify`); without it a
+    /// `safe` rests on float LP answers and is reported as uncertified.
+    pub certified: bool,
 }
 
 impl Serialize for skeleton::SkeletonStats {
@@ -435,7 +438,10 @@ pub fn verify_poly(
     let set_phase = |p: &str| *progress.phase.lock().expect("lock") = p.to_string();
     set_phase("tiling");
     let prep = Prepared::new(spec.clone(), opts.tangents, opts.max_rows);
-    let root = prep.root_tile()?;
+    // An unsafe set that is false before the network is looked at: the precondition is
+    // unsatisfiable or the postcondition always holds (vacuous, not "safe").
+    let vacuous = matches!(spec.unsafe_set, formula::Nnf::False);
+    let root = if vacuous { None } else { prep.root_tile()? };
     tb.prepare = start.elapsed().as_secs_f64();
     let mut outcome = PolyOutcome {
         verdict: "safe".into(),
@@ -455,9 +461,15 @@ pub fn verify_poly(
         engine_lps: 0,
         skeleton: Default::default(),
         time_breakdown: TimeBreakdown::default(),
+        certified: opts.settings.certify,
     };
     let Some(root) = root else {
-        outcome.reason = Some("the precondition's forced bounds are contradictory".into());
+        outcome.verdict = "vacuous".into();
+        outcome.reason = Some(if vacuous {
+            "the unsafe set (precondition and negated postcondition) simplifies to false: the precondition is unsatisfiable or the postcondition always holds, so the property says nothing about the network".into()
+        } else {
+            "the precondition's bounds on the inputs are contradictory: the input set is empty, so the property holds without the network".into()
+        });
         outcome.time_s = start.elapsed().as_secs_f64();
         outcome.time_breakdown = tb;
         return Ok(outcome);

@@ -131,10 +131,13 @@ pub fn discrete_refinement_vc(c: &Sequent) -> Result<RefinementVc, KernelError> 
         rule: "refine",
         why: w,
     })?;
-    let (Some(mut vars), Some(vb)) = (syntax::bound_vars(a), syntax::bound_vars(b)) else {
+    // `symbolic_paths` refuses program constants, so both sets are finite here.
+    let mut bv = syntax::bound_vars(a);
+    bv.union_with(&syntax::bound_vars(b));
+    if bv.top {
         return shape("refine", "unexpanded program constant");
-    };
-    vars.extend(vb);
+    }
+    let vars = bv.names;
     let mut right_choices: Vec<(String, String)> = Vec::new();
     for q in &right {
         for ch in &q.choices {
@@ -276,9 +279,7 @@ pub fn refine_seq(
         syntax::seq_of(&fb[..kr]).unwrap(),
         syntax::seq_of(&fb[kr..]).unwrap(),
     );
-    let Some(gc) = super::constant_context(&c.ante, &a1) else {
-        return shape("seq", "unexpanded constant");
-    };
+    let gc = super::constant_context(&c.ante, &a1);
     need(
         "seq",
         p1,
@@ -303,9 +304,7 @@ pub fn refine_loop(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
     let (Program::Loop(a, _), Program::Loop(b, _)) = (&**la, &**lb) else {
         return shape("loop<=", "not a* <= b*");
     };
-    let Some(gc) = super::constant_context(&c.ante, a) else {
-        return shape("loop<=", "unexpanded constant");
-    };
+    let gc = super::constant_context(&c.ante, a);
     need("loop<=", p, &gc, &Formula::Refines(a.clone(), b.clone()))?;
     ok(c)
 }
@@ -351,9 +350,12 @@ pub fn refine_hoist(c: &Sequent) -> Result<Provable, KernelError> {
     if !same_program(&b, rb) {
         return shape("hoist", "loop bodies differ");
     }
-    let mut names = Names::new();
-    syntax::program_names(&b, &mut names);
-    if syntax::bound_vars(&b).is_none() || ys.iter().any(|y| names.contains(*y)) {
+    // `b` neither reads nor writes any `y` (a program constant or predicational in `b` reads
+    // and writes everything; the names check also keeps `y` out of its binders and annotations).
+    let mut touched = logic::symbols::program_free_vars(&b);
+    touched.union_with(&syntax::bound_vars(&b));
+    let names = syntax::program_names(&b);
+    if ys.iter().any(|y| touched.contains(y) || names.contains(*y)) {
         return shape("hoist", "a hoisted variable occurs in the loop body");
     }
     ok(c)
@@ -377,21 +379,6 @@ pub fn erase_formula(f: &Formula) -> Formula {
         Formula::Differential(a) => Formula::Differential(e(a)),
         other => other.clone(),
     }
-}
-
-/// Weakening up to annotations: `Γ ⊢ φ` from `Γ' ⊢ φ'` with `Γ' ⊆ Γ` and `φ`, `φ'` equal once
-/// program annotations are erased. Annotations (loop and ODE `@invariant`s) are hints for the
-/// proof search with no effect on a program's runs, so `φ` and `φ'` are the same formula
-/// semantically.
-pub fn weaken_annotations(c: &Sequent, p: &Provable) -> Result<Provable, KernelError> {
-    let q = p.conclusion();
-    if !q.ante.iter().all(|f| c.ante.contains(f)) {
-        return shape("weaken", "the premise has antecedents the goal lacks");
-    }
-    if erase_formula(&q.succ) != erase_formula(&c.succ) {
-        return shape("weaken", "the premise proves a different formula");
-    }
-    ok(c)
 }
 
 /// Safety transfers along refinement (the paper's route from Lemma 4 to the NN theorem):
