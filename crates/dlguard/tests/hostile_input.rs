@@ -15,29 +15,102 @@ struct Run {
     stdout_len: usize,
     stderr: String,
     wall: Duration,
+    /// Peak resident memory of the command, bytes (from `wait4`, for this child alone).
+    peak_rss: u64,
 }
 
+/// Runs dlguard, measuring its wall time and peak memory.
+// The child is reaped by `wait4` (which reports its resource use), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
 fn dlguard(args: &[&str]) -> Run {
+    use std::io::Read;
     let start = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_dlguard"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dlguard"))
         .current_dir(repo())
         .args(args)
-        .output()
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .expect("run dlguard");
+    let mut out = child.stdout.take().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut n = 0usize;
+        let mut buf = [0u8; 1 << 16];
+        while let Ok(k) = out.read(&mut buf) {
+            if k == 0 {
+                break;
+            }
+            n += k;
+        }
+        n
+    });
+    let mut stderr = Vec::new();
+    let _ = err.read_to_end(&mut stderr);
+    let stdout_len = reader.join().unwrap();
+    let (code, peak_rss) = wait_measured(child.id());
     Run {
-        code: out.status.code(),
-        stdout_len: out.stdout.len(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        code,
+        stdout_len,
+        stderr: String::from_utf8_lossy(&stderr).into_owned(),
         wall: start.elapsed(),
+        peak_rss,
     }
 }
 
+/// Reaps the child with `wait4`, which reports that child's own resource use.
+fn wait_measured(pid: u32) -> (Option<i32>, u64) {
+    let mut status = 0;
+    // SAFETY: `rusage` is plain data that `wait4` fills in; the pid is our child, not yet reaped.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(r, pid as libc::pid_t, "wait4 failed");
+    let code = libc::WIFEXITED(status).then(|| libc::WEXITSTATUS(status));
+    // Linux reports ru_maxrss in KiB.
+    (code, usage.ru_maxrss as u64 * 1024)
+}
+
+/// The bound every run of this suite states: a verdict or a located error in `secs` seconds and
+/// `mib` MiB of resident memory.
+fn within(r: &Run, what: &str, secs: u64, mib: u64) {
+    assert!(
+        r.wall < Duration::from_secs(secs),
+        "{what}: {:?} (bound {secs} s)",
+        r.wall
+    );
+    assert!(
+        r.peak_rss < mib << 20,
+        "{what}: {} MiB resident (bound {mib} MiB)",
+        r.peak_rss >> 20
+    );
+}
+
+/// Exit 2 with a message that names the file and a line:column, within the bounds.
+fn located_error(r: &Run, what: &str, file: &str) {
+    assert_eq!(r.code, Some(2), "{what}: {}", cut(&r.stderr));
+    let name = std::path::Path::new(file)
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    assert!(
+        r.stderr.contains(&format!("{name}:")),
+        "{what}: not located: {}",
+        cut(&r.stderr)
+    );
+    assert!(!r.stderr.contains("panicked"), "{what}: {}", cut(&r.stderr));
+}
+
+fn cut(s: &str) -> &str {
+    let mut end = s.len().min(600);
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    &s[..end]
+}
+
 fn scratch(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("dlguard-hostile-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
+    repo_scratch(name, text.as_bytes())
 }
 
 fn entry(problem: &str) -> String {
@@ -148,4 +221,266 @@ fn unknown_names_are_refused() {
     ]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("does not mention `y`"), "{}", r.stderr);
+}
+
+/// Straight-line code costs linear time (the kernel's assignment block): 10,000 assignments are
+/// proved, and the false variant refuted with an abbreviated report, each in 10 s and 400 MiB
+/// (measured: 0.5 s and 160 MiB; before the block rule, 3,000 assignments took over 120 s and
+/// 12.8 GB).
+#[test]
+fn straight_line_code_proves_in_linear_time() {
+    let body = "x := x + 1; ".repeat(10_000);
+    let t = scratch("seq.kyx", &entry(&format!("x >= 0 -> [{body}] x > 0")));
+    let r = dlguard(&["prove", &t]);
+    assert_eq!(r.code, Some(0), "{}", cut(&r.stderr));
+    within(&r, "10,000 assignments", 10, 400);
+    let f = scratch("seqf.kyx", &entry(&format!("x >= 0 -> [{body}] x > 10000")));
+    let r = dlguard(&["prove", &f]);
+    assert_eq!(r.code, Some(1), "{}", cut(&r.stderr));
+    within(&r, "10,000 assignments, false", 10, 400);
+    // The report shows the goal's ends and the count in between, not 20,000 lines.
+    assert!(r.stdout_len < 20_000, "{} bytes of report", r.stdout_len);
+}
+
+/// Numbers every reader refuses with the rule named: exponents in `.kyx` (KeYmaera X has none),
+/// magnitudes beyond the finite doubles in NCubeV and VNN-LIB (never a silent infinity),
+/// mantissas beyond 10,000 digits, exponents that would build a billion-digit integer.
+#[test]
+fn hostile_numbers_are_located_errors() {
+    let kyx = [
+        ("exp.kyx", entry("x < 1e308"), "no exponent"),
+        (
+            "digits.kyx",
+            entry(&format!("x < {}", "9".repeat(20_000))),
+            "digits",
+        ),
+    ];
+    for (name, text, why) in &kyx {
+        let f = scratch(name, text);
+        let r = dlguard(&["check", &f]);
+        located_error(&r, name, &f);
+        assert!(r.stderr.contains(why), "{name}: {}", cut(&r.stderr));
+        within(&r, name, 10, 1024);
+    }
+    let mapping = scratch("map", "\"x\" => (Input, 1),\n\"y\" => (Output, 1)\n");
+    for (name, formula, fixed, why) in [
+        ("f-big", "x <= 1e400 -> y <= 0", "", "out of range"),
+        (
+            "f-huge-exp",
+            "x <= 1e999999999 -> y <= 0",
+            "",
+            "out of range",
+        ),
+        ("f-tiny", "x <= 1e-400 -> y <= 0", "", "out of range"),
+        (
+            "fixed-big",
+            "x <= c -> y <= 0",
+            "\"c\" => 2e308",
+            "out of range",
+        ),
+        (
+            "f-digits",
+            &format!("x <= {} -> y <= 0", "1".repeat(20_000)),
+            "",
+            "digits",
+        ),
+    ] {
+        let f = scratch(name, formula);
+        let x = scratch(&format!("{name}.fixed"), fixed);
+        let r = dlguard(&["check", "--spec", &f, "--fixed", &x, "--mapping", &mapping]);
+        assert_eq!(r.code, Some(2), "{name}: {}", cut(&r.stderr));
+        assert!(r.stderr.contains(why), "{name}: {}", cut(&r.stderr));
+        assert!(
+            r.stderr.contains(":1:"),
+            "{name}: not located: {}",
+            cut(&r.stderr)
+        );
+        within(&r, name, 10, 1024);
+    }
+    for (name, bound) in [("big.vnnlib", "1e400"), ("exp.vnnlib", "1e999999999")] {
+        let v = scratch(
+            name,
+            &format!(
+                "(declare-const X_0 Real)\n(declare-const Y_0 Real)\n(assert (<= X_0 {bound}))\n(assert (>= X_0 0))\n(assert (>= Y_0 0))\n"
+            ),
+        );
+        let r = dlguard(&["verify", "--net", "nets/first.onnx", "--vnnlib", &v]);
+        located_error(&r, name, &v);
+        assert!(
+            r.stderr.contains("out of range"),
+            "{name}: {}",
+            cut(&r.stderr)
+        );
+        within(&r, name, 10, 1024);
+    }
+}
+
+/// Non-ASCII characters in every text reader: a located error (byte offsets rendered right),
+/// never a panic inside a UTF-8 character.
+#[test]
+fn non_ascii_input_is_located() {
+    // (KeYmaera X's Unicode operators such as `≥` and `∧` are syntax; these are not.)
+    for (i, bad) in ["x ≥ 0 ∧ xé < 1", "x > 0 & 𝑥 > 1", "x > «0»"]
+        .iter()
+        .enumerate()
+    {
+        let k = scratch(&format!("u{i}.kyx"), &entry(bad));
+        located_error(&dlguard(&["check", &k]), bad, &k);
+    }
+    let l = scratch(
+        "u-legacy.kyx",
+        "Lemma \"l\".\nProgramVariables. R x. End.\nProblem. x ≥ 0 & xé > 1 End.\nEnd.\n",
+    );
+    located_error(&dlguard(&["check", "--legacy", &l]), "legacy", &l);
+    let mapping = scratch("umap", "\"x\" => (Input, 1),\n\"y\" => (Output, 1)\n");
+    let f = scratch("uformula", "x <= 1 -> y <= 0 ∧ 𝑥 > 1");
+    let empty = scratch("ufixed", "");
+    let r = dlguard(&[
+        "check",
+        "--spec",
+        &f,
+        "--fixed",
+        &empty,
+        "--mapping",
+        &mapping,
+    ]);
+    located_error(&r, "ncubev formula", &f);
+    let m = scratch("umap2", "\"ẋ\" => (Input, 1),\n\"y\" => (Output, 1)\n");
+    let f2 = scratch("uformula2", "y <= 0");
+    let r = dlguard(&["check", "--spec", &f2, "--fixed", &empty, "--mapping", &m]);
+    assert_eq!(r.code, Some(2), "{}", cut(&r.stderr));
+    let v = scratch(
+        "u.vnnlib",
+        "(declare-const X_0 Real)\n(declare-const Y_0 Real)\n(assert (≤ X_0 1))\n",
+    );
+    let r = dlguard(&["verify", "--net", "nets/first.onnx", "--vnnlib", &v]);
+    located_error(&r, "vnnlib", &v);
+    let cfg = scratch(
+        "u.toml",
+        &include_str!("../../../configs/train/improved.toml")
+            .replace("steps = 40000", "stéps = 40000"),
+    );
+    let out = scratch("u-out/n.onnx", "");
+    let r = dlguard(&["train", "--config", &cfg, "--out", &out]);
+    located_error(&r, "toml", &cfg);
+    within(&r, "toml", 10, 1024);
+}
+
+/// ONNX files cut short or with flipped bytes: a verdict or an error that names the file, exit 2
+/// for every truncation, never a panic or an abort; 10 s and 1 GiB each.
+#[test]
+fn damaged_onnx_files_are_refused() {
+    let good = std::fs::read(repo().join("nets/first.onnx")).expect("bundled network");
+    let v = scratch(
+        "ok.vnnlib",
+        &format!(
+            "{}{}(assert (>= Y_0 1000000))\n",
+            (0..25)
+                .map(|i| format!(
+                    "(declare-const X_{i} Real)\n(assert (>= X_{i} 0))\n(assert (<= X_{i} 0.01))\n"
+                ))
+                .collect::<String>(),
+            (0..3)
+                .map(|j| format!("(declare-const Y_{j} Real)\n"))
+                .collect::<String>()
+        ),
+    );
+    // The undamaged network answers (a verdict, not an input error).
+    let ok = dlguard(&[
+        "verify",
+        "--net",
+        "nets/first.onnx",
+        "--vnnlib",
+        &v,
+        "--quiet",
+    ]);
+    assert!(matches!(ok.code, Some(0 | 1 | 3)), "{}", cut(&ok.stderr));
+    for k in 1..=12 {
+        let cut_at = good.len() * k / 13;
+        let p = repo_scratch(&format!("trunc{k}.onnx"), &good[..cut_at]);
+        let r = dlguard(&["verify", "--net", &p, "--vnnlib", &v, "--quiet"]);
+        assert_eq!(r.code, Some(2), "truncated at {cut_at}: {}", cut(&r.stderr));
+        assert!(
+            r.stderr.contains(&format!("trunc{k}.onnx")),
+            "{}",
+            cut(&r.stderr)
+        );
+        within(&r, "truncated ONNX", 10, 1024);
+    }
+    // Deterministic byte flips (a 64-bit LCG): any verdict or a clean error.
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    for k in 0..24 {
+        let mut bad = good.clone();
+        for _ in 0..8 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let i = (state >> 33) as usize % bad.len();
+            bad[i] ^= (state >> 13) as u8 | 1;
+        }
+        let p = repo_scratch(&format!("flip{k}.onnx"), &bad);
+        let r = dlguard(&[
+            "verify",
+            "--net",
+            &p,
+            "--vnnlib",
+            &v,
+            "--quiet",
+            "--timeout",
+            "5",
+        ]);
+        assert!(
+            matches!(r.code, Some(0..=3)),
+            "flip {k}: exit {:?}: {}",
+            r.code,
+            cut(&r.stderr)
+        );
+        assert!(
+            !r.stderr.contains("panicked"),
+            "flip {k}: {}",
+            cut(&r.stderr)
+        );
+        within(&r, "flipped ONNX", 15, 1024);
+    }
+}
+
+/// TOML configurations: deep nesting, a megabyte string, huge and non-finite numbers end in a
+/// located exit-2 error within 10 s and 1 GiB.
+#[test]
+fn hostile_training_configs_are_located_errors() {
+    let base = include_str!("../../../configs/train/improved.toml");
+    let cases = [
+        (
+            "deep.toml",
+            format!("x = {}1{}\n{base}", "[".repeat(10_000), "]".repeat(10_000)),
+        ),
+        (
+            "long.toml",
+            format!("x = \"{}\"\n{base}", "a".repeat(1 << 20)),
+        ),
+        (
+            "huge.toml",
+            base.replace("steps = 40000", "steps = 99999999999999999999999"),
+        ),
+        ("inf.toml", base.replace("gamma = 0.9", "gamma = inf")),
+        ("nan.toml", base.replace("gamma = 0.9", "gamma = nan")),
+        ("float.toml", base.replace("steps = 40000", "steps = 1e400")),
+    ];
+    for (name, text) in &cases {
+        assert_ne!(text, base, "{name}: the replacement did not apply");
+        let cfg = scratch(name, text);
+        let out = scratch(&format!("{name}-out/n.onnx"), "");
+        let r = dlguard(&["train", "--config", &cfg, "--out", &out]);
+        located_error(&r, name, &cfg);
+        within(&r, name, 10, 1024);
+    }
+}
+
+/// A scratch file (in a per-process temporary directory; parent directories created).
+fn repo_scratch(name: &str, bytes: &[u8]) -> String {
+    let dir = std::env::temp_dir().join(format!("dlguard-hostile-{}", std::process::id()));
+    let p = dir.join(name);
+    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+    std::fs::write(&p, bytes).unwrap();
+    p.display().to_string()
 }

@@ -177,10 +177,10 @@ fn export_parses_and_every_side_condition_is_proved() {
     }
 }
 
-/// The artifact's property (`versaille-property.txt`, verbatim as the problem of the model's
-/// entry "ABZ/Simplified NN property") and the simplified invariant, from the model file.
+/// The artifact's property (`versaille-property.txt`, verbatim as the problem of the entry
+/// "ABZ/Simplified NN property" beside the model), split at its implication.
 fn artifact_property() -> (Formula, Formula) {
-    let path = model_path();
+    let path = model_path().with_file_name("abz25-nn-property.kyx");
     let text = std::fs::read_to_string(&path).unwrap();
     let archive = logic::parse_archive(&path.display().to_string(), &text).unwrap();
     let entry = archive

@@ -163,6 +163,26 @@ fn profile_reports_cpu_and_queries() {
     let _ = std::fs::remove_file(f);
 }
 
+/// The bundled model proves whole (exit 0: every entry is a theorem); its NN property, in its own
+/// file, is not a theorem of the model (exit 1, its counterexample in the JSON).
+#[test]
+fn the_model_proves_and_its_nn_property_is_not_a_theorem() {
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/highway"));
+    let (code, out, err) = prove(&["--json"], &dir.join("abz25.kyx"));
+    assert_eq!(code, Some(0), "{err}");
+    let es = entries(&out);
+    assert!(es.len() >= 8);
+    assert!(es.iter().all(|e| e["status"] == "proved"), "{out}");
+    let (code, out, err) = prove(&["--json"], &dir.join("abz25-nn-property.kyx"));
+    assert_eq!(code, Some(1), "{err}");
+    let es = entries(&out);
+    assert_eq!(es[0]["status"], "not_proved");
+    let failure = &es[0]["failure"];
+    assert_eq!(failure["reason"], "counterexample", "{failure}");
+    assert_eq!(failure["confirmed"], true, "{failure}");
+    assert!(failure["counterexample"]["x1post"].is_string(), "{failure}");
+}
+
 /// The NN theorem in an archive run goes through the refinement rule (the lemma and the proven
 /// loop come first in the model), and is also proved on its own (directly).
 #[test]

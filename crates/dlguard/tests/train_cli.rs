@@ -84,6 +84,68 @@ fn wrong_type_and_range_exit_2() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// Settings that used to be accepted silently: no gradient steps, a batch larger than the replay
+/// buffer, accelerations that overflow the kinematics. Each exits 2 naming the key and its line.
+#[test]
+fn degenerate_settings_exit_2() {
+    for (name, from, to, key) in [
+        (
+            "grad",
+            "gradient_steps = 1",
+            "gradient_steps = 0",
+            "gradient_steps",
+        ),
+        (
+            "batch",
+            "batch_size = 32",
+            "batch_size = 40000",
+            "batch_size",
+        ),
+    ] {
+        let text = IMPROVED.replace(from, to);
+        assert_ne!(text, IMPROVED, "{from} not in the configuration");
+        let o = run_with_config(name, &text);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(key), "{name}: {err}");
+        assert!(
+            err.contains(&format!("c.toml:{}:", line_of(&text, key))),
+            "{name}: {err}"
+        );
+    }
+}
+
+/// A bad `--out` fails before training starts (in well under the seconds a run takes), exit 2.
+#[test]
+fn unwritable_out_fails_before_training() {
+    let dir = scratch("out");
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, IMPROVED).unwrap();
+    let start = std::time::Instant::now();
+    let as_dir = dir.join("d.onnx");
+    std::fs::create_dir_all(&as_dir).unwrap();
+    let o = train(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        as_dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("is a directory"), "{err}");
+    let blocked = dir.join("c.toml").join("n.onnx");
+    let o = train(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        blocked.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--out"), "{err}");
+    assert!(start.elapsed() < std::time::Duration::from_secs(20));
+}
+
 #[test]
 fn short_run_writes_everything() {
     let dir = scratch("run");

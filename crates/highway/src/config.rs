@@ -3,6 +3,10 @@
 
 use serde::Serialize;
 
+/// Largest acceleration magnitude a configuration may ask for, m/s² (about 100 g; highway-env's
+/// own are at most 6). Larger ones overflow the kinematics into infinities and NaN rows.
+pub const MAX_ACCELERATION: f64 = 1e3;
+
 /// The highway-env `DiscreteMetaAction` default target speeds (`MDPVehicle.DEFAULT_TARGET_SPEEDS`).
 pub const DEFAULT_TARGET_SPEEDS: [f64; 3] = [20.0, 25.0, 30.0];
 
@@ -233,6 +237,7 @@ impl EnvConfig {
     }
 
     /// Checks everything `reset`/`step` rely on, so that they cannot fail later.
+    /// Checks every setting (a bad one is an input error, never a NaN trace).
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.lanes_count != 1 {
             return Err(bad(
@@ -277,19 +282,22 @@ impl EnvConfig {
             ActionConfig::Discrete {
                 acceleration_range: (lo, hi),
             } => {
-                if !(lo.is_finite() && hi.is_finite()) {
-                    return Err(bad("acceleration_range", "must be finite"));
+                if !(lo < hi && lo.abs() <= MAX_ACCELERATION && hi.abs() <= MAX_ACCELERATION) {
+                    return Err(bad(
+                        "acceleration_range",
+                        format!("need lo < hi within [-{MAX_ACCELERATION}, {MAX_ACCELERATION}] m/s², got {lo}, {hi}"),
+                    ));
                 }
             }
             ActionConfig::Asymmetric { brake, accelerate } => {
-                if !(brake.is_finite()
-                    && accelerate.is_finite()
-                    && *brake <= 0.0
-                    && *accelerate >= 0.0)
+                if !(*brake <= 0.0
+                    && *accelerate >= 0.0
+                    && brake.abs() <= MAX_ACCELERATION
+                    && accelerate.abs() <= MAX_ACCELERATION)
                 {
                     return Err(bad(
                         "action",
-                        "asymmetric accelerations must be finite with brake <= 0 <= accelerate",
+                        format!("asymmetric accelerations need brake <= 0 <= accelerate within [-{MAX_ACCELERATION}, {MAX_ACCELERATION}] m/s², got {brake}, {accelerate}"),
                     ));
                 }
             }
@@ -346,5 +354,51 @@ impl EnvConfig {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Accelerations beyond [`MAX_ACCELERATION`] (which overflow the kinematics into NaN rows),
+    /// reversed ranges and non-finite values are configuration errors on every path.
+    #[test]
+    fn accelerations_are_bounded() {
+        let with = |action: ActionConfig| {
+            let mut c = EnvConfig::highway_v0();
+            c.action = action;
+            c.validate()
+        };
+        for (lo, hi) in [(-5.0, 5.0), (-MAX_ACCELERATION, MAX_ACCELERATION)] {
+            assert!(with(ActionConfig::Discrete {
+                acceleration_range: (lo, hi)
+            })
+            .is_ok());
+        }
+        for (lo, hi) in [
+            (-1e308, 1e308),
+            (5.0, -5.0),
+            (1.0, 1.0),
+            (f64::NAN, 1.0),
+            (-5.0, f64::INFINITY),
+        ] {
+            let e = with(ActionConfig::Discrete {
+                acceleration_range: (lo, hi),
+            })
+            .unwrap_err();
+            assert_eq!(e.key, "acceleration_range", "{lo}, {hi}");
+        }
+        assert!(with(ActionConfig::Asymmetric {
+            brake: -5.0,
+            accelerate: 3.0
+        })
+        .is_ok());
+        for (brake, accelerate) in [(-1e308, 3.0), (-5.0, 1e308), (1.0, 3.0), (f64::NAN, 1.0)] {
+            assert!(
+                with(ActionConfig::Asymmetric { brake, accelerate }).is_err(),
+                "{brake}, {accelerate}"
+            );
+        }
     }
 }

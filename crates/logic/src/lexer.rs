@@ -20,6 +20,10 @@ pub enum Tok {
     Ident,
     #[regex(r"[0-9]+(\.[0-9]+)?")]
     Number,
+    /// `1e308`: KeYmaera X has no exponent notation; lexed only to be refused with that reason
+    /// (instead of "expected `End`, found `e308`").
+    #[regex(r"[0-9]+(\.[0-9]+)?[eE][+-]?[0-9]+")]
+    ExponentNumber,
     #[regex(r#""([^"\\]|\\.)*""#)]
     Str,
     #[token("\"")]
@@ -163,6 +167,7 @@ impl Tok {
             UnterminatedComment => "an unterminated comment",
             Ident => "an identifier",
             Number => "a number",
+            ExponentNumber => "a number with an exponent",
             Str | UnterminatedStr => "a string",
             DotIndex => "a dot term",
             True => "`true`",
@@ -287,6 +292,28 @@ pub fn tokenize(file: &str, src: &str) -> Result<Vec<Token>, Diagnostic> {
                         src,
                         span,
                         "unterminated comment: `/*` without `*/`",
+                    ))
+                }
+                Tok::Number if span.len() > crate::decimal::MAX_DIGITS + 1 => {
+                    return Err(Diagnostic::new(
+                        file,
+                        src,
+                        span.start..span.start + 1,
+                        format!(
+                            "number with more than {} digits (the limit of every dlguard reader)",
+                            crate::decimal::MAX_DIGITS
+                        ),
+                    ))
+                }
+                Tok::ExponentNumber => {
+                    return Err(Diagnostic::new(
+                        file,
+                        src,
+                        span.clone(),
+                        format!(
+                            "`{}`: KeYmaera X numbers have no exponent; write the digits or a power such as `10^308`",
+                            &src[span]
+                        ),
                     ))
                 }
                 Tok::UnterminatedStr => {

@@ -7,6 +7,7 @@
 
 pub mod archive;
 pub mod ast;
+pub mod decimal;
 pub mod diag;
 pub mod eval;
 pub mod expand;

@@ -351,6 +351,16 @@ impl Entry {
 /// `x__1`): `x_at` gives `xat_0`. `taken` must hold the names of every symbol of every kind that
 /// the new name must not clash with (see [`names_in_formula`]).
 pub fn fresh_name(base: &str, taken: &BTreeSet<String>) -> String {
+    let stem = fresh_stem(base);
+    (0..)
+        .map(|i| format!("{stem}_{i}"))
+        .find(|n| !taken.contains(n))
+        .expect("infinitely many candidates")
+}
+
+/// The stem of the names [`fresh_name`] invents for `base`: a trailing `_k` and every
+/// underscore removed (so the invented `stem_i` is a valid KeYmaera X identifier).
+fn fresh_stem(base: &str) -> String {
     let stem = match base.rsplit_once('_') {
         Some((s, idx))
             if !s.is_empty() && !idx.is_empty() && idx.bytes().all(|b| b.is_ascii_digit()) =>
@@ -360,11 +370,11 @@ pub fn fresh_name(base: &str, taken: &BTreeSet<String>) -> String {
         _ => base,
     };
     let stem: String = stem.chars().filter(|&c| c != '_').collect();
-    let stem = if stem.is_empty() { "v" } else { stem.as_str() };
-    (0..)
-        .map(|i| format!("{stem}_{i}"))
-        .find(|n| !taken.contains(n))
-        .expect("infinitely many candidates")
+    if stem.is_empty() {
+        "v".to_string()
+    } else {
+        stem
+    }
 }
 
 /// A supply of names that clash with nothing taken so far; every name it hands out is taken
@@ -372,12 +382,18 @@ pub fn fresh_name(base: &str, taken: &BTreeSet<String>) -> String {
 #[derive(Default, Clone, Debug)]
 pub struct FreshNames {
     taken: BTreeSet<String>,
+    /// Per stem, the index below which every candidate is taken (taken names never become free
+    /// again, so the search resumes there: handing out n names costs O(n log n), not O(n²)).
+    next: std::collections::HashMap<String, usize>,
 }
 
 impl FreshNames {
     /// A supply avoiding `taken` (names of every kind, see [`names_in_formula`]).
     pub fn avoiding(taken: BTreeSet<String>) -> Self {
-        FreshNames { taken }
+        FreshNames {
+            taken,
+            next: Default::default(),
+        }
     }
 
     /// Marks a name as taken.
@@ -396,7 +412,13 @@ impl FreshNames {
 
     /// A new name based on `base` (see [`fresh_name`]).
     pub fn name(&mut self, base: &str) -> String {
-        let n = fresh_name(base, &self.taken);
+        let stem = fresh_stem(base);
+        let start = self.next.get(&stem).copied().unwrap_or(0);
+        let (i, n) = (start..)
+            .map(|i| (i, format!("{stem}_{i}")))
+            .find(|(_, n)| !self.taken.contains(n))
+            .expect("infinitely many candidates");
+        self.next.insert(stem, i + 1);
         self.taken.insert(n.clone());
         n
     }
@@ -514,63 +536,55 @@ fn add_term(s: &mut VarSet, t: &Term) {
 
 /// Free variables of a formula (the state symbols its truth may depend on).
 pub fn free_vars(f: &Formula) -> VarSet {
-    match f {
-        Formula::True | Formula::False => VarSet::new(),
-        Formula::Cmp(_, a, b) => {
-            let mut s = term_vars(a);
-            s.union_with(&term_vars(b));
-            s
-        }
-        Formula::Not(g) => free_vars(g),
-        Formula::And(..) | Formula::Or(..) | Formula::Imply(..) | Formula::Equiv(..) => {
-            // Iterate along right-nested chains to spare the stack.
-            let mut s = VarSet::new();
-            let mut cur = f;
-            loop {
-                match cur {
-                    Formula::And(a, b)
-                    | Formula::Or(a, b)
-                    | Formula::Imply(a, b)
-                    | Formula::Equiv(a, b) => {
-                        s.union_with(&free_vars(a));
-                        cur = b;
-                    }
-                    other => {
-                        s.union_with(&free_vars(other));
-                        break;
-                    }
+    let mut s = VarSet::new();
+    add_free_vars(&mut s, f);
+    s
+}
+
+/// Adds the free variables of `f` to `s`. Connectives go through an explicit stack into the one
+/// set: long chains of either nesting (a conjunction of 10,000 facts is left-nested) cost neither
+/// stack depth nor a copy of the set per level.
+fn add_free_vars(s: &mut VarSet, f: &Formula) {
+    let mut todo = vec![f];
+    while let Some(f) = todo.pop() {
+        match f {
+            Formula::True | Formula::False => {}
+            Formula::Cmp(_, a, b) => {
+                add_term(s, a);
+                add_term(s, b);
+            }
+            Formula::Not(g) => todo.push(g),
+            Formula::And(a, b)
+            | Formula::Or(a, b)
+            | Formula::Imply(a, b)
+            | Formula::Equiv(a, b) => {
+                todo.push(b);
+                todo.push(a);
+            }
+            Formula::Forall(vs, g) | Formula::Exists(vs, g) => {
+                s.union_with(&free_vars(g).minus(&VarSet::from_names(vs.iter().cloned())));
+            }
+            Formula::Box(p, g) | Formula::Diamond(p, g) => {
+                s.union_with(&program_free_vars(p));
+                s.union_with(&free_vars(g).minus(&must_bound_vars(p)));
+            }
+            // A predicational may depend on the whole state.
+            Formula::Pred(_, None) => s.union_with(&VarSet::top()),
+            // A predicate symbol is rigid: only its arguments read the state.
+            Formula::Pred(_, Some(args)) => {
+                for a in args {
+                    add_term(s, a);
                 }
             }
-            s
-        }
-        Formula::Forall(vs, g) | Formula::Exists(vs, g) => {
-            free_vars(g).minus(&VarSet::from_names(vs.iter().cloned()))
-        }
-        Formula::Box(p, g) | Formula::Diamond(p, g) => {
-            let mut s = program_free_vars(p);
-            s.union_with(&free_vars(g).minus(&must_bound_vars(p)));
-            s
-        }
-        // A predicational may depend on the whole state.
-        Formula::Pred(_, None) => VarSet::top(),
-        // A predicate symbol is rigid: only its arguments read the state.
-        Formula::Pred(_, Some(args)) => {
-            let mut s = VarSet::new();
-            for a in args {
-                add_term(&mut s, a);
+            Formula::Refines(a, b) | Formula::ProgEq(a, b) => {
+                s.union_with(&program_free_vars(a));
+                s.union_with(&program_free_vars(b));
             }
-            s
-        }
-        Formula::Refines(a, b) | Formula::ProgEq(a, b) => {
-            let mut s = program_free_vars(a);
-            s.union_with(&program_free_vars(b));
-            s
-        }
-        Formula::Differential(g) => {
-            let inner = free_vars(g);
-            let mut s = inner.primed();
-            s.union_with(&inner);
-            s
+            Formula::Differential(g) => {
+                let inner = free_vars(g);
+                s.union_with(&inner.primed());
+                s.union_with(&inner);
+            }
         }
     }
 }

@@ -22,6 +22,16 @@ pub enum CaseVerdict {
     Unknown(String),
 }
 
+impl std::fmt::Display for CaseVerdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CaseVerdict::Valid { leaves } => write!(f, "valid ({leaves} cases)"),
+            CaseVerdict::Invalid(c) => write!(f, "refuted at {c}"),
+            CaseVerdict::Unknown(r) => write!(f, "undecided: {r}"),
+        }
+    }
+}
+
 pub struct CaseProver<'a> {
     pub oracle: &'a dyn ArithOracle,
     pub opts: QueryOptions,

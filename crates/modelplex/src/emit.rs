@@ -184,7 +184,12 @@ fn formula_code(out: &mut String, f: &Formula) -> Result<(), EmitError> {
                 out.push(')');
             }
         }
-        other => return Err(EmitError::Unsupported(format!("{other:?}"))),
+        other => {
+            return Err(EmitError::Unsupported(format!(
+                "`{}`",
+                logic::printer::print_formula(other)
+            )))
+        }
     }
     Ok(())
 }
@@ -233,9 +238,19 @@ fn term_code(out: &mut String, t: &Term) -> Result<(), EmitError> {
                 term_code(out, a)?;
                 let _ = write!(out, ").powu({k})");
             }
-            _ => return Err(EmitError::Unsupported(format!("exponent {n:?}"))),
+            _ => {
+                return Err(EmitError::Unsupported(format!(
+                    "the exponent in `{}`",
+                    logic::printer::print_term(t)
+                )))
+            }
         },
-        other => return Err(EmitError::Unsupported(format!("{other:?}"))),
+        other => {
+            return Err(EmitError::Unsupported(format!(
+                "`{}`",
+                logic::printer::print_term(other)
+            )))
+        }
     }
     Ok(())
 }

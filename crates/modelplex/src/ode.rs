@@ -128,7 +128,8 @@ fn solve(sys: &OdeSystem) -> Result<BTreeMap<String, SPoly>, MonitorError> {
     for (x, rhs) in &sys.equations {
         let l = linear(rhs, &odevars).ok_or_else(|| {
             MonitorError::UnsolvableOde(format!(
-                "{x}' = {rhs:?} is not linear with constant coefficients"
+                "{x}' = {} is not linear with constant coefficients",
+                logic::printer::print_term(rhs)
             ))
         })?;
         lin.insert(x.clone(), l);

@@ -64,9 +64,7 @@ impl SimplifiedCheck<'_> {
         let b1 = prover.prove(vec![self.ctx.clone(), self.inv.clone()], self.pre.clone());
         match b1 {
             CaseVerdict::Valid { leaves } => total += leaves,
-            other => {
-                return EquivalenceVerdict::Unknown(format!("(B1) ctx & inv -> pre: {other:?}"))
-            }
+            other => return EquivalenceVerdict::Unknown(format!("(B1) ctx & inv -> pre: {other}")),
         }
         let Some((witnesses, leaves)) = self.find_witnesses(&mut prover) else {
             return EquivalenceVerdict::Unknown(
@@ -98,9 +96,7 @@ impl SimplifiedCheck<'_> {
         opts: &QueryOptions,
     ) -> EquivalenceVerdict {
         let Some(vals) = cex.rational_valuation() else {
-            return EquivalenceVerdict::Unknown(format!(
-                "(C) fails at an irrational point {cex:?}"
-            ));
+            return EquivalenceVerdict::Unknown(format!("(C) fails at an irrational point {cex}"));
         };
         let ev = |f: &Formula| logic::eval::eval_formula_exact(f, &vals);
         let q_in_mon = self
@@ -116,9 +112,17 @@ impl SimplifiedCheck<'_> {
             (Ok(true), Ok(false)) if self.right_side_holds(&vals, oracle, opts) => {
                 EquivalenceVerdict::Refuted(cex)
             }
-            other => EquivalenceVerdict::Unknown(format!(
-                "(C) fails at {cex:?} (monitor, post) = {other:?}, which does not decide the lemma"
-            )),
+            (mon, post) => {
+                let shown = |r: Result<bool, _>| match r {
+                    Ok(b) => b.to_string(),
+                    Err(e) => format!("not evaluable ({e})"),
+                };
+                EquivalenceVerdict::Unknown(format!(
+                    "(C) fails at {cex} (monitor {}, post {}), which does not decide the lemma",
+                    shown(mon),
+                    shown(post)
+                ))
+            }
         }
     }
 

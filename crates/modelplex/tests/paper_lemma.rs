@@ -20,6 +20,16 @@ fn model() -> logic::Archive {
     logic::parse_archive(path, &src).unwrap()
 }
 
+/// The artifact's NN property, in its own archive beside the model.
+fn property() -> logic::Archive {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/highway/abz25-nn-property.kyx"
+    );
+    let src = std::fs::read_to_string(path).unwrap();
+    logic::parse_archive(path, &src).unwrap()
+}
+
 fn entry(a: &logic::Archive, name: &str) -> logic::Entry {
     a.entries.iter().find(|e| e.name == name).unwrap().clone()
 }
@@ -62,8 +72,7 @@ struct Parts {
 
 fn parts() -> Parts {
     let (m, e) = nn_monitor();
-    let a = model();
-    let Formula::Imply(pre, post) = entry(&a, "ABZ/Simplified NN property")
+    let Formula::Imply(pre, post) = entry(&property(), "ABZ/Simplified NN property")
         .expanded_problem()
         .unwrap()
     else {

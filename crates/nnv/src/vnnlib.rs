@@ -6,8 +6,7 @@
 use crate::spec::{Atom, Formula, LinearAtom, LinearExpr, Rel, Spec, Var};
 use crate::Rational;
 use logic::Diagnostic;
-use num_bigint::BigInt;
-use num_traits::{One, Pow, Zero};
+use num_traits::{One, Zero};
 use std::collections::HashMap;
 use std::ops::Range;
 
@@ -99,44 +98,11 @@ impl Reader<'_> {
     }
 }
 
-/// Parses an exact decimal number such as `-0.25`, `3`, `1.5e-3`, `+2E4`.
-pub fn parse_number(s: &str) -> Option<Rational> {
-    let (neg, body) = match s.as_bytes().first()? {
-        b'-' => (true, &s[1..]),
-        b'+' => (false, &s[1..]),
-        _ => (false, s),
-    };
-    let (mantissa, exp) = match body.find(['e', 'E']) {
-        Some(k) => (&body[..k], body[k + 1..].parse::<i32>().ok()?),
-        None => (body, 0),
-    };
-    let (int_part, frac_part) = match mantissa.find('.') {
-        Some(k) => (&mantissa[..k], &mantissa[k + 1..]),
-        None => (mantissa, ""),
-    };
-    if int_part.is_empty() && frac_part.is_empty() {
-        return None;
-    }
-    if !int_part
-        .bytes()
-        .chain(frac_part.bytes())
-        .all(|b| b.is_ascii_digit())
-    {
-        return None;
-    }
-    let digits = format!("{int_part}{frac_part}");
-    let num: BigInt = digits.parse().ok()?;
-    let scale = exp - frac_part.len() as i32;
-    let ten = BigInt::from(10);
-    let mut r = if scale >= 0 {
-        Rational::from_integer(num * Pow::pow(&ten, scale as u32))
-    } else {
-        Rational::new(num, Pow::pow(&ten, (-scale) as u32))
-    };
-    if neg {
-        r = -r;
-    }
-    Some(r)
+/// Parses an exact decimal number such as `-0.25`, `3`, `1.5e-3`, `+2E4`
+/// ([`logic::decimal::parse_signed`]: at most `f64::MAX` in magnitude, so that no bound becomes
+/// infinite on its way into a float).
+pub fn parse_number(s: &str) -> Result<Rational, logic::decimal::DecimalError> {
+    logic::decimal::parse_signed(s)
 }
 
 /// Parses a VNN-LIB file's text. `n_inputs`/`n_outputs`, when given, must match the declared
@@ -299,11 +265,14 @@ fn term(rd: &Reader, vars: &HashMap<String, Var>, s: &Sexp) -> Result<LinearExpr
             if let Some(v) = vars.get(a) {
                 return Ok(LinearExpr::var(*v));
             }
-            parse_number(a).map(LinearExpr::constant).ok_or_else(|| {
-                rd.err(
-                    span.clone(),
-                    format!("unknown name or malformed number `{a}`"),
-                )
+            parse_number(a).map(LinearExpr::constant).map_err(|e| {
+                let why = match e {
+                    logic::decimal::DecimalError::Malformed => {
+                        format!("unknown name or malformed number `{a}`")
+                    }
+                    out_of_range => format!("`{a}`: {out_of_range}"),
+                };
+                rd.err(span.clone(), why)
             })
         }
         Sexp::List(items, span) => {
@@ -362,14 +331,14 @@ mod tests {
 
     #[test]
     fn numbers_are_exact() {
-        assert_eq!(parse_number("-0.25"), Some(q("-1/4")));
-        assert_eq!(parse_number("1.5e-3"), Some(q("3/2000")));
-        assert_eq!(parse_number("+2E2"), Some(q("200")));
-        assert_eq!(parse_number("0.1"), Some(q("1/10")));
-        assert_eq!(parse_number(".5"), Some(q("1/2")));
-        assert_eq!(parse_number("1e"), None);
-        assert_eq!(parse_number("x1"), None);
-        assert_eq!(parse_number("-"), None);
+        assert_eq!(parse_number("-0.25"), Ok(q("-1/4")));
+        assert_eq!(parse_number("1.5e-3"), Ok(q("3/2000")));
+        assert_eq!(parse_number("+2E2"), Ok(q("200")));
+        assert_eq!(parse_number("0.1"), Ok(q("1/10")));
+        assert_eq!(parse_number(".5"), Ok(q("1/2")));
+        assert!(parse_number("1e").is_err());
+        assert!(parse_number("x1").is_err());
+        assert!(parse_number("-").is_err());
     }
 
     #[test]

@@ -18,11 +18,7 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("prove");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
-    for e in archive
-        .entries
-        .iter()
-        .filter(|e| e.name != "ABZ/Simplified NN property")
-    {
+    for e in &archive.entries {
         g.bench_function(&e.name, |b| {
             b.iter(|| {
                 let r = prover::prove_entry(e, &prover::ProveOptions::default()).unwrap();
@@ -40,12 +36,7 @@ fn bench(c: &mut Criterion) {
             };
             for e in &archive.entries {
                 let r = prover::prove_entry(e, &opts).unwrap();
-                let expected = if e.name == "ABZ/Simplified NN property" {
-                    prover::Status::NotProved
-                } else {
-                    prover::Status::Proved
-                };
-                assert_eq!(r.status, expected, "{}", e.name);
+                assert_eq!(r.status, prover::Status::Proved, "{}", e.name);
             }
         })
     });

@@ -7,6 +7,7 @@ use logic::archive::Entry;
 use logic::ast::Formula;
 use serde::Serialize;
 use smt::{ArithOracle, QueryOptions, Z3Oracle};
+use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -87,7 +88,12 @@ pub struct EntryReport {
     pub profile: Option<Profile>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
-    #[serde(skip)]
+    /// The unproved goal, its branch and why (counterexample values exactly, as dL numbers).
+    #[serde(
+        skip_serializing_if = "Option::is_none",
+        serialize_with = "failure_json",
+        rename = "failure"
+    )]
     pub failure: Option<Failure>,
 }
 
@@ -221,9 +227,8 @@ pub fn describe_failure(f: &Failure) -> String {
         let _ = writeln!(s, "    - {step}");
     }
     let _ = writeln!(s, "  unproved goal:");
-    for a in &f.goal.ante {
-        let _ = writeln!(s, "    {}", logic::printer::print_formula(a));
-    }
+    let facts = f.goal.ante.iter().map(logic::printer::print_formula);
+    write_abbreviated(&mut s, facts, f.goal.ante.len(), "facts");
     let _ = writeln!(s, "    ⊢ {}", logic::printer::print_formula(&f.goal.succ));
     match &*f.reason {
         FailReason::Counterexample { values, confirmed } => {
@@ -236,7 +241,11 @@ pub fn describe_failure(f: &Failure) -> String {
                     None => "not re-checked: irrational or undefined values",
                 }
             );
-            for (k, v) in values {
+            // The succedent's variables first: they are what the reader checks.
+            let succ_vars = crate::syntax::free_vars(&f.goal.succ).names;
+            let (first, rest): (Vec<_>, Vec<_>) =
+                values.iter().partition(|(k, _)| succ_vars.contains(*k));
+            let lines = first.into_iter().chain(rest).map(|(k, v)| {
                 let shown = match v {
                     smt::ModelValue::Rational(r) => format!(
                         "{} (≈ {:.6})",
@@ -247,8 +256,9 @@ pub fn describe_failure(f: &Failure) -> String {
                         format!("{text} (≈ {approx:.6})")
                     }
                 };
-                let _ = writeln!(s, "    {k} = {shown}");
-            }
+                format!("{k} = {shown}")
+            });
+            write_abbreviated(&mut s, lines, values.len(), "values");
         }
         FailReason::Unknown(r) => {
             let _ = writeln!(s, "  undecided: {r}");
@@ -262,6 +272,62 @@ pub fn describe_failure(f: &Failure) -> String {
     }
     s
 }
+
+fn failure_json<S: serde::Serializer>(f: &Option<Failure>, s: S) -> Result<S::Ok, S::Error> {
+    let Some(f) = f else {
+        return s.serialize_none();
+    };
+    let print = logic::printer::print_formula;
+    let (reason, detail, values, confirmed) = match &*f.reason {
+        FailReason::Counterexample { values, confirmed } => {
+            let exact: BTreeMap<&String, String> = values
+                .iter()
+                .map(|(k, v)| {
+                    let text = match v {
+                        smt::ModelValue::Rational(r) => logic::printer::print_number(r),
+                        smt::ModelValue::Algebraic { text, .. } => text.clone(),
+                    };
+                    (k, text)
+                })
+                .collect();
+            ("counterexample", None, Some(exact), *confirmed)
+        }
+        FailReason::Unknown(r) => ("unknown", Some(r), None, None),
+        FailReason::Unsupported(r) => ("unsupported", Some(r), None, None),
+        FailReason::Disagreement(r) => ("disagreement", Some(r), None, None),
+    };
+    serde_json::json!({
+        "branch": f.path,
+        "facts": f.goal.ante.iter().map(print).collect::<Vec<_>>(),
+        "goal": print(&f.goal.succ),
+        "reason": reason,
+        "detail": detail,
+        "counterexample": values,
+        "confirmed": confirmed,
+    })
+    .serialize(s)
+}
+
+/// Writes the lines indented; past [`SHOWN_LINES`] of them, the first and the last half of that
+/// many with a count of the omitted ones in between (a goal from 10,000 assignments has 10,000
+/// facts; the JSON report has them all).
+fn write_abbreviated(s: &mut String, lines: impl Iterator<Item = String>, n: usize, what: &str) {
+    let half = SHOWN_LINES / 2;
+    for (i, line) in lines.enumerate() {
+        if n <= SHOWN_LINES || i < half || i >= n - half {
+            let _ = writeln!(s, "    {line}");
+        } else if i == half {
+            let _ = writeln!(
+                s,
+                "    … {} more {what} (--json lists them all)",
+                n - 2 * half
+            );
+        }
+    }
+}
+
+/// Lines of a fact or value list printed in full.
+const SHOWN_LINES: usize = 40;
 
 #[cfg(test)]
 mod tests {

@@ -53,7 +53,9 @@ pub fn is_first_order(f: &Formula) -> bool {
     }
 }
 
-fn term_is_arith(t: &Term) -> bool {
+/// Is the term real arithmetic: numbers, variables, nullary constants, `-`, `+`, `*`, `/`, `^`
+/// (no differentials, no function applications with arguments)?
+pub fn term_is_arith(t: &Term) -> bool {
     match t {
         Term::Number(_) | Term::Var(_) => true,
         Term::FuncApp(_, args) => args.is_empty(),
@@ -138,14 +140,19 @@ pub fn disj(fs: impl IntoIterator<Item = Formula>) -> Formula {
 
 /// Flattens a sequential composition into its list of non-sequence parts.
 pub fn flatten_seq(p: &Program) -> Vec<Program> {
-    match p {
-        Program::Seq(a, b) => {
-            let mut v = flatten_seq(a);
-            v.extend(flatten_seq(b));
-            v
+    // One vector and an explicit stack: linear in the number of parts, whatever the nesting.
+    let mut parts = Vec::new();
+    let mut todo = vec![p];
+    while let Some(p) = todo.pop() {
+        match p {
+            Program::Seq(a, b) => {
+                todo.push(b);
+                todo.push(a);
+            }
+            other => parts.push(other.clone()),
         }
-        other => vec![other.clone()],
     }
+    parts
 }
 
 /// Right-nested sequential composition of a non-empty list.

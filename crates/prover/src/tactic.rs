@@ -312,7 +312,9 @@ impl<'a> Prover<'a> {
                     let (values, confirmed) = rationalize(goal, cex.values);
                     FailReason::Counterexample { values, confirmed }
                 }
-                other => FailReason::Unknown(format!("{other:?}")),
+                Validity::Unknown(r) => FailReason::Unknown(r),
+                // `close_arith` reports a valid answer as a proof, never as an error.
+                Validity::Valid => FailReason::Unknown("the oracle answered valid".into()),
             },
             KernelError::Unknown(r) => FailReason::Unknown(r),
             KernelError::Disagree(r) => FailReason::Disagreement(r),
@@ -582,10 +584,16 @@ impl<'a> Prover<'a> {
                 self.k(path, goal, kernel::box_choice(goal, &pa, &pb))
             }
             Program::Seq(l, r) => {
+                let parts = syntax::flatten_seq(a);
+                // A long run of assignments (generated straight-line code) in one step: stepping
+                // through it costs the sequent's size per assignment, quadratic in all.
+                let run = parts.iter().take_while(|p| block_step(p)).count();
+                if run >= ASSIGN_BLOCK_MIN {
+                    return self.assign_block(goal, &parts[..run], path);
+                }
                 // A program ending in an ODE, with a first-order postcondition: first try to show
                 // that the discrete part re-establishes the postcondition and that the ODE keeps
                 // it (the ODE lemma is the same for every branch, so it is proved once).
-                let parts = syntax::flatten_seq(a);
                 if parts.len() >= 2
                     && matches!(parts.last(), Some(Program::Ode(_)))
                     && syntax::is_first_order(post)
@@ -717,6 +725,33 @@ impl<'a> Prover<'a> {
     }
 
     /// First-order goals: equations, case splits, denominators, then the oracles.
+    /// `Γ ⊢ [a1;…;ak;rest]P` by [`kernel::box_assign_block`] over the leading assignments
+    /// `block`, naming each assigned variable's old value afresh.
+    fn assign_block(
+        &self,
+        goal: &Sequent,
+        block: &[Program],
+        path: &Path,
+    ) -> Result<Provable, Failure> {
+        let mut taken = goal.names();
+        taken.extend(self.reserved.iter().cloned());
+        let mut supply = logic::symbols::FreshNames::avoiding(taken);
+        let olds: Vec<String> = block
+            .iter()
+            .map(|p| match p {
+                Program::Assign(x, _) | Program::AssignAny(x) => supply.name(x),
+                _ => unreachable!("block_step"),
+            })
+            .collect();
+        let premise =
+            kernel::assign_block_premise(goal, &olds).map_err(|e| self.fail(path, goal, e))?;
+        let p = self.prove(
+            premise,
+            &push(path, format!("[:=] block of {} assignments", block.len())),
+        )?;
+        self.k(path, goal, kernel::box_assign_block(goal, &olds, &p))
+    }
+
     fn prove_arith(&self, goal: Sequent, path: &Path) -> Result<Provable, Failure> {
         // Drop trivial facts.
         if let Some(i) = goal.ante.iter().position(|f| *f == Formula::True) {
@@ -740,6 +775,9 @@ impl<'a> Prover<'a> {
                 .ok_or_else(|| self.unsupported(path, &goal, "=L"))?;
             let p = self.prove(Sequent::new(ante, succ), path)?;
             return self.k(path, &goal, kernel::eq_subst(&goal, i, &p));
+        }
+        if is_large(&goal) {
+            return self.close_leaf(goal, path);
         }
         // Split antecedent disjunctions into cases, but only when the goal resists as a whole
         // (the solver handles propositional structure itself; splitting multiplies goals).
@@ -918,6 +956,9 @@ impl<'a> Prover<'a> {
     }
 
     fn close_leaf_uncached(&self, goal: &Sequent, path: &Path) -> Result<Provable, Failure> {
+        if is_large(goal) {
+            return self.close_goal(goal, path);
+        }
         match self.close_leaf_attempt(goal, path) {
             Err(f) if f.is_unknown() && path.effort.is_none() => {
                 // The quick structural checks may have been cut short: with the full limits here,
@@ -1307,7 +1348,63 @@ pub fn ordered(f: &Formula) -> Option<(Term, Term, bool)> {
     }
 }
 
+/// Runs of at least this many assignments are handled as one block
+/// ([`kernel::box_assign_block`]); shorter ones step by step, where substituting into a
+/// first-order postcondition keeps goals free of extra names.
+const ASSIGN_BLOCK_MIN: usize = 8;
+
+/// Can the program be part of an assignment block?
+fn block_step(p: &Program) -> bool {
+    match p {
+        Program::Assign(_, e) => syntax::term_is_arith(e),
+        Program::AssignAny(_) => true,
+        _ => false,
+    }
+}
+
+/// Goals with more atoms than this (generated straight-line code) go to the oracle as they
+/// are, with the path's limits: the quick attempts, the abstraction, the consistency check and
+/// the case splits each cost about as much as the query itself there, and rarely help.
+const LARGE_GOAL_ATOMS: usize = 1_000;
+
+fn is_large(goal: &Sequent) -> bool {
+    let mut atoms = 0;
+    let mut todo: Vec<&Formula> = goal.ante.iter().chain([&goal.succ]).collect();
+    while let Some(f) = todo.pop() {
+        match f {
+            Formula::Cmp(..) => {
+                atoms += 1;
+                if atoms > LARGE_GOAL_ATOMS {
+                    return true;
+                }
+            }
+            Formula::Not(a) | Formula::Forall(_, a) | Formula::Exists(_, a) => todo.push(a),
+            Formula::And(a, b)
+            | Formula::Or(a, b)
+            | Formula::Imply(a, b)
+            | Formula::Equiv(a, b) => {
+                todo.push(a);
+                todo.push(b);
+            }
+            _ => {}
+        }
+    }
+    false
+}
+
+/// Above this many equations the antecedent goes to the oracle as it is: substituting them one
+/// at a time costs the sequent's size per equation, and repeated substitution can blow terms up
+/// exponentially (`x1 = x0*x0, x2 = x1*x1, …`), where the solver eliminates them itself.
+const EQ_SUBST_MAX: usize = 64;
+
 fn find_equation(ante: &[Formula]) -> Option<(usize, String, Term)> {
+    let equations = ante
+        .iter()
+        .filter(|f| matches!(f, Formula::Cmp(CmpOp::Eq, ..)))
+        .count();
+    if equations > EQ_SUBST_MAX {
+        return None;
+    }
     for (i, f) in ante.iter().enumerate() {
         if let Formula::Cmp(CmpOp::Eq, l, r) = f {
             for (v, e) in [(l, r), (r, l)] {

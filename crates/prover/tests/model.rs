@@ -1,7 +1,7 @@
-//! The paper's model: its theorems and the refinement lemma prove; its NN-property entry (not a
-//! theorem) does not.
+//! The paper's model: its theorems and the refinement lemma prove; its NN property (not a theorem,
+//! in its own file) does not.
 mod common;
-use common::{archive, check};
+use common::{archive, check, check_in};
 use prover::{prove_entry, LemmaStore, ProveOptions, Status};
 use std::sync::Arc;
 
@@ -25,7 +25,11 @@ fn model_theorems_prove() {
         check(name, Status::Proved);
     }
     // The NN's outputs are unconstrained in this entry; only NN verification can establish it.
-    check("ABZ/Simplified NN property", Status::NotProved);
+    check_in(
+        "abz25-nn-property.kyx",
+        "ABZ/Simplified NN property",
+        Status::NotProved,
+    );
 }
 
 /// In an archive run the safety theorems reuse the ODE invariance lemma that the invariant entry

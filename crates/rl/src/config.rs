@@ -246,6 +246,16 @@ impl TrainConfig {
         if d.batch_size == 0 {
             return Err(invalid(dqn, "batch_size", "must be positive"));
         }
+        if d.batch_size > d.buffer_size {
+            return Err(invalid(
+                dqn,
+                "batch_size",
+                format!("must be at most buffer_size ({})", d.buffer_size),
+            ));
+        }
+        if d.gradient_steps == 0 {
+            return Err(invalid(dqn, "gradient_steps", "must be positive"));
+        }
         if !(d.gamma.is_finite() && (0.0..1.0).contains(&d.gamma)) {
             return Err(invalid(dqn, "gamma", "must be in [0, 1)"));
         }

@@ -25,6 +25,19 @@ pub struct Counterexample {
     pub values: BTreeMap<String, ModelValue>,
 }
 
+/// `x = 1/2, y = -3` (dL numbers; algebraic values as Z3 printed them).
+impl std::fmt::Display for Counterexample {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, (k, v)) in self.values.iter().enumerate() {
+            if i > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{k} = {v}")?;
+        }
+        Ok(())
+    }
+}
+
 impl Counterexample {
     /// The exact rational valuation, when every value is rational.
     pub fn rational_valuation(&self) -> Option<BTreeMap<String, logic::Rational>> {

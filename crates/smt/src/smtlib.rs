@@ -107,7 +107,11 @@ fn formula_to(out: &mut String, f: &Formula) -> Result<(), SmtLibError> {
             formula_to(out, body)?;
             out.push(')');
         }
-        other => return Err(SmtLibError::NotArithmetic(format!("{other:?}"))),
+        other => {
+            return Err(SmtLibError::NotArithmetic(logic::printer::print_formula(
+                other,
+            )))
+        }
     }
     Ok(())
 }
@@ -152,7 +156,8 @@ fn term_to(out: &mut String, t: &Term) -> Result<(), SmtLibError> {
         Term::Mul(a, b) => tbinary(out, "*", a, b)?,
         Term::Div(a, b) => tbinary(out, "/", a, b)?,
         Term::Pow(base, exp) => {
-            let n = integer_exponent(exp).ok_or_else(|| SmtLibError::Exponent(format!("{t:?}")))?;
+            let n = integer_exponent(exp)
+                .ok_or_else(|| SmtLibError::Exponent(logic::printer::print_term(t)))?;
             if n == 0 {
                 out.push_str("1.0");
             } else if n > 0 {
@@ -163,7 +168,11 @@ fn term_to(out: &mut String, t: &Term) -> Result<(), SmtLibError> {
                 out.push(')');
             }
         }
-        other => return Err(SmtLibError::NotArithmetic(format!("{other:?}"))),
+        other => {
+            return Err(SmtLibError::NotArithmetic(logic::printer::print_term(
+                other,
+            )))
+        }
     }
     Ok(())
 }

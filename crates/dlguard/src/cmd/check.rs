@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard check models/highway/abz25.kyx\n  dlguard check models/highway/abz25.kyx --json\n  dlguard check --legacy stopsign.kyx\n  dlguard check --spec formula --fixed fixed --mapping mapping --json"
+    after_help = "Examples:\n  dlguard check models/highway/abz25.kyx\n  dlguard check models/highway/abz25.kyx --json\n  dlguard check --legacy crates/logic/tests/data/legacy_stopsign.kyx\n  dlguard check --spec formula --fixed fixed --mapping mapping --json"
 )]
 pub struct Args {
     /// The .kyx archive to check.

@@ -17,8 +17,11 @@ pub enum EnvArg {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ControllerArg {
+    /// The network alone.
     Nn,
+    /// VeriPhy-style: the monitor checks the network's action and falls back to braking.
     Monitor,
+    /// JSC shield: the best-ranked action the monitor accepts.
     Shield,
 }
 
@@ -30,15 +33,20 @@ pub struct Args {
     /// The network (ONNX, 25 inputs, 3 Q-values: brake, idle, accelerate).
     #[arg(long)]
     pub net: PathBuf,
+    /// The traffic the ego car meets.
     #[arg(long, value_enum, default_value = "idm")]
     pub env: EnvArg,
+    /// Who picks the ego car's action.
     #[arg(long, value_enum, default_value = "nn")]
     pub controller: ControllerArg,
     /// All three controllers in both environments (the whole Table 1).
     #[arg(long)]
     pub table: bool,
+    /// Episodes per row (the paper: 1000), each from a sampled initial state inside the
+    /// invariant.
     #[arg(long, default_value_t = 1000)]
     pub episodes: usize,
+    /// Simulation frequency in Hz (highway-env's default 15; the policy runs at 1 Hz).
     #[arg(long, default_value_t = 15)]
     pub sim_freq: u32,
     /// The dL constant Bmin the monitor, shield and initial-state invariant assume.
@@ -54,6 +62,7 @@ pub struct Args {
     /// The model (default: the bundled models/highway/abz25.kyx).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Print machine-readable JSON (one object per row) instead of the table.
     #[arg(long)]
     pub json: bool,
 }

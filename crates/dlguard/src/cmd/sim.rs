@@ -34,7 +34,11 @@ pub enum SamplerKind {
 }
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard sim initial-states --n 100 > states.csv\n  dlguard sim initial-states --method direct --n 1000 --b-min 3 --first-seed 7\n\nOne row per state: the 25 normalised observation values (5 cars x presence, x, y, vx, vy)."
+)]
 pub struct InitialStatesArgs {
+    /// How states are drawn.
     #[arg(long, value_enum, default_value = "rejection")]
     method: SamplerKind,
     /// Number of initial states.
@@ -94,6 +98,9 @@ pub enum IntegratorArg {
 }
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard sim trace --seed 1 --actions 2,2,2,2,2,2\n  dlguard sim trace --config highway-fast-v0 --vehicles 4 --actions 0,1,2 --format json\n  dlguard sim trace --mode spec --b-min 3 --integrator euler --front-brake --actions 1,1,1,1\n\nCSV columns: step, reward, crashed, then x, y, vx, vy, heading of every car (ego first)."
+)]
 pub struct TraceArgs {
     /// Environment preset (gymnasium id).
     #[arg(long, default_value = "highway-v0")]
@@ -175,6 +182,9 @@ pub struct TraceArgs {
 }
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard sim bench\n  dlguard sim bench --steps 100000 --threads 2 --json\n\nRecorded figures and the command that produced them: BENCHMARKS.md."
+)]
 pub struct BenchArgs {
     /// Print machine-readable JSON.
     #[arg(long)]
@@ -279,9 +289,10 @@ fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
             let (lo, hi) = (finite("accel-range", r[0])?, finite("accel-range", r[1])?);
             // highway-env's DiscreteAction spreads its actions over [lo, hi]; a reversed or
             // absurdly large range is an input error, not a silent NaN trace.
-            if !(lo < hi && lo.abs() <= 1e3 && hi.abs() <= 1e3) {
+            let max = highway::config::MAX_ACCELERATION;
+            if !(lo < hi && lo.abs() <= max && hi.abs() <= max) {
                 return Err(Failure::input(format!(
-                    "error: --accel-range {lo},{hi}: need lo < hi within [-1000, 1000] m/s²"
+                    "error: --accel-range {lo},{hi}: need lo < hi within [-{max}, {max}] m/s²"
                 )));
             }
             ActionConfig::Discrete {

@@ -37,6 +37,37 @@ pub struct Args {
 }
 
 /// `OUT` with its extension replaced (nets/improved.onnx -> nets/improved.csv).
+/// `--out` names a file whose directory exists (it is created) and takes new files: checked by
+/// writing and removing a probe file there, so that a bad path fails in a second, not after the
+/// training run.
+fn check_writable(out: &Path) -> Result<(), Failure> {
+    if out.is_dir() {
+        return Err(Failure::input(format!(
+            "error: --out {} is a directory; name the .onnx file to write",
+            out.display()
+        )));
+    }
+    let dir = out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Failure::input(format!(
+            "error: --out: cannot create {}: {e}",
+            dir.display()
+        ))
+    })?;
+    let probe = dir.join(format!(".dlguard-write-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| {
+        Failure::input(format!(
+            "error: --out: cannot write in {}: {e}",
+            dir.display()
+        ))
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 fn beside(out: &Path, ext: &str) -> PathBuf {
     out.with_extension(ext)
 }
@@ -70,6 +101,8 @@ pub fn run(args: Args) -> CmdResult {
             args.out.display()
         )));
     }
+    // Before training (which takes minutes): the output must be writable.
+    check_writable(&args.out)?;
     let compare = match &args.compare {
         Some(p) => Some(rl::log::read_csv(p).map_err(|e| Failure::input(format!("error: {e}")))?),
         None => None,
@@ -92,12 +125,6 @@ pub fn run(args: Args) -> CmdResult {
     };
     let outcome = rl::train(&cfg, &monitor, &opts).map_err(failure)?;
 
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Failure {
-            code: 1,
-            message: format!("error: cannot create {}: {e}", dir.display()),
-        })?;
-    }
     let write_err = |p: &Path, e: std::io::Error| Failure {
         code: 1,
         message: format!("error: cannot write {}: {e}", p.display()),

@@ -15,6 +15,9 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 #[derive(clap::Args)]
+#[command(
+    after_help = "Examples:\n  dlguard verify --net ../shared/vnncomp/rl_benchmarks/onnx/cartpole.onnx \\\n      --vnnlib ../shared/vnncomp/rl_benchmarks/vnnlib/cartpole_case_safe_14.vnnlib\n  dlguard verify --net ../shared/abz25/nets/nn_small_improved-ld-adjusted.onnx \\\n      --spec ../shared/abz25/spec/formula-var-cars-2cars --fixed ../shared/abz25/spec/fixed \\\n      --mapping ../shared/abz25/spec/mapping --all-regions --regions regions.jsonl --json\n  dlguard verify --net NET.onnx --spec-kyx monitor.kyx --entry \"ABZ/NN controller step monitor\" \\\n      --fixed ../shared/abz25/spec/fixed-bmin --mapping ../shared/abz25/spec/mapping\n  dlguard verify --net NET.onnx --vnnlib P.vnnlib --setting overapprox=false --lp microlp\n\nExit status: 0 safe (unsat), 1 unsafe (sat: a counterexample re-checked exactly), 3 unknown,\nvacuous (the property's unsafe set is empty) or uncertified (certify=false), 2 bad input."
+)]
 pub struct Args {
     /// The network (ONNX).
     #[arg(long, value_name = "NET.onnx")]

@@ -2,8 +2,6 @@
 
 use crate::ast::Rational;
 use crate::diag::Diagnostic;
-use num_bigint::BigInt;
-use num_traits::Zero;
 use std::ops::Range;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -139,8 +137,13 @@ pub fn lex(file: &str, src: &str, range: Range<usize>) -> Result<Vec<Token>, Dia
                     continue;
                 }
                 b'0'..=b'9' | b'.' => {
-                    let (r, len) = number(&src[i..end])
-                        .ok_or_else(|| err(i..i + 1, "malformed number".into()))?;
+                    let (r, len) = number(&src[i..end]).map_err(|e| {
+                        // Point at the whole literal where it can be delimited.
+                        let stop = src[i..end]
+                            .find(|c: char| !(c.is_ascii_alphanumeric() || "._+-".contains(c)))
+                            .map_or(end, |k| i + k.max(1));
+                        err(i..stop, e.to_string())
+                    })?;
                     (Tok::Num(r), len)
                 }
                 c if c.is_ascii_alphabetic() || c == b'_' => {
@@ -172,60 +175,10 @@ pub fn lex(file: &str, src: &str, range: Range<usize>) -> Result<Vec<Token>, Dia
     Ok(out)
 }
 
-/// Reads a decimal literal `12`, `1.5`, `.5`, `2.`, `1e-3` exactly; returns it and its length.
-pub fn number(s: &str) -> Option<(Rational, usize)> {
-    let b = s.as_bytes();
-    let mut i = 0;
-    let mut mantissa = BigInt::zero();
-    let mut digits = 0;
-    let mut frac_digits: i64 = 0;
-    while i < b.len() && b[i].is_ascii_digit() {
-        mantissa = mantissa * 10 + (b[i] - b'0');
-        i += 1;
-        digits += 1;
-    }
-    if i < b.len() && b[i] == b'.' {
-        i += 1;
-        while i < b.len() && b[i].is_ascii_digit() {
-            mantissa = mantissa * 10 + (b[i] - b'0');
-            i += 1;
-            digits += 1;
-            frac_digits += 1;
-        }
-    }
-    if digits == 0 {
-        return None;
-    }
-    let mut exp: i64 = 0;
-    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-        let mut j = i + 1;
-        let negative = j < b.len() && b[j] == b'-';
-        if j < b.len() && (b[j] == b'-' || b[j] == b'+') {
-            j += 1;
-        }
-        let start = j;
-        while j < b.len() && b[j].is_ascii_digit() {
-            j += 1;
-        }
-        if j == start {
-            return None;
-        }
-        // Exponents beyond this are not written in specifications and would explode BigInts.
-        let e: i64 = s[start..j].parse().ok().filter(|e: &i64| *e <= 10_000)?;
-        exp = if negative { -e } else { e };
-        i = j;
-    }
-    if i < b.len() && (b[i].is_ascii_alphabetic() || b[i] == b'_') {
-        return None; // `1x` is not a number
-    }
-    let scale = exp - frac_digits;
-    let ten = BigInt::from(10);
-    let r = if scale >= 0 {
-        Rational::from_integer(mantissa * ten.pow(scale as u32))
-    } else {
-        Rational::new(mantissa, ten.pow((-scale) as u32))
-    };
-    Some((r, i))
+/// Reads a decimal literal `12`, `1.5`, `.5`, `2.`, `1e-3` exactly; returns it and its length
+/// ([`crate::decimal::read`], the rule every specification reader shares).
+pub fn number(s: &str) -> Result<(Rational, usize), crate::decimal::DecimalError> {
+    crate::decimal::read(s)
 }
 
 #[cfg(test)]
@@ -245,8 +198,8 @@ mod tests {
             number("2.5E2").unwrap().0,
             Rational::from_integer(250.into())
         );
-        assert!(number("1x").is_none());
-        assert!(number(".").is_none());
+        assert!(number("1x").is_err());
+        assert!(number(".").is_err());
     }
 
     #[test]

@@ -161,9 +161,12 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     fn err(&self, reason: impl Into<String>) -> OnnxError {
         let name = if self.node.name.is_empty() {
-            format!("#{} (output {:?})", self.index, self.node.output.first())
+            match self.node.output.first() {
+                Some(out) => format!("#{} (output `{out}`)", self.index),
+                None => format!("#{}", self.index),
+            }
         } else {
-            format!("{:?}", self.node.name)
+            format!("`{}`", self.node.name)
         };
         OnnxError::Node {
             node: name,

@@ -4,18 +4,23 @@
 
 use super::{need, ok, shape, signs, KernelError, Provable, Sequent, SignVerdict};
 use crate::clear::{self, Sign};
-use crate::syntax::{self, Names};
+use crate::syntax;
 use logic::ast::{CmpOp, Formula, Term};
 use logic::poly::Poly;
+use logic::symbols::FreshNames;
 use smt::{ArithOracle, Effort, QueryOptions, Validity};
+use std::collections::HashMap;
 
 /// The Boolean-linear abstraction of a quantifier-free sequent: every atom `l ~ r` becomes
 /// `z ~' 0` for a fresh variable `z` standing for the canonical form of `l - r` (expanded
 /// polynomial with leading coefficient 1, the comparison flipped when the sign was changed; the
 /// plain difference when it has divisions). Equal canonical forms share one variable.
 pub fn abstraction(c: &Sequent) -> Option<Sequent> {
-    let mut names = c.names();
-    let mut table: Vec<(Term, String)> = Vec::new();
+    // Names are handed out in order of first occurrence, so the abstraction is a function of
+    // the sequent (the tactic and this rule compute the same one); the hash map only finds
+    // repeated atoms.
+    let mut names = FreshNames::avoiding(c.names());
+    let mut table: HashMap<Term, String> = HashMap::new();
     let mut abs = |f: &Formula| abstract_formula(f, &mut names, &mut table);
     let ante: Option<Vec<Formula>> = c.ante.iter().map(&mut abs).collect();
     let succ = abs(&c.succ)?;
@@ -43,8 +48,8 @@ fn canonical_atom(op: CmpOp, l: &Term, r: &Term) -> Result<(CmpOp, Term), bool> 
 
 fn abstract_formula(
     f: &Formula,
-    names: &mut Names,
-    table: &mut Vec<(Term, String)>,
+    names: &mut FreshNames,
+    table: &mut HashMap<Term, String>,
 ) -> Option<Formula> {
     let mut r = |a: &Formula| abstract_formula(a, names, table).map(Box::new);
     Some(match f {
@@ -53,15 +58,10 @@ fn abstract_formula(
             Err(true) => Formula::True,
             Err(false) => Formula::False,
             Ok((op, key)) => {
-                let z = match table.iter().find(|(k, _)| *k == key) {
-                    Some((_, z)) => z.clone(),
-                    None => {
-                        let z = syntax::fresh_name("atom", names);
-                        names.insert(z.clone());
-                        table.push((key, z.clone()));
-                        z
-                    }
-                };
+                let z = table
+                    .entry(key)
+                    .or_insert_with(|| names.name("atom"))
+                    .clone();
                 Formula::Cmp(op, Term::Var(z), Term::int(0))
             }
         },

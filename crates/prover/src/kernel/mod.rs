@@ -86,7 +86,18 @@ fn ok(conclusion: &Sequent) -> Result<Provable, KernelError> {
 
 /// `p` proves `succ` from antecedents that are all among `allowed`.
 fn establishes(p: &Provable, allowed: &[Formula], succ: &Formula) -> bool {
-    p.conclusion.succ == *succ && p.conclusion.ante.iter().all(|f| allowed.contains(f))
+    if p.conclusion.succ != *succ {
+        return false;
+    }
+    let ante = &p.conclusion.ante;
+    // Long antecedents (a block of assignments adds one equation each) are looked up in a hash
+    // set: the pairwise comparison is quadratic.
+    if ante.len().saturating_mul(allowed.len()) <= 1024 {
+        ante.iter().all(|f| allowed.contains(f))
+    } else {
+        let set: std::collections::HashSet<&Formula> = allowed.iter().collect();
+        ante.iter().all(|f| set.contains(f))
+    }
 }
 
 fn need(

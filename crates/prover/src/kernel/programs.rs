@@ -88,6 +88,98 @@ pub fn box_update(c: &Sequent, x0: &str, p: &Provable) -> Result<Provable, Kerne
     ok(c)
 }
 
+/// A run of assignments at once, in static single assignment form: `Γ ⊢ [a1;…;ak;rest]P`
+/// (or `[a1;…;ak]P`) from `Γσ, eqs ⊢ [rest]P` (or `P`), where each `ai` is `xi := ei` (`ei`
+/// arithmetic) or `xi := *`, and `olds[i]` names the value `xi` had before `ai` (the names
+/// distinct and fresh for the conclusion). With `σi` mapping each variable `y` to `olds[j]` for
+/// the first `j ≥ i` with `xj = y` (and leaving `y` when no later part assigns it), the premise
+/// holds `Γσ1` (a fact whose free variables no `ai` assigns is kept as it is, a first-order fact
+/// is renamed, any other fact dropped) and, for each `xi := ei`, the equation
+/// `σ(i+1)(xi) = ei σi`. This is what `k` uses of [`box_update`] give, built in one pass
+/// (linear in the size of the sequent, where `k` single steps cost `k` times it).
+///
+/// Soundness: let `ω` satisfy `Γ`, let `ω1 = ω, …, ω(k+1) = ν` be the states of a run of the
+/// assignments, and let `ν'` extend `ν` by `olds[i] = ωi(xi)` (the names are fresh, so `ν'` and
+/// `ν` agree on the conclusion). Then `ν'(σi(y)) = ωi(y)` for every `i` and `y`: `σi(y)` is
+/// either `olds[j]` with `y` unassigned between `i` and `j`, or `y` itself, unassigned after
+/// `i`. So `ν'` satisfies `Γσ1` (renaming lemma, the new names capture nothing) and each
+/// equation (`ω(i+1)(xi)` is the value of `ei` in `ωi`), hence the premise's succedent, which
+/// mentions no fresh name and so holds in `ν`.
+pub fn box_assign_block(
+    c: &Sequent,
+    olds: &[String],
+    p: &Provable,
+) -> Result<Provable, KernelError> {
+    let premise = assign_block_premise(c, olds)?;
+    need("[:=]*", p, &premise.ante, &premise.succ)?;
+    ok(c)
+}
+
+/// The premise [`box_assign_block`] demands for the conclusion `c` and the names `olds` (one per
+/// assignment of the block, which is the first `olds.len()` parts of `c`'s program). Tactics
+/// build their goal with this function.
+pub fn assign_block_premise(c: &Sequent, olds: &[String]) -> Result<Sequent, KernelError> {
+    let Some((prog, post)) = box_parts(c) else {
+        return shape("[:=]*", "not [a]P");
+    };
+    let parts = syntax::flatten_seq(prog);
+    let k = olds.len();
+    if k == 0 || k > parts.len() {
+        return shape("[:=]*", "block length out of range");
+    }
+    let taken = c.names();
+    let mut distinct = std::collections::BTreeSet::new();
+    for o in olds {
+        if taken.contains(o) || !distinct.insert(o) {
+            return shape("[:=]*", format!("{o} is not fresh"));
+        }
+    }
+    let mut steps = Vec::with_capacity(k);
+    for part in &parts[..k] {
+        match part {
+            Program::Assign(x, e) if syntax::term_is_arith(e) => steps.push((x, Some(e))),
+            Program::AssignAny(x) => steps.push((x, None)),
+            _ => return shape("[:=]*", "a part is not an arithmetic assignment"),
+        }
+    }
+    // Backwards: `sigma` is σ(i+1) before step i is processed and σi after.
+    let mut sigma: BTreeMap<String, Term> = BTreeMap::new();
+    let mut eqs = Vec::new();
+    for ((x, e), o) in steps.iter().zip(olds).rev() {
+        let after = sigma
+            .get(*x)
+            .cloned()
+            .unwrap_or_else(|| Term::Var((*x).clone()));
+        sigma.insert((*x).clone(), Term::Var(o.clone()));
+        if let Some(e) = e {
+            eqs.push(Formula::Cmp(
+                CmpOp::Eq,
+                after,
+                syntax::subst_term(e, &sigma),
+            ));
+        }
+    }
+    eqs.reverse();
+    let assigned = syntax::VarSet::from_names(sigma.keys().cloned());
+    let mut ante: Vec<Formula> = c
+        .ante
+        .iter()
+        .filter_map(|f| {
+            if syntax::free_vars(f).is_disjoint(&assigned) {
+                Some(f.clone())
+            } else {
+                syntax::subst_formula(f, &sigma)
+            }
+        })
+        .collect();
+    ante.extend(eqs);
+    let succ = match syntax::seq_of(&parts[k..]) {
+        Some(rest) => Formula::Box(Box::new(rest), Box::new(post.clone())),
+        None => post.clone(),
+    };
+    Ok(Sequent::new(ante, succ))
+}
+
 /// Vacuity (KeYmaera X's axiom V): `Γ ⊢ [a]P` from `Γ ⊢ P` when no variable free in `P` is
 /// bound by `a`. Every run of `a` leaves the free variables of `P` unchanged, so `P` keeps its
 /// truth value (coincidence). A program constant binds every variable, so for it `P` must have

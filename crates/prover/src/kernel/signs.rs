@@ -28,10 +28,15 @@ pub enum SignVerdict {
 /// Node limit of the search (each node evaluates the sequent once).
 const NODE_LIMIT: usize = 2_000;
 
+/// Limit on the atoms evaluated in all (nodes times atoms): a sequent with thousands of atoms
+/// gets fewer nodes, so that the attempt costs about as much as on the model's goals (up to a
+/// few hundred atoms), and the oracle decides the rest.
+const WORK_LIMIT: usize = 400_000;
+
 /// Decides a sequent whose atoms are all `z ~ 0` with `z` a variable (the shape
 /// [`super::abstraction`] produces); anything else is [`SignVerdict::Undecided`].
 pub fn decide(c: &Sequent) -> SignVerdict {
-    let mut vars: Vec<String> = Vec::new();
+    let mut vars = Vars::default();
     for f in c.ante.iter().chain(std::iter::once(&c.succ)) {
         if !collect(f, &mut vars) {
             return SignVerdict::Undecided;
@@ -39,20 +44,30 @@ pub fn decide(c: &Sequent) -> SignVerdict {
     }
     let mut env = BTreeMap::new();
     let mut nodes = 0;
-    match search(c, &vars, &mut env, &mut nodes) {
+    let limit = NODE_LIMIT.min(WORK_LIMIT / vars.atoms.max(1));
+    match search(c, &vars.order, &mut env, &mut nodes, limit) {
         Some(true) => SignVerdict::Invalid,
         Some(false) => SignVerdict::Valid,
         None => SignVerdict::Undecided,
     }
 }
 
-/// Records the variables of sign atoms in order of first occurrence; false on any other shape.
-fn collect(f: &Formula, vars: &mut Vec<String>) -> bool {
+/// The variables of the sign atoms in order of first occurrence, and the number of atoms.
+#[derive(Default)]
+struct Vars {
+    order: Vec<String>,
+    seen: std::collections::HashSet<String>,
+    atoms: usize,
+}
+
+/// Records the variables of sign atoms; false on any other shape.
+fn collect(f: &Formula, vars: &mut Vars) -> bool {
     match f {
         Formula::True | Formula::False => true,
         Formula::Cmp(_, Term::Var(z), Term::Number(n)) if n.is_zero() => {
-            if !vars.contains(z) {
-                vars.push(z.clone());
+            vars.atoms += 1;
+            if vars.seen.insert(z.clone()) {
+                vars.order.push(z.clone());
             }
             true
         }
@@ -70,9 +85,10 @@ fn search(
     vars: &[String],
     env: &mut BTreeMap<String, Ordering>,
     nodes: &mut usize,
+    limit: usize,
 ) -> Option<bool> {
     *nodes += 1;
-    if *nodes > NODE_LIMIT {
+    if *nodes > limit {
         return None;
     }
     let mut all_true = true;
@@ -95,7 +111,7 @@ fn search(
     };
     for sign in [Ordering::Less, Ordering::Equal, Ordering::Greater] {
         env.insert(z.clone(), sign);
-        let r = search(c, vars, env, nodes);
+        let r = search(c, vars, env, nodes, limit);
         env.remove(z);
         match r {
             Some(false) => {}

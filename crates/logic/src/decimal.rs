@@ -1,0 +1,184 @@
+//! Decimal literals with an exponent (`12`, `1.5`, `.5`, `2.`, `1e-3`, `2.5E2`), read exactly:
+//! the one reader behind NCubeV's formula, fixed and mapping files and VNN-LIB. (`.kyx` follows
+//! KeYmaera X, which has no exponent notation; its lexer names that rule when it sees one.)
+//!
+//! The rule for every specification reader: a literal is an exact rational whose magnitude is at
+//! most `f64::MAX` (about 1.8e308). The verifier's float stages (bounds, LPs) take every constant
+//! as a double, so a larger one would silently become an infinite bound; it is refused instead,
+//! with the reason. Exponents beyond ±400 are refused before they are expanded (`1e999999999`
+//! would otherwise build a billion-digit integer); a tiny nonzero literal such as `1e-400` is
+//! refused too (it lies below the smallest double, 4.9e-324), so no constant changes its value
+//! on the way into a float.
+
+use crate::Rational;
+use num_bigint::BigInt;
+use num_traits::{Pow, Signed, Zero};
+
+/// Why a literal was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DecimalError {
+    #[error("malformed number")]
+    Malformed,
+    #[error("number with more than {MAX_DIGITS} digits")]
+    TooLong,
+    #[error("number out of range: its magnitude must be at most 1.8e308 (the largest finite double) and, unless zero, at least 4.9e-324 (the smallest)")]
+    OutOfRange,
+}
+
+/// Largest exponent magnitude read at all (beyond it the literal is out of range whatever its
+/// digits, up to a mantissa of 90 digits; longer mantissas are checked exactly after expansion).
+const MAX_EXPONENT: i64 = 400;
+
+/// Longest mantissa read (the digits are accumulated into a big integer, quadratic in their
+/// number; no specification writes more than a few dozen).
+pub const MAX_DIGITS: usize = 10_000;
+
+/// Reads an unsigned decimal literal at the start of `s`; returns it and its length in bytes.
+/// A literal directly followed by a letter or `_` (`1x`) is malformed.
+pub fn read(s: &str) -> Result<(Rational, usize), DecimalError> {
+    let b = s.as_bytes();
+    let mut i = 0;
+    let mut mantissa = BigInt::zero();
+    let mut digits = 0;
+    let mut frac_digits: i64 = 0;
+    while i < b.len() && b[i].is_ascii_digit() {
+        if digits < MAX_DIGITS {
+            mantissa = mantissa * 10 + (b[i] - b'0');
+        }
+        i += 1;
+        digits += 1;
+    }
+    if i < b.len() && b[i] == b'.' {
+        i += 1;
+        while i < b.len() && b[i].is_ascii_digit() {
+            if digits < MAX_DIGITS {
+                mantissa = mantissa * 10 + (b[i] - b'0');
+            }
+            i += 1;
+            digits += 1;
+            frac_digits += 1;
+        }
+    }
+    if digits == 0 {
+        return Err(DecimalError::Malformed);
+    }
+    if digits > MAX_DIGITS {
+        return Err(DecimalError::TooLong);
+    }
+    let mut exp: i64 = 0;
+    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+        let mut j = i + 1;
+        let negative = j < b.len() && b[j] == b'-';
+        if j < b.len() && (b[j] == b'-' || b[j] == b'+') {
+            j += 1;
+        }
+        let start = j;
+        while j < b.len() && b[j].is_ascii_digit() {
+            j += 1;
+        }
+        if j == start {
+            return Err(DecimalError::Malformed);
+        }
+        let e: i64 = s[start..j].parse().unwrap_or(i64::MAX);
+        if e > MAX_EXPONENT {
+            return if mantissa.is_zero() {
+                Ok((Rational::zero(), j))
+            } else {
+                Err(DecimalError::OutOfRange)
+            };
+        }
+        exp = if negative { -e } else { e };
+        i = j;
+    }
+    if i < b.len() && (b[i].is_ascii_alphabetic() || b[i] == b'_') {
+        return Err(DecimalError::Malformed);
+    }
+    let scale = exp - frac_digits;
+    let ten = BigInt::from(10);
+    let r = if scale >= 0 {
+        Rational::from_integer(mantissa * Pow::pow(&ten, scale as u64))
+    } else {
+        Rational::new(mantissa, Pow::pow(&ten, (-scale) as u64))
+    };
+    check_range(&r)?;
+    Ok((r, i))
+}
+
+/// Reads a whole string as a decimal literal with an optional sign (`-0.25`, `+2E4`).
+pub fn parse_signed(s: &str) -> Result<Rational, DecimalError> {
+    let (neg, body) = match s.as_bytes().first() {
+        Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
+        _ => (false, s),
+    };
+    let (r, len) = read(body)?;
+    if len != body.len() {
+        return Err(DecimalError::Malformed);
+    }
+    Ok(if neg { -r } else { r })
+}
+
+/// Magnitude within the finite doubles (zero, or between the smallest subnormal and `f64::MAX`).
+fn check_range(r: &Rational) -> Result<(), DecimalError> {
+    if r.is_zero() {
+        return Ok(());
+    }
+    let max = Rational::from_integer(BigInt::from(2).pow(1024u32) - BigInt::from(2).pow(971u32));
+    let min = Rational::new(BigInt::from(1), BigInt::from(2).pow(1074u32));
+    let a = r.abs();
+    if a > max || a < min {
+        Err(DecimalError::OutOfRange)
+    } else {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn q(s: &str) -> Rational {
+        s.parse().unwrap()
+    }
+
+    #[test]
+    fn literals_are_exact() {
+        assert_eq!(read("0.1 ").unwrap(), (q("1/10"), 3));
+        assert_eq!(read("1e-3").unwrap().0, q("1/1000"));
+        assert_eq!(read("2.5E2").unwrap().0, q("250"));
+        assert_eq!(read(".5").unwrap().0, q("1/2"));
+        assert_eq!(read("2.").unwrap().0, q("2"));
+        assert_eq!(parse_signed("-0.25").unwrap(), q("-1/4"));
+        assert_eq!(parse_signed("+2E2").unwrap(), q("200"));
+        for bad in ["1x", ".", "1e", "x1", "-", "1e+", ""] {
+            assert_eq!(parse_signed(bad), Err(DecimalError::Malformed), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_range_is_that_of_finite_doubles() {
+        // f64::MAX itself (printed exactly by Rust's shortest round-trip form) is accepted, and
+        // every literal read agrees with the double nearest to it.
+        assert!(parse_signed("1.7976931348623157e308").is_ok());
+        assert!(parse_signed("1e308").is_ok());
+        assert!(parse_signed("5e-324").is_ok());
+        for big in [
+            "1.8e308",
+            "1e309",
+            "-1e400",
+            "1e999999999",
+            "99999999999e999999999",
+        ] {
+            assert_eq!(parse_signed(big), Err(DecimalError::OutOfRange), "{big}");
+        }
+        for tiny in ["1e-400", "2e-324"] {
+            assert_eq!(parse_signed(tiny), Err(DecimalError::OutOfRange), "{tiny}");
+        }
+        assert_eq!(
+            parse_signed(&"1".repeat(MAX_DIGITS + 1)),
+            Err(DecimalError::TooLong)
+        );
+        // Zero with any exponent is zero.
+        assert_eq!(parse_signed("0e999999").unwrap(), q("0"));
+    }
+}
