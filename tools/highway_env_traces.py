@@ -34,6 +34,49 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 import highway_env  # noqa: E402,F401  (registers the envs)
+import highway_env.envs.common.abstract as abstract_env  # noqa: E402
+from highway_env.envs.common.action import DiscreteAction  # noqa: E402
+from highway_env.vehicle.kinematics import Vehicle  # noqa: E402
+
+
+class BrakingVehicle(Vehicle):
+    """The other cars of the ABZ'25 artifact's braking-traffic environment, written here from
+    the facts recorded in issue 16 (the artifact's own file is not available): every step from
+    reset on they apply -5 m/s^2 and ignore IDM; `randomize_behavior` is a no-op (so scene
+    generation draws no IDM exponent for them); the class's MIN_SPEED is 0, which the Table 1
+    script sets to 1.0."""
+
+    MIN_SPEED = 0.0
+    BRAKE = -5.0
+
+    def randomize_behavior(self):
+        pass
+
+    def act(self, action=None):
+        super().act({"steering": 0.0, "acceleration": self.BRAKE})
+
+
+class AsymmetricDiscreteAction(DiscreteAction):
+    """The artifact's weak-ego-brake action: 0, 1, 2 are acceleration_range[0], 0 and
+    acceleration_range[1] (brake, idle, accelerate), not DiscreteAction's evenly spaced values."""
+
+    def act(self, action):
+        lo, hi = self.acceleration_range
+        self.last_action = action
+        self.controlled_vehicle.act({"acceleration": [lo, 0.0, hi][int(action)], "steering": 0.0})
+
+
+_action_factory = abstract_env.action_factory
+
+
+def _factory(env, config):
+    if config["type"] == "AsymmetricDiscreteAction":
+        kwargs = {k: v for k, v in config.items() if k != "type"}
+        return AsymmetricDiscreteAction(env, **kwargs)
+    return _action_factory(env, config)
+
+
+abstract_env.action_factory = _factory
 
 ABZ_REWARD = {"collision_reward": -1, "right_lane_reward": 0.0, "high_speed_reward": 1.0,
               "reward_speed_range": [0, 40], "normalize_reward": True}
@@ -61,7 +104,13 @@ def case(name, env_id, seed, actions, covers, action, reward=ABZ_REWARD, **cfg):
 
 
 def make(c):
-    return gym.make(c["env_id"], config=c["config"], render_mode=None)
+    """The env of a case. Keys starting with `_` are class attributes, not config keys:
+    `_vehicle_min_speed` is `Vehicle.MIN_SPEED` (every car's, highway-env: -40) and
+    `_braking_min_speed` is `BrakingVehicle.MIN_SPEED`."""
+    config = {k: v for k, v in c["config"].items() if not k.startswith("_")}
+    Vehicle.MIN_SPEED = c["config"].get("_vehicle_min_speed", -40.0)
+    BrakingVehicle.MIN_SPEED = c["config"].get("_braking_min_speed", 0.0)
+    return gym.make(c["env_id"], config=config, render_mode=None)
 
 
 def row(u, step, action, reward, terminated, truncated, obs):
@@ -169,6 +218,29 @@ def cases():
                         rand_actions(s, 30, [3, 3, 4]),
                         ["highway-fast-v0, 20 cars, density 0.5", "200 m perception limit"],
                         discrete(), vehicles_density=0.5, simulation_frequency=sf))
+    # The artifact's environments (issue 16): braking traffic (every other car a BrakingVehicle),
+    # with the Table 1 minimum speeds (Vehicle 0, BrakingVehicle 1.0) and with the class defaults,
+    # and the weak ego brake (-3 / 0 / +5) in IDM traffic.
+    braking = dict(vehicles_density=0.5, simulation_frequency=15,
+                   other_vehicles_type="__main__.BrakingVehicle")
+    for s in range(2):
+        out.append(case(f"braking_traffic_table1_seed{s}", "highway-fast-v0", 60 + s,
+                        rand_actions(60 + s, 30, [3, 4, 3]),
+                        ["braking traffic (every other car -5 m/s^2 from reset, no IDM draws)",
+                         "BrakingVehicle.MIN_SPEED 1.0, Vehicle.MIN_SPEED 0"],
+                        discrete(), **braking, _vehicle_min_speed=0.0, _braking_min_speed=1.0))
+    out.append(case("braking_traffic_class_defaults", "highway-fast-v0", 62,
+                    rand_actions(62, 30, [1, 1, 1]),
+                    ["braking traffic with BrakingVehicle.MIN_SPEED 0 (class default)"],
+                    discrete(), **braking))
+    out.append(case("braking_traffic_crash", "highway-fast-v0", 63, [2] * 20,
+                    ["always accelerate into braking traffic: crash"],
+                    discrete(), **braking, _vehicle_min_speed=0.0, _braking_min_speed=1.0))
+    weak = {"type": "AsymmetricDiscreteAction", "longitudinal": True, "lateral": False,
+            "acceleration_range": (-3.0, 5.0), "actions_per_axis": 3}
+    out.append(case("weak_ego_brake", "highway-fast-v0", 64, rand_actions(64, 30, [3, 3, 4]),
+                    ["AsymmetricDiscreteAction -3 / 0 / +5 (the artifact's weak ego brake)"],
+                    weak, vehicles_density=0.5, simulation_frequency=15, _vehicle_min_speed=0.0))
     return out
 
 

@@ -117,9 +117,24 @@ pub enum Physics {
     Spec(SpecConfig),
 }
 
+/// Who the other cars are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum OtherVehicles {
+    /// highway-env's `IDMVehicle` (its default `other_vehicles_type`).
+    Idm,
+    /// The ABZ'25 artifact's `BrakingVehicle`: -5 m/s² on every step from reset (the traffic's
+    /// `brake_deceleration`), no IDM; its `randomize_behavior` is a no-op, so scene generation
+    /// draws no IDM exponent for it; its own `MIN_SPEED` ([`TrafficConfig::braking_min_speed`]).
+    Braking,
+}
+
 /// Worst-case traffic switches.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrafficConfig {
+    /// `other_vehicles_type`.
+    pub others: OtherVehicles,
+    /// `BrakingVehicle.MIN_SPEED` (the class: 0; the artifact's Table 1 script: 1.0).
+    pub braking_min_speed: f64,
     /// The first other car (directly ahead of the ego at reset) brakes from the start.
     pub front_brake: bool,
     /// Per control round, each non-braking other car starts (and keeps) an emergency brake
@@ -132,6 +147,8 @@ pub struct TrafficConfig {
 impl Default for TrafficConfig {
     fn default() -> Self {
         TrafficConfig {
+            others: OtherVehicles::Idm,
+            braking_min_speed: 0.0,
             front_brake: false,
             brake_probability: 0.0,
             brake_deceleration: 5.0,
@@ -334,6 +351,17 @@ impl EnvConfig {
         }
         if !(t.brake_deceleration.is_finite() && t.brake_deceleration >= 0.0) {
             return Err(bad("brake_deceleration", "must be finite and >= 0"));
+        }
+        if !(crate::physics::MIN_SPEED..=crate::physics::MAX_SPEED).contains(&t.braking_min_speed) {
+            return Err(bad(
+                "braking_min_speed",
+                format!(
+                    "must be within [{}, {}] m/s, got {}",
+                    crate::physics::MIN_SPEED,
+                    crate::physics::MAX_SPEED,
+                    t.braking_min_speed
+                ),
+            ));
         }
         if let Physics::Spec(s) = &self.physics {
             if !matches!(

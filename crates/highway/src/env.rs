@@ -2,7 +2,7 @@
 //!
 //! `step` does not allocate: all buffers are sized at `reset`.
 
-use crate::config::{ActionConfig, ConfigError, EnvConfig, Physics, SpecConfig};
+use crate::config::{ActionConfig, ConfigError, EnvConfig, OtherVehicles, Physics, SpecConfig};
 use crate::physics::{self, np_clip, Car, Driver, LENGTH};
 use crate::rng::Pcg64;
 use crate::spec::{self, Segment};
@@ -168,9 +168,7 @@ impl HighwayEnv {
             let mut x0 = x_max;
             x0 += offset * self.rng.uniform(0.9, 1.1);
             x_max = x_max.max(x0);
-            let mut car = Car::new(x0, v, Driver::Idm);
-            car.delta = self.rng.uniform(3.5, 4.5);
-            car.check_collisions = self.cfg.others_check_collisions;
+            let car = self.other_car(x0, v);
             self.cars.push(car);
         }
         self.finish_reset()
@@ -196,9 +194,7 @@ impl HighwayEnv {
             if r[0] == 0.0 {
                 continue;
             }
-            let mut car = Car::new(200.0 * (r[1] + xf_net), 80.0 * (r[3] + vf_net), Driver::Idm);
-            car.delta = self.rng.uniform(3.5, 4.5);
-            car.check_collisions = self.cfg.others_check_collisions;
+            let car = self.other_car(200.0 * (r[1] + xf_net), 80.0 * (r[3] + vf_net));
             self.cars.push(car);
         }
         if let Physics::Spec(s) = &self.cfg.physics {
@@ -215,6 +211,21 @@ impl HighwayEnv {
         Ok(self.finish_reset())
     }
 
+    /// A non-ego car of the configured type, after its `randomize_behavior()`: an IDM car draws
+    /// its exponent `DELTA` from the scene's stream; a braking car draws nothing.
+    fn other_car(&mut self, x: f64, v: f64) -> Car {
+        let mut car = match self.cfg.traffic.others {
+            OtherVehicles::Idm => {
+                let mut car = Car::new(x, v, Driver::Idm);
+                car.delta = self.rng.uniform(3.5, 4.5);
+                car
+            }
+            OtherVehicles::Braking => Car::new(x, v, Driver::Braking),
+        };
+        car.check_collisions = self.cfg.others_check_collisions;
+        car
+    }
+
     fn finish_reset(&mut self) -> Observation {
         if let ActionConfig::Meta { target_speeds, .. } = &self.cfg.action {
             // MDPVehicle: target = speed, then snapped to the grid via speed_to_index.
@@ -222,7 +233,10 @@ impl HighwayEnv {
             ego.target_speed = target_speeds[speed_to_index(target_speeds, ego.target_speed)];
         }
         for c in &mut self.cars {
-            c.min_speed = self.cfg.min_speed;
+            c.min_speed = match c.driver {
+                Driver::Braking => self.cfg.traffic.braking_min_speed,
+                Driver::Ego | Driver::Idm => self.cfg.min_speed,
+            };
         }
         if self.cfg.traffic.front_brake && self.cars.len() > 1 {
             self.cars[1].braking = true;
@@ -338,6 +352,9 @@ impl HighwayEnv {
                     Driver::Ego if meta => physics::kp_a() * (c.target_speed - c.v),
                     Driver::Ego => continue,
                     Driver::Idm if c.crashed => continue,
+                    // `BrakingVehicle.act()` every frame; a crashed one is clipped to
+                    // `-speed` in `vehicle_step`, as `clip_actions` does.
+                    Driver::Braking => brake,
                     Driver::Idm if c.braking => brake,
                     Driver::Idm => {
                         let front = if sorted {
@@ -380,6 +397,7 @@ impl HighwayEnv {
                 } else {
                     match c.driver {
                         Driver::Ego => ego_acc,
+                        Driver::Braking => brake,
                         Driver::Idm if c.braking => brake,
                         Driver::Idm => {
                             let front = physics::front_of(&self.cars, k).map(|f| &self.cars[f]);

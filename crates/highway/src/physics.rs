@@ -36,6 +36,8 @@ pub enum Driver {
     Ego,
     /// highway-env's `IDMVehicle` (MOBIL is inert on one lane).
     Idm,
+    /// The artifact's `BrakingVehicle` ([`crate::config::OtherVehicles::Braking`]).
+    Braking,
 }
 
 /// One vehicle. Positions are car centres.

@@ -10,7 +10,9 @@
 mod common;
 
 use common::{cell_f64, crate_dir, read_csv, DiffTracker};
-use highway::config::{ActionConfig, EnvConfig, RewardConfig, DEFAULT_TARGET_SPEEDS};
+use highway::config::{
+    ActionConfig, EnvConfig, OtherVehicles, RewardConfig, DEFAULT_TARGET_SPEEDS,
+};
 use highway::trace::{csv_header, csv_line, run_trace};
 use highway::HighwayEnv;
 use serde_json::Value;
@@ -59,6 +61,14 @@ fn config_from(case: &Value) -> EnvConfig {
                 acceleration_range: (num(&r[0]), num(&r[1])),
             }
         }
+        // The artifact's weak-ego-brake action (the generator's subclass of DiscreteAction).
+        "AsymmetricDiscreteAction" => {
+            let r = a["acceleration_range"].as_array().unwrap();
+            ActionConfig::Asymmetric {
+                brake: num(&r[0]),
+                accelerate: num(&r[1]),
+            }
+        }
         "DiscreteMetaAction" => ActionConfig::Meta {
             target_speeds: a
                 .get("target_speeds")
@@ -68,6 +78,19 @@ fn config_from(case: &Value) -> EnvConfig {
         },
         other => panic!("action type {other} not ported"),
     };
+    match k.get("other_vehicles_type").and_then(Value::as_str) {
+        None => {}
+        Some("__main__.BrakingVehicle") => cfg.traffic.others = OtherVehicles::Braking,
+        Some(other) => panic!("other_vehicles_type {other} not ported"),
+    }
+    // Class attributes the generator sets per case (`Vehicle.MIN_SPEED`,
+    // `BrakingVehicle.MIN_SPEED`; defaults -40 and 0).
+    if let Some(v) = k.get("_vehicle_min_speed") {
+        cfg.min_speed = num(v);
+    }
+    if let Some(v) = k.get("_braking_min_speed") {
+        cfg.traffic.braking_min_speed = num(v);
+    }
     let range = k["reward_speed_range"].as_array().unwrap();
     cfg.reward = RewardConfig {
         collision_reward: num(&k["collision_reward"]),
@@ -169,6 +192,20 @@ fn golden_traces_match_highway_env() {
         if matches!(cfg.action, ActionConfig::Meta { lateral: true, .. }) {
             covered.insert("5-action meta");
         }
+        if cfg.traffic.others == OtherVehicles::Braking {
+            covered.insert("braking traffic");
+            if cfg.traffic.braking_min_speed > 0.0 {
+                // The braking cars settle at their minimum speed, from below it never.
+                let last = expected.last().unwrap();
+                let v1 = cell_f64(last, "v1_v");
+                if (v1 - cfg.traffic.braking_min_speed).abs() < 0.05 {
+                    covered.insert("braking cars held at MIN_SPEED 1.0");
+                }
+            }
+        }
+        if matches!(cfg.action, ActionConfig::Asymmetric { .. }) {
+            covered.insert("asymmetric ego action");
+        }
         if cfg.vehicles_count == 20 && cfg.vehicles_density == 0.5 && !cfg.others_check_collisions {
             covered.insert("highway-fast-v0 20 cars density 0.5");
         }
@@ -254,6 +291,9 @@ fn golden_traces_match_highway_env() {
         diffs.report()
     );
     for needed in [
+        "braking traffic",
+        "braking cars held at MIN_SPEED 1.0",
+        "asymmetric ego action",
         "negative speed",
         "speed above 40",
         "crash",

@@ -59,7 +59,7 @@ proptest! {
     ) {
         let integrator = if euler { Integrator::Euler } else { Integrator::Exact };
         let mut cfg = spec_cfg(integrator, sim_freq, b_min, vehicles);
-        cfg.traffic = TrafficConfig { front_brake, brake_probability, brake_deceleration: 5.0 };
+        cfg.traffic = TrafficConfig { front_brake, brake_probability, ..TrafficConfig::default() };
         let mut env = HighwayEnv::new(cfg).unwrap();
         env.reset(seed);
         for &a in &actions {

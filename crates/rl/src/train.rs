@@ -22,7 +22,7 @@ use highway::HighwayEnv;
 use serde::Serialize;
 use shield::{
     argmax_brake_first, evaluate_from, initial_states, ActionMonitor, Controller, EvalConfig,
-    EvalEnv, EvalReport, InitialStates, QPolicy,
+    EvalEnv, EvalReport, InitialStates, QPolicy, Sampler,
 };
 
 /// Run options that are not part of the configuration file.
@@ -99,6 +99,9 @@ pub fn eval_config(cfg: &TrainConfig) -> EvalConfig {
             EvalEnvKind::Idm => EvalEnv::Idm,
             EvalEnvKind::FrontBrake => EvalEnv::FrontBrake,
         },
+        // The periodic evaluation replays scenes of its own environment (the committed
+        // networks' acceptance numbers are measured so).
+        sampler: Sampler::Scenes,
         controller: Controller::Nn,
         episodes: cfg.eval.episodes,
         sim_freq: cfg.eval.sim_freq,
@@ -262,7 +265,7 @@ fn train_on(
         ..eval_config(cfg)
     };
     let init = eval_pool
-        .install(|| initial_states(&ecfg))
+        .install(|| initial_states(&ecfg, monitor))
         .map_err(|e| TrainError::Eval(e.to_string()))?;
     let mut log = Vec::new();
 

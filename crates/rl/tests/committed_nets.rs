@@ -4,7 +4,7 @@
 
 use shield::{
     evaluate_from, initial_states, ActionMonitor, Controller, EvalConfig, EvalEnv,
-    MonitorConstants, QPolicy,
+    MonitorConstants, QPolicy, Sampler,
 };
 use std::path::PathBuf;
 
@@ -32,13 +32,14 @@ fn improved_net_meets_the_acceptance_numbers() {
     let policy = QPolicy::new(net).unwrap();
     let cfg = EvalConfig {
         env: EvalEnv::FrontBrake,
+        sampler: Sampler::Scenes,
         controller: Controller::Nn,
         episodes: 1000,
         sim_freq: 15,
         seed: 0,
         b_min: 5.0,
     };
-    let init = initial_states(&cfg).unwrap();
+    let init = initial_states(&cfg, &monitor()).unwrap();
     let r = evaluate_from(&policy, &monitor(), &cfg, &init).unwrap();
     assert_eq!(r.episodes, 1000);
     assert_eq!(r.crashes, 0, "{r:?}");

@@ -1,30 +1,57 @@
 //! The paper's Table 1: the network alone, monitored (VeriPhy) and shielded (JSC), from initial
-//! states inside the dL invariant, with IDM traffic or a front car that brakes.
+//! states inside the dL invariant, in the artifact's environments.
 //!
-//! Set-up as the artifact's `monitoring_evaluation.py`: single-lane highway-fast-v0 with
-//! `DiscreteAction` [-5, 5], the ABZ reward, vehicle density 0.5, 30 policy steps, speeds floored
-//! at 0 (`Vehicle.MIN_SPEED = 0`, a soft floor as in highway-env's clip), initial states
-//! by rejection sampling of highway-env scenes for consecutive seeds until `episodes` of them
-//! satisfy the invariant (Hback and the ordering of cars 3-5, decided exactly).
+//! Set-up as the artifact's `monitoring_evaluation-relaxed.py`: single-lane highway-fast-v0, the
+//! ABZ reward, vehicle density 0.5, 30 policy steps, `Vehicle.MIN_SPEED = 0` (a soft floor as in
+//! highway-env's clip). Environments ([`EvalEnv`]): IDM traffic with `DiscreteAction` [-5, 5];
+//! braking traffic (every other car the artifact's `BrakingVehicle`, minimum speed 1 m/s, the ego's
+//! brake -Bmin); the weak ego brake (-3 / 0 / +5 in IDM traffic); and the older variant where only
+//! the front car brakes. Initial states ([`Sampler`]): the artifact's (scenes of the braking
+//! environment kept under the monitor's relaxed invariant and increasing speeds, then seeded into
+//! each environment as observations), or scenes of the evaluated environment that satisfy the
+//! exact NCubeV precondition, replayed from their seed.
 
 use crate::monitor::ActionMonitor;
+use crate::monitor::PhysicalState;
 use crate::policy::{Controller, QPolicy};
-use highway::invariant::{rejection_sample, DlConstants};
+use highway::config::OtherVehicles;
+use highway::invariant::{rejection_sample, DlConstants, InitialState, SamplerStats};
 use highway::{ActionConfig, EnvConfig, HighwayEnv, RewardConfig};
 use rayon::prelude::*;
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum EvalEnv {
-    /// highway-env's IDM traffic; the ego brakes at -5.
+    /// highway-env's IDM traffic; the ego brakes at -5 (the artifact's "default").
     Idm,
-    /// The car ahead performs an emergency brake (-5 m/s^2, never below 0).
+    /// The artifact's braking traffic: every other car brakes at -5 m/s² from reset and ignores
+    /// IDM, down to 1 m/s (`BrakingVehicle.MIN_SPEED` as the Table 1 script sets it); the ego's
+    /// brake achieves only -Bmin. The paper's "frontBrake" rows.
+    Braking,
+    /// The artifact's weak ego brake: IDM traffic, the ego's actions -3 / 0 / +5.
+    WeakBrake,
+    /// Only the car ahead brakes (-5 m/s², never below 0); the ego's brake is -Bmin.
     FrontBrake,
+}
+
+/// How an evaluation's initial states are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Sampler {
+    /// The artifact's Table 1 set-up: `reset()` scenes of the braking-traffic environment for
+    /// consecutive seeds, kept when the monitor's relaxed invariant holds and the other cars'
+    /// relative speeds increase (`obs[8] < obs[13] < obs[18] < obs[23]`); every environment then
+    /// starts from the same observations, seeded as the artifact's `set_observation_seed` does
+    /// (only the ego and the observed cars).
+    Artifact,
+    /// Scenes of the evaluated environment whose observation satisfies the exact NCubeV
+    /// precondition (Hback, cars 3-5 ordered), each episode replaying its scene from the seed.
+    Scenes,
 }
 
 #[derive(Clone, Debug)]
 pub struct EvalConfig {
     pub env: EvalEnv,
+    pub sampler: Sampler,
     pub controller: Controller,
     pub episodes: usize,
     pub sim_freq: u32,
@@ -71,13 +98,21 @@ pub fn env_config(cfg: &EvalConfig) -> Result<EnvConfig, EvalError> {
             acceleration_range: (-5.0, 5.0),
         },
         // The worst case the model allows: the ego's brake achieves only -Bmin.
-        EvalEnv::FrontBrake => ActionConfig::Asymmetric {
+        EvalEnv::Braking | EvalEnv::FrontBrake => ActionConfig::Asymmetric {
             brake: -cfg.b_min,
+            accelerate: 5.0,
+        },
+        EvalEnv::WeakBrake => ActionConfig::Asymmetric {
+            brake: -3.0,
             accelerate: 5.0,
         },
     };
     e.reward = RewardConfig::abz();
     e.traffic.front_brake = cfg.env == EvalEnv::FrontBrake;
+    if cfg.env == EvalEnv::Braking {
+        e.traffic.others = OtherVehicles::Braking;
+        e.traffic.braking_min_speed = 1.0;
+    }
     // The artifact's evaluation patches `Vehicle.MIN_SPEED = 0` so that braking never reverses.
     e.min_speed = 0.0;
     e.validate()
@@ -99,32 +134,42 @@ pub fn evaluate(
     monitor: &ActionMonitor,
     cfg: &EvalConfig,
 ) -> Result<EvalReport, EvalError> {
-    let init = initial_states(cfg)?;
+    let init = initial_states(cfg, monitor)?;
     let mut r = evaluate_from(policy, monitor, cfg, &init)?;
     r.time_s += init.time_s;
     Ok(r)
 }
 
-/// The initial states of an evaluation: they depend only on the scene generator (seed, density,
-/// simulation settings) and the invariant's Bmin, not on the controller or the front car's
-/// behaviour, so one set serves every row of the table.
+/// The initial states of an evaluation: they depend only on the sampler, the scene generator
+/// (seed, density, simulation settings, and for [`Sampler::Scenes`] the evaluated environment's
+/// traffic) and the invariant, not on the controller, so one set serves every row of the table
+/// that shares them.
 pub struct InitialStates {
     pub states: Vec<highway::invariant::InitialState>,
     pub scenes: u64,
     pub time_s: f64,
 }
 
-pub fn initial_states(cfg: &EvalConfig) -> Result<InitialStates, EvalError> {
+pub fn initial_states(
+    cfg: &EvalConfig,
+    monitor: &ActionMonitor,
+) -> Result<InitialStates, EvalError> {
     let started = std::time::Instant::now();
-    let env_cfg = env_config(cfg)?;
-    let consts = DlConstants::paper(cfg.b_min);
-    let (initial, stats) = rejection_sample(
-        &env_cfg,
-        &consts,
-        cfg.seed,
-        cfg.episodes,
-        (cfg.episodes as u64).saturating_mul(1000).max(10_000),
-    )?;
+    let max_proposals = (cfg.episodes as u64).saturating_mul(1000).max(10_000);
+    let (initial, stats) = match cfg.sampler {
+        Sampler::Scenes => {
+            let env_cfg = env_config(cfg)?;
+            let consts = DlConstants::paper(cfg.b_min);
+            rejection_sample(&env_cfg, &consts, cfg.seed, cfg.episodes, max_proposals)?
+        }
+        Sampler::Artifact => {
+            let braking = env_config(&EvalConfig {
+                env: EvalEnv::Braking,
+                ..cfg.clone()
+            })?;
+            artifact_sample(&braking, monitor, cfg.seed, cfg.episodes, max_proposals)?
+        }
+    };
     if initial.len() < cfg.episodes {
         return Err(EvalError::Setup(format!(
             "only {} of {} initial states inside the invariant after {} scenes",
@@ -138,6 +183,38 @@ pub fn initial_states(cfg: &EvalConfig) -> Result<InitialStates, EvalError> {
         scenes: stats.proposals,
         time_s: started.elapsed().as_secs_f64(),
     })
+}
+
+/// [`Sampler::Artifact`]'s rejection loop over `reset()` scenes of `env_cfg` (the braking
+/// traffic). The invariant is decided in outward-rounded intervals on the f32 observation the
+/// network reads (undecided counts as outside), with the monitor's relaxed speed bounds.
+fn artifact_sample(
+    env_cfg: &EnvConfig,
+    monitor: &ActionMonitor,
+    first_seed: u64,
+    n: usize,
+    max_proposals: u64,
+) -> Result<(Vec<InitialState>, SamplerStats), EvalError> {
+    let mut env = HighwayEnv::new(env_cfg.clone())?;
+    let mut out = Vec::with_capacity(n);
+    let mut stats = SamplerStats::default();
+    let mut seed = first_seed;
+    while out.len() < n && stats.proposals < max_proposals {
+        let obs = env.reset(seed);
+        stats.proposals += 1;
+        let inside =
+            PhysicalState::from_observation(&obs).is_some_and(|s| monitor.inside_invariant(&s));
+        let ordered = obs[8] < obs[13] && obs[13] < obs[18] && obs[18] < obs[23];
+        if inside && ordered {
+            out.push(InitialState {
+                seed,
+                obs: obs.map(f64::from),
+            });
+            stats.accepted += 1;
+        }
+        seed = seed.wrapping_add(1);
+    }
+    Ok((out, stats))
 }
 
 /// [`evaluate`] from initial states sampled before (with the same seed, density and Bmin).
@@ -157,7 +234,10 @@ pub fn evaluate_from(
             || HighwayEnv::new(env_cfg.clone()),
             |env, init| {
                 let env = env.as_mut().map_err(|e| EvalError::Env(e.clone()))?;
-                let mut obs = env.reset(init.seed);
+                let mut obs = match cfg.sampler {
+                    Sampler::Scenes => env.reset(init.seed),
+                    Sampler::Artifact => env.reset_from_observation(init.seed, &init.obs)?,
+                };
                 let mut ep = Episode {
                     reward: 0.0,
                     crashed: false,

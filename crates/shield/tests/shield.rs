@@ -117,6 +117,7 @@ fn run_at(
 ) -> shield::EvalReport {
     let cfg = EvalConfig {
         env,
+        sampler: shield::Sampler::Scenes,
         controller,
         episodes: 60,
         sim_freq,
@@ -166,4 +167,85 @@ fn results_do_not_depend_on_the_thread_count() {
         (a.reward_mean, a.crashes, a.actions, a.interventions),
         (b.reward_mean, b.crashes, b.actions, b.interventions)
     );
+}
+
+/// The artifact's Table 1 sampler (issue 16): every state is inside the monitor's relaxed
+/// invariant with increasing relative speeds, sampled from braking-traffic scenes, and seeding a
+/// state into an environment reproduces its observation exactly (scene → observation → seeded
+/// scene → the same observation), in every environment.
+#[test]
+fn artifact_initial_states_round_trip_through_observation_seeding() {
+    let relaxed =
+        ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(5.0), (-0.5, 40.5))
+            .unwrap();
+    let cfg = EvalConfig {
+        env: EvalEnv::Idm,
+        sampler: shield::Sampler::Artifact,
+        controller: Controller::Nn,
+        episodes: 200,
+        sim_freq: 15,
+        seed: 0,
+        b_min: 5.0,
+    };
+    let init = shield::initial_states(&cfg, &relaxed).unwrap();
+    assert_eq!(init.states.len(), 200);
+    assert!(init.scenes >= 200);
+    for env in [
+        EvalEnv::Idm,
+        EvalEnv::Braking,
+        EvalEnv::WeakBrake,
+        EvalEnv::FrontBrake,
+    ] {
+        let ecfg = shield::evaluate::env_config(&EvalConfig { env, ..cfg.clone() }).unwrap();
+        let mut sim = highway::HighwayEnv::new(ecfg).unwrap();
+        for s in &init.states {
+            let o: [f32; 25] = s.obs.map(|v| v as f32);
+            let st = PhysicalState::from_observation(&o).unwrap();
+            assert!(relaxed.inside_invariant(&st), "seed {}", s.seed);
+            assert!(
+                o[8] < o[13] && o[13] < o[18] && o[18] < o[23],
+                "seed {}",
+                s.seed
+            );
+            let seeded = sim.reset_from_observation(s.seed, &s.obs).unwrap();
+            assert_eq!(
+                seeded, o,
+                "{env:?}, seed {}: seeding changed the observation",
+                s.seed
+            );
+        }
+    }
+    // The sampler draws from braking-traffic scenes: the first accepted scene, reset in the
+    // braking environment, shows that observation.
+    let braking = shield::evaluate::env_config(&EvalConfig {
+        env: EvalEnv::Braking,
+        ..cfg.clone()
+    })
+    .unwrap();
+    let mut sim = highway::HighwayEnv::new(braking).unwrap();
+    let first = &init.states[0];
+    assert_eq!(sim.reset(first.seed).map(f64::from), first.obs);
+}
+
+/// In braking traffic (every other car at -5 m/s² from reset) a network that always
+/// accelerates crashes in nearly every episode; monitored, it does not.
+#[test]
+fn braking_traffic_crashes_the_accelerator_unless_monitored() {
+    let gas = constant_net([0.0, 0.5, 1.0]);
+    let cfg = |controller| EvalConfig {
+        env: EvalEnv::Braking,
+        sampler: shield::Sampler::Artifact,
+        controller,
+        episodes: 100,
+        sim_freq: 15,
+        seed: 0,
+        b_min: 5.0,
+    };
+    let relaxed =
+        ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(5.0), (-0.5, 40.5))
+            .unwrap();
+    let nn = evaluate(&gas, &relaxed, &cfg(Controller::Nn)).unwrap();
+    assert!(nn.crash_rate > 0.9, "{nn:?}");
+    let m = evaluate(&gas, &relaxed, &cfg(Controller::Monitor)).unwrap();
+    assert!(m.crashes < nn.crashes, "{m:?}");
 }

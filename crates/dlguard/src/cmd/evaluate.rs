@@ -3,7 +3,7 @@
 use super::{load_model, CmdResult, Failure};
 use shield::{
     evaluate_from, initial_states, ActionMonitor, Controller, EvalConfig, EvalEnv,
-    MonitorConstants, QPolicy,
+    MonitorConstants, QPolicy, Sampler,
 };
 use std::path::PathBuf;
 
@@ -11,8 +11,23 @@ use std::path::PathBuf;
 pub enum EnvArg {
     /// IDM traffic (highway-env's default); the ego brakes at -5.
     Idm,
-    /// The car ahead performs an emergency brake.
+    /// The artifact's braking traffic: every other car brakes at -5 m/s² from reset (down to
+    /// 1 m/s), the ego's brake is -Bmin (the paper's "frontBrake" rows).
+    Braking,
+    /// The artifact's weak ego brake: IDM traffic, the ego's actions -3 / 0 / +5.
+    WeakBrake,
+    /// Only the car ahead brakes (never below 0); the ego's brake is -Bmin.
     FrontBrake,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SamplerArg {
+    /// The artifact's Table 1 set-up: scenes of the braking environment kept under the relaxed
+    /// invariant with increasing speeds, seeded into every environment as observations.
+    Artifact,
+    /// Scenes of the evaluated environment inside the exact NCubeV precondition, replayed from
+    /// their seeds.
+    Scenes,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -36,10 +51,13 @@ pub struct Args {
     /// The traffic the ego car meets.
     #[arg(long, value_enum, default_value = "idm")]
     pub env: EnvArg,
+    /// How the initial states are drawn.
+    #[arg(long, value_enum, default_value = "artifact")]
+    pub sampler: SamplerArg,
     /// Who picks the ego car's action.
     #[arg(long, value_enum, default_value = "nn")]
     pub controller: ControllerArg,
-    /// All three controllers in both environments (the whole Table 1).
+    /// All three controllers in IDM and braking traffic (the whole Table 1).
     #[arg(long)]
     pub table: bool,
     /// Episodes per row (the paper: 1000), each from a sampled initial state inside the
@@ -102,7 +120,7 @@ pub fn run(args: Args) -> CmdResult {
     let policy = QPolicy::new(net).map_err(|e| Failure::input(format!("error: {e}")))?;
     let mut runs = Vec::new();
     let envs = if args.table {
-        vec![EnvArg::Idm, EnvArg::FrontBrake]
+        vec![EnvArg::Idm, EnvArg::Braking]
     } else {
         vec![args.env]
     };
@@ -116,13 +134,22 @@ pub fn run(args: Args) -> CmdResult {
         vec![args.controller]
     };
     let started = std::time::Instant::now();
-    let mut init = None;
+    // Initial states by (sampler, scene generator): the artifact's serve every environment,
+    // scenes are the evaluated environment's own.
+    let mut inits: Vec<(Option<EnvArg>, shield::InitialStates)> = Vec::new();
+    let mut sampling_s = 0.0;
     for &e in &envs {
         for &c in &controllers {
             let cfg = EvalConfig {
                 env: match e {
                     EnvArg::Idm => EvalEnv::Idm,
+                    EnvArg::Braking => EvalEnv::Braking,
+                    EnvArg::WeakBrake => EvalEnv::WeakBrake,
                     EnvArg::FrontBrake => EvalEnv::FrontBrake,
+                },
+                sampler: match args.sampler {
+                    SamplerArg::Artifact => Sampler::Artifact,
+                    SamplerArg::Scenes => Sampler::Scenes,
                 },
                 controller: match c {
                     ControllerArg::Nn => Controller::Nn,
@@ -134,12 +161,18 @@ pub fn run(args: Args) -> CmdResult {
                 seed: args.seed,
                 b_min: args.bmin,
             };
-            // One set of initial states serves every row (see shield::initial_states).
-            if init.is_none() {
-                init =
-                    Some(initial_states(&cfg).map_err(|e| Failure::input(format!("error: {e}")))?);
+            let key = (args.sampler == SamplerArg::Scenes).then_some(e);
+            if !inits.iter().any(|(k, _)| *k == key) {
+                let i = initial_states(&cfg, &monitor)
+                    .map_err(|e| Failure::input(format!("error: {e}")))?;
+                sampling_s += i.time_s;
+                inits.push((key, i));
             }
-            let states = init.as_ref().expect("sampled above");
+            let states = &inits
+                .iter()
+                .find(|(k, _)| *k == key)
+                .expect("sampled above")
+                .1;
             let r = evaluate_from(&policy, &monitor, &cfg, states)
                 .map_err(|e| Failure::input(format!("error: {e}")))?;
             runs.push((cfg, r));
@@ -152,13 +185,13 @@ pub fn run(args: Args) -> CmdResult {
                 let mut j = serde_json::to_value(r).expect("json");
                 j["env"] = serde_json::to_value(c.env).expect("json");
                 j["controller"] = serde_json::to_value(c.controller).expect("json");
+                j["sampler"] = serde_json::to_value(c.sampler).expect("json");
                 j
             })
             .collect();
         let total = started.elapsed().as_secs_f64();
-        let sampling = init.as_ref().map_or(0.0, |i| i.time_s);
         let out = if args.table {
-            serde_json::json!({ "runs": v, "sampling_s": sampling, "time_s": total })
+            serde_json::json!({ "runs": v, "sampling_s": sampling_s, "time_s": total })
         } else {
             let mut one = v.into_iter().next().expect("one run");
             one["time_s"] = serde_json::json!(total);
@@ -186,7 +219,7 @@ pub fn run(args: Args) -> CmdResult {
         println!(
             "total {:.2}s (initial-state sampling {:.2}s)",
             started.elapsed().as_secs_f64(),
-            init.as_ref().map_or(0.0, |i| i.time_s)
+            sampling_s
         );
     }
     Ok(0)

@@ -1,7 +1,9 @@
 //! `dlguard sim`: highway simulator traces and benchmarks.
 
 use super::{CmdResult, Failure};
-use highway::config::{ActionConfig, EnvConfig, Integrator, Physics, RewardConfig, SpecConfig};
+use highway::config::{
+    ActionConfig, EnvConfig, Integrator, OtherVehicles, Physics, RewardConfig, SpecConfig,
+};
 use highway::trace::{csv_header, csv_line, run_trace, trace_from_reset, TraceRow};
 use highway::HighwayEnv;
 use std::io::Write;
@@ -35,7 +37,7 @@ pub enum SamplerKind {
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard sim initial-states --n 100 > states.csv\n  dlguard sim initial-states --method direct --n 1000 --b-min 3 --first-seed 7\n\nOne row per state: the 25 normalised observation values (5 cars x presence, x, y, vx, vy)."
+    after_help = "Examples:\n  dlguard sim initial-states --n 100 > states.jsonl\n  dlguard sim initial-states --method direct --n 1000 --b-min 3 --first-seed 7\n\nOne JSON line per state: {\"obs\": the 25 normalised observation values (5 cars x presence, x, y,\nvx, vy), \"seed\": the reset seed of its scene}; the acceptance rate goes to stderr."
 )]
 pub struct InitialStatesArgs {
     /// How states are drawn.
@@ -59,6 +61,15 @@ pub struct InitialStatesArgs {
     /// Rejection: give up after this many scenes.
     #[arg(long, default_value_t = 1_000_000)]
     max_proposals: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OthersArg {
+    /// highway-env's IDM cars (its default `other_vehicles_type`).
+    Idm,
+    /// The artifact's braking traffic: every other car brakes at -5 m/s² from reset and ignores
+    /// IDM (its `BrakingVehicle`, whose `randomize_behavior` draws nothing).
+    Braking,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -99,7 +110,7 @@ pub enum IntegratorArg {
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard sim trace --seed 1 --actions 2,2,2,2,2,2\n  dlguard sim trace --config highway-fast-v0 --vehicles 4 --actions 0,1,2 --format json\n  dlguard sim trace --mode spec --b-min 3 --integrator euler --front-brake --actions 1,1,1,1\n\nCSV columns: step, reward, crashed, then x, y, vx, vy, heading of every car (ego first)."
+    after_help = "Examples:\n  dlguard sim trace --seed 1 --actions 2,2,2,2,2,2\n  dlguard sim trace --config highway-fast-v0 --vehicles 4 --actions 0,1,2 --format json\n  dlguard sim trace --mode spec --b-min 3 --integrator euler --front-brake --actions 1,1,1,1\n  dlguard sim trace --config highway-fast-v0 --density 0.5 --sim-freq 15 --others braking \\\n      --braking-min-speed 1 --min-speed 0 --seed 60 --actions 0,1,2,1\n  dlguard sim trace --config highway-fast-v0 --density 0.5 --sim-freq 15 --ego-brake 3 --actions 0,0,2\n\nCSV columns: step, time_s, action, ego_x, ego_v, ego_crashed, reward, terminated, truncated,\nx and speed of the first four other cars (v1_x, v1_v, ...), and the 25 observation values\n(obs_0 ... obs_24), floats printed as Python's repr (the golden traces' format)."
 )]
 pub struct TraceArgs {
     /// Environment preset (gymnasium id).
@@ -135,6 +146,21 @@ pub struct TraceArgs {
     /// DiscreteAction acceleration range `lo,hi`.
     #[arg(long, default_value = "-5,5", allow_hyphen_values = true)]
     accel_range: String,
+    /// The ABZ'25 artifact's weak ego brake: the three actions are -B, 0 and +5 m/s²
+    /// (its AsymmetricDiscreteAction) instead of DiscreteAction's evenly spaced range.
+    #[arg(long, value_name = "B", allow_hyphen_values = true)]
+    ego_brake: Option<f64>,
+    /// Who the other cars are.
+    #[arg(long, value_enum, default_value = "idm")]
+    others: OthersArg,
+    /// `BrakingVehicle.MIN_SPEED` with --others braking, m/s (the class: 0; the artifact's
+    /// Table 1 script: 1).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    braking_min_speed: f64,
+    /// `Vehicle.MIN_SPEED` of the ego and the IDM cars, m/s (highway-env: -40; the artifact's
+    /// evaluation: 0).
+    #[arg(long, default_value_t = highway::physics::MIN_SPEED, allow_hyphen_values = true)]
+    min_speed: f64,
     /// DiscreteMetaAction target speeds (default 20,25,30).
     #[arg(long)]
     target_speeds: Option<String>,
@@ -326,6 +352,28 @@ fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
         RewardPreset::Abz => RewardConfig::abz(),
         RewardPreset::HighwayEnv => RewardConfig::highway_env_default(),
     };
+    if let Some(b) = a.ego_brake {
+        let b = finite("ego-brake", b)?;
+        if a.action != ActionKind::Discrete {
+            return Err(Failure::input("error: --ego-brake needs --action discrete"));
+        }
+        if !(b > 0.0 && b <= highway::config::MAX_ACCELERATION) {
+            return Err(Failure::input(format!(
+                "error: --ego-brake {b}: need 0 < B <= {} m/s²",
+                highway::config::MAX_ACCELERATION
+            )));
+        }
+        cfg.action = ActionConfig::Asymmetric {
+            brake: -b,
+            accelerate: 5.0,
+        };
+    }
+    cfg.traffic.others = match a.others {
+        OthersArg::Idm => OtherVehicles::Idm,
+        OthersArg::Braking => OtherVehicles::Braking,
+    };
+    cfg.traffic.braking_min_speed = finite("braking-min-speed", a.braking_min_speed)?;
+    cfg.min_speed = finite("min-speed", a.min_speed)?;
     cfg.traffic.front_brake = a.front_brake;
     cfg.traffic.brake_probability = finite("brake-probability", a.brake_probability)?;
     if a.mode == Mode::Spec {
@@ -642,6 +690,88 @@ mod tests {
             .join("../highway/tests/data")
             .join(name);
         std::fs::read_to_string(p).expect("golden trace")
+    }
+
+    /// The actions of a golden trace (its `action` column after the reset row).
+    fn golden_actions(csv: &str) -> String {
+        csv.lines()
+            .skip(2)
+            .map(|l| l.split(',').nth(2).unwrap())
+            .collect::<Vec<_>>()
+            .join(",")
+    }
+
+    /// The artifact's environments through the command line, against real highway-env with the
+    /// generator's `BrakingVehicle` and `AsymmetricDiscreteAction`: braking traffic with the
+    /// Table 1 minimum speeds, and the weak ego brake.
+    #[test]
+    fn artifact_environments_equal_their_golden_traces() {
+        let fast = [
+            "--config",
+            "highway-fast-v0",
+            "--density",
+            "0.5",
+            "--sim-freq",
+            "15",
+        ];
+        for (file, extra, seed) in [
+            (
+                "braking_traffic_table1_seed0.csv",
+                &[
+                    "--others",
+                    "braking",
+                    "--braking-min-speed",
+                    "1",
+                    "--min-speed",
+                    "0",
+                ][..],
+                "60",
+            ),
+            (
+                "braking_traffic_crash.csv",
+                &[
+                    "--others",
+                    "braking",
+                    "--braking-min-speed",
+                    "1",
+                    "--min-speed",
+                    "0",
+                ][..],
+                "63",
+            ),
+            (
+                "braking_traffic_class_defaults.csv",
+                &["--others", "braking"][..],
+                "62",
+            ),
+            (
+                "weak_ego_brake.csv",
+                &["--ego-brake", "3", "--min-speed", "0"][..],
+                "64",
+            ),
+        ] {
+            let theirs = golden(file);
+            let actions = golden_actions(&theirs);
+            let mut args: Vec<&str> = fast.to_vec();
+            args.extend_from_slice(extra);
+            args.extend_from_slice(&["--seed", seed, "--actions", &actions]);
+            let a = trace_args(&args);
+            assert_eq!(render_trace(&a).unwrap(), theirs, "{file}");
+        }
+        // --ego-brake is DiscreteAction's alternative, not meta's.
+        let a = trace_args(&["--action", "meta", "--ego-brake", "3", "--actions", "1"]);
+        assert_eq!(render_trace(&a).unwrap_err().code, 2);
+        let a = trace_args(&["--ego-brake", "-3", "--actions", "1"]);
+        assert_eq!(render_trace(&a).unwrap_err().code, 2);
+        let a = trace_args(&[
+            "--others",
+            "braking",
+            "--braking-min-speed",
+            "99",
+            "--actions",
+            "1",
+        ]);
+        assert_eq!(render_trace(&a).unwrap_err().code, 2);
     }
 
     #[test]
