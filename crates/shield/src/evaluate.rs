@@ -43,6 +43,11 @@ pub enum Sampler {
     /// starts from the same observations, seeded as the artifact's `set_observation_seed` does
     /// (only the ego and the observed cars).
     Artifact,
+    /// The artifact's states (the same acceptance rule and seeds), each episode replaying its
+    /// whole braking-traffic scene from the seed instead of seeding the observation (in the
+    /// braking environment only: another environment would generate another scene). Isolates
+    /// what observation seeding changes.
+    ArtifactScenes,
     /// Scenes of the evaluated environment whose observation satisfies the exact NCubeV
     /// precondition (Hback, cars 3-5 ordered), each episode replaying its scene from the seed.
     Scenes,
@@ -162,7 +167,12 @@ pub fn initial_states(
             let consts = DlConstants::paper(cfg.b_min);
             rejection_sample(&env_cfg, &consts, cfg.seed, cfg.episodes, max_proposals)?
         }
-        Sampler::Artifact => {
+        Sampler::Artifact | Sampler::ArtifactScenes => {
+            if cfg.sampler == Sampler::ArtifactScenes && cfg.env != EvalEnv::Braking {
+                return Err(EvalError::Setup(
+                    "the artifact-scenes sampler replays braking-traffic scenes: use it with the braking environment".into(),
+                ));
+            }
             let braking = env_config(&EvalConfig {
                 env: EvalEnv::Braking,
                 ..cfg.clone()
@@ -235,7 +245,7 @@ pub fn evaluate_from(
             |env, init| {
                 let env = env.as_mut().map_err(|e| EvalError::Env(e.clone()))?;
                 let mut obs = match cfg.sampler {
-                    Sampler::Scenes => env.reset(init.seed),
+                    Sampler::Scenes | Sampler::ArtifactScenes => env.reset(init.seed),
                     Sampler::Artifact => env.reset_from_observation(init.seed, &init.obs)?,
                 };
                 let mut ep = Episode {

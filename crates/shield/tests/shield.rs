@@ -225,6 +225,23 @@ fn artifact_initial_states_round_trip_through_observation_seeding() {
     let mut sim = highway::HighwayEnv::new(braking).unwrap();
     let first = &init.states[0];
     assert_eq!(sim.reset(first.seed).map(f64::from), first.obs);
+    // Replaying the artifact's states as whole scenes only makes sense in braking traffic.
+    let idm_scenes = EvalConfig {
+        sampler: shield::Sampler::ArtifactScenes,
+        ..cfg.clone()
+    };
+    assert!(shield::initial_states(&idm_scenes, &relaxed).is_err());
+    let braking_scenes = EvalConfig {
+        env: EvalEnv::Braking,
+        ..idm_scenes
+    };
+    let again = shield::initial_states(&braking_scenes, &relaxed).unwrap();
+    let seeds = |i: &shield::InitialStates| i.states.iter().map(|s| s.seed).collect::<Vec<_>>();
+    assert_eq!(
+        seeds(&again),
+        seeds(&init),
+        "the same states, however they are replayed"
+    );
 }
 
 /// In braking traffic (every other car at -5 m/s² from reset) a network that always

@@ -25,6 +25,9 @@ pub enum SamplerArg {
     /// The artifact's Table 1 set-up: scenes of the braking environment kept under the relaxed
     /// invariant with increasing speeds, seeded into every environment as observations.
     Artifact,
+    /// The artifact's states replayed as whole braking-traffic scenes (with --env braking
+    /// only): what observation seeding changes.
+    ArtifactScenes,
     /// Scenes of the evaluated environment inside the exact NCubeV precondition, replayed from
     /// their seeds.
     Scenes,
@@ -149,6 +152,7 @@ pub fn run(args: Args) -> CmdResult {
                 },
                 sampler: match args.sampler {
                     SamplerArg::Artifact => Sampler::Artifact,
+                    SamplerArg::ArtifactScenes => Sampler::ArtifactScenes,
                     SamplerArg::Scenes => Sampler::Scenes,
                 },
                 controller: match c {
