@@ -110,7 +110,7 @@ fn cut(s: &str) -> &str {
 }
 
 fn scratch(name: &str, text: &str) -> String {
-    repo_scratch(name, text.as_bytes())
+    scratch_bytes(name, text.as_bytes())
 }
 
 fn entry(problem: &str) -> String {
@@ -397,7 +397,7 @@ fn damaged_onnx_files_are_refused() {
     assert!(matches!(ok.code, Some(0 | 1 | 3)), "{}", cut(&ok.stderr));
     for k in 1..=12 {
         let cut_at = good.len() * k / 13;
-        let p = repo_scratch(&format!("trunc{k}.onnx"), &good[..cut_at]);
+        let p = scratch_bytes(&format!("trunc{k}.onnx"), &good[..cut_at]);
         let r = dlguard(&["verify", "--net", &p, "--vnnlib", &v, "--quiet"]);
         assert_eq!(r.code, Some(2), "truncated at {cut_at}: {}", cut(&r.stderr));
         assert!(
@@ -418,7 +418,7 @@ fn damaged_onnx_files_are_refused() {
             let i = (state >> 33) as usize % bad.len();
             bad[i] ^= (state >> 13) as u8 | 1;
         }
-        let p = repo_scratch(&format!("flip{k}.onnx"), &bad);
+        let p = scratch_bytes(&format!("flip{k}.onnx"), &bad);
         let r = dlguard(&[
             "verify",
             "--net",
@@ -477,7 +477,7 @@ fn hostile_training_configs_are_located_errors() {
 }
 
 /// A scratch file (in a per-process temporary directory; parent directories created).
-fn repo_scratch(name: &str, bytes: &[u8]) -> String {
+fn scratch_bytes(name: &str, bytes: &[u8]) -> String {
     let dir = std::env::temp_dir().join(format!("dlguard-hostile-{}", std::process::id()));
     let p = dir.join(name);
     std::fs::create_dir_all(p.parent().unwrap()).unwrap();

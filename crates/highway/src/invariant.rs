@@ -187,15 +187,33 @@ pub fn rejection_sample(
     n: usize,
     max_proposals: u64,
 ) -> Result<(Vec<InitialState>, SamplerStats), crate::EnvError> {
+    rejection_sample_by(cfg, first_seed, n, max_proposals, |obs| {
+        check_observation(consts, &widen(obs)).is_ok()
+    })
+}
+
+/// The rejection loop with another acceptance rule: `reset()` scenes of `cfg` for seeds
+/// `first_seed, first_seed + 1, ...`, keeping those whose observation `accept`s, until `n` are
+/// found or `max_proposals` seeds were tried.
+pub fn rejection_sample_by(
+    cfg: &EnvConfig,
+    first_seed: u64,
+    n: usize,
+    max_proposals: u64,
+    mut accept: impl FnMut(&Observation) -> bool,
+) -> Result<(Vec<InitialState>, SamplerStats), crate::EnvError> {
     let mut env = HighwayEnv::new(cfg.clone())?;
     let mut out = Vec::with_capacity(n);
     let mut stats = SamplerStats::default();
     let mut seed = first_seed;
     while out.len() < n && stats.proposals < max_proposals {
-        let obs = widen(&env.reset(seed));
+        let obs = env.reset(seed);
         stats.proposals += 1;
-        if check_observation(consts, &obs).is_ok() {
-            out.push(InitialState { seed, obs });
+        if accept(&obs) {
+            out.push(InitialState {
+                seed,
+                obs: widen(&obs),
+            });
             stats.accepted += 1;
         }
         seed = seed.wrapping_add(1);

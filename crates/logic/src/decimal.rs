@@ -123,10 +123,18 @@ fn check_range(r: &Rational) -> Result<(), DecimalError> {
     if r.is_zero() {
         return Ok(());
     }
-    let max = Rational::from_integer(BigInt::from(2).pow(1024u32) - BigInt::from(2).pow(971u32));
-    let min = Rational::new(BigInt::from(1), BigInt::from(2).pow(1074u32));
+    // f64::MAX = 2^1024 - 2^971 and the smallest subnormal 2^-1074, exactly; built once, not
+    // per literal.
+    static BOUNDS: std::sync::OnceLock<(Rational, Rational)> = std::sync::OnceLock::new();
+    let (max, min) = BOUNDS.get_or_init(|| {
+        let p2 = |n: u32| Pow::pow(BigInt::from(2), n);
+        (
+            Rational::from_integer(p2(1024) - p2(971)),
+            Rational::new(BigInt::from(1), p2(1074)),
+        )
+    });
     let a = r.abs();
-    if a > max || a < min {
+    if a > *max || a < *min {
         Err(DecimalError::OutOfRange)
     } else {
         Ok(())

@@ -145,25 +145,7 @@ impl<'e> Expander<'e> {
             Formula::True | Formula::False => f.clone(),
             Formula::Cmp(op, x, y) => Formula::Cmp(*op, self.term(x)?, self.term(y)?),
             Formula::Not(g) => Formula::Not(b(self, g)?),
-            Formula::And(..) | Formula::Or(..) => {
-                // Long chains of conjuncts/disjuncts: iterate instead of recursing.
-                let mut parts = Vec::new();
-                let mut cur = f;
-                let is_and = matches!(f, Formula::And(..));
-                while let (Formula::And(l, r), true) | (Formula::Or(l, r), false) = (cur, is_and) {
-                    parts.push(self.formula(l)?);
-                    cur = r;
-                }
-                let mut acc = self.formula(cur)?;
-                while let Some(l) = parts.pop() {
-                    acc = if is_and {
-                        Formula::And(Box::new(l), Box::new(acc))
-                    } else {
-                        Formula::Or(Box::new(l), Box::new(acc))
-                    };
-                }
-                acc
-            }
+            Formula::And(..) | Formula::Or(..) => map_chain(f, |g| self.formula(g))?,
             Formula::Imply(x, y) => Formula::Imply(b(self, x)?, b(self, y)?),
             Formula::Equiv(x, y) => Formula::Equiv(b(self, x)?, b(self, y)?),
             Formula::Forall(vs, g) => Formula::Forall(vs.clone(), b(self, g)?),
@@ -329,23 +311,8 @@ impl UnifyConstants {
             Formula::Cmp(op, x, y) => Formula::Cmp(*op, self.term(x), self.term(y)),
             Formula::Not(g) => Formula::Not(b(g)),
             Formula::And(..) | Formula::Or(..) => {
-                // Long chains of conjuncts/disjuncts: iterate instead of recursing.
-                let is_and = matches!(f, Formula::And(..));
-                let mut parts = Vec::new();
-                let mut cur = f;
-                while let (Formula::And(l, r), true) | (Formula::Or(l, r), false) = (cur, is_and) {
-                    parts.push(self.formula(l));
-                    cur = r;
-                }
-                let mut acc = self.formula(cur);
-                while let Some(l) = parts.pop() {
-                    acc = if is_and {
-                        Formula::And(Box::new(l), Box::new(acc))
-                    } else {
-                        Formula::Or(Box::new(l), Box::new(acc))
-                    };
-                }
-                acc
+                let ok = |g: &Formula| Ok::<_, std::convert::Infallible>(self.formula(g));
+                map_chain(f, ok).unwrap_or_else(|never| match never {})
             }
             Formula::Imply(x, y) => Formula::Imply(b(x), b(y)),
             Formula::Equiv(x, y) => Formula::Equiv(b(x), b(y)),
@@ -465,4 +432,29 @@ fn inv_program(p: &Program, out: &mut Vec<Formula>) {
             }
         }
     }
+}
+
+/// `f`, a chain of `∧` (or of `∨`), with `g` applied to each link that is not itself of the
+/// chain's connective; right-nested chains are walked iteratively (generated archives have
+/// thousands of conjuncts, which recursion would overflow).
+fn map_chain<E>(
+    f: &Formula,
+    mut g: impl FnMut(&Formula) -> Result<Formula, E>,
+) -> Result<Formula, E> {
+    let is_and = matches!(f, Formula::And(..));
+    let mut parts = Vec::new();
+    let mut cur = f;
+    while let (Formula::And(l, r), true) | (Formula::Or(l, r), false) = (cur, is_and) {
+        parts.push(g(l)?);
+        cur = r;
+    }
+    let mut acc = g(cur)?;
+    while let Some(l) = parts.pop() {
+        acc = if is_and {
+            Formula::And(Box::new(l), Box::new(acc))
+        } else {
+            Formula::Or(Box::new(l), Box::new(acc))
+        };
+    }
+    Ok(acc)
 }

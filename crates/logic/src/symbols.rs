@@ -351,10 +351,14 @@ impl Entry {
 /// `x__1`): `x_at` gives `xat_0`. `taken` must hold the names of every symbol of every kind that
 /// the new name must not clash with (see [`names_in_formula`]).
 pub fn fresh_name(base: &str, taken: &BTreeSet<String>) -> String {
-    let stem = fresh_stem(base);
-    (0..)
-        .map(|i| format!("{stem}_{i}"))
-        .find(|n| !taken.contains(n))
+    first_free(&fresh_stem(base), 0, taken).1
+}
+
+/// The first `stem_i` with `i >= start` not in `taken`, and its index.
+fn first_free(stem: &str, start: usize, taken: &BTreeSet<String>) -> (usize, String) {
+    (start..)
+        .map(|i| (i, format!("{stem}_{i}")))
+        .find(|(_, n)| !taken.contains(n))
         .expect("infinitely many candidates")
 }
 
@@ -414,10 +418,7 @@ impl FreshNames {
     pub fn name(&mut self, base: &str) -> String {
         let stem = fresh_stem(base);
         let start = self.next.get(&stem).copied().unwrap_or(0);
-        let (i, n) = (start..)
-            .map(|i| (i, format!("{stem}_{i}")))
-            .find(|(_, n)| !self.taken.contains(n))
-            .expect("infinitely many candidates");
+        let (i, n) = first_free(&stem, start, &self.taken);
         self.next.insert(stem, i + 1);
         self.taken.insert(n.clone());
         n

@@ -11,23 +11,20 @@ use smt::{QueryOptions, Z3Oracle};
 use std::collections::BTreeMap;
 use std::time::Duration;
 
+/// An archive of `models/highway/`.
+fn archive(file: &str) -> logic::Archive {
+    let path = format!("{}/../../models/highway/{file}", env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(&path).unwrap();
+    logic::parse_archive(&path, &src).unwrap()
+}
+
 fn model() -> logic::Archive {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../models/highway/abz25.kyx"
-    );
-    let src = std::fs::read_to_string(path).unwrap();
-    logic::parse_archive(path, &src).unwrap()
+    archive("abz25.kyx")
 }
 
 /// The artifact's NN property, in its own archive beside the model.
 fn property() -> logic::Archive {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../models/highway/abz25-nn-property.kyx"
-    );
-    let src = std::fs::read_to_string(path).unwrap();
-    logic::parse_archive(path, &src).unwrap()
+    archive("abz25-nn-property.kyx")
 }
 
 fn entry(a: &logic::Archive, name: &str) -> logic::Entry {

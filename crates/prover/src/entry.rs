@@ -245,19 +245,10 @@ pub fn describe_failure(f: &Failure) -> String {
             let succ_vars = crate::syntax::free_vars(&f.goal.succ).names;
             let (first, rest): (Vec<_>, Vec<_>) =
                 values.iter().partition(|(k, _)| succ_vars.contains(*k));
-            let lines = first.into_iter().chain(rest).map(|(k, v)| {
-                let shown = match v {
-                    smt::ModelValue::Rational(r) => format!(
-                        "{} (≈ {:.6})",
-                        logic::printer::print_number(r),
-                        v.approx_f64()
-                    ),
-                    smt::ModelValue::Algebraic { text, approx } => {
-                        format!("{text} (≈ {approx:.6})")
-                    }
-                };
-                format!("{k} = {shown}")
-            });
+            let lines = first
+                .into_iter()
+                .chain(rest)
+                .map(|(k, v)| format!("{k} = {} (≈ {:.6})", exact_value(v), v.approx_f64()));
             write_abbreviated(&mut s, lines, values.len(), "values");
         }
         FailReason::Unknown(r) => {
@@ -273,6 +264,14 @@ pub fn describe_failure(f: &Failure) -> String {
     s
 }
 
+/// A model value exactly: a dL number, or the algebraic number as Z3 printed it.
+fn exact_value(v: &smt::ModelValue) -> String {
+    match v {
+        smt::ModelValue::Rational(r) => logic::printer::print_number(r),
+        smt::ModelValue::Algebraic { text, .. } => text.clone(),
+    }
+}
+
 fn failure_json<S: serde::Serializer>(f: &Option<Failure>, s: S) -> Result<S::Ok, S::Error> {
     let Some(f) = f else {
         return s.serialize_none();
@@ -280,16 +279,8 @@ fn failure_json<S: serde::Serializer>(f: &Option<Failure>, s: S) -> Result<S::Ok
     let print = logic::printer::print_formula;
     let (reason, detail, values, confirmed) = match &*f.reason {
         FailReason::Counterexample { values, confirmed } => {
-            let exact: BTreeMap<&String, String> = values
-                .iter()
-                .map(|(k, v)| {
-                    let text = match v {
-                        smt::ModelValue::Rational(r) => logic::printer::print_number(r),
-                        smt::ModelValue::Algebraic { text, .. } => text.clone(),
-                    };
-                    (k, text)
-                })
-                .collect();
+            let exact: BTreeMap<&String, String> =
+                values.iter().map(|(k, v)| (k, exact_value(v))).collect();
             ("counterexample", None, Some(exact), *confirmed)
         }
         FailReason::Unknown(r) => ("unknown", Some(r), None, None),

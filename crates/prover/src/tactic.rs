@@ -587,7 +587,10 @@ impl<'a> Prover<'a> {
                 let parts = syntax::flatten_seq(a);
                 // A long run of assignments (generated straight-line code) in one step: stepping
                 // through it costs the sequent's size per assignment, quadratic in all.
-                let run = parts.iter().take_while(|p| block_step(p)).count();
+                let run = parts
+                    .iter()
+                    .take_while(|p| kernel::block_step(p).is_some())
+                    .count();
                 if run >= ASSIGN_BLOCK_MIN {
                     return self.assign_block(goal, &parts[..run], path);
                 }
@@ -738,10 +741,7 @@ impl<'a> Prover<'a> {
         let mut supply = logic::symbols::FreshNames::avoiding(taken);
         let olds: Vec<String> = block
             .iter()
-            .map(|p| match p {
-                Program::Assign(x, _) | Program::AssignAny(x) => supply.name(x),
-                _ => unreachable!("block_step"),
-            })
+            .map(|p| supply.name(kernel::block_step(p).expect("a block step").0))
             .collect();
         let premise =
             kernel::assign_block_premise(goal, &olds).map_err(|e| self.fail(path, goal, e))?;
@@ -1352,15 +1352,6 @@ pub fn ordered(f: &Formula) -> Option<(Term, Term, bool)> {
 /// ([`kernel::box_assign_block`]); shorter ones step by step, where substituting into a
 /// first-order postcondition keeps goals free of extra names.
 const ASSIGN_BLOCK_MIN: usize = 8;
-
-/// Can the program be part of an assignment block?
-fn block_step(p: &Program) -> bool {
-    match p {
-        Program::Assign(_, e) => syntax::term_is_arith(e),
-        Program::AssignAny(_) => true,
-        _ => false,
-    }
-}
 
 /// Goals with more atoms than this (generated straight-line code) go to the oracle as they
 /// are, with the path's limits: the quick attempts, the abstraction, the consistency check and

@@ -15,7 +15,7 @@ use crate::monitor::ActionMonitor;
 use crate::monitor::PhysicalState;
 use crate::policy::{Controller, QPolicy};
 use highway::config::OtherVehicles;
-use highway::invariant::{rejection_sample, DlConstants, InitialState, SamplerStats};
+use highway::invariant::{rejection_sample, rejection_sample_by, DlConstants};
 use highway::{ActionConfig, EnvConfig, HighwayEnv, RewardConfig};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -177,7 +177,9 @@ pub fn initial_states(
                 env: EvalEnv::Braking,
                 ..cfg.clone()
             })?;
-            artifact_sample(&braking, monitor, cfg.seed, cfg.episodes, max_proposals)?
+            rejection_sample_by(&braking, cfg.seed, cfg.episodes, max_proposals, |obs| {
+                artifact_accepts(monitor, obs)
+            })?
         }
     };
     if initial.len() < cfg.episodes {
@@ -195,36 +197,13 @@ pub fn initial_states(
     })
 }
 
-/// [`Sampler::Artifact`]'s rejection loop over `reset()` scenes of `env_cfg` (the braking
-/// traffic). The invariant is decided in outward-rounded intervals on the f32 observation the
-/// network reads (undecided counts as outside), with the monitor's relaxed speed bounds.
-fn artifact_sample(
-    env_cfg: &EnvConfig,
-    monitor: &ActionMonitor,
-    first_seed: u64,
-    n: usize,
-    max_proposals: u64,
-) -> Result<(Vec<InitialState>, SamplerStats), EvalError> {
-    let mut env = HighwayEnv::new(env_cfg.clone())?;
-    let mut out = Vec::with_capacity(n);
-    let mut stats = SamplerStats::default();
-    let mut seed = first_seed;
-    while out.len() < n && stats.proposals < max_proposals {
-        let obs = env.reset(seed);
-        stats.proposals += 1;
-        let inside =
-            PhysicalState::from_observation(&obs).is_some_and(|s| monitor.inside_invariant(&s));
-        let ordered = obs[8] < obs[13] && obs[13] < obs[18] && obs[18] < obs[23];
-        if inside && ordered {
-            out.push(InitialState {
-                seed,
-                obs: obs.map(f64::from),
-            });
-            stats.accepted += 1;
-        }
-        seed = seed.wrapping_add(1);
-    }
-    Ok((out, stats))
+/// [`Sampler::Artifact`]'s acceptance rule on a `reset()` observation of the braking traffic:
+/// the invariant, decided in outward-rounded intervals on the f32 observation the network reads
+/// (undecided counts as outside) with the monitor's relaxed speed bounds, and increasing relative
+/// speeds of the other cars.
+fn artifact_accepts(monitor: &ActionMonitor, obs: &highway::Observation) -> bool {
+    let inside = PhysicalState::from_observation(obs).is_some_and(|s| monitor.inside_invariant(&s));
+    inside && obs[8] < obs[13] && obs[13] < obs[18] && obs[18] < obs[23]
 }
 
 /// [`evaluate`] from initial states sampled before (with the same seed, density and Bmin).

@@ -115,6 +115,16 @@ pub fn box_assign_block(
     ok(c)
 }
 
+/// A part [`box_assign_block`] accepts, as the assigned variable and its value (`None` for
+/// `x := *`): an assignment of an arithmetic term, or a havoc.
+pub fn block_step(p: &Program) -> Option<(&String, Option<&Term>)> {
+    match p {
+        Program::Assign(x, e) if syntax::term_is_arith(e) => Some((x, Some(e))),
+        Program::AssignAny(x) => Some((x, None)),
+        _ => None,
+    }
+}
+
 /// The premise [`box_assign_block`] demands for the conclusion `c` and the names `olds` (one per
 /// assignment of the block, which is the first `olds.len()` parts of `c`'s program). Tactics
 /// build their goal with this function.
@@ -136,10 +146,9 @@ pub fn assign_block_premise(c: &Sequent, olds: &[String]) -> Result<Sequent, Ker
     }
     let mut steps = Vec::with_capacity(k);
     for part in &parts[..k] {
-        match part {
-            Program::Assign(x, e) if syntax::term_is_arith(e) => steps.push((x, Some(e))),
-            Program::AssignAny(x) => steps.push((x, None)),
-            _ => return shape("[:=]*", "a part is not an arithmetic assignment"),
+        match block_step(part) {
+            Some(step) => steps.push(step),
+            None => return shape("[:=]*", "a part is not an arithmetic assignment"),
         }
     }
     // Backwards: `sigma` is σ(i+1) before step i is processed and σi after.
