@@ -12,7 +12,6 @@
 //! exact NCubeV precondition, replayed from their seed.
 
 use crate::monitor::ActionMonitor;
-use crate::monitor::PhysicalState;
 use crate::policy::{Controller, QPolicy};
 use highway::config::OtherVehicles;
 use highway::invariant::{rejection_sample, rejection_sample_by, DlConstants};
@@ -202,7 +201,9 @@ pub fn initial_states(
 /// (undecided counts as outside) with the monitor's relaxed speed bounds, and increasing relative
 /// speeds of the other cars.
 fn artifact_accepts(monitor: &ActionMonitor, obs: &highway::Observation) -> bool {
-    let inside = PhysicalState::from_observation(obs).is_some_and(|s| monitor.inside_invariant(&s));
+    let inside = monitor
+        .observe(obs)
+        .is_some_and(|s| monitor.inside_invariant(&s));
     inside && obs[8] < obs[13] && obs[13] < obs[18] && obs[18] < obs[23]
 }
 

@@ -17,5 +17,5 @@ pub use evaluate::{
     evaluate, evaluate_from, initial_states, EvalConfig, EvalEnv, EvalReport, InitialStates,
     Sampler,
 };
-pub use monitor::{ActionMonitor, MonitorConstants, PhysicalState};
+pub use monitor::{ActionMonitor, EulerMargin, MonitorConstants, PhysicalState};
 pub use policy::{argmax_brake_first, Controller, Decision, QPolicy};

@@ -86,6 +86,37 @@ impl PhysicalState {
         })
     }
 
+    /// [`Self::from_observation`] widened by one `f32` step on each side of every observation
+    /// value: highway-env computes the normalised observation in `f64` and rounds it to `f32`,
+    /// so the simulator's own state lies within this enclosure (one step covers the rounding to
+    /// nearest and the `f64` division before it). A clipped observation (a car beyond 200 m)
+    /// only hides a larger gap, which is the safe side for every condition the monitor checks.
+    pub fn enclosing_observation(obs: &[f32; 25]) -> Option<Self> {
+        if obs[5] == 0.0 {
+            return None;
+        }
+        let w = |x: f32| Interval::new(f32_step_down(x) as f64, f32_step_up(x) as f64);
+        let (x0, v0, x1, v1) = (w(obs[1])?, w(obs[3])?, w(obs[6])?, w(obs[8])?);
+        let c200 = Interval::point(200.0)?;
+        let c80 = Interval::point(80.0)?;
+        Some(PhysicalState {
+            xf: c200.mul(&x0),
+            vf: c80.mul(&v0),
+            xl: c200.mul(&x1.add(&x0)),
+            vl: c80.mul(&v1.add(&v0)),
+        })
+    }
+
+    /// The state in the shifted coordinates `y = x + (dt/2)·v` (see [`EulerMargin`]).
+    fn shifted(&self, half_dt: &Interval) -> Self {
+        PhysicalState {
+            xf: self.xf.add(&half_dt.mul(&self.vf)),
+            vf: self.vf,
+            xl: self.xl.add(&half_dt.mul(&self.vl)),
+            vl: self.vl,
+        }
+    }
+
     /// The valuation of the four observed variables (no allocation: evaluation runs per step).
     fn value(&self, name: &str) -> Option<Interval> {
         match name {
@@ -95,6 +126,73 @@ impl PhysicalState {
             "vl" => Some(self.vl),
             _ => None,
         }
+    }
+}
+
+fn f32_step_up(x: f32) -> f32 {
+    if x.is_nan() || x == f32::INFINITY {
+        return x;
+    }
+    if x == 0.0 {
+        return f32::from_bits(1);
+    }
+    let b = x.to_bits();
+    f32::from_bits(if x > 0.0 { b + 1 } else { b - 1 })
+}
+
+fn f32_step_down(x: f32) -> f32 {
+    -f32_step_up(-x)
+}
+
+/// The simulator's explicit Euler integration, covered by a margin (issue 16 §3, option (b)).
+///
+/// highway-env moves every car per frame by `x += v·dt; v += a·dt` (`dt = 1/f`, the old speed
+/// first). In the shifted coordinate `y = x + (dt/2)·v` one frame is *exactly* the dL plant's
+/// solution for duration `dt` with the frame's acceleration (lemma "Euler frame is the plant in
+/// shifted coordinates" of `models/highway/euler-margin.kyx`, proved by `dlguard prove`), so the
+/// continuous model's theorems, which let the other car change its acceleration at any time,
+/// hold for the shifted state at every frame. The simulator's gap differs from the shifted gap
+/// by `(dt/2)·(vl - vf)` and, when the ego's soft speed floor lets it dip below 0, by at most
+/// `Bmax·dt²/2` more (lemmas "Euler margin covers the shift" and "Euler stop stays behind the
+/// model's stop"). The monitor therefore evaluates the model's conditions on the shifted state
+/// with the car length `L + δ`, `δ = (dt/2)·(vhi - vlo) + Bmax·dt²/2` for speeds in
+/// `[vlo, vhi]` (the invariant's speed bounds).
+///
+/// What is argued, not proved: that the simulator's per-frame accelerations stay within the
+/// model's (the ego's commanded acceleration, the braking traffic's -5 or its clamp at the
+/// minimum speed; an IDM car can brake at up to -6 m/s², harder than the model's Bmax = 5);
+/// see BENCHMARKS.md, "Euler gap".
+#[derive(Clone, Debug, PartialEq)]
+pub struct EulerMargin {
+    pub sim_freq: u32,
+    /// `δ`, exact.
+    pub delta: Rational,
+    /// `dt/2` enclosed.
+    half_dt: Interval,
+}
+
+impl EulerMargin {
+    /// The margin at `sim_freq` frames per second for speeds in `speeds` and braking up to
+    /// `b_max`.
+    pub fn new(sim_freq: u32, speeds: (f64, f64), b_max: f64) -> Result<Self, MonitorBuildError> {
+        let exact = |x: f64| {
+            Rational::from_float(x).ok_or_else(|| MonitorBuildError(format!("{x} is not finite")))
+        };
+        if sim_freq == 0 {
+            return Err(MonitorBuildError(
+                "the simulation frequency must be positive".into(),
+            ));
+        }
+        let dt = Rational::new(1.into(), i64::from(sim_freq).into());
+        let two = Rational::from_integer(2.into());
+        let spread = exact(speeds.1)? - exact(speeds.0)?;
+        let delta = &dt / &two * spread + exact(b_max)? * &dt * &dt / &two;
+        let half_dt = Interval::from_rational(&(&dt / &two));
+        Ok(EulerMargin {
+            sim_freq,
+            delta,
+            half_dt,
+        })
     }
 }
 
@@ -108,6 +206,9 @@ pub struct ActionMonitor {
     /// The (simplified) loop invariant over the observation: `0 <= v <= V`, `xf + L <= xl`, Hback.
     pub invariant: Formula,
     pub constants: MonitorConstants,
+    /// With a margin for the simulator's Euler integration, the conditions hold for the
+    /// simulator's frames, not only for the continuous plant ([`EulerMargin`]).
+    pub euler: Option<EulerMargin>,
 }
 
 /// Accelerations the software sets per action for the monitor: brake at the dL minimum
@@ -127,6 +228,28 @@ impl ActionMonitor {
         c: MonitorConstants,
         invariant_speeds: (f64, f64),
     ) -> Result<Self, MonitorBuildError> {
+        Self::build(entry, c, invariant_speeds, None)
+    }
+
+    /// [`Self::from_entry`] for the simulator's dynamics at `sim_freq` frames per second: the
+    /// conditions on the shifted state with the car length `L + δ` ([`EulerMargin`]), the
+    /// observation read as the enclosure of the simulator's state.
+    pub fn from_entry_euler(
+        entry: &Entry,
+        c: MonitorConstants,
+        invariant_speeds: (f64, f64),
+        sim_freq: u32,
+    ) -> Result<Self, MonitorBuildError> {
+        let margin = EulerMargin::new(sim_freq, invariant_speeds, c.b_max)?;
+        Self::build(entry, c, invariant_speeds, Some(margin))
+    }
+
+    fn build(
+        entry: &Entry,
+        c: MonitorConstants,
+        invariant_speeds: (f64, f64),
+        euler: Option<EulerMargin>,
+    ) -> Result<Self, MonitorBuildError> {
         let err = |e: String| MonitorBuildError(e);
         let prog = entry
             .expand_program(&Program::Const("NNctrl".into()))
@@ -134,7 +257,12 @@ impl ActionMonitor {
         let vars: Vec<String> = bound_vars(&prog).into_iter().collect();
         let m =
             synthesize(&prog, &vars, MonitorKind::Controller).map_err(|e| err(e.to_string()))?;
-        let consts = c.map()?;
+        let mut consts = c.map()?;
+        if let Some(e) = &euler {
+            let l = Rational::from_float(c.l)
+                .ok_or_else(|| err(format!("constant L = {} is not finite", c.l)))?;
+            consts.insert("L".into(), Term::Number(l + e.delta.clone()));
+        }
         let num = |x: f64| {
             Rational::from_float(x)
                 .map(Term::Number)
@@ -177,7 +305,18 @@ impl ActionMonitor {
             allowed: allowed.try_into().expect("three actions"),
             invariant,
             constants: c,
+            euler,
         })
+    }
+
+    /// The state the monitor judges for an observation: the observation's physical values, or
+    /// with an [`EulerMargin`] the shifted enclosure of the simulator's state. `None` when the
+    /// car ahead is absent.
+    pub fn observe(&self, obs: &[f32; 25]) -> Option<PhysicalState> {
+        match &self.euler {
+            None => PhysicalState::from_observation(obs),
+            Some(e) => PhysicalState::enclosing_observation(obs).map(|s| s.shifted(&e.half_dt)),
+        }
     }
 
     /// Is `action` definitely allowed in `state`? Undecided (rounding) counts as not allowed.

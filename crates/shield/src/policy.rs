@@ -1,6 +1,6 @@
 //! Policies over the 25-value observation and the three ways to run them.
 
-use crate::monitor::{ActionMonitor, PhysicalState};
+use crate::monitor::ActionMonitor;
 use nn::Network;
 
 /// A Q-network over the flattened 5x5 Kinematics observation with 3 outputs
@@ -116,8 +116,7 @@ impl Controller {
         match self {
             Controller::Nn => keep,
             Controller::Monitor => {
-                let ok =
-                    PhysicalState::from_observation(obs).is_some_and(|s| monitor.allows(nn, &s));
+                let ok = monitor.observe(obs).is_some_and(|s| monitor.allows(nn, &s));
                 if ok {
                     keep
                 } else {
@@ -128,7 +127,7 @@ impl Controller {
                 }
             }
             Controller::Shield => {
-                let Some(s) = PhysicalState::from_observation(obs) else {
+                let Some(s) = monitor.observe(obs) else {
                     return keep;
                 };
                 if !monitor.inside_invariant(&s) {

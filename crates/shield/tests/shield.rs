@@ -266,3 +266,105 @@ fn braking_traffic_crashes_the_accelerator_unless_monitored() {
     let m = evaluate(&gas, &relaxed, &cfg(Controller::Monitor)).unwrap();
     assert!(m.crashes < nn.crashes, "{m:?}");
 }
+
+fn euler_monitor(sim_freq: u32) -> ActionMonitor {
+    ActionMonitor::from_entry_euler(
+        &model_entry(),
+        MonitorConstants::paper(5.0),
+        (-0.5, 40.5),
+        sim_freq,
+    )
+    .unwrap()
+}
+
+#[test]
+fn euler_margin_is_the_exact_lemma_value() {
+    // d = dt/2 (vhi - vlo) + Bmax dt²/2 at 15 Hz, speeds [-0.5, 40.5]: 41/30 + 1/90 = 62/45.
+    let m = shield::EulerMargin::new(15, (-0.5, 40.5), 5.0).unwrap();
+    assert_eq!(m.delta, Rational::new(62.into(), 45.into()));
+    // Finer integration, smaller margin.
+    let fine = shield::EulerMargin::new(1000, (-0.5, 40.5), 5.0).unwrap();
+    assert!(fine.delta < m.delta);
+    assert!(shield::EulerMargin::new(0, (-0.5, 40.5), 5.0).is_err());
+}
+
+/// The Euler monitor reads an enclosure of the simulator's own shifted state: for every step of
+/// random episodes, the observed car's shifted gap `(xl + dt/2·vl) - (xf + dt/2·vf)` and both
+/// speeds (exact, from the simulator's f64 state) lie in the monitor's intervals. (The ego's own
+/// position is clipped in the observation once it passes 200 m; the model is
+/// translation-invariant, so only the gap matters.)
+#[test]
+fn euler_observation_encloses_the_simulators_shifted_state() {
+    let m = euler_monitor(15);
+    let cfg = shield::evaluate::env_config(&EvalConfig {
+        env: EvalEnv::FrontBrake,
+        sampler: shield::Sampler::Scenes,
+        controller: Controller::Nn,
+        episodes: 1,
+        sim_freq: 15,
+        seed: 0,
+        b_min: 5.0,
+    })
+    .unwrap();
+    let mut env = highway::HighwayEnv::new(cfg).unwrap();
+    let half_dt = Rational::new(1.into(), 30.into());
+    let q = |x: f64| Rational::from_float(x).unwrap();
+    let shifted = |c: &highway::physics::Car| q(c.x) + &half_dt * q(c.v);
+    let mut checked = 0;
+    for seed in 0..200u64 {
+        let mut obs = env.reset(seed);
+        for step in 0..30 {
+            if let Some(s) = m.observe(&obs) {
+                let cars = env.cars();
+                let gap = s.xl.sub(&s.xf);
+                assert!(s.vf.contains(&q(cars[0].v)), "seed {seed} step {step}");
+                let ego = shifted(&cars[0]);
+                let leader = cars[1..]
+                    .iter()
+                    .any(|c| gap.contains(&(shifted(c) - &ego)) && s.vl.contains(&q(c.v)));
+                assert!(leader, "seed {seed} step {step}: no car at gap {gap:?}");
+                checked += 1;
+            }
+            let r = env.step((seed as usize + step) % 3).unwrap();
+            obs = r.obs;
+            if r.terminated {
+                break;
+            }
+        }
+    }
+    assert!(checked > 500, "{checked}");
+}
+
+/// Issue 16 §3: the monitor and shield crash in the simulator at 15 Hz when the front car brakes
+/// to a stop (Euler crashes); with the margin they do not, at no cost in reward.
+#[test]
+fn euler_margin_closes_the_simulators_gap() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../nets/first.onnx");
+    let policy = QPolicy::new(nn::onnx::load(std::path::Path::new(path)).unwrap()).unwrap();
+    let plain =
+        ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(5.0), (-0.5, 40.5))
+            .unwrap();
+    let euler = euler_monitor(15);
+    for controller in [Controller::Monitor, Controller::Shield] {
+        let cfg = EvalConfig {
+            env: EvalEnv::FrontBrake,
+            sampler: shield::Sampler::Artifact,
+            controller,
+            episodes: 1000,
+            sim_freq: 15,
+            seed: 0,
+            b_min: 5.0,
+        };
+        let init = shield::initial_states(&cfg, &plain).unwrap();
+        let before = shield::evaluate_from(&policy, &plain, &cfg, &init).unwrap();
+        let after = shield::evaluate_from(&policy, &euler, &cfg, &init).unwrap();
+        assert!(before.crashes > 0, "{controller:?}: {before:?}");
+        assert_eq!(after.crashes, 0, "{controller:?}: {after:?}");
+        assert!(
+            after.reward_mean >= 0.99 * before.reward_mean,
+            "{controller:?}: {} vs {}",
+            after.reward_mean,
+            before.reward_mean
+        );
+    }
+}

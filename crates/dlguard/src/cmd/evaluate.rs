@@ -77,6 +77,12 @@ pub struct Args {
     /// them because the simulator's soft speed clip overshoots both ends (default -0.5,40.5).
     #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [-0.5, 40.5])]
     pub invariant_speeds: Vec<f64>,
+    /// Monitor and shield with the margin that covers the simulator's Euler integration at
+    /// --sim-freq (shifted positions, car length L + δ; models/highway/euler-margin.kyx): their
+    /// guarantee then holds for the frames the simulator runs, not only for the continuous
+    /// plant. The initial states are the same as without it.
+    #[arg(long)]
+    pub euler_margin: bool,
     /// First reset seed of the initial-state sampler.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -118,6 +124,19 @@ pub fn run(args: Args) -> CmdResult {
         (args.invariant_speeds[0], args.invariant_speeds[1]),
     )
     .map_err(|e| Failure::input(format!("error: {e}")))?;
+    // The controllers' monitor; the initial states are always drawn with the plain one, so that
+    // rows with and without the margin start from the same states.
+    let control_monitor = if args.euler_margin {
+        ActionMonitor::from_entry_euler(
+            entry,
+            MonitorConstants::paper(args.bmin),
+            (args.invariant_speeds[0], args.invariant_speeds[1]),
+            args.sim_freq,
+        )
+        .map_err(|e| Failure::input(format!("error: {e}")))?
+    } else {
+        monitor.clone()
+    };
     let net = nn::onnx::load(&args.net)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
     let policy = QPolicy::new(net).map_err(|e| Failure::input(format!("error: {e}")))?;
@@ -177,7 +196,7 @@ pub fn run(args: Args) -> CmdResult {
                 .find(|(k, _)| *k == key)
                 .expect("sampled above")
                 .1;
-            let r = evaluate_from(&policy, &monitor, &cfg, states)
+            let r = evaluate_from(&policy, &control_monitor, &cfg, states)
                 .map_err(|e| Failure::input(format!("error: {e}")))?;
             runs.push((cfg, r));
         }
@@ -190,6 +209,7 @@ pub fn run(args: Args) -> CmdResult {
                 j["env"] = serde_json::to_value(c.env).expect("json");
                 j["controller"] = serde_json::to_value(c.controller).expect("json");
                 j["sampler"] = serde_json::to_value(c.sampler).expect("json");
+                j["euler_margin"] = serde_json::json!(args.euler_margin);
                 j
             })
             .collect();
