@@ -36,6 +36,8 @@ enum Command {
     Monitor(cmd::monitor::Args),
     /// The paper's Table 1: the network alone, monitored (VeriPhy) and shielded (JSC).
     Evaluate(cmd::evaluate::Args),
+    /// Replay every certain counterexample region in the simulator (crashes, always-brake, Euler crashes).
+    Replay(cmd::replay::Args),
     /// Train a Q-network with DQN (the paper's regimes, optionally shielded) and export it to ONNX.
     Train(cmd::train::Args),
 }
@@ -67,6 +69,7 @@ fn run(cli: Cli) -> i32 {
         Command::Prove(a) => cmd::prove::run(a),
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
         Command::Train(a) => cmd::train::run(a),
     };
     match result {

@@ -484,3 +484,79 @@ fn scratch_bytes(name: &str, bytes: &[u8]) -> String {
     std::fs::write(&p, bytes).unwrap();
     p.display().to_string()
 }
+
+/// Regions files for `dlguard replay`: byte flips, deep JSON nesting, a megabyte of digits and
+/// huge rationals in a witness end in exit 2 naming the line (or a clean replay where a flip
+/// kept the line valid), within 20 s and 1 GiB.
+#[test]
+fn hostile_regions_files_are_located_errors() {
+    let good =
+        std::fs::read_to_string(repo().join("crates/replay/tests/data/improved-regions.jsonl"))
+            .expect("fixture");
+    let first = good.lines().next().unwrap();
+    let replay = |p: &str| {
+        dlguard(&[
+            "replay",
+            "--net",
+            "nets/improved.onnx",
+            "--regions",
+            p,
+            "--json",
+        ])
+    };
+    let cases = [
+        (
+            "deep.jsonl",
+            format!("{}{}\n", "[".repeat(100_000), "]".repeat(100_000)),
+        ),
+        (
+            "digits.jsonl",
+            first.replacen("\"1\"", &format!("\"{}\"", "9".repeat(1 << 20)), 1),
+        ),
+        (
+            "huge.jsonl",
+            first.replacen("\"1\"", &format!("\"1{}/3\"", "0".repeat(5000)), 1),
+        ),
+        ("nul.jsonl", "\0\0\0\n".to_string()),
+        (
+            "number.jsonl",
+            first.replacen("\"status\"", "\"statuz\"", 1),
+        ),
+    ];
+    for (name, text) in &cases {
+        let p = scratch(name, text);
+        let r = replay(&p);
+        assert_eq!(r.code, Some(2), "{name}: {}", cut(&r.stderr));
+        assert!(r.stderr.contains("line 1:"), "{name}: {}", cut(&r.stderr));
+        within(&r, name, 20, 1024);
+    }
+    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+    let bytes = good.as_bytes();
+    for k in 0..16 {
+        let mut bad = bytes.to_vec();
+        for _ in 0..4 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let i = (state >> 33) as usize % bad.len();
+            bad[i] = b"0123456789-./,:[]{}\"e"[(state >> 20) as usize % 21];
+        }
+        let p = scratch_bytes(&format!("flip{k}.jsonl"), &bad);
+        let r = replay(&p);
+        assert!(
+            matches!(r.code, Some(0 | 2)),
+            "flip {k}: {:?}: {}",
+            r.code,
+            cut(&r.stderr)
+        );
+        assert!(
+            !r.stderr.contains("panicked"),
+            "flip {k}: {}",
+            cut(&r.stderr)
+        );
+        if r.code == Some(2) {
+            assert!(r.stderr.contains("line "), "flip {k}: {}", cut(&r.stderr));
+        }
+        within(&r, "flipped regions", 20, 1024);
+    }
+}

@@ -190,3 +190,63 @@ mod tests {
         assert_eq!(parse_signed("0e999999").unwrap(), q("0"));
     }
 }
+
+/// An exact fraction `p/q` or integer `p` (optionally `-`), the form the verifiers print exact
+/// values in (`Rational`'s `Display`), with at most [`MAX_DIGITS`] digits in each part (a
+/// megabyte of digits would otherwise take quadratic time to convert). No range limit: an exact
+/// witness may be any rational.
+pub fn parse_fraction(s: &str) -> Result<Rational, DecimalError> {
+    let body = s.strip_prefix('-').unwrap_or(s);
+    let (p, q) = match body.split_once('/') {
+        Some((p, q)) => (p, Some(q)),
+        None => (body, None),
+    };
+    let digits = |t: &str| -> Result<BigInt, DecimalError> {
+        if t.is_empty() || !t.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(DecimalError::Malformed);
+        }
+        if t.len() > MAX_DIGITS {
+            return Err(DecimalError::TooLong);
+        }
+        t.parse().map_err(|_| DecimalError::Malformed)
+    };
+    let p = digits(p)?;
+    let q = match q {
+        Some(q) => digits(q)?,
+        None => BigInt::from(1),
+    };
+    if q.is_zero() {
+        return Err(DecimalError::Malformed);
+    }
+    let r = Rational::new(p, q);
+    Ok(if s.starts_with('-') { -r } else { r })
+}
+
+#[cfg(test)]
+mod fraction_tests {
+    use super::*;
+
+    #[test]
+    fn fractions_read_exactly_and_refuse_what_is_not_one() {
+        assert_eq!(
+            parse_fraction("-3/6").unwrap(),
+            Rational::new((-1).into(), 2.into())
+        );
+        assert_eq!(
+            parse_fraction("7").unwrap(),
+            Rational::from_integer(7.into())
+        );
+        for bad in [
+            "", "-", "1/", "/2", "1/0", "1.5", "1e3", "+1", "1/-2", "--1", " 1",
+        ] {
+            assert!(parse_fraction(bad).is_err(), "{bad:?}");
+        }
+        let long = "9".repeat(MAX_DIGITS + 1);
+        assert_eq!(parse_fraction(&long), Err(DecimalError::TooLong));
+        // Every printed rational reads back as itself.
+        for (p, q) in [(0, 1), (-5, 3), (12345678901234i64, 977), (1, 1 << 40)] {
+            let r = Rational::new(p.into(), q.into());
+            assert_eq!(parse_fraction(&r.to_string()).unwrap(), r);
+        }
+    }
+}

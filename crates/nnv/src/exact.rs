@@ -340,6 +340,29 @@ pub fn pattern_at(net: &Network, x: &[Rational]) -> Vec<Vec<i8>> {
     nn::exact::forward_with_pattern(net, x).1
 }
 
+/// `at` (a full pattern from [`nn::exact::forward_with_pattern`]) is `pattern`, which may leave
+/// out the trailing entry of a linear output layer.
+pub fn same_pattern(at: &[Vec<i8>], pattern: &[Vec<i8>]) -> bool {
+    at.len() >= pattern.len()
+        && at[..pattern.len()] == *pattern
+        && at[pattern.len()..].iter().all(Vec::is_empty)
+}
+
+/// Whether `x` lies, exactly, in the closed activation region of `pattern`: the exact pattern at
+/// `x` is `pattern`, or (a tie `z = 0` read the other way) `x` satisfies the region's exact
+/// phase rows.
+pub fn in_pattern_region(
+    net: &Network,
+    pattern: &[Vec<i8>],
+    x: &[Rational],
+) -> Result<bool, PatternError> {
+    let (_, at) = nn::exact::forward_with_pattern(net, x);
+    if same_pattern(&at, pattern) {
+        return Ok(true);
+    }
+    Ok(region_constraints(net, pattern)?.contains(x))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

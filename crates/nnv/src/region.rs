@@ -72,3 +72,37 @@ impl Region {
 pub fn to_f64(r: &Rational) -> f64 {
     r.to_f64().unwrap_or(f64::NAN)
 }
+
+/// How a region line of either verifier was decided (`status`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RecordStatus {
+    /// An exactly checked witness lies in the region.
+    Certain,
+    /// Neither a witness nor a refutation.
+    Uncertain,
+    /// Exactly shown to hold no counterexample (polynomial specifications only).
+    Refuted,
+}
+
+/// A line of `dlguard verify --regions`, read back: the fields a consumer (replay, sampling)
+/// needs, common to [`Region`] (linear specifications) and [`crate::poly::PolyRegion`]
+/// (polynomial ones). Unknown fields are ignored; a missing field is an error.
+///
+/// The region is `{x : A x <= b}` (the `f64` entries read as exact rationals; these rows
+/// include the input box and over-approximate the phase rows) intersected with the exact
+/// activation region of `pattern` ([`crate::exact::in_pattern_region`]).
+#[derive(Clone, Debug, serde::Deserialize)]
+pub struct RegionRecord {
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<f64>,
+    #[serde(rename = "M")]
+    pub m: Vec<Vec<f64>>,
+    pub c: Vec<f64>,
+    pub pattern: Vec<Vec<i8>>,
+    pub status: RecordStatus,
+    /// `"p/q"` strings; absent or `null` when the region has no exact witness.
+    #[serde(default)]
+    pub witness_input_exact: Option<Vec<String>>,
+}

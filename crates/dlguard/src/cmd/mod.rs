@@ -6,6 +6,7 @@ pub mod evaluate;
 pub mod monitor;
 pub mod parse;
 pub mod prove;
+pub mod replay;
 pub mod sim;
 pub mod spec;
 pub mod train;

@@ -17,6 +17,7 @@ use super::relax::RInterval;
 use super::skeleton::Cube;
 use super::tile::Tile;
 use super::{PolyOptions, Prepared};
+use crate::exact::same_pattern;
 use crate::exact::{ExactNetwork, ExactRegion};
 use crate::lp::{Lp, LpOutcome, LpSolver, Row};
 use crate::spec::{round_down, round_up, LinearAtom, LinearExpr, Rel, Var};
@@ -1138,14 +1139,6 @@ fn inner_float_box(x: &[RInterval]) -> (Vec<f64>, Vec<f64>) {
         .map(|r| round_down(&r.hi).max(round_up(&r.lo)))
         .collect();
     (lo, hi)
-}
-
-/// `at` (a full pattern from [`nn::exact::forward_with_pattern`]) is `pattern`, which may leave
-/// out the trailing entry of a linear output layer.
-fn same_pattern(at: &[Vec<i8>], pattern: &[Vec<i8>]) -> bool {
-    at.len() >= pattern.len()
-        && at[..pattern.len()] == *pattern
-        && at[pattern.len()..].iter().all(Vec::is_empty)
 }
 
 /// The rows with the box's flat inputs (`lo == hi`, e.g. presence flags and lateral
