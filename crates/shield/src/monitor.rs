@@ -161,7 +161,7 @@ fn f32_step_down(x: f32) -> f32 {
 /// What is argued, not proved: that the simulator's per-frame accelerations stay within the
 /// model's (the ego's commanded acceleration, the braking traffic's -5 or its clamp at the
 /// minimum speed; an IDM car can brake at up to -6 m/s², harder than the model's Bmax = 5);
-/// see BENCHMARKS.md, "Euler gap".
+/// see BENCHMARKS.md, "The Euler gap closed by a proved margin".
 #[derive(Clone, Debug, PartialEq)]
 pub struct EulerMargin {
     pub sim_freq: u32,

@@ -107,6 +107,21 @@ pub struct Decision {
 pub const BRAKE: usize = 0;
 
 impl Controller {
+    /// The VeriPhy-style decision: the network's action if the monitor allows it, else brake.
+    fn monitored(nn: usize, obs: &[f32; 25], monitor: &ActionMonitor) -> Decision {
+        if monitor.observe(obs).is_some_and(|s| monitor.allows(nn, &s)) {
+            Decision {
+                action: nn,
+                intervened: false,
+            }
+        } else {
+            Decision {
+                action: BRAKE,
+                intervened: nn != BRAKE,
+            }
+        }
+    }
+
     pub fn decide(self, q: &[f64; 3], obs: &[f32; 25], monitor: &ActionMonitor) -> Decision {
         let nn = argmax_brake_first(q);
         let keep = Decision {
@@ -115,22 +130,21 @@ impl Controller {
         };
         match self {
             Controller::Nn => keep,
-            Controller::Monitor => {
-                let ok = monitor.observe(obs).is_some_and(|s| monitor.allows(nn, &s));
-                if ok {
-                    keep
-                } else {
-                    Decision {
-                        action: BRAKE,
-                        intervened: nn != BRAKE,
-                    }
-                }
-            }
+            Controller::Monitor => Self::monitored(nn, obs, monitor),
             Controller::Shield => {
                 let Some(s) = monitor.observe(obs) else {
                     return keep;
                 };
                 if !monitor.inside_invariant(&s) {
+                    // JSC hands the car to the network outside the invariant. With an Euler
+                    // margin the invariant is smaller than the continuous one, and states between
+                    // the two are where the counterexamples lie (handing them to the network
+                    // crashed 596 of 2,534 replayed counterexamples of the artifact's improved
+                    // network, against 62 with the check): there the shield checks the network's
+                    // action and brakes otherwise, as the monitor does.
+                    if monitor.euler.is_some() {
+                        return Self::monitored(nn, obs, monitor);
+                    }
                     return keep;
                 }
                 let mut order = [0usize, 1, 2];

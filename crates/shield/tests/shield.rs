@@ -368,3 +368,33 @@ fn euler_margin_closes_the_simulators_gap() {
         );
     }
 }
+
+/// Between the Euler margin's invariant and the continuous one the Euler shield does not hand
+/// the car to an unchecked network: it checks the network's action and brakes otherwise.
+#[test]
+fn euler_shield_checks_the_network_outside_its_invariant() {
+    let gas = constant_net([0.0, 0.5, 1.0]);
+    let euler = euler_monitor(15);
+    let plain =
+        ActionMonitor::from_entry(&model_entry(), MonitorConstants::paper(5.0), (-0.5, 40.5))
+            .unwrap();
+    // Both cars at 20 m/s, 0.5 m between them: inside the continuous invariant (gap > L), outside
+    // the margin's (gap > L + 62/45 needed).
+    let mut o = [0.0f32; 25];
+    o[0] = 1.0;
+    o[1] = 0.5;
+    o[3] = 0.25;
+    o[5] = 1.0;
+    o[6] = 5.5 / 200.0;
+    let q = gas.q_values(&o);
+    let s = plain.observe(&o).unwrap();
+    assert!(plain.inside_invariant(&s));
+    assert!(!euler.inside_invariant(&euler.observe(&o).unwrap()));
+    let d = Controller::Shield.decide(&q, &o, &euler);
+    assert_eq!(d.action, shield::policy::BRAKE, "{d:?}");
+    assert!(d.intervened);
+    // Far behind the car ahead the network's choice stands.
+    o[6] = 150.0 / 200.0;
+    let d = Controller::Shield.decide(&q, &o, &euler);
+    assert_eq!(d.action, 2, "{d:?}");
+}
