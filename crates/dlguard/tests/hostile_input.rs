@@ -408,13 +408,11 @@ fn damaged_onnx_files_are_refused() {
         within(&r, "truncated ONNX", 10, 1024);
     }
     // Deterministic byte flips (a 64-bit LCG): any verdict or a clean error.
-    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut lcg = Lcg(0x9E37_79B9_7F4A_7C15);
     for k in 0..24 {
         let mut bad = good.clone();
         for _ in 0..8 {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            let state = lcg.next();
             let i = (state >> 33) as usize % bad.len();
             bad[i] ^= (state >> 13) as u8 | 1;
         }
@@ -530,14 +528,12 @@ fn hostile_regions_files_are_located_errors() {
         assert!(r.stderr.contains("line 1:"), "{name}: {}", cut(&r.stderr));
         within(&r, name, 20, 1024);
     }
-    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut lcg = Lcg(0x2545_F491_4F6C_DD1D);
     let bytes = good.as_bytes();
     for k in 0..16 {
         let mut bad = bytes.to_vec();
         for _ in 0..4 {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            let state = lcg.next();
             let i = (state >> 33) as usize % bad.len();
             bad[i] = b"0123456789-./,:[]{}\"e"[(state >> 20) as usize % 21];
         }
@@ -558,5 +554,18 @@ fn hostile_regions_files_are_located_errors() {
             assert!(r.stderr.contains("line "), "flip {k}: {}", cut(&r.stderr));
         }
         within(&r, "flipped regions", 20, 1024);
+    }
+}
+
+/// Knuth's 64-bit LCG: deterministic damage for the byte-flip cases.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0
     }
 }

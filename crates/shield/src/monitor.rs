@@ -74,8 +74,13 @@ impl PhysicalState {
         if obs[5] == 0.0 {
             return None;
         }
-        let p = |x: f32| Interval::point(x as f64);
-        let (x0, v0, x1, v1) = (p(obs[1])?, p(obs[3])?, p(obs[6])?, p(obs[8])?);
+        Self::denormalised(obs, |x: f32| Interval::point(x as f64))
+    }
+
+    /// The de-normalisation of the ego's and row 1's x and v, each observation value read as
+    /// the interval `read` gives.
+    fn denormalised(obs: &[f32; 25], read: impl Fn(f32) -> Option<Interval>) -> Option<Self> {
+        let (x0, v0, x1, v1) = (read(obs[1])?, read(obs[3])?, read(obs[6])?, read(obs[8])?);
         let c200 = Interval::point(200.0)?;
         let c80 = Interval::point(80.0)?;
         Some(PhysicalState {
@@ -95,15 +100,8 @@ impl PhysicalState {
         if obs[5] == 0.0 {
             return None;
         }
-        let w = |x: f32| Interval::new(f32_step_down(x) as f64, f32_step_up(x) as f64);
-        let (x0, v0, x1, v1) = (w(obs[1])?, w(obs[3])?, w(obs[6])?, w(obs[8])?);
-        let c200 = Interval::point(200.0)?;
-        let c80 = Interval::point(80.0)?;
-        Some(PhysicalState {
-            xf: c200.mul(&x0),
-            vf: c80.mul(&v0),
-            xl: c200.mul(&x1.add(&x0)),
-            vl: c80.mul(&v1.add(&v0)),
+        Self::denormalised(obs, |x: f32| {
+            Interval::new(f32_step_down(x) as f64, f32_step_up(x) as f64)
         })
     }
 

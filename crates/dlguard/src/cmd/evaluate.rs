@@ -111,13 +111,7 @@ pub fn run(args: Args) -> CmdResult {
         )));
     }
     let archive = load_model(args.model.as_deref())?;
-    let entry = archive
-        .entries
-        .iter()
-        .find(|e| e.name == "ABZ/NN controller step")
-        .ok_or_else(|| {
-            Failure::input("error: the model has no entry \"ABZ/NN controller step\"")
-        })?;
+    let entry = super::nn_controller_entry(&archive)?;
     let monitor = ActionMonitor::from_entry(
         entry,
         MonitorConstants::paper(args.bmin),

@@ -76,3 +76,12 @@ pub fn load_model(path: Option<&std::path::Path>) -> Result<logic::Archive, Fail
         )?),
     }
 }
+
+/// The model entry that defines the NN controller (`NNctrl`), the source of every monitor.
+pub fn nn_controller_entry(archive: &logic::Archive) -> Result<&logic::Entry, Failure> {
+    archive
+        .entries
+        .iter()
+        .find(|e| e.name == "ABZ/NN controller step")
+        .ok_or_else(|| Failure::input("error: the model has no entry \"ABZ/NN controller step\""))
+}

@@ -106,13 +106,7 @@ pub fn run(args: Args) -> CmdResult {
     }
     let started = std::time::Instant::now();
     let archive = load_model(args.model.as_deref())?;
-    let entry = archive
-        .entries
-        .iter()
-        .find(|e| e.name == "ABZ/NN controller step")
-        .ok_or_else(|| {
-            Failure::input("error: the model has no entry \"ABZ/NN controller step\"")
-        })?;
+    let entry = super::nn_controller_entry(&archive)?;
     let net = nn::onnx::load(&args.net)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
     let out = match &args.out {

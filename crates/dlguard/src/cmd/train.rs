@@ -108,13 +108,7 @@ pub fn run(args: Args) -> CmdResult {
         None => None,
     };
     let archive = load_model(args.model.as_deref())?;
-    let entry = archive
-        .entries
-        .iter()
-        .find(|e| e.name == "ABZ/NN controller step")
-        .ok_or_else(|| {
-            Failure::input("error: the model has no entry \"ABZ/NN controller step\"")
-        })?;
+    let entry = super::nn_controller_entry(&archive)?;
     // The speed bounds of `dlguard evaluate`'s default (the simulator's soft clip overshoots).
     let monitor =
         ActionMonitor::from_entry(entry, MonitorConstants::paper(cfg.eval.b_min), (-0.5, 40.5))
