@@ -38,6 +38,8 @@ enum Command {
     Evaluate(cmd::evaluate::Args),
     /// Replay every certain counterexample region in the simulator (crashes, always-brake, Euler crashes).
     Replay(cmd::replay::Args),
+    /// The whole paper end to end (proofs, monitor, verification, replay, Table 1, retraining, figures) as an HTML report.
+    Reproduce(cmd::reproduce::Args),
     /// Train a Q-network with DQN (the paper's regimes, optionally shielded) and export it to ONNX.
     Train(cmd::train::Args),
 }
@@ -70,6 +72,7 @@ fn run(cli: Cli) -> i32 {
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
         Command::Replay(a) => cmd::replay::run(a),
+        Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Train(a) => cmd::train::run(a),
     };
     match result {

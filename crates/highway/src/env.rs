@@ -73,6 +73,16 @@ pub struct HighwayEnv {
     /// Scratch for the spec physics: each car's motion over the current sub-step.
     segments: Vec<Segment>,
     last_obs: Observation,
+    /// Every frame's car states, when recording ([`HighwayEnv::record_frames`]).
+    frame_log: Option<Vec<Frame>>,
+}
+
+/// The cars after one simulation frame: time since reset and each car's `(x, v, crashed)` in
+/// spawn order (the ego first).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Frame {
+    pub t: f64,
+    pub cars: Vec<(f64, f64, bool)>,
 }
 
 /// `lmap(v, [x0, x1], [y0, y1]) = y0 + (v - x0) * (y1 - y0) / (x1 - x0)`, left to right.
@@ -123,6 +133,7 @@ impl HighwayEnv {
             near: Vec::with_capacity(n),
             segments: Vec::with_capacity(n),
             last_obs: [0.0; 25],
+            frame_log: None,
             cfg,
         })
     }
@@ -142,6 +153,29 @@ impl HighwayEnv {
     }
     pub fn last_observation(&self) -> &Observation {
         &self.last_obs
+    }
+
+    /// Starts (or stops) recording every frame's car states, for trajectory figures; reading
+    /// them never changes the dynamics. The log starts empty at each call.
+    pub fn record_frames(&mut self, on: bool) {
+        self.frame_log = on.then(Vec::new);
+    }
+
+    /// The frames recorded since [`Self::record_frames`] (empty when not recording).
+    pub fn take_frames(&mut self) -> Vec<Frame> {
+        self.frame_log
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default()
+    }
+
+    fn log_frame(&mut self) {
+        if let Some(log) = &mut self.frame_log {
+            log.push(Frame {
+                t: self.steps as f64 / self.cfg.simulation_frequency as f64,
+                cars: self.cars.iter().map(|c| (c.x, c.v, c.crashed)).collect(),
+            });
+        }
     }
 
     /// `env.reset(seed=seed)`: the scene of `HighwayEnv._create_vehicles`, draw for draw.
@@ -372,6 +406,7 @@ impl HighwayEnv {
             }
             physics::handle_collisions(&mut self.cars, dt);
             self.steps += 1;
+            self.log_frame();
         }
     }
 
@@ -434,6 +469,7 @@ impl HighwayEnv {
                 }
             }
             self.steps += 1;
+            self.log_frame();
         }
     }
 

@@ -31,4 +31,4 @@ pub mod trace;
 pub use config::{
     ActionConfig, EnvConfig, Integrator, Physics, RewardConfig, SpecConfig, TrafficConfig,
 };
-pub use env::{EnvError, HighwayEnv, Info, Observation, StepResult};
+pub use env::{EnvError, Frame, HighwayEnv, Info, Observation, StepResult};

@@ -244,7 +244,7 @@ mod fraction_tests {
         let long = "9".repeat(MAX_DIGITS + 1);
         assert_eq!(parse_fraction(&long), Err(DecimalError::TooLong));
         // Every printed rational reads back as itself.
-        for (p, q) in [(0, 1), (-5, 3), (12345678901234i64, 977), (1, 1 << 40)] {
+        for (p, q) in [(0i64, 1i64), (-5, 3), (12345678901234, 977), (1, 1 << 40)] {
             let r = Rational::new(p.into(), q.into());
             assert_eq!(parse_fraction(&r.to_string()).unwrap(), r);
         }

@@ -14,6 +14,7 @@
 //! damaged line, is an error that names the line.
 
 pub mod input;
+pub mod plots;
 pub mod sample;
 
 use highway::config::{Integrator, Physics, SpecConfig};
@@ -213,18 +214,7 @@ impl<'a> Replayer<'a> {
         let mut env = HighwayEnv::new(env_cfg.clone())?;
         let mut o = env.reset_from_observation(seed, obs)?;
         for step in 0..STEPS {
-            let action = match controller {
-                ReplayController::Brake => shield::policy::BRAKE,
-                c => {
-                    let shield_controller = match c {
-                        ReplayController::Monitor => Controller::Monitor,
-                        ReplayController::Shield => Controller::Shield,
-                        _ => Controller::Nn,
-                    };
-                    let q = self.policy.q_values(&o);
-                    shield_controller.decide(&q, &o, monitor).action
-                }
-            };
+            let action = self.action(controller, &o, monitor);
             let r = env.step(action)?;
             if r.info.crashed {
                 return Ok(Some(step));
@@ -235,6 +225,55 @@ impl<'a> Replayer<'a> {
             o = r.obs;
         }
         Ok(None)
+    }
+
+    /// [`Self::episode`] with every frame recorded (for the trajectory figures).
+    pub fn trajectory(
+        &self,
+        controller: ReplayController,
+        freq: u32,
+        seed: u64,
+        obs: &[f64; 25],
+    ) -> Result<Vec<highway::Frame>, ReplayError> {
+        let env_cfg = &self.envs.iter().find(|(f, _)| *f == freq).expect("built").1;
+        let monitor = &self
+            .monitors
+            .iter()
+            .find(|(f, _)| *f == freq)
+            .expect("built")
+            .1;
+        let mut env = HighwayEnv::new(env_cfg.clone())?;
+        let mut o = env.reset_from_observation(seed, obs)?;
+        env.record_frames(true);
+        for _ in 0..STEPS {
+            let action = self.action(controller, &o, monitor);
+            let r = env.step(action)?;
+            if r.info.crashed || r.terminated || r.truncated {
+                break;
+            }
+            o = r.obs;
+        }
+        Ok(env.take_frames())
+    }
+
+    fn action(
+        &self,
+        controller: ReplayController,
+        o: &[f32; 25],
+        monitor: &ActionMonitor,
+    ) -> usize {
+        let c = match controller {
+            ReplayController::Brake => return shield::policy::BRAKE,
+            ReplayController::Monitor => Controller::Monitor,
+            ReplayController::Shield => Controller::Shield,
+            ReplayController::Nn => Controller::Nn,
+        };
+        c.decide(&self.policy.q_values(o), o, monitor).action
+    }
+
+    /// The seed a region's scenes use ([`scene_seed`] with this configuration's seed).
+    pub fn seed_of(&self, region: &CheckedRegion) -> u64 {
+        scene_seed(self.cfg.seed, region)
     }
 
     /// Replays one region: the controller, always-brake, their finer-integration reruns, and

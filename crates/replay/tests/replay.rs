@@ -258,3 +258,70 @@ fn always_brake_never_crashes_in_the_models_physics() {
     assert!(replayed >= 5, "{replayed}");
     assert_eq!(touching, 1);
 }
+
+/// The data behind the replay figures: the crash trajectory marks the first crashed frame, where
+/// the cars overlap; the Euler figure has the crash at 15 Hz and none at 100 Hz; the region maps
+/// hold one point per region at its witness, by the network's exact action.
+#[test]
+fn figure_data_shows_the_crash_the_euler_crash_and_the_regions() {
+    let net = improved();
+    let entry = model_entry();
+    let rp = Replayer::new(&net, &entry, config(EvalEnv::Idm, ReplayController::Nn)).unwrap();
+    let regions = fixture(&net);
+    // Line 6 crashes with the network (see the full-run test above).
+    let r = &regions[5];
+    let frames = rp
+        .trajectory(ReplayController::Nn, 15, rp.seed_of(r), &r.seed_observation)
+        .unwrap();
+    let fig = replay::plots::crash_trajectory(&frames, "crash");
+    fig.check().unwrap();
+    assert!(fig.has_legend());
+    assert_eq!(fig.series.len(), 2);
+    assert_eq!(fig.markers.len(), 1);
+    let first_crash = frames.iter().find(|f| f.cars[0].2).unwrap();
+    assert_eq!(fig.markers[0].at, (first_crash.t, first_crash.cars[0].0));
+    assert!((first_crash.cars[1].0 - first_crash.cars[0].0).abs() <= 5.0 + 1.0);
+    // Line 10: an Euler crash already gone at 100 Hz.
+    let r = &regions[9];
+    let seed = rp.seed_of(r);
+    let coarse = rp
+        .trajectory(ReplayController::Brake, 15, seed, &r.seed_observation)
+        .unwrap();
+    let fine = rp
+        .trajectory(ReplayController::Brake, 100, seed, &r.seed_observation)
+        .unwrap();
+    assert!(coarse.iter().any(|f| f.cars[0].2), "crashes at 15 Hz");
+    assert!(!fine.iter().any(|f| f.cars[0].2), "no crash at 100 Hz");
+    let figs = replay::plots::euler_crash(&[("15 Hz", &coarse), ("100 Hz", &fine)], "euler");
+    assert_eq!(figs.len(), 2);
+    for f in &figs {
+        f.check().unwrap();
+        assert_eq!(f.series.len(), 2);
+        assert_eq!(f.markers.len(), 1, "only the 15 Hz run crashes");
+        assert!(f.markers[0].label.contains("15 Hz"));
+    }
+    let zoom = &figs[1];
+    assert!(zoom
+        .series
+        .iter()
+        .all(|s| s.points.len() < coarse.len() * 7));
+    // Region maps: every region once, at its witness's physical values.
+    let [gap, speeds] = replay::plots::region_maps(&net, &regions, "net");
+    gap.check().unwrap();
+    speeds.check().unwrap();
+    let n: usize = gap.series.iter().map(|s| s.points.len()).sum();
+    assert_eq!(n, regions.len());
+    for r in &regions {
+        let a = replay::plots::witness_action(&net, r);
+        let series = gap
+            .series
+            .iter()
+            .find(|s| s.name.starts_with(replay::plots::ACTIONS[a]))
+            .unwrap();
+        let p = (
+            200.0 * r.seed_observation[6] - 5.0,
+            80.0 * r.seed_observation[3],
+        );
+        assert!(series.points.contains(&p), "line {}", r.line);
+    }
+}

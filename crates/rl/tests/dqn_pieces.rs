@@ -92,3 +92,36 @@ fn gradient_of_huber_loss_matches_finite_differences() {
         norm / 4.0
     );
 }
+
+/// The learning-curve figures carry the log: one reward series per run, evaluation and training
+/// crash rates, labelled axes, a legend when two runs are compared.
+#[test]
+fn learning_curve_figures_carry_the_log() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../nets");
+    let a = rl::log::read_csv(&dir.join("improved.csv")).unwrap();
+    let b = rl::log::read_csv(&dir.join("improved-shielded.csv")).unwrap();
+    let figs = rl::plot::learning_curve_figures(&[("improved", &a), ("improved-shielded", &b)]);
+    assert_eq!(figs.len(), 2);
+    for f in &figs {
+        f.check().unwrap();
+        assert!(f.has_legend());
+        assert!(!f.x_label.is_empty() && !f.y_label.is_empty());
+    }
+    assert_eq!(figs[0].series.len(), 2);
+    let rewards: Vec<(f64, f64)> = a
+        .iter()
+        .filter(|r| r.eval_reward.is_finite())
+        .map(|r| (r.step as f64, r.eval_reward))
+        .collect();
+    assert_eq!(figs[0].series[0].points, rewards);
+    assert!(figs[1]
+        .series
+        .iter()
+        .any(|s| s.name == "improved-shielded: evaluation"));
+    let out = std::env::temp_dir().join(format!("rl-curve-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    rl::plot::learning_curve(&out.join("c.png"), &[("improved", &a)]).unwrap();
+    let svg = std::fs::read_to_string(out.join("c.svg")).unwrap();
+    assert!(svg.contains("environment step") && svg.contains("mean reward per episode"));
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -33,6 +33,18 @@ pub enum EvalEnv {
     FrontBrake,
 }
 
+impl EvalEnv {
+    /// The environment's name in tables and figures.
+    pub fn label(self) -> &'static str {
+        match self {
+            EvalEnv::Idm => "IDM traffic",
+            EvalEnv::Braking => "braking traffic",
+            EvalEnv::WeakBrake => "weak ego brake",
+            EvalEnv::FrontBrake => "front car brakes",
+        }
+    }
+}
+
 /// How an evaluation's initial states are drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Sampler {
@@ -281,4 +293,56 @@ pub fn evaluate_from(
         sampled_scenes: init.scenes,
         time_s: started.elapsed().as_secs_f64(),
     })
+}
+
+/// Table 1 as two bar charts: reward (± standard deviation) and crash rate per controller, one
+/// bar series per environment. `rows` are (environment, controller, report) in table order.
+pub fn table_figures(rows: &[(EvalEnv, Controller, &EvalReport)]) -> [figures::Figure; 2] {
+    let mut controllers: Vec<Controller> = Vec::new();
+    let mut envs: Vec<EvalEnv> = Vec::new();
+    for (e, c, _) in rows {
+        if !controllers.contains(c) {
+            controllers.push(*c);
+        }
+        if !envs.contains(e) {
+            envs.push(*e);
+        }
+    }
+    let names: Vec<String> = controllers
+        .iter()
+        .map(|c| match c {
+            Controller::Nn => "NN alone".to_string(),
+            Controller::Monitor => "monitor (VeriPhy)".to_string(),
+            Controller::Shield => "shield (JSC)".to_string(),
+        })
+        .collect();
+    let cats: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut reward = figures::Figure::new(
+        "Table 1: reward per episode (mean ± std)",
+        "controller",
+        "reward",
+    )
+    .categories(&cats);
+    let mut crash = figures::Figure::new("Table 1: crash rate", "controller", "crash rate (%)")
+        .categories(&cats);
+    for e in &envs {
+        let pick = |c: &Controller| rows.iter().find(|(re, rc, _)| re == e && rc == c);
+        // A controller missing in one environment gets no bar there (height 0, no error).
+        let means: Vec<f64> = controllers
+            .iter()
+            .map(|c| pick(c).map_or(0.0, |r| r.2.reward_mean))
+            .collect();
+        let stds: Vec<f64> = controllers
+            .iter()
+            .map(|c| pick(c).map_or(0.0, |r| r.2.reward_std))
+            .collect();
+        let rates: Vec<f64> = controllers
+            .iter()
+            .map(|c| pick(c).map_or(0.0, |r| 100.0 * r.2.crash_rate))
+            .collect();
+        let name = e.label().to_string();
+        reward = reward.with(figures::Series::bars(&name, &means, &stds));
+        crash = crash.with(figures::Series::bars(&name, &rates, &[]));
+    }
+    [reward, crash]
 }

@@ -398,3 +398,31 @@ fn euler_shield_checks_the_network_outside_its_invariant() {
     let d = Controller::Shield.decide(&q, &o, &euler);
     assert_eq!(d.action, 2, "{d:?}");
 }
+
+/// Table 1's bar charts carry the reports' numbers, one bar series per environment and one
+/// category per controller.
+#[test]
+fn table_figures_carry_the_reports() {
+    let gas = constant_net([0.0, 0.5, 1.0]);
+    let mut rows = Vec::new();
+    for env in [EvalEnv::Idm, EvalEnv::Braking] {
+        for c in [Controller::Nn, Controller::Monitor] {
+            rows.push((env, c, run(&gas, env, c)));
+        }
+    }
+    let refs: Vec<_> = rows.iter().map(|(e, c, r)| (*e, *c, r)).collect();
+    let [reward, crash] = shield::evaluate::table_figures(&refs);
+    for f in [&reward, &crash] {
+        f.check().unwrap();
+        assert_eq!(f.categories.len(), 2);
+        assert_eq!(f.series.len(), 2);
+        assert!(f.has_legend());
+    }
+    for (k, (_, _, r)) in rows.iter().enumerate() {
+        let (env, ctl) = (k / 2, k % 2);
+        assert_eq!(reward.series[env].points[ctl].1, r.reward_mean);
+        assert_eq!(reward.series[env].err[ctl], r.reward_std);
+        assert_eq!(crash.series[env].points[ctl].1, 100.0 * r.crash_rate);
+    }
+    assert_eq!(reward.series[1].name, "braking traffic");
+}

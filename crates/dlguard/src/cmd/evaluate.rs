@@ -89,6 +89,9 @@ pub struct Args {
     /// The model (default: the bundled models/highway/abz25.kyx).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Draw the rows as bar charts (reward ± std, crash rate) into DIR/table1.png and .svg.
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
     /// Print machine-readable JSON (one object per row) instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -194,6 +197,14 @@ pub fn run(args: Args) -> CmdResult {
                 .map_err(|e| Failure::input(format!("error: {e}")))?;
             runs.push((cfg, r));
         }
+    }
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::input(format!("error: cannot create {}: {e}", dir.display())))?;
+        let rows: Vec<_> = runs.iter().map(|(c, r)| (c.env, c.controller, r)).collect();
+        let figs = shield::evaluate::table_figures(&rows);
+        figures::save_stacked(&figs, dir, "table1")
+            .map_err(|e| Failure::input(format!("error: {e}")))?;
     }
     if args.json {
         let v: Vec<serde_json::Value> = runs

@@ -1,12 +1,14 @@
 //! Subcommands. Each returns `Ok(exit_code)` or a [`Failure`] that `main` prints to stderr.
 
 pub mod check;
+pub mod euler_crash;
 pub mod eval;
 pub mod evaluate;
 pub mod monitor;
 pub mod parse;
 pub mod prove;
 pub mod replay;
+pub mod reproduce;
 pub mod sim;
 pub mod spec;
 pub mod train;

@@ -57,7 +57,8 @@ pub struct Args {
     /// Rename variables of the monitor, e.g. `y1post=x1post` (the artifact's output names).
     #[arg(long, value_delimiter = ',')]
     pub rename: Vec<String>,
-    /// Check the monitor against the formula in FILE (see --help for the exit status). For
+    /// Check the monitor against the formula in FILE, or the problem of the one entry of FILE.kyx
+    /// (see --help for the exit status). For
     /// `pre -> post`, proves `context -> ((pre -> post) <-> \forall q (inv -> monitor))` (the
     /// paper's Lemma "Simplified NN Verification"); otherwise `context -> (monitor <-> FILE)`.
     #[arg(long)]
@@ -264,11 +265,27 @@ pub fn run(args: Args) -> CmdResult {
 
     if let Some(path) = &args.check_against {
         let text = read_file(path)?;
-        let target = logic::parse_formula(&text).map_err(|d| {
-            let mut d = d;
-            d.file = path.display().to_string();
-            Failure::from(d)
-        })?;
+        let target = if path.extension().is_some_and(|e| e == "kyx") {
+            // An archive with one entry: its (expanded) problem, e.g. the simplified NN
+            // property of models/highway/abz25-nn-property.kyx.
+            let a = logic::parse_archive(&path.display().to_string(), &text)?;
+            match a.entries.as_slice() {
+                [e] => e.expanded_problem()?,
+                es => {
+                    return Err(Failure::input(format!(
+                    "error: {}: --check-against takes an archive with one entry, this one has {}",
+                    path.display(),
+                    es.len()
+                )))
+                }
+            }
+        } else {
+            logic::parse_formula(&text).map_err(|d| {
+                let mut d = d;
+                d.file = path.display().to_string();
+                Failure::from(d)
+            })?
+        };
         let ctx_name = args.context.clone().or_else(|| {
             entry
                 .predicate("monitorContext")

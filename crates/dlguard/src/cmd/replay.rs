@@ -74,6 +74,11 @@ pub struct Args {
     /// Per-region results as JSON lines.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Draw the figures into DIR (PNG and SVG): the first crash's trajectory, the first Euler
+    /// crash at the simulation frequency and at 100 Hz, and maps of the regions by the action the
+    /// network takes.
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
     /// The model (default: the bundled models/highway/abz25.kyx).
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -81,6 +86,10 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
 }
+
+/// The Euler-crash figure's search when no witness gives one: sampled points of the first regions.
+const EULER_SEARCH_REGIONS: usize = 400;
+const EULER_SEARCH_POINTS: usize = 5;
 
 /// The most sampled points per region a run accepts.
 const MAX_SAMPLES: usize = 10_000;
@@ -180,6 +189,7 @@ pub fn run(args: Args) -> CmdResult {
         .collect();
     bar.finish_and_clear();
     let mut out = out;
+    let mut reports = Vec::with_capacity(todo.len());
     for (r, res) in todo.iter().zip(results) {
         let rep = res
             .map_err(|e| Failure::input(format!("error: {regions_path}: line {}: {e}", r.line)))?;
@@ -192,11 +202,16 @@ pub fn run(args: Args) -> CmdResult {
             let line = serde_json::to_string(&rep).expect("json");
             writeln!(w, "{line}").map_err(|e| Failure::input(format!("error: writing: {e}")))?;
         }
+        reports.push((r, rep));
     }
     if let Some(mut w) = out {
         w.flush()
             .map_err(|e| Failure::input(format!("error: writing: {e}")))?;
     }
+    let drawn = match &args.figures {
+        Some(dir) => draw_figures(dir, &net, &replayer, &todo, &reports, &args)?,
+        None => Vec::new(),
+    };
     summary.time_s = started.elapsed().as_secs_f64();
     if args.json {
         let mut v = serde_json::to_value(&summary).expect("json");
@@ -205,6 +220,7 @@ pub fn run(args: Args) -> CmdResult {
         v["sim_freq"] = serde_json::json!(args.sim_freq);
         v["euler_margin"] = serde_json::json!(args.euler_margin);
         v["spec_physics"] = serde_json::json!(args.spec_physics);
+        v["figures"] = serde_json::json!(drawn);
         println!("{}", serde_json::to_string_pretty(&v).expect("json"));
     } else {
         let pct = |k: usize| {
@@ -241,7 +257,104 @@ pub fn run(args: Args) -> CmdResult {
                 summary.samples_drawn, summary.samples_rejected, summary.samples_crashed
             );
         }
+        for f in &drawn {
+            println!("figure {f}");
+        }
         println!("time {:.2} s", summary.time_s);
     }
     Ok(0)
+}
+
+/// The replay's figures; returns the files written.
+fn draw_figures(
+    dir: &std::path::Path,
+    net: &nn::Network,
+    replayer: &Replayer,
+    todo: &[replay::input::CheckedRegion],
+    reports: &[(&replay::input::CheckedRegion, replay::RegionReplay)],
+    args: &Args,
+) -> Result<Vec<String>, Failure> {
+    use replay::plots;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::input(format!("error: cannot create {}: {e}", dir.display())))?;
+    let fail = |e: String| Failure::input(format!("error: {e}"));
+    let mut written = Vec::new();
+    let mut save = |figs: &[figures::Figure], name: &str| -> Result<(), Failure> {
+        let (png, svg) = figures::save_stacked(figs, dir, name).map_err(|e| fail(e.to_string()))?;
+        written.push(png.display().to_string());
+        written.push(svg.display().to_string());
+        Ok(())
+    };
+    let controller = replayer.config().controller;
+    let f = args.sim_freq;
+    if let Some((r, rep)) = reports.iter().find(|(_, rep)| rep.crashed) {
+        let frames = replayer
+            .trajectory(controller, f, replayer.seed_of(r), &r.seed_observation)
+            .map_err(|e| fail(e.to_string()))?;
+        let who = match controller {
+            ReplayController::Nn => "the network",
+            ReplayController::Brake => "always-brake",
+            ReplayController::Monitor => "the monitored network",
+            ReplayController::Shield => "the shielded network",
+        };
+        let title = format!(
+            "Crash of {who} from region {} (line {}), {f} Hz",
+            rep.region, r.line
+        );
+        save(
+            &[plots::crash_trajectory(&frames, &title)],
+            "crash-trajectory",
+        )?;
+    } else {
+        eprintln!("note: no crash to draw");
+    }
+    // An Euler crash: at a witness if there is one, else at points sampled inside the regions.
+    let mut euler: Option<(usize, u64, [f64; 25], &str)> = reports
+        .iter()
+        .find(|(_, rep)| rep.euler.as_ref().is_some_and(|e| e.euler_crash))
+        .map(|(r, _)| (r.line, replayer.seed_of(r), r.seed_observation, "witness"));
+    if euler.is_none() {
+        let brake_crash = |seed: u64, obs: &[f64; 25], freq: u32| {
+            replayer
+                .episode(ReplayController::Brake, freq, seed, obs)
+                .map(|c| c.is_some())
+                .unwrap_or(false)
+        };
+        'search: for r in todo.iter().take(EULER_SEARCH_REGIONS) {
+            let seed = replayer.seed_of(r);
+            for p in replay::sample::hit_and_run(net, r, EULER_SEARCH_POINTS, seed).points {
+                if brake_crash(seed, &p, f) && !brake_crash(seed, &p, 100) {
+                    euler = Some((r.line, seed, p, "sampled point"));
+                    break 'search;
+                }
+            }
+        }
+    }
+    if let Some((line, seed, obs, what)) = euler {
+        let coarse = replayer
+            .trajectory(ReplayController::Brake, f, seed, &obs)
+            .map_err(|e| fail(e.to_string()))?;
+        let fine = replayer
+            .trajectory(ReplayController::Brake, 100, seed, &obs)
+            .map_err(|e| fail(e.to_string()))?;
+        let a = format!("{f} Hz");
+        let figs = plots::euler_crash(
+            &[(a.as_str(), &coarse), ("100 Hz", &fine)],
+            &format!("Euler crash: always-brake from the region of line {line} ({what})"),
+        );
+        save(&figs, "euler-crash")?;
+    } else {
+        eprintln!("note: no Euler crash to draw (none at the witnesses or at sampled points)");
+    }
+    if !todo.is_empty() {
+        let what = args
+            .net
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "the network".into());
+        let [gap, speeds] = plots::region_maps(net, todo, &what);
+        save(&[gap], "region-map-gap")?;
+        save(&[speeds], "region-map-speeds")?;
+    }
+    Ok(written)
 }

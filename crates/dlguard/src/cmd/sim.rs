@@ -25,6 +25,9 @@ pub enum SimCommand {
     /// Sample initial observations inside the dL invariant (Hback + ordering of cars 3-5),
     /// by rejection over seeded highway-env scenes (the paper's evaluation) or directly.
     InitialStates(InitialStatesArgs),
+    /// Find a state inside the invariant where always-brake crashes at 15 Hz but not at 100 Hz
+    /// (an Euler crash) and draw the gap over time at both.
+    EulerCrash(super::euler_crash::EulerCrashArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -231,6 +234,7 @@ pub fn run(cmd: SimCommand) -> CmdResult {
         SimCommand::Trace(a) => trace(a),
         SimCommand::Bench(a) => bench(a),
         SimCommand::InitialStates(a) => initial_states(a),
+        SimCommand::EulerCrash(a) => super::euler_crash::run(a),
     }
 }
 

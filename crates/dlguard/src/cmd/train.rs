@@ -132,9 +132,16 @@ pub fn run(args: Args) -> CmdResult {
     let csv = beside(&args.out, "csv");
     rl::log::write_csv(&csv, &outcome.log).map_err(failure)?;
     let png = beside(&args.out, "png");
-    let mut runs: Vec<&[rl::LogRow]> = vec![&outcome.log];
+    let stem = |p: &Path| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| p.display().to_string())
+    };
+    let this = stem(&args.out);
+    let other = args.compare.as_deref().map(stem).unwrap_or_default();
+    let mut runs: Vec<(&str, &[rl::LogRow])> = vec![(&this, &outcome.log)];
     if let Some(c) = &compare {
-        runs.push(c);
+        runs.push((&other, c));
     }
     rl::plot::learning_curve(&png, &runs).map_err(failure)?;
     let used = beside(&args.out, "toml");
