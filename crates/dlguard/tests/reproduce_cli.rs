@@ -77,6 +77,12 @@ fn quick_reproduction_runs_from_the_repository_alone() {
         .all(|e| e["status"] == "proved"));
     assert_eq!(step("lemma")["json"]["check"]["status"], "proved");
     assert_eq!(step("verify-improved")["json"]["verdict"], "unsafe");
+    assert!(
+        step("verify-improved")["json"]["regions"]["certain"]
+            .as_u64()
+            .unwrap()
+            > 100
+    );
     assert_eq!(step("retrain")["json"]["bit_identical_to_committed"], true);
     // Tables beside the paper's numbers, and the figures on disk.
     let tables = v["tables"].as_array().unwrap();

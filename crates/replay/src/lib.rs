@@ -204,27 +204,7 @@ impl<'a> Replayer<'a> {
         seed: u64,
         obs: &[f64; 25],
     ) -> Result<Option<usize>, ReplayError> {
-        let env_cfg = &self.envs.iter().find(|(f, _)| *f == freq).expect("built").1;
-        let monitor = &self
-            .monitors
-            .iter()
-            .find(|(f, _)| *f == freq)
-            .expect("built")
-            .1;
-        let mut env = HighwayEnv::new(env_cfg.clone())?;
-        let mut o = env.reset_from_observation(seed, obs)?;
-        for step in 0..STEPS {
-            let action = self.action(controller, &o, monitor);
-            let r = env.step(action)?;
-            if r.info.crashed {
-                return Ok(Some(step));
-            }
-            if r.terminated || r.truncated {
-                break;
-            }
-            o = r.obs;
-        }
-        Ok(None)
+        Ok(self.simulate(controller, freq, seed, obs, false)?.0)
     }
 
     /// [`Self::episode`] with every frame recorded (for the trajectory figures).
@@ -235,6 +215,18 @@ impl<'a> Replayer<'a> {
         seed: u64,
         obs: &[f64; 25],
     ) -> Result<Vec<highway::Frame>, ReplayError> {
+        Ok(self.simulate(controller, freq, seed, obs, true)?.1)
+    }
+
+    /// The episode: the step of the first crash and, when `record`, every frame.
+    fn simulate(
+        &self,
+        controller: ReplayController,
+        freq: u32,
+        seed: u64,
+        obs: &[f64; 25],
+        record: bool,
+    ) -> Result<(Option<usize>, Vec<highway::Frame>), ReplayError> {
         let env_cfg = &self.envs.iter().find(|(f, _)| *f == freq).expect("built").1;
         let monitor = &self
             .monitors
@@ -244,16 +236,21 @@ impl<'a> Replayer<'a> {
             .1;
         let mut env = HighwayEnv::new(env_cfg.clone())?;
         let mut o = env.reset_from_observation(seed, obs)?;
-        env.record_frames(true);
-        for _ in 0..STEPS {
+        env.record_frames(record);
+        let mut crash = None;
+        for step in 0..STEPS {
             let action = self.action(controller, &o, monitor);
             let r = env.step(action)?;
-            if r.info.crashed || r.terminated || r.truncated {
+            if r.info.crashed {
+                crash = Some(step);
+                break;
+            }
+            if r.terminated || r.truncated {
                 break;
             }
             o = r.obs;
         }
-        Ok(env.take_frames())
+        Ok((crash, env.take_frames()))
     }
 
     fn action(

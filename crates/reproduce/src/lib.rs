@@ -61,6 +61,9 @@ pub struct NetChoice {
     /// The constants file of its verification (the first network: Bmin = 3, the improved: 5).
     pub fixed: String,
     pub b_min: f64,
+    /// The observation bounds of its property (the first network: two cars, the improved one:
+    /// up to five, as in the paper).
+    pub bounds: String,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -213,9 +216,15 @@ pub fn nets(opts: &Options) -> Result<Vec<NetChoice>, ReproduceError> {
         ),
     };
     let mut out = Vec::new();
-    for (role, p, fixed, b_min) in [
-        ("improved", improved, "fixed-bmin", 5.0),
-        ("first", first, "fixed", 3.0),
+    for (role, p, fixed, b_min, bounds) in [
+        (
+            "improved",
+            improved,
+            "fixed-bmin",
+            5.0,
+            "all-cars-bounds.txt",
+        ),
+        ("first", first, "fixed", 3.0, "two-cars-bounds.txt"),
     ] {
         if role == "first" && opts.quick {
             continue;
@@ -231,6 +240,7 @@ pub fn nets(opts: &Options) -> Result<Vec<NetChoice>, ReproduceError> {
             path: rel(opts, &p),
             fixed: format!("{iface}/{fixed}"),
             b_min,
+            bounds: format!("{iface}/{bounds}"),
         });
     }
     Ok(out)
@@ -297,33 +307,35 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
         None,
     )?);
 
-    progress("exporting the NN property from the model");
-    let spec = opts.out.join("monitor-spec.kyx");
-    steps.push(step(
-        opts,
-        "export",
-        "Export the NN property from the model",
-        &[
-            s("monitor"),
-            model.clone(),
-            s("--entry"),
-            s("ABZ/NN controller step"),
-            s("--kind"),
-            s("ctrl"),
-            s("--emit"),
-            s("spec"),
-            s("--invariant"),
-            s("invariantSimplified"),
-            s("--input-bounds"),
-            s("models/highway/nn-interface/observation-bounds.txt"),
-            s("--rename"),
-            rename,
-        ],
-        &[0],
-        Some(&spec),
-    )?);
-
     for n in &nets {
+        progress(&format!(
+            "exporting the NN property for the {} network",
+            n.role
+        ));
+        let spec = opts.out.join(format!("monitor-spec-{}.kyx", n.role));
+        steps.push(step(
+            opts,
+            &format!("export-{}", n.role),
+            &format!("Export the NN property from the model ({})", n.bounds),
+            &[
+                s("monitor"),
+                model.clone(),
+                s("--entry"),
+                s("ABZ/NN controller step"),
+                s("--kind"),
+                s("ctrl"),
+                s("--emit"),
+                s("spec"),
+                s("--invariant"),
+                s("invariantSimplified"),
+                s("--input-bounds"),
+                n.bounds.clone(),
+                s("--rename"),
+                rename.clone(),
+            ],
+            &[0],
+            Some(&spec),
+        )?);
         progress(&format!("verifying the {} network (all regions)", n.role));
         let regions = opts.out.join(format!("regions-{}.jsonl", n.role));
         steps.push(step(
