@@ -43,14 +43,35 @@ fn pct(k: u64, n: u64) -> String {
     }
 }
 
+/// KeYmaera X's time (s) for `name` in the paper's table.
+fn keymaera_x_s(name: &str) -> Option<f64> {
+    paper::KEYMAERA_X_MS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, ms)| *ms as f64 / 1000.0)
+}
+
 /// The report's tables, in order.
 pub fn tables(run: &Run) -> Vec<Table> {
     let mut out = Vec::new();
     // The model's theorems.
     let mut rows = Vec::new();
     let mut commands = Vec::new();
-    if let Some(st) = find(run, "prove") {
+    for id in ["prove", "lemma", "prove-euler"] {
+        let Some(st) = find(run, id) else { continue };
         commands.push(st.command.clone());
+        if id == "lemma" {
+            let c = st.json.as_ref().map(|j| &j["check"]);
+            rows.push(vec![
+                "ModelPlex monitor = simplified NN property (lemma)".into(),
+                c.and_then(|c| c["status"].as_str())
+                    .unwrap_or("failed")
+                    .to_string(),
+                secs(c.and_then(|c| f(&c["time_s"]))),
+                secs(keymaera_x_s("lemma")),
+            ]);
+            continue;
+        }
         for e in st
             .json
             .as_ref()
@@ -59,48 +80,17 @@ pub fn tables(run: &Run) -> Vec<Table> {
             .flatten()
         {
             let name = e["name"].as_str().unwrap_or("?");
-            let kyx = paper::KEYMAERA_X_MS
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(_, ms)| *ms as f64 / 1000.0);
+            // The Euler lemmas are new: the paper has no time for them.
+            let paper = match keymaera_x_s(name) {
+                Some(t) => secs(Some(t)),
+                None if id == "prove-euler" => "— (new)".into(),
+                None => "—".into(),
+            };
             rows.push(vec![
                 name.to_string(),
                 e["status"].as_str().unwrap_or("?").to_string(),
                 secs(f(&e["time_s"])),
-                secs(kyx),
-            ]);
-        }
-    }
-    if let Some(st) = find(run, "lemma") {
-        commands.push(st.command.clone());
-        let c = st.json.as_ref().map(|j| &j["check"]);
-        let kyx = paper::KEYMAERA_X_MS
-            .iter()
-            .find(|(n, _)| *n == "lemma")
-            .map(|(_, ms)| *ms as f64 / 1000.0);
-        rows.push(vec![
-            "ModelPlex monitor = simplified NN property (lemma)".into(),
-            c.and_then(|c| c["status"].as_str())
-                .unwrap_or("failed")
-                .to_string(),
-            secs(c.and_then(|c| f(&c["time_s"]))),
-            secs(kyx),
-        ]);
-    }
-    if let Some(st) = find(run, "prove-euler") {
-        commands.push(st.command.clone());
-        for e in st
-            .json
-            .as_ref()
-            .and_then(|j| j["entries"].as_array())
-            .into_iter()
-            .flatten()
-        {
-            rows.push(vec![
-                e["name"].as_str().unwrap_or("?").to_string(),
-                e["status"].as_str().unwrap_or("?").to_string(),
-                secs(f(&e["time_s"])),
-                "— (new)".into(),
+                paper,
             ]);
         }
     }

@@ -718,31 +718,18 @@ mod tests {
             "--sim-freq",
             "15",
         ];
+        // Table 1's braking traffic: BrakingVehicle.MIN_SPEED = 1, Vehicle.MIN_SPEED = 0.
+        let table1_braking: &[&str] = &[
+            "--others",
+            "braking",
+            "--braking-min-speed",
+            "1",
+            "--min-speed",
+            "0",
+        ];
         for (file, extra, seed) in [
-            (
-                "braking_traffic_table1_seed0.csv",
-                &[
-                    "--others",
-                    "braking",
-                    "--braking-min-speed",
-                    "1",
-                    "--min-speed",
-                    "0",
-                ][..],
-                "60",
-            ),
-            (
-                "braking_traffic_crash.csv",
-                &[
-                    "--others",
-                    "braking",
-                    "--braking-min-speed",
-                    "1",
-                    "--min-speed",
-                    "0",
-                ][..],
-                "63",
-            ),
+            ("braking_traffic_table1_seed0.csv", table1_braking, "60"),
+            ("braking_traffic_crash.csv", table1_braking, "63"),
             (
                 "braking_traffic_class_defaults.csv",
                 &["--others", "braking"][..],
