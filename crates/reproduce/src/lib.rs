@@ -22,6 +22,11 @@ use std::time::Instant;
 /// (a network whose search runs out reports `unknown` with the regions found so far).
 pub const VERIFY_TIMEOUT_S: u32 = 360;
 
+/// The seed of every sampled step (replay scenes, Table 1's initial states, the Euler-crash
+/// search), passed explicitly so that each command in the report states it (training takes
+/// its seed from its configuration file).
+pub const SEED: u64 = 0;
+
 /// What to run.
 pub struct Options {
     /// The `dlguard` binary that runs each step.
@@ -383,6 +388,8 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
                 s(env),
                 s("--bmin"),
                 format!("{}", n.b_min),
+                s("--seed"),
+                format!("{SEED}"),
                 s("--json"),
                 s("--figures"),
                 o(&figs.join(&n.role).join(env)),
@@ -406,6 +413,8 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
                 s("--net"),
                 n.path.clone(),
                 s("--table"),
+                s("--seed"),
+                format!("{SEED}"),
                 s("--json"),
                 s("--figures"),
                 o(&figs.join(&n.role)),
@@ -423,6 +432,8 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
                 n.path.clone(),
                 s("--table"),
                 s("--euler-margin"),
+                s("--seed"),
+                format!("{SEED}"),
                 s("--json"),
             ],
             &[0],
@@ -441,6 +452,8 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
             s("euler-crash"),
             s("--out"),
             o(&euler_dir),
+            s("--seed"),
+            format!("{SEED}"),
             s("--json"),
         ],
         &[0],

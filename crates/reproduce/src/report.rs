@@ -102,6 +102,19 @@ pub fn tables(run: &Run) -> Vec<Table> {
         commands,
     });
     // Verification.
+    // A run cut by the limit says so: its certain regions are a lower bound.
+    let verdict_cell = |j: &Value| {
+        let v = j["verdict"].as_str().unwrap_or("failed").to_string();
+        if j["reason"].as_str().is_some_and(|r| r.contains("timeout")) {
+            format!(
+                "{v} (enumeration cut at the {}s limit: {} leaves undecided, so the certain regions are a lower bound)",
+                crate::VERIFY_TIMEOUT_S,
+                j["regions"]["uncertain"].as_u64().unwrap_or(0)
+            )
+        } else {
+            v
+        }
+    };
     let mut rows = Vec::new();
     let mut commands = Vec::new();
     for n in &run.nets {
@@ -113,7 +126,7 @@ pub fn tables(run: &Run) -> Vec<Table> {
         let p = paper::VERIFICATION.iter().find(|(r, _, _)| *r == n.role);
         rows.push(vec![
             format!("{} ({})", n.role, n.path),
-            j["verdict"].as_str().unwrap_or("failed").to_string(),
+            verdict_cell(&j),
             format!("{}", j["regions"]["certain"].as_u64().unwrap_or(0)),
             format!("{}", j["regions"]["pieces"].as_u64().unwrap_or(0)),
             secs(f(&j["time_s"])),
@@ -279,6 +292,10 @@ pub fn write(run: &Run, out: &Path) -> Result<(), crate::ReproduceError> {
         m.arch,
         m.threads,
         m.date_utc.as_deref().unwrap_or("")
+    );
+    let machine = format!(
+        "{machine}; seed {} for every sampled step (`--seed` in each command below), training seeds from its configuration file",
+        crate::SEED
     );
     let mode = if run.quick {
         "--quick (the improved network only)"

@@ -49,9 +49,15 @@ use tile::Tile;
 pub struct PolyOptions {
     /// Worker threads for the engine and the decisions (0: one per core).
     pub threads: usize,
-    /// Overall limit for the run: the engine search gets what is left after tiling, and leaves
-    /// not decided by then are reported `uncertain` (decided by `timeout`), never dropped.
+    /// Overall limit for the run: the engine search gets what is left after tiling less the
+    /// `decide_reserve` share, and leaves not decided by then are reported `uncertain` (decided
+    /// by `timeout`), never dropped.
     pub timeout: Option<Duration>,
+    /// Share of `timeout` kept for deciding the leaves found when the region enumeration is
+    /// cut by the limit (a network whose enumeration cannot finish then still gets its certain
+    /// regions instead of only undecided leaves). The engine is stopped at
+    /// `(1 - decide_reserve) * timeout`; a search that finishes earlier is not affected.
+    pub decide_reserve: f64,
     /// Z3 limit per region.
     pub smt_timeout: Duration,
     /// Refine a tile while an undecided atom's relaxation gap exceeds this fraction of the
@@ -79,6 +85,7 @@ impl Default for PolyOptions {
         PolyOptions {
             threads: 0,
             timeout: None,
+            decide_reserve: 0.25,
             smt_timeout: Duration::from_secs(10),
             max_gap: 0.02,
             max_depth: 12,
@@ -494,11 +501,17 @@ pub fn verify_poly(
     let t = Instant::now();
     let (lin, origin) = relaxed_spec(&cubes, n_in, n_out);
     outcome.engine_disjuncts = origin.len();
-    let regions: Mutex<Vec<Region>> = Mutex::new(Vec::new());
+    // Pieces are merged into leaves as they arrive (one per (cube, pattern), the first piece's
+    // region, every piece's disjunct and witness), so memory grows with the leaves, not with
+    // the pieces (an input-split run reports many pieces of one pattern).
+    let leaves: Mutex<LeafCollector> = Mutex::default();
+    let reserve = opts.decide_reserve.clamp(0.0, 0.9);
     let engine_opts = Options {
         mode: Mode::AllRegions,
         threads: opts.threads,
-        timeout: opts.timeout.map(|t| t.saturating_sub(start.elapsed())),
+        timeout: opts
+            .timeout
+            .map(|t| t.mul_f64(1.0 - reserve).saturating_sub(start.elapsed())),
         settings: Settings {
             // Sampling only helps first-counterexample mode.
             sample_first: 0,
@@ -514,7 +527,7 @@ pub fn verify_poly(
             &engine_opts,
             lp,
             &progress.engine,
-            &|r: Region| regions.lock().expect("lock").push(r),
+            &|r: Region| leaves.lock().expect("lock").add(&origin, r),
         )?)
     };
     tb.engine = t.elapsed().as_secs_f64();
@@ -527,35 +540,11 @@ pub fn verify_poly(
         }
     }
 
-    // Leaves: one per (cube, pattern), with the output conjunctions found feasible.
     set_phase("decide");
     let t = Instant::now();
-    let mut leaves: Vec<decide::Leaf> = Vec::new();
-    let mut index: HashMap<(usize, Vec<Vec<i8>>), usize> = HashMap::new();
-    let regions = regions.into_inner().expect("lock");
-    outcome.engine_pieces = regions.len() as u64;
-    for r in regions {
-        let (ci, k) = origin[r.disjunct];
-        let key = (ci, r.pattern.clone());
-        match index.get(&key) {
-            Some(&li) => {
-                let leaf = &mut leaves[li];
-                if !leaf.disjuncts.contains(&k) {
-                    leaf.disjuncts.push(k);
-                }
-                leaf.witnesses.push(parse_exact(&r.witness_input_exact));
-            }
-            None => {
-                index.insert(key, leaves.len());
-                leaves.push(decide::Leaf {
-                    cube: ci,
-                    disjuncts: vec![k],
-                    witnesses: vec![parse_exact(&r.witness_input_exact)],
-                    region: r,
-                });
-            }
-        }
-    }
+    let collected = leaves.into_inner().expect("lock");
+    outcome.engine_pieces = collected.pieces;
+    let leaves = collected.leaves;
     outcome.leaf_regions = leaves.len() as u64;
     progress.to_decide.store(leaves.len() as u64, Relaxed);
     let decider = decide::Decider::new(&prep, net, &cubes, lp, opts);
@@ -643,6 +632,40 @@ pub fn verify_poly(
     outcome.time_breakdown = tb;
     let _ = n_out;
     Ok(outcome)
+}
+
+/// Leaves: one per (cube, pattern), with the output conjunctions found feasible.
+#[derive(Default)]
+struct LeafCollector {
+    leaves: Vec<decide::Leaf>,
+    index: HashMap<(usize, Vec<Vec<i8>>), usize>,
+    pieces: u64,
+}
+
+impl LeafCollector {
+    fn add(&mut self, origin: &[(usize, usize)], r: Region) {
+        self.pieces += 1;
+        let (ci, k) = origin[r.disjunct];
+        let key = (ci, r.pattern.clone());
+        match self.index.get(&key) {
+            Some(&li) => {
+                let leaf = &mut self.leaves[li];
+                if !leaf.disjuncts.contains(&k) {
+                    leaf.disjuncts.push(k);
+                }
+                leaf.witnesses.push(parse_exact(&r.witness_input_exact));
+            }
+            None => {
+                self.index.insert(key, self.leaves.len());
+                self.leaves.push(decide::Leaf {
+                    cube: ci,
+                    disjuncts: vec![k],
+                    witnesses: vec![parse_exact(&r.witness_input_exact)],
+                    region: r,
+                });
+            }
+        }
+    }
 }
 
 fn parse_exact(v: &[String]) -> Vec<crate::Rational> {
