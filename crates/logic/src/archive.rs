@@ -149,6 +149,10 @@ pub struct Definition {
     pub body: Option<DefBody>,
     /// The whole definition in the source.
     pub span: Span,
+    /// Brought in by `import kyx.math...;` (its content is the library's, see
+    /// [`crate::library`]); printed back as an import.
+    #[serde(default)]
+    pub imported: bool,
 }
 
 impl Definition {
@@ -180,6 +184,11 @@ pub struct Entry {
     pub shared_definitions: Vec<Definition>,
     pub problem: Formula,
     pub problem_span: Span,
+    /// An `Exercise` whose Problem still has `__________` placeholders: its text as written
+    /// (the `problem` is then `true` and stands for nothing). Such an entry is reported as an
+    /// exercise, not checked or proved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exercise: Option<String>,
     pub tactics: Vec<Tactic>,
     pub span: Span,
     #[serde(skip)]
@@ -188,6 +197,9 @@ pub struct Entry {
 
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Archive {
+    /// The `package a.b` header of a library archive (such as `kyx.math` itself).
+    #[serde(default)]
+    pub package: Option<String>,
     pub shared_definitions: Vec<Definition>,
     pub entries: Vec<Entry>,
     #[serde(skip)]
@@ -195,10 +207,13 @@ pub struct Archive {
 }
 
 impl Entry {
-    /// All definitions visible in the entry: shared ones first, then the entry's own.
+    /// All definitions visible in the entry: the shared ones that the entry does not redefine,
+    /// then the entry's own. As in KeYmaera X's archive parser, an entry's definition of a name
+    /// takes precedence over a shared definition of the same name.
     pub fn all_definitions(&self) -> impl Iterator<Item = &Definition> {
         self.shared_definitions
             .iter()
+            .filter(|s| !self.definitions.iter().any(|d| d.name == s.name))
             .chain(self.definitions.iter())
     }
 
@@ -221,8 +236,40 @@ impl Entry {
 
 // ----- parsing -------------------------------------------------------------------------------
 
-/// Parses a `.kyx` archive.
+/// Which archive syntax a reader expects.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Syntax {
+    /// The current syntax, or the legacy KeYmaera X 4 one where the current parser fails on a
+    /// file that has legacy block headers (`Problem.`, `ProgramVariables.`).
+    #[default]
+    Auto,
+    Current,
+    Legacy,
+}
+
+/// Parses a `.kyx` archive in either syntax (see [`Syntax::Auto`]). Every command that reads
+/// `.kyx` files goes through here (or [`read_archive`] with an override).
 pub fn parse_archive(file_name: &str, src: &str) -> Result<Archive, Diagnostic> {
+    read_archive(file_name, src, Syntax::Auto)
+}
+
+/// Parses a `.kyx` archive in the given syntax.
+pub fn read_archive(file_name: &str, src: &str, syntax: Syntax) -> Result<Archive, Diagnostic> {
+    match syntax {
+        Syntax::Current => parse_archive_current(file_name, src),
+        Syntax::Legacy => parse_archive_legacy(file_name, src),
+        Syntax::Auto => match parse_archive_current(file_name, src) {
+            Ok(a) => Ok(a),
+            // A file with legacy headers is read as legacy; if that fails too, the legacy
+            // reader's error is the one that describes the file.
+            Err(_) if looks_legacy(src) => parse_archive_legacy(file_name, src),
+            Err(d) => Err(d),
+        },
+    }
+}
+
+/// Parses a `.kyx` archive in the current syntax only.
+pub fn parse_archive_current(file_name: &str, src: &str) -> Result<Archive, Diagnostic> {
     crate::parser::on_big_stack(move || {
         let mut p = Parser::new(file_name, src)?;
         let source = SourceRef::new(file_name, src);
@@ -232,7 +279,7 @@ pub fn parse_archive(file_name: &str, src: &str) -> Result<Archive, Diagnostic> 
             if looks_legacy(src) {
                 d.message.push_str(
                     " (this looks like legacy KeYmaera X 4 syntax, e.g. `Problem.`; \
-                     use the legacy mode, `parse_archive_legacy`)",
+                     `dlguard` reads it by default, or with `--legacy`)",
                 );
             }
             d
@@ -260,8 +307,40 @@ pub fn parse_archive_legacy(file_name: &str, src: &str) -> Result<Archive, Diagn
         let mut p = Parser::from_tokens(file_name, src, toks);
         let source = SourceRef::new(file_name, src);
         let r = archive(&mut p, &source);
-        r.map_err(|e| p.to_diag(e))
+        let mut a = r.map_err(|e| p.to_diag(e))?;
+        for e in &mut a.entries {
+            import_legacy_builtins(e);
+        }
+        Ok(a)
     })
+}
+
+/// KeYmaera X 4 had `abs`, `min` and `max` built in: an entry of a legacy archive that uses one
+/// of them without declaring it imports the library's definition (and prints as
+/// `import kyx.math.abs;` in the current syntax).
+fn import_legacy_builtins(e: &mut Entry) {
+    use crate::symbols::{formula_symbols, program_symbols, term_symbols, Symbol};
+    let mut syms = std::collections::BTreeSet::new();
+    formula_symbols(&e.problem, &mut syms);
+    for d in e.all_definitions() {
+        match &d.body {
+            Some(DefBody::Term(t)) => term_symbols(t, &mut syms),
+            Some(DefBody::Formula(f)) => formula_symbols(f, &mut syms),
+            Some(DefBody::Program(p) | DefBody::Implicit(p)) => program_symbols(p, &mut syms),
+            None => {}
+        }
+    }
+    for b in crate::library::LEGACY_BUILTINS {
+        let used = syms
+            .iter()
+            .any(|s| matches!(s, Symbol::Func(n, k) if n == b && *k > 0));
+        let declared = e.definition(b).is_some() || e.is_program_var(b);
+        if used && !declared {
+            if let Some(d) = crate::library::lookup(b) {
+                e.definitions.push(d.clone());
+            }
+        }
+    }
 }
 
 pub(crate) fn entry_kind(t: Tok) -> Option<EntryKind> {
@@ -281,11 +360,28 @@ struct Decls {
 
 fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
     let start = p.toks[p.pos].span.start;
+    let package = package_header(p)?;
     let mut decls = Decls {
         vars: Vec::new(),
         defs: Vec::new(),
     };
     blocks(p, &mut decls)?;
+    // A library (`package kyx.math` and its Definitions): no entries.
+    if package.is_some() {
+        if !decls.vars.is_empty() {
+            let span = decls.vars[0].span.0.clone();
+            return p.fatal(span, "a library package has no ProgramVariables");
+        }
+        p.finish()?;
+        check_unique_block(p, &decls.defs)?;
+        check_depth(p, None, &decls.defs)?;
+        return Ok(Archive {
+            package,
+            shared_definitions: decls.defs,
+            entries: Vec::new(),
+            source: source.clone(),
+        });
+    }
     // A lone problem (with optional declarations) or a bare formula: one unnamed entry.
     if entry_kind(p.peek()).is_none() {
         let (problem, problem_span) = if p.peek() == Tok::Problem {
@@ -310,6 +406,7 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
             shared_definitions: Vec::new(),
             problem,
             problem_span,
+            exercise: None,
             tactics,
             span: Span(start..p.src.len()),
             source: source.clone(),
@@ -321,6 +418,7 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
             &entry.definitions,
         )?;
         return Ok(Archive {
+            package: None,
             shared_definitions: Vec::new(),
             entries: vec![entry],
             source: source.clone(),
@@ -334,6 +432,7 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
         );
     }
     let shared = decls.defs;
+    check_unique_block(p, &shared)?;
     check_depth(p, None, &shared)?;
     let mut entries = Vec::new();
     while entry_kind(p.peek()).is_some() {
@@ -345,10 +444,24 @@ fn archive(p: &mut Parser, source: &SourceRef) -> PResult<Archive> {
     }
     p.finish()?;
     Ok(Archive {
+        package: None,
         shared_definitions: shared,
         entries,
         source: source.clone(),
     })
+}
+
+/// `package a.b` (the header of a library archive such as `kyx.math`).
+fn package_header(p: &mut Parser) -> PResult<Option<String>> {
+    if !(p.peek() == Tok::Ident && p.cur_text() == "package") {
+        return Ok(None);
+    }
+    p.bump();
+    let mut path = vec![p.ident()?];
+    while p.eat(Tok::Dot) {
+        path.push(p.ident()?);
+    }
+    Ok(Some(path.join(".")))
 }
 
 /// The first character of a span (errors about a whole, possibly huge, block point there).
@@ -376,8 +489,27 @@ fn check_depth(p: &Parser, problem: Option<(&Formula, &Span)>, defs: &[Definitio
     Ok(())
 }
 
-/// Names must be unique across ProgramVariables and Definitions (shared ones included).
+/// Names must be unique within one Definitions block (an import of a name and a definition of
+/// the same name in one block included).
+fn check_unique_block(p: &Parser, defs: &[Definition]) -> PResult<()> {
+    let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    for d in defs {
+        if !seen.insert(d.name.as_str()) {
+            let what = if d.imported {
+                "imported, but the block also defines it"
+            } else {
+                "declared more than once in this Definitions block"
+            };
+            return p.fatal(d.span.0.clone(), format!("`{}` is {what}", d.name));
+        }
+    }
+    Ok(())
+}
+
+/// Names must be unique within each block, and across ProgramVariables and the visible
+/// definitions (the entry's own, and the shared ones it does not redefine).
 fn check_unique(p: &Parser, e: &Entry) -> PResult<()> {
+    check_unique_block(p, &e.definitions)?;
     let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
     let names = e
         .all_definitions()
@@ -421,7 +553,12 @@ fn entry(p: &mut Parser, source: &SourceRef) -> PResult<Entry> {
         }
         meta.extend(more);
     }
-    let (problem, problem_span) = problem_block(p)?;
+    let (problem, problem_span, exercise) = if kind == EntryKind::Exercise && has_placeholder(p) {
+        exercise_block(p)?
+    } else {
+        let (f, s) = problem_block(p)?;
+        (f, s, None)
+    };
     let mut tactics = Vec::new();
     loop {
         let t = self::tactics(p)?;
@@ -459,6 +596,7 @@ fn entry(p: &mut Parser, source: &SourceRef) -> PResult<Entry> {
         shared_definitions: Vec::new(),
         problem,
         problem_span,
+        exercise,
         tactics,
         span: Span(start..p.toks[dot].span.end),
         source: source.clone(),
@@ -584,7 +722,103 @@ fn declpart(p: &mut Parser) -> PResult<(String, Option<Formula>, Option<Vec<Para
     Ok((name, interp, params))
 }
 
+/// `import kyx.math.abs;`, `import kyx.math.{abs,min};` or `import kyx.math.*;`: the library's
+/// definitions of those names (see [`crate::library`]). Importing a name twice in one block is
+/// the same definition twice and kept once; an unknown package or name is an error.
+fn import(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
+    let start = p.toks[p.pos].span.start;
+    p.bump();
+    let first = p.pos;
+    let mut path = vec![p.ident()?];
+    let mut names: Vec<(String, Range<usize>)> = Vec::new();
+    let mut all = false;
+    while p.eat(Tok::Dot) {
+        match p.peek() {
+            Tok::Star => {
+                p.bump();
+                all = true;
+                break;
+            }
+            Tok::LBrace => {
+                p.bump();
+                loop {
+                    let i = p.pos;
+                    let n = p.ident()?;
+                    names.push((n, p.toks[i].span.clone()));
+                    if !p.eat(Tok::Comma) {
+                        break;
+                    }
+                }
+                p.expect(Tok::RBrace)?;
+                break;
+            }
+            _ => {
+                let i = p.pos;
+                path.push(p.ident()?);
+                let _ = i;
+            }
+        }
+    }
+    let path_end = p.toks[p.pos - 1].span.end;
+    if !all && names.is_empty() {
+        // `import a.b.name;`: the last component is the name.
+        let i = p.pos - 1;
+        let n = path.pop().expect("one component at least");
+        names.push((n, p.toks[i].span.clone()));
+    }
+    let package = path.join(".");
+    let package_span = p.toks[first].span.start..path_end;
+    let semi = p.expect(Tok::Semi)?;
+    let span = Span(start..p.toks[semi].span.end);
+    if package != crate::library::PACKAGE {
+        return p.fatal(
+            package_span,
+            format!(
+                "unknown library `{package}` (the library dlguard knows is `{}`)",
+                crate::library::PACKAGE
+            ),
+        );
+    }
+    // A symbol comes with the library symbols its meaning is written in (`pi` with `sin`).
+    let mut push = |d: &'static Definition| {
+        for dep in crate::library::with_dependencies(d) {
+            if !out.iter().any(|o| o.imported && o.name == dep.name) {
+                let mut dep = dep.clone();
+                dep.span = span.clone();
+                out.push(dep);
+            }
+        }
+    };
+    if all {
+        crate::library::kyx_math().iter().for_each(&mut push);
+        return Ok(());
+    }
+    for (n, nspan) in names {
+        match crate::library::lookup(&n) {
+            Some(d) => push(d),
+            None => {
+                let known: Vec<&str> = crate::library::kyx_math()
+                    .iter()
+                    .map(|d| d.name.as_str())
+                    .collect();
+                return p.fatal(
+                    nspan,
+                    format!(
+                        "`{}` has no `{n}` (it defines {})",
+                        crate::library::PACKAGE,
+                        known.join(", ")
+                    ),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 fn definition(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
+    if p.peek() == Tok::Ident && p.cur_text() == "import" {
+        return import(p, out);
+    }
     let start = p.toks[p.pos].span.start;
     let implicit = p.eat(Tok::Implicit);
     let s = sort(p)?;
@@ -592,7 +826,12 @@ fn definition(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
         let name = p.ident()?;
         let body = if p.eat(Tok::Defines) {
             p.expect(Tok::LBrace)?;
-            let prog = p.program()?;
+            // `HP a ::= { x'=e, ... };`: the definition's braces are the ODE's.
+            let prog = if p.at_ode() {
+                p.bare_ode()?
+            } else {
+                p.program()?
+            };
             p.expect(Tok::RBrace)?;
             Some(DefBody::Program(prog))
         } else {
@@ -606,6 +845,7 @@ fn definition(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
             interpretation: None,
             body,
             span: Span(start..p.toks[semi].span.end),
+            imported: false,
         });
         return Ok(());
     }
@@ -636,9 +876,32 @@ fn definition(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
             interpretation,
             body: body.clone(),
             span: span.clone(),
+            imported: false,
         });
     }
     Ok(())
+}
+
+/// Does the `Problem` block starting here hold an exercise placeholder?
+fn has_placeholder(p: &Parser) -> bool {
+    p.toks[p.pos..]
+        .iter()
+        .take_while(|t| t.tok != Tok::End)
+        .any(|t| t.tok == Tok::Placeholder)
+}
+
+/// `Problem <text with __________> End.` of an exercise: kept as text.
+fn exercise_block(p: &mut Parser) -> PResult<(Formula, Span, Option<String>)> {
+    p.expect(Tok::Problem)?;
+    let s = p.toks[p.pos].span.start;
+    let mut e = s;
+    while p.peek() != Tok::End && p.peek() != Tok::Eof {
+        let i = p.bump();
+        e = p.toks[i].span.end;
+    }
+    end_dot(p)?;
+    let text = p.src[s..e].trim().to_string();
+    Ok((Formula::True, Span(s..e), Some(text)))
 }
 
 fn problem_block(p: &mut Parser) -> PResult<(Formula, Span)> {

@@ -46,6 +46,8 @@ pub enum EvalError {
     NotArithmetic(Term),
     #[error("{0} cannot be evaluated at a point")]
     NotEvaluable(String),
+    #[error("`{}` uses an interpreted function that dlguard cannot evaluate (supported: kyx.math's abs, min, max)", show_term(.0))]
+    Unsupported(Term),
 }
 
 /// Three-valued truth (Kleene logic).
@@ -115,6 +117,21 @@ pub trait Domain: Clone {
     fn pow_frac(&self, e: &Rational, at: &Term) -> Result<Self, EvalError>;
     /// The truth of `a op b` over all values the domain elements stand for.
     fn compare(op: CmpOp, a: &Self, b: &Self) -> Tri;
+    /// An element standing for every value of `self` and of `o` (the interval hull), for a
+    /// case (`abs`, `min`, `max`) whose condition is not decided; `None` where the domain
+    /// holds single values (the condition is then always decided, or the value is not real).
+    fn join(&self, _o: &Self) -> Option<Self> {
+        None
+    }
+}
+
+/// `if a < b then x else y`, the case the library's `abs`, `min` and `max` are defined by.
+fn case_lt<D: Domain>(a: &D, b: &D, x: D, y: D, at: &Term) -> Result<D, EvalError> {
+    match D::compare(CmpOp::Lt, a, b) {
+        Tri::True => Ok(x),
+        Tri::False => Ok(y),
+        Tri::Unknown => x.join(&y).ok_or_else(|| EvalError::NotReal(at.clone())),
+    }
 }
 
 /// Where variable values come from, by [`crate::symbols::Symbol::key`]: the variable `x` is
@@ -316,6 +333,9 @@ impl Domain for Interval {
             CmpOp::Ne => !Self::compare(CmpOp::Eq, a, b),
         }
     }
+    fn join(&self, o: &Self) -> Option<Self> {
+        Some(self.hull(o))
+    }
 }
 
 fn interval_error(e: IntervalError, at: &Term) -> EvalError {
@@ -330,6 +350,13 @@ pub fn eval_term<D: Domain, V: Valuation<D> + ?Sized>(t: &Term, env: &V) -> Resu
     Ok(match t {
         Term::Number(r) => D::constant(r),
         Term::Var(x) => env.value(x).ok_or_else(|| EvalError::Unbound(x.clone()))?,
+        Term::FuncApp(f, args) if crate::symbols::interpreted(f).is_some() => {
+            let (a, b, x, y) = crate::symbols::interpreted_case(f, args)
+                .ok_or(EvalError::Unsupported(t.clone()))?;
+            let (a, b) = (eval_term(&a, env)?, eval_term(&b, env)?);
+            let (x, y) = (eval_term(&x, env)?, eval_term(&y, env)?);
+            case_lt(&a, &b, x, y, t)?
+        }
         Term::FuncApp(f, args) if args.is_empty() => {
             let key = crate::symbols::nullary_key(f);
             env.value(&key).ok_or(EvalError::Unbound(key))?

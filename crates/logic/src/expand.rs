@@ -22,6 +22,10 @@ enum Expanded {
 /// Expands the definitions of one entry, memoising expanded bodies.
 pub struct Expander<'e> {
     defs: HashMap<&'e str, &'e Definition>,
+    /// Interpreted and implicit symbols and the qualified names their uses get
+    /// ([`crate::symbols::expanded_name`]).
+    fixed: HashMap<&'e str, String>,
+    source_defs: Vec<&'e Definition>,
     done: HashMap<String, Expanded>,
     stack: Vec<String>,
     source: &'e SourceRef,
@@ -41,8 +45,14 @@ impl<'e> Expander<'e> {
             })
             .map(|d| (d.name.as_str(), d))
             .collect();
+        let fixed = entry
+            .all_definitions()
+            .filter_map(|d| crate::symbols::expanded_name(d).map(|q| (d.name.as_str(), q)))
+            .collect();
         Expander {
             defs,
+            fixed,
+            source_defs: entry.all_definitions().collect(),
             done: HashMap::new(),
             stack: Vec::new(),
             source: &entry.source,
@@ -74,6 +84,14 @@ impl<'e> Expander<'e> {
         self.stack.pop();
         self.done.insert(name.to_string(), e.clone());
         Ok(Some((e, def)))
+    }
+
+    fn fixed_constant(&self, x: &str) -> bool {
+        self.fixed.contains_key(x)
+            && self
+                .source_defs
+                .iter()
+                .any(|d| d.name == x && d.arity() == 0)
     }
 
     /// Substitution of `args` for the parameters of `def`.
@@ -114,12 +132,20 @@ impl<'e> Expander<'e> {
         let b = |s: &mut Self, x: &Term| -> R<Box<Term>> { Ok(Box::new(s.term(x)?)) };
         Ok(match t {
             Term::Number(_) | Term::DiffSymbol(_) | Term::Dot(_) => t.clone(),
+            // A nullary interpreted constant written without parentheses (`pi`); the sort
+            // check forbids binding or assigning a declared constant, so `x` is that constant.
+            Term::Var(x) if self.fixed_constant(x) => {
+                Term::FuncApp(self.fixed[x.as_str()].clone(), Vec::new())
+            }
             Term::Var(x) => match self.body(x)? {
                 Some((Expanded::Term(e), def)) if def.arity() == 0 => e,
                 _ => t.clone(),
             },
             Term::FuncApp(f, args) => {
                 let args: Vec<Term> = args.iter().map(|a| self.term(a)).collect::<R<_>>()?;
+                if let Some(q) = self.fixed.get(f.as_str()) {
+                    return Ok(Term::FuncApp(q.clone(), args));
+                }
                 match self.body(f)? {
                     Some((Expanded::Term(e), def)) => {
                         self.arity_ok(def, args.len())?;

@@ -87,6 +87,9 @@ pub enum Tok {
     Semi,
     #[token(".")]
     Dot,
+    /// The blank `__________` of an `Exercise` entry (three or more underscores).
+    #[regex("___+")]
+    Placeholder,
     #[token(":")]
     Colon,
     #[token("'")]
@@ -196,6 +199,7 @@ impl Tok {
             Comma => "`,`",
             Semi => "`;`",
             Dot => "`.`",
+            Placeholder => "an exercise placeholder `__________` (only allowed in an `Exercise` entry's Problem)",
             Colon => "`:`",
             Prime => "`'`",
             Question => "`?`",

@@ -13,6 +13,7 @@ pub mod eval;
 pub mod expand;
 pub mod interval;
 pub mod lexer;
+pub mod library;
 pub mod ncubev;
 pub mod parser;
 pub mod poly;

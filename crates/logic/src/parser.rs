@@ -190,6 +190,8 @@ impl<'a> Parser<'a> {
         let tok = &self.toks[self.furthest];
         let found = if tok.tok == Tok::Eof {
             "end of input".to_string()
+        } else if tok.tok == Tok::Placeholder {
+            Tok::Placeholder.describe().to_string()
         } else {
             format!("`{}`", &self.src[tok.span.clone()])
         };
@@ -703,6 +705,21 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// An ODE `x'=e, ... & Q` whose braces belong to the caller (`HP a ::= { x'=e };`).
+    pub(crate) fn bare_ode(&mut self) -> PResult<Program> {
+        let (equations, domain) = self.ode_body()?;
+        Ok(Program::Ode(OdeSystem {
+            equations,
+            domain,
+            annotations: Vec::new(),
+        }))
+    }
+
+    /// Does an ODE `x' = ...` start here?
+    pub(crate) fn at_ode(&self) -> bool {
+        self.peek() == Tok::Ident && self.peek_at(1) == Tok::Prime && self.peek_at(2) == Tok::Eq
+    }
+
     #[allow(clippy::type_complexity)]
     fn ode_body(&mut self) -> PResult<(Vec<(String, Term)>, Option<Formula>)> {
         let mut eqs: Vec<(String, Term)> = Vec::new();
@@ -718,6 +735,17 @@ impl<'a> Parser<'a> {
                 );
             }
             self.expect(Tok::Prime)?;
+            if matches!(self.peek(), Tok::Le | Tok::Lt | Tok::Ge | Tok::Gt | Tok::Ne) {
+                let at = self.toks[self.pos].span.clone();
+                return self.fatal(
+                    at,
+                    format!(
+                        "differential inequality `{x}' {}` in an ODE: dlguard, like KeYmaera \
+                         X's parser, reads only equations `x'=e` in ODEs",
+                        self.cur_text()
+                    ),
+                );
+            }
             self.expect(Tok::Eq)?;
             let e = self.term()?;
             eqs.push((x, e));

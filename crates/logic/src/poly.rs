@@ -358,7 +358,12 @@ impl Poly {
         Ok(match t {
             Term::Number(r) => Poly::constant(r.clone()),
             Term::Var(x) => Poly::symbol(Symbol::Var(x.clone())),
-            Term::FuncApp(f, args) if args.is_empty() => Poly::symbol(Symbol::Const(f.clone())),
+            // An interpreted constant (`kyx.math.pi()`) is not a free symbol: not polynomial.
+            Term::FuncApp(f, args)
+                if args.is_empty() && crate::symbols::interpreted(f).is_none() =>
+            {
+                Poly::symbol(Symbol::Const(f.clone()))
+            }
             Term::Neg(a) => -Poly::from_term(a)?,
             Term::Add(a, b) => Poly::from_term(a)? + Poly::from_term(b)?,
             Term::Sub(a, b) => Poly::from_term(a)? - Poly::from_term(b)?,

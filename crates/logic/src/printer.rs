@@ -548,7 +548,11 @@ fn definitions_block(s: &mut String, defs: &[Definition]) {
     s.push_str("Definitions\n");
     for d in defs {
         s.push_str("  ");
-        s.push_str(&print_definition(d));
+        if d.imported {
+            s.push_str(&format!("import {}.{};", crate::library::PACKAGE, d.name));
+        } else {
+            s.push_str(&print_definition(d));
+        }
         s.push('\n');
     }
     s.push_str("End.\n");
@@ -575,7 +579,10 @@ pub fn print_entry(e: &Entry) -> String {
     }
     definitions_block(&mut s, &e.definitions);
     s.push_str("Problem\n  ");
-    s.push_str(&print_formula(&e.problem));
+    match &e.exercise {
+        Some(text) => s.push_str(text),
+        None => s.push_str(&print_formula(&e.problem)),
+    }
     s.push_str("\nEnd.\n");
     for t in &e.tactics {
         s.push_str("Tactic ");
@@ -590,6 +597,9 @@ pub fn print_entry(e: &Entry) -> String {
 
 pub fn print_archive(a: &Archive) -> String {
     let mut s = String::new();
+    if let Some(p) = &a.package {
+        let _ = writeln!(s, "package {p}\n");
+    }
     definitions_block(&mut s, &a.shared_definitions);
     for (i, e) in a.entries.iter().enumerate() {
         if i > 0 || !a.shared_definitions.is_empty() {

@@ -105,6 +105,16 @@ impl<'e> Ctx<'e> {
         }
     }
 
+    fn implicit_parameter(&self, x: &str) -> bool {
+        self.entry.all_definitions().any(|d| {
+            matches!(d.body, Some(DefBody::Implicit(_)))
+                && d.params
+                    .iter()
+                    .flatten()
+                    .any(|p| p.name.as_deref() == Some(x))
+        })
+    }
+
     fn variable(&mut self, x: &str, occ: Occ) -> R {
         // Parameters are local, and quantified names were inferred as variables at their binder.
         if self.in_scope(x) || self.entry.is_program_var(x) {
@@ -128,7 +138,12 @@ impl<'e> Ctx<'e> {
                 )),
                 Sort::Program => Err(self.err(x, occ, format!("program `{x}` used as a term"))),
             },
-            None if self.strict => Err(self.err(
+            // KeYmaera X's own archives use the parameter of an implicit definition
+            // (`implicit Real tanh(Real t) = {..}`) as a variable of the entry without
+            // declaring it (examples/implicitdefinitions.kyx, which KeYmaera X proves); it is
+            // an ordinary state variable there, inferred like the names of an entry without
+            // declarations.
+            None if self.strict && !self.implicit_parameter(x) => Err(self.err(
                 x,
                 occ,
                 format!("undeclared variable `{x}`: declare it in ProgramVariables or Definitions"),

@@ -144,13 +144,105 @@ pub fn diff_name(x: &str) -> String {
     format!("{x}'")
 }
 
-/// The symbol a term stands for when it is a single arithmetic symbol (`x` or `A()`).
+/// The symbol a term stands for when it is a single arithmetic symbol (`x` or `A()`). An
+/// interpreted symbol (`kyx.math.pi()`) is not: it has a fixed meaning, so it must not be
+/// valued or sent to SMT as a free constant.
 pub fn arith_symbol(t: &Term) -> Option<Symbol> {
     match t {
         Term::Var(x) => Some(Symbol::Var(x.clone())),
-        Term::FuncApp(f, args) if args.is_empty() => Some(Symbol::Func(f.clone(), 0)),
+        Term::FuncApp(f, args) if args.is_empty() && interpreted(f).is_none() => {
+            Some(Symbol::Func(f.clone(), 0))
+        }
         _ => None,
     }
+}
+
+// ------------------------------------------------------------------ interpreted symbols
+
+/// What an interpreted function symbol means to the components that decide arithmetic.
+///
+/// After definition expansion ([`crate::expand`]), every use of a function with a fixed meaning
+/// (an `import kyx.math...` symbol, a `Real f<< .. >>(..)` interpretation, an `implicit`
+/// definition) is written with a qualified name that no `.kyx` identifier can spell:
+/// `kyx.math.abs` for the library's own definitions, `interpreted.f` for any other. A plain
+/// name is therefore always an uninterpreted symbol (true for every interpretation), and a
+/// qualified name is never one: the two cannot be confused by any component.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpreted {
+    /// `kyx.math.abs(x)`: `-x` if `x < 0`, else `x`.
+    Abs,
+    /// `kyx.math.min(x, y)`: `x` if `x < y`, else `y`.
+    Min,
+    /// `kyx.math.max(x, y)`: `y` if `x < y`, else `x`.
+    Max,
+    /// Anything else (`exp`, `sin`, `sqrt`, a user's interpretation): no decision procedure
+    /// here; a decision that needs one is refused.
+    Unsupported,
+}
+
+/// The qualifier of the library's symbols after expansion.
+pub const LIBRARY_QUALIFIER: &str = "kyx.math.";
+/// The qualifier of other interpreted or implicit symbols after expansion.
+pub const INTERPRETED_QUALIFIER: &str = "interpreted.";
+
+/// The meaning of function name `f` after expansion: `None` for an uninterpreted symbol.
+pub fn interpreted(f: &str) -> Option<Interpreted> {
+    if let Some(short) = f.strip_prefix(LIBRARY_QUALIFIER) {
+        return Some(match short {
+            "abs" => Interpreted::Abs,
+            "min" => Interpreted::Min,
+            "max" => Interpreted::Max,
+            _ => Interpreted::Unsupported,
+        });
+    }
+    f.contains('.').then_some(Interpreted::Unsupported)
+}
+
+/// The case definition of a supported interpreted application `f(args)`: `(a, b, x, y)`
+/// meaning `if a < b then x else y` (the `kyx.math` interpretations: `abs(t)` is
+/// `t < 0 ? -t : t`, `min(s,t)` is `s < t ? s : t`, `max(s,t)` is `s < t ? t : s`). The one
+/// definition that exact and interval evaluation, the SMT translation and the prover's case
+/// split all use.
+pub fn interpreted_case(f: &str, args: &[Term]) -> Option<(Term, Term, Term, Term)> {
+    match (interpreted(f)?, args) {
+        (Interpreted::Abs, [t]) => Some((
+            t.clone(),
+            Term::Number(crate::ast::Rational::from_integer(0.into())),
+            Term::Neg(Box::new(t.clone())),
+            t.clone(),
+        )),
+        (Interpreted::Min, [s, t]) => Some((s.clone(), t.clone(), s.clone(), t.clone())),
+        (Interpreted::Max, [s, t]) => Some((s.clone(), t.clone(), t.clone(), s.clone())),
+        _ => None,
+    }
+}
+
+/// The arity [`Interpreted`] symbols are decided at (`Unsupported` has none).
+pub fn interpreted_arity(i: Interpreted) -> Option<usize> {
+    match i {
+        Interpreted::Abs => Some(1),
+        Interpreted::Min | Interpreted::Max => Some(2),
+        Interpreted::Unsupported => None,
+    }
+}
+
+/// The name a definition's symbol is written with after expansion: qualified when it has a
+/// fixed meaning (see [`Interpreted`]), `None` when it is uninterpreted or expanded away.
+pub fn expanded_name(d: &crate::archive::Definition) -> Option<String> {
+    let fixed = d.interpretation.is_some() || matches!(d.body, Some(DefBody::Implicit(_)));
+    if !fixed {
+        return None;
+    }
+    Some(if crate::library::is_library_definition(d) {
+        format!("{LIBRARY_QUALIFIER}{}", d.name)
+    } else {
+        format!("{INTERPRETED_QUALIFIER}{}", d.name)
+    })
+}
+
+/// The short name of a qualified symbol, for messages (`kyx.math.exp` gives `exp`).
+pub fn short_name(f: &str) -> &str {
+    f.rsplit('.').next().unwrap_or(f)
 }
 
 // ------------------------------------------------------------------ occurrences (all kinds)

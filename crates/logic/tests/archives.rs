@@ -340,13 +340,14 @@ fn free_and_bound_variables() {
 #[test]
 fn legacy_syntax_mode() {
     let (file, src) = data("legacy_stopsign.kyx");
-    // The current parser rejects it with a located error...
-    let e = parse_archive(&file, &src).unwrap_err();
+    // The current-syntax parser rejects it with a located error...
+    let e = logic::archive::parse_archive_current(&file, &src).unwrap_err();
     assert_eq!(e.line_col(), (2, 10), "{}", e.message);
     assert!(e.message.contains("legacy"), "{}", e.message);
-    // ...the legacy mode reads it.
+    // ...the legacy mode reads it, and so does the default reader, which detects the syntax.
     let a = logic::archive::parse_archive_legacy(&file, &src)
         .unwrap_or_else(|e| panic!("{}", e.render()));
+    assert_eq!(parse_archive(&file, &src).unwrap(), a);
     let e = &a.entries[0];
     assert_eq!(e.program_vars.len(), 4);
     assert_eq!(e.definitions.len(), 5);

@@ -26,6 +26,9 @@ pub struct ProveOptions {
     pub cross_check_timeout: Duration,
     /// Loop invariant to use instead of the entry's `@invariant` (already expanded).
     pub invariant: Option<Formula>,
+    /// Untrusted invariant suggestions for unannotated loops and ODEs ([`prove_entry`] reads
+    /// them from the entry's tactics).
+    pub hints: crate::hints::Hints,
     /// Lemmas proved by earlier entries of the same run, reusable by weakening (and this entry's
     /// lemmas are added). `None`: the entry is proved on its own.
     pub lemmas: Option<Arc<LemmaStore>>,
@@ -43,6 +46,7 @@ impl Default for ProveOptions {
             cross_check: false,
             cross_check_timeout: Duration::from_secs(2),
             invariant: None,
+            hints: Default::default(),
             lemmas: None,
             profile: false,
             reserved: Default::default(),
@@ -59,6 +63,8 @@ pub enum Status {
     /// The proof search returned a proof of something other than the problem (or one with open
     /// assumptions): a bug in the prover, never a verdict about the problem.
     InternalError,
+    /// An `Exercise` entry with `__________` placeholders: there is nothing to prove yet.
+    Exercise,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -125,6 +131,7 @@ pub fn prove_problem(
         },
     );
     prover.invariant_override = opts.invariant.clone();
+    prover.hints = opts.hints.clone();
     prover.lemmas = opts.lemmas.clone();
     prover.decide_signs = !opts.cross_check;
     prover.reserved = opts.reserved.clone();
@@ -209,12 +216,34 @@ fn is_zero(n: &usize) -> bool {
 
 /// Proves one archive entry (definitions expanded; tactic blocks are not used).
 pub fn prove_entry(entry: &Entry, opts: &ProveOptions) -> Result<EntryReport, String> {
+    if entry.exercise.is_some() {
+        return Ok(EntryReport {
+            name: entry.name.clone(),
+            status: Status::Exercise,
+            time_s: 0.0,
+            cpu_s: 0.0,
+            goals: 0,
+            arith_s: 0.0,
+            arith_cpu_s: 0.0,
+            cross_check: None,
+            lemmas_reused: 0,
+            refinements_used: 0,
+            profile: None,
+            note: Some("an exercise: fill in its `__________` placeholders to prove it".into()),
+            failure: None,
+        });
+    }
     let problem = entry.expanded_problem().map_err(|d| d.render())?;
     let mut opts = opts.clone();
     opts.reserved.extend(entry.declared_names());
+    let hints = crate::hints::tactic_hints(entry);
+    let n_hints = hints.loops.len() + hints.odes.len();
+    opts.hints = hints;
     let mut r = prove_problem(&entry.name, &problem, &opts)?;
     if !entry.tactics.is_empty() && r.note.is_none() {
-        r.note = Some("tactic not used".into());
+        r.note = Some(format!(
+            "tactic not run; {n_hints} invariant hint(s) read from it"
+        ));
     }
     Ok(r)
 }

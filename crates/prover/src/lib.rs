@@ -12,6 +12,7 @@ pub mod clear;
 pub mod cpu;
 pub mod entry;
 pub mod external;
+pub mod hints;
 pub mod kernel;
 pub mod ode;
 pub mod ode_tactic;

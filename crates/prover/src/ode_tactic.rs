@@ -453,3 +453,90 @@ fn is_constant_of(v: &str, ode: &OdeSystem) -> bool {
             .iter()
             .any(|(_, e)| crate::syntax::term_free_vars(e).contains(v))
 }
+
+/// [`prove_by_dinv`] for invariants that may mention `old(e)`, the value of `e` when the ODE
+/// starts (KeYmaera X's notation): each distinct `old(e)` becomes a fresh ghost `x0` with
+/// `x0 = e` in the context (the kernel's [`kernel::ghost`]), constant along the ODE.
+pub fn prove_by_dinv_with_old(
+    pr: &Prover,
+    goal: &Sequent,
+    ode: &OdeSystem,
+    invs: &[Formula],
+    post: &Formula,
+    path: &Path,
+) -> Result<Provable, Failure> {
+    let mut olds: Vec<(Term, String)> = Vec::new();
+    let mut names = goal.names();
+    names.extend(pr.reserved.iter().cloned());
+    let invs: Vec<Formula> = invs
+        .iter()
+        .map(|f| replace_old(f, &mut olds, &mut names))
+        .collect();
+    if olds.is_empty() {
+        return prove_by_dinv(pr, goal, ode, &invs, post, path);
+    }
+    // Goals with the ghosts' equations added one at a time: goals[i] has the first i.
+    let mut goals = vec![goal.clone()];
+    for (e, x0) in &olds {
+        let last = goals.last().expect("non-empty");
+        goals.push(Sequent::new(
+            with(
+                &last.ante,
+                Formula::Cmp(CmpOp::Eq, Term::Var(x0.clone()), e.clone()),
+            ),
+            last.succ.clone(),
+        ));
+    }
+    let inner = goals.last().expect("non-empty").clone();
+    let mut p = prove_by_dinv(pr, &inner, ode, &invs, post, path)?;
+    for (i, (e, x0)) in olds.iter().enumerate().rev() {
+        p = kernel::ghost(&goals[i], x0, e, &p)
+            .map_err(|err| pr.unsupported(path, &goals[i], &err.to_string()))?;
+    }
+    Ok(p)
+}
+
+/// `f` with every `old(e)` (an arithmetic `e`) replaced by its ghost name, allocated in `olds`.
+fn replace_old(
+    f: &Formula,
+    olds: &mut Vec<(Term, String)>,
+    names: &mut std::collections::BTreeSet<String>,
+) -> Formula {
+    let term = |t: &Term, olds: &mut Vec<(Term, String)>, names: &mut _| {
+        t.rewrite(&mut |s| match s {
+            Term::FuncApp(n, args)
+                if n == "old" && args.len() == 1 && crate::syntax::term_is_arith(&args[0]) =>
+            {
+                let e = &args[0];
+                if let Some((_, x0)) = olds.iter().find(|(o, _)| o == e) {
+                    return Some(Term::Var(x0.clone()));
+                }
+                let base = match e {
+                    Term::Var(v) => format!("{v}old"),
+                    _ => "old".to_string(),
+                };
+                let x0 = logic::symbols::fresh_name(&base, names);
+                names.insert(x0.clone());
+                olds.push((e.clone(), x0.clone()));
+                Some(Term::Var(x0))
+            }
+            _ => None,
+        })
+    };
+    let rec = |g: &Formula, olds: &mut Vec<(Term, String)>, names: &mut _| {
+        Box::new(replace_old(g, olds, names))
+    };
+    match f {
+        Formula::Cmp(op, a, b) => {
+            let a = term(a, olds, names);
+            let b = term(b, olds, names);
+            Formula::Cmp(*op, a, b)
+        }
+        Formula::Not(g) => Formula::Not(rec(g, olds, names)),
+        Formula::And(a, b) => Formula::And(rec(a, olds, names), rec(b, olds, names)),
+        Formula::Or(a, b) => Formula::Or(rec(a, olds, names), rec(b, olds, names)),
+        Formula::Imply(a, b) => Formula::Imply(rec(a, olds, names), rec(b, olds, names)),
+        Formula::Equiv(a, b) => Formula::Equiv(rec(a, olds, names), rec(b, olds, names)),
+        other => other.clone(),
+    }
+}

@@ -58,7 +58,15 @@ pub fn is_first_order(f: &Formula) -> bool {
 pub fn term_is_arith(t: &Term) -> bool {
     match t {
         Term::Number(_) | Term::Var(_) => true,
-        Term::FuncApp(_, args) => args.is_empty(),
+        // Uninterpreted constants, and the library's `abs`/`min`/`max` (decided exactly by the
+        // oracle's case translation); other interpreted symbols are not arithmetic here.
+        Term::FuncApp(f, args) => match logic::symbols::interpreted(f) {
+            None => args.is_empty(),
+            Some(i) => {
+                logic::symbols::interpreted_arity(i) == Some(args.len())
+                    && args.iter().all(term_is_arith)
+            }
+        },
         Term::Neg(a) => term_is_arith(a),
         Term::Add(a, b) | Term::Sub(a, b) | Term::Mul(a, b) | Term::Div(a, b) | Term::Pow(a, b) => {
             term_is_arith(a) && term_is_arith(b)

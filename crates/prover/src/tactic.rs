@@ -228,6 +228,9 @@ pub struct Prover<'a> {
     pub opts: QueryOptions,
     /// Invariants to use instead of a loop's `@invariant` annotation.
     pub invariant_override: Option<Formula>,
+    /// Untrusted invariant suggestions for loops and ODEs without annotations (the entry's
+    /// tactic text, see [`crate::hints`]); the prover's own candidates are tried after them.
+    pub hints: crate::hints::Hints,
     cache: Mutex<HashMap<(Sequent, Limits), Result<Provable, Failure>>>,
     sign_cache: Mutex<SignCache>,
     /// Proved signs of divisors, by divisor (reused when their facts are among a goal's).
@@ -260,6 +263,7 @@ impl<'a> Prover<'a> {
             oracles,
             opts,
             invariant_override: None,
+            hints: Default::default(),
             cache: Mutex::new(HashMap::new()),
             sign_cache: Mutex::new(HashMap::new()),
             sign_proofs: Mutex::new(HashMap::new()),
@@ -505,11 +509,7 @@ impl<'a> Prover<'a> {
                 let p = self.prove(Sequent::new(ante, goal.succ.clone()), path)?;
                 self.k(path, &goal, kernel::weaken(&goal, &p))
             }
-            _ => Err(self.unsupported(
-                path,
-                &goal,
-                "formula outside the supported fragment (diamonds, predicates, differentials)",
-            )),
+            _ => Err(self.unsupported(path, &goal, &outside_fragment(&goal))),
         }
     }
 
@@ -523,6 +523,35 @@ impl<'a> Prover<'a> {
         let r = self.prove(goal, path);
         self.cache.lock().unwrap().insert(key, r.clone());
         r
+    }
+
+    /// `Γ ⊢ [{body}*]post` by loop induction with invariant `j`.
+    fn prove_loop(
+        &self,
+        goal: &Sequent,
+        body: &Program,
+        j: &Formula,
+        post: &Formula,
+        path: &Path,
+    ) -> Result<Provable, Failure> {
+        let sub = |a: &Program, p: &Formula| Formula::Box(Box::new(a.clone()), Box::new(p.clone()));
+        let gc = kernel::constant_context(&goal.ante, body);
+        let inner = with(&gc, j.clone());
+        let init = Sequent::new(goal.ante.clone(), j.clone());
+        let step = Sequent::new(inner.clone(), sub(body, j));
+        let use_ = Sequent::new(inner, post.clone());
+        let (init_step, pu) = rayon::join(
+            || {
+                self.both(
+                    (init, push(path, "loop init".into())),
+                    (step, push(path, "loop step".into())),
+                )
+            },
+            || self.prove(use_, &push(path, "loop use".into())),
+        );
+        let (pi, ps) = init_step?;
+        let pu = pu?;
+        self.k(path, goal, kernel::loop_inv(goal, j, &pi, &ps, &pu))
     }
 
     pub(crate) fn unsupported(&self, path: &Path, goal: &Sequent, why: &str) -> Failure {
@@ -646,39 +675,47 @@ impl<'a> Prover<'a> {
                 self.k(path, goal, kernel::box_if(goal, &pa, &pb))
             }
             Program::Loop(body, anns) => {
-                let j = match &self.invariant_override {
-                    Some(j) => j.clone(),
-                    None => anns
-                        .iter()
-                        .find_map(|a| match a {
-                            Annotation::Invariant(fs) => Some(syntax::conj(fs.iter().cloned())),
-                            Annotation::Variant(_) => None,
-                        })
-                        .ok_or_else(|| {
-                            self.unsupported(
-                                path,
-                                goal,
-                                "loop without @invariant (give --invariant)",
-                            )
-                        })?,
+                let given = match &self.invariant_override {
+                    Some(j) => Some(j.clone()),
+                    None => anns.iter().find_map(|a| match a {
+                        Annotation::Invariant(fs) => Some(syntax::conj(fs.iter().cloned())),
+                        Annotation::Variant(_) => None,
+                    }),
                 };
-                let gc = kernel::constant_context(&goal.ante, body);
-                let inner = with(&gc, j.clone());
-                let init = Sequent::new(goal.ante.clone(), j.clone());
-                let step = Sequent::new(inner.clone(), sub(body, &j));
-                let use_ = Sequent::new(inner, post.clone());
-                let (init_step, pu) = rayon::join(
-                    || {
-                        self.both(
-                            (init, push(path, "loop init".into())),
-                            (step, push(path, "loop step".into())),
-                        )
-                    },
-                    || self.prove(use_, &push(path, "loop use".into())),
-                );
-                let (pi, ps) = init_step?;
-                let pu = pu?;
-                self.k(path, goal, kernel::loop_inv(goal, &j, &pi, &ps, &pu))
+                if let Some(j) = given {
+                    return self.prove_loop(goal, body, &j, post, path);
+                }
+                // No annotation: the tactic's suggestions, then the prover's own candidates;
+                // the first that proves wins, and the first failure is the one reported.
+                let mut candidates: Vec<(Formula, &str)> = self
+                    .hints
+                    .loops
+                    .iter()
+                    .map(|j| (j.clone(), "tactic"))
+                    .collect();
+                for j in crate::hints::loop_candidates(&goal.ante, post) {
+                    if !candidates.iter().any(|(c, _)| *c == j) {
+                        candidates.push((j, "candidate"));
+                    }
+                }
+                let mut first: Option<Failure> = None;
+                for (j, from) in &candidates {
+                    let cx = push(path, format!("loop invariant ({from}): {}", short(j)));
+                    match self.prove_loop(goal, body, j, post, &cx) {
+                        Ok(p) => return Ok(p),
+                        Err(e) => {
+                            first.get_or_insert(e);
+                        }
+                    }
+                }
+                Err(first.unwrap_or_else(|| {
+                    self.unsupported(
+                        path,
+                        goal,
+                        "loop without @invariant, and no candidate from the tactic, the \
+                         precondition or the postcondition (give --invariant)",
+                    )
+                }))
             }
             Program::Ode(ode) => {
                 let mut names = goal.names();
@@ -708,10 +745,50 @@ impl<'a> Prover<'a> {
                             })
                             .flatten()
                             .collect();
-                        if invs.is_empty() {
-                            return Err(self.fail(path, goal, e));
+                        if !invs.is_empty() {
+                            return crate::ode_tactic::prove_by_dinv_with_old(
+                                self, goal, ode, &invs, post, path,
+                            );
                         }
-                        crate::ode_tactic::prove_by_dinv(self, goal, ode, &invs, post, path)
+                        // No annotation: the tactic's cuts (all, in order; then with the
+                        // postcondition as one more differential invariant), the postcondition
+                        // alone, each cut alone, and the domain alone (differential weakening).
+                        let mut tries: Vec<(Vec<Formula>, String)> = Vec::new();
+                        if !self.hints.odes.is_empty() {
+                            tries.push((self.hints.odes.clone(), "tactic cuts".into()));
+                            if syntax::is_first_order(post) {
+                                let mut then_post = self.hints.odes.clone();
+                                then_post.push(post.clone());
+                                tries.push((
+                                    then_post,
+                                    "tactic cuts, then the postcondition".into(),
+                                ));
+                            }
+                        }
+                        if syntax::is_first_order(post) {
+                            tries.push((vec![post.clone()], "postcondition".into()));
+                        }
+                        if self.hints.odes.len() > 1 {
+                            for h in &self.hints.odes {
+                                tries.push((vec![h.clone()], format!("tactic cut {}", short(h))));
+                            }
+                        }
+                        if ode.domain.is_some() {
+                            tries.push((Vec::new(), "domain".into()));
+                        }
+                        let mut first: Option<Failure> = None;
+                        for (invs, from) in &tries {
+                            let cx = push(path, format!("ODE invariant ({from})"));
+                            match crate::ode_tactic::prove_by_dinv_with_old(
+                                self, goal, ode, invs, post, &cx,
+                            ) {
+                                Ok(p) => return Ok(p),
+                                Err(f) => {
+                                    first.get_or_insert(f);
+                                }
+                            }
+                        }
+                        Err(first.unwrap_or_else(|| self.fail(path, goal, e)))
                     }
                 }
             }
@@ -778,6 +855,42 @@ impl<'a> Prover<'a> {
         }
         if is_large(&goal) {
             return self.close_leaf(goal, path);
+        }
+        // The library's `abs`, `min`, `max`: split on their cases (polynomial goals for the
+        // oracles and the sign decision) while there are few; beyond that the oracle gets
+        // them as `ite` terms.
+        if let Some(app) = interpreted_application(&goal) {
+            let Term::FuncApp(f, args) = &app else {
+                unreachable!("an application")
+            };
+            let (a, b, x, y) = logic::symbols::interpreted_case(f, args).expect("supported");
+            let case = |by: &Term, cond: Formula| {
+                let mut ante: Vec<Formula> = goal
+                    .ante
+                    .iter()
+                    .map(|g| kernel::replace_term(g, &app, by))
+                    .collect();
+                ante.push(cond);
+                Sequent::new(ante, kernel::replace_term(&goal.succ, &app, by))
+            };
+            let lt = Formula::Cmp(CmpOp::Lt, a.clone(), b.clone());
+            let ge = Formula::Cmp(CmpOp::Ge, a, b);
+            let name = logic::symbols::short_name(f);
+            let (pa, pb) = self.both(
+                (
+                    case(&x, lt.clone()),
+                    push(path, format!("{name} case {}", short(&lt))),
+                ),
+                (
+                    case(&y, ge.clone()),
+                    push(path, format!("{name} case {}", short(&ge))),
+                ),
+            )?;
+            return self.k(
+                path,
+                &goal,
+                kernel::interpreted_cases(&goal, &app, &pa, &pb),
+            );
         }
         // Split antecedent disjunctions into cases, but only when the goal resists as a whole
         // (the solver handles propositional structure itself; splitting multiplies goals).
@@ -1451,5 +1564,106 @@ fn cut(s: &str, n: usize) -> String {
         s
     } else {
         format!("{}…", s.chars().take(n).collect::<String>())
+    }
+}
+
+/// Why a goal is outside the supported fragment, naming the function symbol responsible where
+/// there is one.
+fn outside_fragment(goal: &Sequent) -> String {
+    use logic::symbols::{interpreted, short_name, Interpreted, Symbol};
+    let mut syms = std::collections::BTreeSet::new();
+    for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
+        logic::symbols::formula_symbols(f, &mut syms);
+    }
+    for s in &syms {
+        if let Symbol::Func(n, k) = s {
+            match interpreted(n) {
+                Some(Interpreted::Unsupported) => {
+                    return format!(
+                        "`{}` is an interpreted function without a decision procedure here \
+                         (dlguard decides kyx.math's abs, min and max; exp, sin, cos, sqrt, pi \
+                         and user interpretations are refused rather than treated as \
+                         uninterpreted)",
+                        short_name(n)
+                    )
+                }
+                None if *k > 0 => {
+                    return format!(
+                        "`{n}` is an uninterpreted function symbol applied to arguments: \
+                         arithmetic over uninterpreted functions is not supported (for the \
+                         absolute value, minimum or maximum, `import kyx.math.{n};`)"
+                    )
+                }
+                _ => {}
+            }
+        }
+    }
+    "formula outside the supported fragment (diamonds, predicates, differentials)".into()
+}
+
+/// Most distinct `abs`/`min`/`max` applications a goal is split on (2^n cases); with more the
+/// oracle decides them as `ite` terms.
+const MAX_CASE_SPLITS: usize = 3;
+
+/// An innermost application of a supported interpreted function in a quantifier-free
+/// first-order goal with at most [`MAX_CASE_SPLITS`] of them.
+fn interpreted_application(goal: &Sequent) -> Option<Term> {
+    let mut apps: Vec<Term> = Vec::new();
+    for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
+        if !syntax::is_first_order(f) || has_quantifier(f) {
+            return None;
+        }
+        collect_apps(f, &mut apps);
+    }
+    if apps.is_empty() || apps.len() > MAX_CASE_SPLITS {
+        return None;
+    }
+    apps.into_iter().next()
+}
+
+fn has_quantifier(f: &Formula) -> bool {
+    match f {
+        Formula::Forall(..) | Formula::Exists(..) => true,
+        Formula::Not(a) => has_quantifier(a),
+        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
+            has_quantifier(a) || has_quantifier(b)
+        }
+        _ => false,
+    }
+}
+
+/// Distinct supported interpreted applications, innermost first.
+fn collect_apps(f: &Formula, out: &mut Vec<Term>) {
+    fn term(t: &Term, out: &mut Vec<Term>) {
+        match t {
+            Term::FuncApp(f, args) => {
+                args.iter().for_each(|a| term(a, out));
+                if logic::symbols::interpreted_case(f, args).is_some() && !out.contains(t) {
+                    out.push(t.clone());
+                }
+            }
+            Term::Neg(a) => term(a, out),
+            Term::Add(a, b)
+            | Term::Sub(a, b)
+            | Term::Mul(a, b)
+            | Term::Div(a, b)
+            | Term::Pow(a, b) => {
+                term(a, out);
+                term(b, out);
+            }
+            _ => {}
+        }
+    }
+    match f {
+        Formula::Cmp(_, a, b) => {
+            term(a, out);
+            term(b, out);
+        }
+        Formula::Not(a) => collect_apps(a, out),
+        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
+            collect_apps(a, out);
+            collect_apps(b, out);
+        }
+        _ => {}
     }
 }

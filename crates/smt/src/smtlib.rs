@@ -19,6 +19,8 @@ pub enum SmtLibError {
     NotArithmetic(String),
     #[error("unsupported exponent in `{0}`: only integer literal exponents are supported")]
     Exponent(String),
+    #[error("not supported: `{0}` uses an interpreted function without a decision procedure here (dlguard decides kyx.math's abs, min and max; exp, sin, cos, sqrt and other interpretations are refused)")]
+    Unsupported(String),
 }
 
 /// An SMT-LIB2 script that declares every free arithmetic symbol of `formula` as a real constant
@@ -145,6 +147,23 @@ fn term_to(out: &mut String, t: &Term) -> Result<(), SmtLibError> {
         }
         Term::Var(_) | Term::FuncApp(..) if key_of(t).is_some() => {
             out.push_str(&symbol(&key_of(t).expect("checked")))
+        }
+        // The library's `abs`, `min` and `max` by their case definitions (the `kyx.math`
+        // interpretations `x < 0 ? -x : x`, `x < y ? x : y`, `x < y ? y : x`); any other
+        // interpreted symbol is refused, never sent as an uninterpreted one.
+        Term::FuncApp(f, args) if logic::symbols::interpreted(f).is_some() => {
+            let Some((a, b, x, y)) = logic::symbols::interpreted_case(f, args) else {
+                return Err(SmtLibError::Unsupported(logic::printer::print_term(t)));
+            };
+            out.push_str("(ite (< ");
+            term_to(out, &a)?;
+            out.push(' ');
+            term_to(out, &b)?;
+            out.push_str(") ");
+            term_to(out, &x)?;
+            out.push(' ');
+            term_to(out, &y)?;
+            out.push(')');
         }
         Term::Neg(a) => {
             out.push_str("(- ");

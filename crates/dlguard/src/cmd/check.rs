@@ -23,7 +23,8 @@ pub struct Args {
     /// Print machine-readable JSON.
     #[arg(long)]
     pub json: bool,
-    /// Read the legacy KeYmaera X 4 archive syntax (`ProgramVariables. R x. End.`).
+    /// Read the file as legacy KeYmaera X 4 syntax only (`ProgramVariables. R x. End.`); by
+    /// default the syntax is detected.
     #[arg(long)]
     pub legacy: bool,
 }
@@ -38,11 +39,7 @@ pub fn run(args: Args) -> CmdResult {
         .ok_or_else(|| super::Failure::input("error: dlguard check needs a FILE.kyx or --spec"))?;
     let src = super::read_file(path)?;
     let file = path.display().to_string();
-    let archive = if args.legacy {
-        logic::archive::parse_archive_legacy(&file, &src)?
-    } else {
-        logic::parse_archive(&file, &src)?
-    };
+    let archive = logic::archive::read_archive(&file, &src, super::syntax(args.legacy))?;
     let mut entries = Vec::new();
     for e in &archive.entries {
         // Sort/arity check and full expansion (errors exit 2 with the located diagnostic).
@@ -58,6 +55,7 @@ pub fn run(args: Args) -> CmdResult {
         }
         let invariants: Vec<String> = invs.iter().map(logic::printer::print_formula).collect();
         entries.push(EntryReport {
+            exercise: e.exercise.is_some(),
             name: e.name.clone(),
             label: e.label.clone(),
             kind: e.kind.keyword(),
@@ -86,6 +84,12 @@ pub fn run(args: Args) -> CmdResult {
                 .map(|l| format!(" ({l})"))
                 .unwrap_or_default();
             let _ = writeln!(out, "{} \"{}\"{label}", e.kind, e.name);
+            if e.exercise {
+                let _ = writeln!(
+                    out,
+                    "  exercise:    its Problem has `__________` placeholders to fill in"
+                );
+            }
             let _ = writeln!(out, "  variables:   {}", e.variables.join(", "));
             let _ = writeln!(out, "  definitions: {}", e.definitions);
             let _ = writeln!(
@@ -109,6 +113,8 @@ pub fn run(args: Args) -> CmdResult {
 
 #[derive(serde::Serialize)]
 struct EntryReport {
+    /// An `Exercise` with `__________` placeholders (its problem is not checked).
+    exercise: bool,
     name: String,
     label: Option<String>,
     kind: &'static str,

@@ -37,6 +37,15 @@ impl From<logic::Diagnostic> for Failure {
     }
 }
 
+/// The archive syntax of a command's `--legacy` switch (detected when it is off).
+pub fn syntax(legacy: bool) -> logic::archive::Syntax {
+    if legacy {
+        logic::archive::Syntax::Legacy
+    } else {
+        logic::archive::Syntax::Auto
+    }
+}
+
 /// Reads a file, turning I/O errors into exit-status-2 failures that name the path.
 pub fn read_file(path: &std::path::Path) -> Result<String, Failure> {
     std::fs::read_to_string(path)

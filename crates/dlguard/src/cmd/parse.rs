@@ -16,7 +16,8 @@ pub struct Args {
     /// With --json: indent the output (its size then grows with the nesting depth).
     #[arg(long, requires = "json")]
     pub pretty: bool,
-    /// Read the legacy KeYmaera X 4 archive syntax; the output is in the current syntax.
+    /// Read the file as legacy KeYmaera X 4 syntax only (by default the syntax is detected; the
+    /// output is always the current syntax, so `dlguard parse old.kyx > new.kyx` converts).
     #[arg(long)]
     pub legacy: bool,
 }
@@ -24,11 +25,7 @@ pub struct Args {
 pub fn run(args: Args) -> CmdResult {
     let src = super::read_file(&args.file)?;
     let file = args.file.display().to_string();
-    let archive = if args.legacy {
-        logic::archive::parse_archive_legacy(&file, &src)?
-    } else {
-        logic::parse_archive(&file, &src)?
-    };
+    let archive = logic::archive::read_archive(&file, &src, super::syntax(args.legacy))?;
     if args.json {
         use std::io::Write;
         let mut out = std::io::BufWriter::new(std::io::stdout().lock());

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard prove models/highway/abz25.kyx\n  dlguard prove models/highway/abz25.kyx --entry \"ABZ/Safety - Back\" --json\n  dlguard prove models/highway/abz25.kyx --cross-check\n  dlguard prove car.kyx --invariant \"Stopping car=v>=0 & x+v^2/(2*b)<=S\"\n\nTactic blocks in archives are not used: invariants come from @invariant annotations or --invariant."
+    after_help = "Examples:\n  dlguard prove models/highway/abz25.kyx\n  dlguard prove models/highway/abz25.kyx --entry \"ABZ/Safety - Back\" --json\n  dlguard prove models/highway/abz25.kyx --cross-check\n  dlguard prove car.kyx --invariant \"Stopping car=v>=0 & x+v^2/(2*b)<=S\"\n\nTactic blocks are not run. Invariants come from @invariant annotations or --invariant; where a loop or ODE has none, the formulas of the entry's tactic (loop(\"J\", 1), dC, diffInvariant, with old(v)) are tried, then the postcondition and the precondition. Every step is checked by the kernel, so a suggestion can only fail, never prove a false formula. Legacy (KeYmaera X 4) archives are detected."
 )]
 pub struct Args {
     /// The .kyx archive.
@@ -98,7 +98,7 @@ pub fn run(args: Args) -> CmdResult {
                 .find(|(n, _)| *n == e.name)
                 .map(|(_, f)| f.clone()),
             profile: args.profile,
-            reserved: Default::default(),
+            ..Default::default()
         };
         let r = prover::prove_entry(e, &opts).map_err(Failure::input)?;
         bar.inc(1);
@@ -110,6 +110,7 @@ pub fn run(args: Args) -> CmdResult {
             prover::Status::NotProved => "NOT PROVED",
             prover::Status::Unknown => "UNKNOWN",
             prover::Status::InternalError => "INTERNAL ERROR",
+            prover::Status::Exercise => "exercise",
         };
         let mut extra = String::new();
         if r.refinements_used > 0 {

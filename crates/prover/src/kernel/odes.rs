@@ -190,12 +190,18 @@ pub fn ode_cut(
     ok(c)
 }
 
-/// The Lie derivative of a polynomial along the ODE.
+/// The Lie derivative of a polynomial along the ODE. An equation `x'=e` of a variable that `p`
+/// does not mention contributes `0·e = 0` (∂p/∂x is the zero polynomial), so its right-hand
+/// side need not be polynomial (`w'=a/r` beside an invariant in `dx`, `dy`).
 fn lie(p: &Poly, ode: &OdeSystem) -> Result<Poly, String> {
     let mut acc = Poly::zero();
     for (x, e) in &ode.equations {
+        let dp = ode::derivative(p, &logic::poly::Symbol::Var(x.clone()));
+        if dp.is_zero() {
+            continue;
+        }
         let pe = Poly::from_term(e).map_err(|err| format!("{err}"))?;
-        acc = acc + &ode::derivative(p, &logic::poly::Symbol::Var(x.clone())) * &pe;
+        acc = acc + &dp * &pe;
     }
     Ok(acc)
 }

@@ -101,6 +101,87 @@ pub fn cut(
     ok(c)
 }
 
+/// The two cases of an interpreted application `app` (the library's `abs`, `min`, `max`, whose
+/// case definition `if a < b then x else y` is [`logic::symbols::interpreted_case`]) in a
+/// quantifier-free first-order sequent: `Γ ⊢ φ` from `Γ[app:=x], a < b ⊢ φ[app:=x]` and
+/// `Γ[app:=y], a >= b ⊢ φ[app:=y]`. Soundness: every state satisfies `a < b` or `a >= b`; in
+/// the first `app` has the value of `x` (in the second of `y`), and replacing a term by one of
+/// equal value in a formula without binders keeps its truth, so the state satisfies the
+/// premise's antecedent and hence `φ`.
+pub fn interpreted_cases(
+    c: &Sequent,
+    app: &Term,
+    p_lt: &Provable,
+    p_ge: &Provable,
+) -> Result<Provable, KernelError> {
+    let Term::FuncApp(f, args) = app else {
+        return shape("cases", "not a function application");
+    };
+    let Some((a, b, x, y)) = logic::symbols::interpreted_case(f, args) else {
+        return shape("cases", "not a supported interpreted function");
+    };
+    let all = c.ante.iter().chain(std::iter::once(&c.succ));
+    if !all.clone().all(quantifier_free) {
+        return shape("cases", "the sequent is not quantifier-free first-order");
+    }
+    let case = |by: &Term, cond: Formula| {
+        let mut ante: Vec<Formula> = c.ante.iter().map(|g| replace_term(g, app, by)).collect();
+        ante.push(cond);
+        (ante, replace_term(&c.succ, app, by))
+    };
+    let (ante_lt, succ_lt) = case(&x, Formula::Cmp(CmpOp::Lt, a.clone(), b.clone()));
+    let (ante_ge, succ_ge) = case(&y, Formula::Cmp(CmpOp::Ge, a, b));
+    need("cases <", p_lt, &ante_lt, &succ_lt)?;
+    need("cases >=", p_ge, &ante_ge, &succ_ge)?;
+    ok(c)
+}
+
+/// Is `f` first-order arithmetic without quantifiers?
+fn quantifier_free(f: &Formula) -> bool {
+    match f {
+        Formula::True | Formula::False => true,
+        Formula::Cmp(_, a, b) => syntax::term_is_arith(a) && syntax::term_is_arith(b),
+        Formula::Not(a) => quantifier_free(a),
+        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
+            quantifier_free(a) && quantifier_free(b)
+        }
+        _ => false,
+    }
+}
+
+/// `f` (quantifier-free) with every occurrence of the term `from` replaced by `to`.
+pub fn replace_term(f: &Formula, from: &Term, to: &Term) -> Formula {
+    let t = |u: &Term| u.rewrite(&mut |s| (s == from).then(|| to.clone()));
+    let r = |g: &Formula| Box::new(replace_term(g, from, to));
+    match f {
+        Formula::Cmp(op, a, b) => Formula::Cmp(*op, t(a), t(b)),
+        Formula::Not(a) => Formula::Not(r(a)),
+        Formula::And(a, b) => Formula::And(r(a), r(b)),
+        Formula::Or(a, b) => Formula::Or(r(a), r(b)),
+        Formula::Imply(a, b) => Formula::Imply(r(a), r(b)),
+        Formula::Equiv(a, b) => Formula::Equiv(r(a), r(b)),
+        other => other.clone(),
+    }
+}
+
+/// Discrete ghost: `Γ ⊢ φ` from `Γ, x0 = e ⊢ φ` for an arithmetic term `e` and a name `x0` that
+/// occurs nowhere in the conclusion or in `e` (as a symbol of any kind). Soundness: let
+/// `ω ⊨ Γ` and let `ω'` be `ω` with `x0` set to the value of `e` in `ω`. `x0` occurs in neither
+/// `Γ` nor `e`, so `ω' ⊨ Γ` and `e` has the same value in `ω'` (coincidence), hence
+/// `ω' ⊨ x0 = e`; by the premise `ω' ⊨ φ`, and `φ` does not mention `x0`, so `ω ⊨ φ`. (This
+/// is how `old(v)` in an ODE invariant names the value `v` has when the ODE starts.)
+pub fn ghost(c: &Sequent, x0: &str, e: &Term, p: &Provable) -> Result<Provable, KernelError> {
+    if !syntax::term_is_arith(e) {
+        return shape("ghost", "the ghost's value is not an arithmetic term");
+    }
+    if c.names().contains(x0) || logic::symbols::names_in_term(e).contains(x0) {
+        return shape("ghost", format!("{x0} is not fresh"));
+    }
+    let eq = Formula::Cmp(CmpOp::Eq, Term::Var(x0.to_string()), e.clone());
+    need("ghost", p, &with(&c.ante, [eq]), &c.succ)?;
+    ok(c)
+}
+
 /// `Γ ⊢ ∀x P` from `Γ ⊢ P[x:=y]`, `y` not free in `Γ` and (if `y ≠ x`) occurring nowhere in `P`.
 /// Quantifiers over several names are opened one name at a time (the first).
 pub fn forall_r(c: &Sequent, y: &str, p: &Provable) -> Result<Provable, KernelError> {

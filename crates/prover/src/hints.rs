@@ -1,0 +1,141 @@
+//! Invariant hints (untrusted): formulas read from an entry's KeYmaera X tactic text and the
+//! prover's own candidates.
+//!
+//! A KeYmaera X user writes invariants into tactics (`loop("J", 1)`, `dC("F", 1)`,
+//! `diffInvariant({`F`}, 'R)`) rather than as `@invariant` annotations. The tactic language is
+//! not executed: its formula arguments are only *suggestions* that the proof search tries where
+//! the problem has no annotation. Every proof is still built by the kernel, so a wrong hint can
+//! only make a proof fail, never make a false formula proved.
+
+use logic::archive::Entry;
+use logic::ast::Formula;
+
+/// Candidate invariants of one entry.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Hints {
+    /// Loop invariants (from `loop(..)`), in the order the tactic gives them.
+    pub loops: Vec<Formula>,
+    /// Differential cuts (from `dC(..)`, `diffInvariant(..)`, `dc(..)`), in order.
+    pub odes: Vec<Formula>,
+}
+
+impl Hints {
+    pub fn is_empty(&self) -> bool {
+        self.loops.is_empty() && self.odes.is_empty()
+    }
+}
+
+/// The tactic calls whose first formula argument is a loop invariant or a differential cut.
+const LOOP_TACTICS: [&str; 1] = ["loop"];
+const ODE_TACTICS: [&str; 3] = ["dC", "diffInvariant", "dc"];
+
+/// The hints of the entry's tactics, expanded with its definitions. Arguments that do not
+/// parse or do not expand are skipped; `old(e)` stays (the ODE tactic ghosts it).
+pub fn tactic_hints(entry: &Entry) -> Hints {
+    let mut h = Hints::default();
+    for t in &entry.tactics {
+        for (name, arg) in formula_arguments(&t.text) {
+            let Some(f) = read(entry, &arg) else {
+                continue;
+            };
+            let list = if LOOP_TACTICS.contains(&name.as_str()) {
+                &mut h.loops
+            } else if ODE_TACTICS.contains(&name.as_str()) {
+                &mut h.odes
+            } else {
+                continue;
+            };
+            if !list.contains(&f) {
+                list.push(f);
+            }
+        }
+    }
+    h
+}
+
+fn read(entry: &Entry, text: &str) -> Option<Formula> {
+    let f = logic::parse_formula(text).ok()?;
+    entry.expand_formula(&f).ok()
+}
+
+/// `(tactic name, first argument)` for every call `name("F", ..)` or `name({`F`}, ..)` in the
+/// tactic text (the first argument only: later quoted arguments are position locators such as
+/// `'R=="..."`).
+pub fn formula_arguments(text: &str) -> Vec<(String, String)> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        if !(b[i].is_ascii_alphabetic()) || (i > 0 && (b[i - 1].is_ascii_alphanumeric())) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
+            i += 1;
+        }
+        let name = &text[start..i];
+        if i >= b.len() || b[i] != b'(' {
+            continue;
+        }
+        let rest = &text[i + 1..];
+        let arg = if let Some(r) = rest.strip_prefix('"') {
+            r.find('"').map(|e| &r[..e])
+        } else if let Some(r) = rest.strip_prefix("{`") {
+            r.find("`}").map(|e| &r[..e])
+        } else {
+            None
+        };
+        if let Some(a) = arg {
+            out.push((name.to_string(), a.to_string()));
+        }
+    }
+    out
+}
+
+/// The prover's own loop-invariant candidates at a loop with facts `facts` and postcondition
+/// `post`: the postcondition, the first-order facts (the precondition as it reaches the loop),
+/// and their conjunction.
+pub fn loop_candidates(facts: &[Formula], post: &Formula) -> Vec<Formula> {
+    let pre: Vec<Formula> = facts
+        .iter()
+        .filter(|f| crate::syntax::is_first_order(f))
+        .cloned()
+        .collect();
+    let mut out = Vec::new();
+    if crate::syntax::is_first_order(post) {
+        out.push(post.clone());
+    }
+    if !pre.is_empty() {
+        let p = crate::syntax::conj(pre.iter().cloned());
+        out.push(p.clone());
+        if crate::syntax::is_first_order(post) {
+            out.push(Formula::And(Box::new(p), Box::new(post.clone())));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_first_arguments_only() {
+        let t = "implyR(1); loop(\"v>=0 & x<=m\", 'R==\"[{x'=v}]x<=m\"); <(\"Init\": QE, \"Step\": dC(\"t>=0\", 1); diffInvariant({`v<=V`},'R); dI(1))";
+        let args = formula_arguments(t);
+        let names: Vec<&str> = args.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["loop", "dC", "diffInvariant"]);
+        assert_eq!(args[0].1, "v>=0 & x<=m");
+        assert_eq!(args[2].1, "v<=V");
+    }
+
+    #[test]
+    fn candidates_are_post_pre_and_both() {
+        let post = logic::parse_formula("x <= m").unwrap();
+        let facts = vec![logic::parse_formula("b > 0").unwrap()];
+        let c = loop_candidates(&facts, &post);
+        assert_eq!(c.len(), 3);
+        assert_eq!(c[0], post);
+    }
+}
