@@ -154,6 +154,22 @@ pub enum Program {
     Const(String),
 }
 
+impl Formula {
+    /// Does a quantifier occur in the formula's propositional structure (outside modalities:
+    /// the first-order question the arithmetic back ends ask)?
+    pub fn has_quantifier(&self) -> bool {
+        match self {
+            Formula::Forall(..) | Formula::Exists(..) => true,
+            Formula::Not(a) => a.has_quantifier(),
+            Formula::And(a, b)
+            | Formula::Or(a, b)
+            | Formula::Imply(a, b)
+            | Formula::Equiv(a, b) => a.has_quantifier() || b.has_quantifier(),
+            _ => false,
+        }
+    }
+}
+
 impl Term {
     /// Calls `f` on each direct subterm (function arguments, operands).
     pub fn for_each_child<'a>(&'a self, mut f: impl FnMut(&'a Term)) {

@@ -89,7 +89,7 @@ impl ProcessOracle {
     pub fn script(&self, formula: &Formula) -> Result<String, SmtError> {
         let negated = Formula::Not(Box::new(formula.clone()));
         let (script, _vars) = smt::to_smtlib_assertion(&negated)?;
-        let logic = if has_quantifier(formula) {
+        let logic = if formula.has_quantifier() {
             "NRA"
         } else {
             "QF_NRA"
@@ -168,17 +168,6 @@ impl ArithOracle for ProcessOracle {
                 )))
             }
         })
-    }
-}
-
-fn has_quantifier(f: &Formula) -> bool {
-    match f {
-        Formula::Forall(..) | Formula::Exists(..) => true,
-        Formula::Not(a) => has_quantifier(a),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            has_quantifier(a) || has_quantifier(b)
-        }
-        _ => false,
     }
 }
 

@@ -1610,7 +1610,7 @@ const MAX_CASE_SPLITS: usize = 3;
 fn interpreted_application(goal: &Sequent) -> Option<Term> {
     let mut apps: Vec<Term> = Vec::new();
     for f in goal.ante.iter().chain(std::iter::once(&goal.succ)) {
-        if !syntax::is_first_order(f) || has_quantifier(f) {
+        if !syntax::is_first_order(f) || f.has_quantifier() {
             return None;
         }
         collect_apps(f, &mut apps);
@@ -1619,17 +1619,6 @@ fn interpreted_application(goal: &Sequent) -> Option<Term> {
         return None;
     }
     apps.into_iter().next()
-}
-
-fn has_quantifier(f: &Formula) -> bool {
-    match f {
-        Formula::Forall(..) | Formula::Exists(..) => true,
-        Formula::Not(a) => has_quantifier(a),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            has_quantifier(a) || has_quantifier(b)
-        }
-        _ => false,
-    }
 }
 
 /// Distinct supported interpreted applications, innermost first.

@@ -78,7 +78,7 @@ impl Z3Oracle {
         effort: Option<Effort>,
     ) -> Result<(SatAnswer, QueryCost), SmtError> {
         let (script, vars) = smtlib::to_smtlib_assertion(formula)?;
-        let quantified = has_quantifier(formula);
+        let quantified = formula.has_quantifier();
         // A fresh context per query (see the module comment); its objects never leave the closure.
         let start = std::time::Instant::now();
         let r = if quantified || !self.fresh_context {
@@ -279,17 +279,6 @@ impl ThreadCpuClock {
             return 0.0;
         }
         ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-    }
-}
-
-fn has_quantifier(f: &Formula) -> bool {
-    match f {
-        Formula::Forall(..) | Formula::Exists(..) => true,
-        Formula::Not(a) => has_quantifier(a),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            has_quantifier(a) || has_quantifier(b)
-        }
-        _ => false,
     }
 }
 

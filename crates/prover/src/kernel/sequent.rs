@@ -138,15 +138,7 @@ pub fn interpreted_cases(
 
 /// Is `f` first-order arithmetic without quantifiers?
 fn quantifier_free(f: &Formula) -> bool {
-    match f {
-        Formula::True | Formula::False => true,
-        Formula::Cmp(_, a, b) => syntax::term_is_arith(a) && syntax::term_is_arith(b),
-        Formula::Not(a) => quantifier_free(a),
-        Formula::And(a, b) | Formula::Or(a, b) | Formula::Imply(a, b) | Formula::Equiv(a, b) => {
-            quantifier_free(a) && quantifier_free(b)
-        }
-        _ => false,
-    }
+    syntax::is_first_order(f) && !f.has_quantifier()
 }
 
 /// `f` (quantifier-free) with every occurrence of the term `from` replaced by `to`.
