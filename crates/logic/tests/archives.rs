@@ -24,6 +24,7 @@ const GOOD: &[&str] = &[
     "acc_follower.kyx",
     "bouncing_ball.kyx",
     "shared_unicode.kyx",
+    "library_features.kyx",
 ];
 
 /// The project's highway model (written by the lead) is part of the repository.
