@@ -267,3 +267,40 @@ fn false_theorems_are_rejected_or_refuted() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+/// Legacy archives are detected (no flag), `--legacy` forces the legacy reader, and a tactic's
+/// loop invariant is used where the problem has none.
+#[test]
+fn legacy_detection_and_tactic_hints() {
+    let legacy =
+        std::env::temp_dir().join(format!("dlguard-prove-legacy-{}.kyx", std::process::id()));
+    std::fs::write(
+        &legacy,
+        "Functions.\n  R m.\nEnd.\nProgramVariables.\n  R x.\nEnd.\nProblem.\n  x <= m -> [{x := x;}*@invariant(x <= m)] x <= m\nEnd.\n",
+    )
+    .unwrap();
+    let (code, out, err) = prove(&["--json"], &legacy);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(entries(&out)[0]["status"], "proved");
+    // The legacy reader also takes the current syntax: forcing it changes nothing there.
+    let f = archive_file("forced");
+    let (code, out, _) = prove(&["--legacy", "--json"], &f);
+    let (code2, out2, _) = prove(&["--json"], &f);
+    assert_eq!(code, code2);
+    let statuses =
+        |o: &str| -> Vec<String> { entries(o).iter().map(|e| e["status"].to_string()).collect() };
+    assert_eq!(statuses(&out), statuses(&out2));
+    let hinted =
+        std::env::temp_dir().join(format!("dlguard-prove-hint-{}.kyx", std::process::id()));
+    std::fs::write(
+        &hinted,
+        "ArchiveEntry \"h\"\nProgramVariables Real x, v; End.\n\
+         Problem x <= 5 & v = 0 -> [{{x := x + v;}; ?x + v <= 5;}*] x <= 5 End.\n\
+         Tactic \"t\" implyR(1); loop(\"x <= 5\", 1); <(QE, QE, QE) End.\nEnd.\n",
+    )
+    .unwrap();
+    let (code, out, err) = prove(&["--json"], &hinted);
+    assert_eq!(code, Some(0), "{err}");
+    let note = entries(&out)[0]["note"].as_str().unwrap_or("").to_string();
+    assert!(note.contains("1 invariant hint"), "{note}");
+}

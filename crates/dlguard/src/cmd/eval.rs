@@ -19,6 +19,9 @@ use std::path::PathBuf;
 pub struct Args {
     /// The .kyx archive.
     pub file: PathBuf,
+    /// Read the file as legacy KeYmaera X 4 syntax only (by default the syntax is detected).
+    #[arg(long)]
+    pub legacy: bool,
     /// The archive entry whose definitions are used.
     #[arg(long)]
     pub entry: String,
@@ -83,7 +86,7 @@ fn parse_point(at: &str) -> Result<BTreeMap<String, Rational>, Failure> {
 pub fn run(args: Args) -> CmdResult {
     let src = read_file(&args.file)?;
     let file = args.file.display().to_string();
-    let archive = logic::parse_archive(&file, &src)?;
+    let archive = logic::archive::read_archive(&file, &src, super::syntax(args.legacy))?;
     let entry = archive
         .entries
         .iter()

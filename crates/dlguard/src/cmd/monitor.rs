@@ -40,6 +40,9 @@ pub enum Emit {
 pub struct Args {
     /// The .kyx archive.
     pub file: PathBuf,
+    /// Read the file as legacy KeYmaera X 4 syntax only (by default the syntax is detected).
+    #[arg(long)]
+    pub legacy: bool,
     /// The archive entry whose program is monitored.
     #[arg(long)]
     pub entry: String,
@@ -188,7 +191,7 @@ fn show_cex(c: &Counterexample) -> String {
 pub fn run(args: Args) -> CmdResult {
     let src = read_file(&args.file)?;
     let file = args.file.display().to_string();
-    let archive = logic::parse_archive(&file, &src)?;
+    let archive = logic::archive::read_archive(&file, &src, super::syntax(args.legacy))?;
     let entry = archive
         .entries
         .iter()

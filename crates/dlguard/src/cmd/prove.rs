@@ -11,6 +11,9 @@ use std::path::PathBuf;
 pub struct Args {
     /// The .kyx archive.
     pub file: PathBuf,
+    /// Read the file as legacy KeYmaera X 4 syntax only (by default the syntax is detected).
+    #[arg(long)]
+    pub legacy: bool,
     /// Prove only the entry with this name (repeatable).
     #[arg(long)]
     pub entry: Vec<String>,
@@ -45,7 +48,7 @@ pub fn run(args: Args) -> CmdResult {
     let cross_check_timeout = super::seconds("--cross-check-timeout", args.cross_check_timeout)?;
     let src = super::read_file(&args.file)?;
     let file = args.file.display().to_string();
-    let archive = logic::parse_archive(&file, &src)?;
+    let archive = logic::archive::read_archive(&file, &src, super::syntax(args.legacy))?;
     for name in &args.entry {
         if !archive.entries.iter().any(|e| &e.name == name) {
             let names: Vec<&str> = archive.entries.iter().map(|e| e.name.as_str()).collect();
