@@ -17,6 +17,10 @@ pub struct Hints {
     pub loops: Vec<Formula>,
     /// Differential cuts (from `dC(..)`, `diffInvariant(..)`, `dc(..)`), in order.
     pub odes: Vec<Formula>,
+    /// The same cuts grouped by the tactic definition (`tactic odeBrakeT as (..)`) they are
+    /// written in, one group for those outside any: a tactic that handles ODEs of different
+    /// branches gives each its own cuts.
+    pub ode_groups: Vec<Vec<Formula>>,
 }
 
 impl Hints {
@@ -34,13 +38,23 @@ const ODE_TACTICS: [&str; 3] = ["dC", "diffInvariant", "dc"];
 pub fn tactic_hints(entry: &Entry) -> Hints {
     let mut h = Hints::default();
     for t in &entry.tactics {
-        for (name, arg) in formula_arguments(&t.text) {
+        let defs = tactic_definitions(&t.text);
+        // Group 0: cuts outside every definition; group i+1: inside definition i.
+        let mut groups: Vec<Vec<Formula>> = vec![Vec::new(); defs.len() + 1];
+        for (at, name, arg) in formula_arguments(&t.text) {
             let Some(f) = read(entry, &arg) else {
                 continue;
             };
             let list = if LOOP_TACTICS.contains(&name.as_str()) {
                 &mut h.loops
             } else if ODE_TACTICS.contains(&name.as_str()) {
+                let g = defs
+                    .iter()
+                    .position(|r| r.contains(&at))
+                    .map_or(0, |i| i + 1);
+                if !groups[g].contains(&f) {
+                    groups[g].push(f.clone());
+                }
                 &mut h.odes
             } else {
                 continue;
@@ -49,8 +63,45 @@ pub fn tactic_hints(entry: &Entry) -> Hints {
                 list.push(f);
             }
         }
+        h.ode_groups
+            .extend(groups.into_iter().filter(|g| !g.is_empty()));
     }
     h
+}
+
+/// The byte ranges of the bodies of `tactic NAME as ( .. )` definitions.
+fn tactic_definitions(text: &str) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(i) = text[from..].find("tactic ") {
+        let start = from + i;
+        from = start + 7;
+        let rest = &text[from..];
+        let Some(open) = rest.find('(') else { break };
+        let head: Vec<&str> = rest[..open].split_whitespace().collect();
+        if head.len() != 2 || head[1] != "as" {
+            continue;
+        }
+        let body = from + open;
+        let mut depth = 0usize;
+        let mut end = text.len();
+        for (k, c) in text[body..].char_indices() {
+            match c {
+                '(' => depth += 1,
+                ')' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        end = body + k;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        out.push(body..end);
+        from = end.min(text.len());
+    }
+    out
 }
 
 fn read(entry: &Entry, text: &str) -> Option<Formula> {
@@ -58,10 +109,10 @@ fn read(entry: &Entry, text: &str) -> Option<Formula> {
     entry.expand_formula(&f).ok()
 }
 
-/// `(tactic name, first argument)` for every call `name("F", ..)` or `name({`F`}, ..)` in the
-/// tactic text (the first argument only: later quoted arguments are position locators such as
-/// `'R=="..."`).
-pub fn formula_arguments(text: &str) -> Vec<(String, String)> {
+/// `(offset, tactic name, first argument)` for every call `name("F", ..)` or `name({`F`}, ..)`
+/// in the tactic text (the first argument only: later quoted arguments are position locators
+/// such as `'R=="..."`).
+pub fn formula_arguments(text: &str) -> Vec<(usize, String, String)> {
     let b = text.as_bytes();
     let mut out = Vec::new();
     let mut i = 0;
@@ -87,7 +138,7 @@ pub fn formula_arguments(text: &str) -> Vec<(String, String)> {
             None
         };
         if let Some(a) = arg {
-            out.push((name.to_string(), a.to_string()));
+            out.push((start, name.to_string(), a.to_string()));
         }
     }
     out
@@ -124,10 +175,23 @@ mod tests {
     fn reads_first_arguments_only() {
         let t = "implyR(1); loop(\"v>=0 & x<=m\", 'R==\"[{x'=v}]x<=m\"); <(\"Init\": QE, \"Step\": dC(\"t>=0\", 1); diffInvariant({`v<=V`},'R); dI(1))";
         let args = formula_arguments(t);
-        let names: Vec<&str> = args.iter().map(|(n, _)| n.as_str()).collect();
+        let names: Vec<&str> = args.iter().map(|(_, n, _)| n.as_str()).collect();
         assert_eq!(names, ["loop", "dC", "diffInvariant"]);
-        assert_eq!(args[0].1, "v>=0 & x<=m");
-        assert_eq!(args[2].1, "v<=V");
+        assert_eq!(args[0].2, "v>=0 & x<=m");
+        assert_eq!(args[2].2, "v<=V");
+    }
+
+    #[test]
+    fn cuts_are_grouped_by_tactic_definition() {
+        let t = "tactic a as (dC(\"x>=0\", 1); dW(1));\ntactic b as (dC(\"y>=0\", 1));\ndC(\"z>=0\", 1)";
+        let defs = tactic_definitions(t);
+        assert_eq!(defs.len(), 2);
+        let args = formula_arguments(t);
+        let group_of = |i: usize| defs.iter().position(|r| r.contains(&args[i].0));
+        assert_eq!(
+            (group_of(0), group_of(1), group_of(2)),
+            (Some(0), Some(1), None)
+        );
     }
 
     #[test]

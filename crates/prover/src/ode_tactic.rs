@@ -487,8 +487,42 @@ pub fn prove_by_dinv_with_old(
             last.succ.clone(),
         ));
     }
-    let inner = goals.last().expect("non-empty").clone();
+    // Facts about a ghosted variable also hold of its ghost (`x0 = v`): copies in terms of the
+    // ghosts, each cut in with an arithmetic proof, keep them through the ODE (they mention no
+    // variable it changes once renamed), as KeYmaera X's `old` does.
+    let ghosted = goals.last().expect("non-empty").clone();
+    let mut with_copies = vec![ghosted.clone()];
+    for f in goal
+        .ante
+        .iter()
+        .filter(|f| crate::syntax::is_first_order(f))
+    {
+        let mut g = f.clone();
+        for (e, x0) in &olds {
+            if let Term::Var(v) = e {
+                match crate::syntax::subst1(&g, v, &Term::Var(x0.clone())) {
+                    Some(h) => g = h,
+                    None => continue,
+                }
+            }
+        }
+        let last = with_copies.last().expect("non-empty");
+        if g != *f && !last.ante.contains(&g) {
+            with_copies.push(Sequent::new(with(&last.ante, g), last.succ.clone()));
+        }
+    }
+    let inner = with_copies.last().expect("non-empty").clone();
     let mut p = prove_by_dinv(pr, &inner, ode, &invs, post, path)?;
+    for k in (1..with_copies.len()).rev() {
+        let before = &with_copies[k - 1];
+        let copy = with_copies[k].ante.last().expect("a copy").clone();
+        let pc = pr.prove(
+            Sequent::new(before.ante.clone(), copy.clone()),
+            &crate::tactic::push(path, "old: fact of the ghost".into()),
+        )?;
+        p = kernel::cut(before, &copy, &pc, &p)
+            .map_err(|err| pr.unsupported(path, before, &err.to_string()))?;
+    }
     for (i, (e, x0)) in olds.iter().enumerate().rev() {
         p = kernel::ghost(&goals[i], x0, e, &p)
             .map_err(|err| pr.unsupported(path, &goals[i], &err.to_string()))?;

@@ -754,15 +754,21 @@ impl<'a> Prover<'a> {
                         // postcondition as one more differential invariant), the postcondition
                         // alone, each cut alone, and the domain alone (differential weakening).
                         let mut tries: Vec<(Vec<Formula>, String)> = Vec::new();
-                        if !self.hints.odes.is_empty() {
-                            tries.push((self.hints.odes.clone(), "tactic cuts".into()));
+                        let mut groups = vec![self.hints.odes.clone()];
+                        if self.hints.ode_groups.len() > 1 {
+                            groups.extend(self.hints.ode_groups.iter().cloned());
+                        }
+                        for (i, g) in groups.iter().filter(|g| !g.is_empty()).enumerate() {
+                            let what = if i == 0 {
+                                "tactic cuts".to_string()
+                            } else {
+                                format!("tactic cuts, group {i}")
+                            };
+                            tries.push((g.clone(), what.clone()));
                             if syntax::is_first_order(post) {
-                                let mut then_post = self.hints.odes.clone();
+                                let mut then_post = g.clone();
                                 then_post.push(post.clone());
-                                tries.push((
-                                    then_post,
-                                    "tactic cuts, then the postcondition".into(),
-                                ));
+                                tries.push((then_post, format!("{what}, then the postcondition")));
                             }
                         }
                         if syntax::is_first_order(post) {

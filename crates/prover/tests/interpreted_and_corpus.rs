@@ -259,3 +259,23 @@ fn interpreted_case_split_is_used_and_checked() {
     assert!(kernel::interpreted_cases(&qgoal, &abs, &wrong, &wrong).is_err());
     let _ = neg_x;
 }
+
+/// Differential invariants whose ODE or invariant divides by a parameter (`x' = 1/c`): the
+/// parameter's quotients are constants along the ODE; quotients of variables the ODE changes
+/// are not, and false variants stay unproved.
+#[test]
+fn constant_quotients_in_differential_invariants() {
+    let src = "ArchiveEntry \"up\"\nDefinitions Real c; End.\nProgramVariables Real x; End.\n\
+        Problem c > 0 & x = 0 -> [{x' = 1/c}] x >= 0 End.\nEnd.\n\
+        ArchiveEntry \"down\"\nDefinitions Real c; End.\nProgramVariables Real x; End.\n\
+        Problem c > 0 & x = 0 -> [{x' = -1/c}] x >= 0 End.\nEnd.\n\
+        ArchiveEntry \"self quotient\"\nProgramVariables Real x; End.\n\
+        Problem x = 1 -> [{x' = -x/x}] x >= 1 End.\nEnd.\n\
+        ArchiveEntry \"scaled\"\nDefinitions Real c; End.\nProgramVariables Real x, y; End.\n\
+        Problem c > 0 & x = y/c -> [{x' = 1/c, y' = 1}@invariant(x = y/c)] x = y/c End.\nEnd.\n";
+    let r = prove_all(src);
+    assert_eq!(r[0].1, Status::Proved, "up: {:?}", r[0].2);
+    assert_ne!(r[1].1, Status::Proved, "down is false");
+    assert_ne!(r[2].1, Status::Proved, "x' = -1 makes x < 1");
+    assert_eq!(r[3].1, Status::Proved, "scaled: {:?}", r[3].2);
+}

@@ -192,18 +192,95 @@ pub fn ode_cut(
 
 /// The Lie derivative of a polynomial along the ODE. An equation `x'=e` of a variable that `p`
 /// does not mention contributes `0·e = 0` (∂p/∂x is the zero polynomial), so its right-hand
-/// side need not be polynomial (`w'=a/r` beside an invariant in `dx`, `dy`).
-fn lie(p: &Poly, ode: &OdeSystem) -> Result<Poly, String> {
+/// side need not be polynomial (`w'=a/r` beside an invariant in `dx`, `dy`). Right-hand sides
+/// are read by [`ConstantAtoms::poly`] (constant subterms such as `b/ms` as symbols).
+fn lie(p: &Poly, ode: &OdeSystem, atoms: &mut ConstantAtoms) -> Result<Poly, String> {
     let mut acc = Poly::zero();
     for (x, e) in &ode.equations {
         let dp = ode::derivative(p, &logic::poly::Symbol::Var(x.clone()));
         if dp.is_zero() {
             continue;
         }
-        let pe = Poly::from_term(e).map_err(|err| format!("{err}"))?;
+        let pe = atoms.poly(e)?;
         acc = acc + &dp * &pe;
     }
     Ok(acc)
+}
+
+/// Subterms that mention no variable the ODE changes, read as opaque constant symbols `#k` so
+/// that a term like `v - b/ms*t` is a polynomial in the state (`v - #0*t` with `#0 = b/ms`).
+///
+/// Soundness: a subterm without a variable the ODE binds has the same value in every state of a
+/// solution (coincidence: its free variables are not written, and it has no differential
+/// symbols), so along the solution it is a constant `c`; the derivative of `p(x, c)` along it is
+/// `Σ ∂p/∂x · e_x(x, c)`, computed here with `#k` for `c` and then written with the subterm in
+/// place of `#k`. The subterm keeps its meaning in the derivative condition whatever division by
+/// zero means (the same term, with the same interpretation, stands in the ODE, the invariant and
+/// the condition). `#k` cannot clash with a name: identifiers have no `#`, and every `#k` is
+/// replaced before the condition leaves this module.
+struct ConstantAtoms {
+    changed: std::collections::BTreeSet<String>,
+    atoms: Vec<Term>,
+}
+
+impl ConstantAtoms {
+    fn new(ode: &OdeSystem) -> Self {
+        ConstantAtoms {
+            changed: ode.equations.iter().map(|(x, _)| x.clone()).collect(),
+            atoms: Vec::new(),
+        }
+    }
+
+    fn is_constant(&self, t: &Term) -> bool {
+        syntax::term_is_arith(t)
+            && logic::symbols::term_vars(t)
+                .names
+                .iter()
+                .all(|n| !self.changed.contains(n) && !n.ends_with('\''))
+    }
+
+    fn atom(&mut self, t: &Term) -> Poly {
+        let k = match self.atoms.iter().position(|a| a == t) {
+            Some(k) => k,
+            None => {
+                self.atoms.push(t.clone());
+                self.atoms.len() - 1
+            }
+        };
+        Poly::symbol(logic::poly::Symbol::Const(format!("#{k}")))
+    }
+
+    /// `t` as a polynomial in the state and the constant atoms.
+    fn poly(&mut self, t: &Term) -> Result<Poly, String> {
+        if let Ok(p) = Poly::from_term(t) {
+            return Ok(p);
+        }
+        if self.is_constant(t) {
+            return Ok(self.atom(t));
+        }
+        Ok(match t {
+            Term::Neg(a) => -self.poly(a)?,
+            Term::Add(a, b) => self.poly(a)? + self.poly(b)?,
+            Term::Sub(a, b) => self.poly(a)? - self.poly(b)?,
+            Term::Mul(a, b) => &self.poly(a)? * &self.poly(b)?,
+            Term::Div(a, b) if self.is_constant(b) => {
+                let inv = Term::Div(Box::new(Term::int(1)), b.clone());
+                &self.poly(a)? * &self.atom(&inv)
+            }
+            _ => return Poly::from_term(t).map_err(|e| format!("{e}")),
+        })
+    }
+
+    /// `d` as a term, each `#k` replaced by its subterm.
+    fn term(&self, d: &Poly) -> Term {
+        d.to_term().rewrite(&mut |s| match s {
+            Term::FuncApp(n, args) if args.is_empty() && n.starts_with('#') => n[1..]
+                .parse::<usize>()
+                .ok()
+                .and_then(|k| self.atoms.get(k).cloned()),
+            _ => None,
+        })
+    }
 }
 
 /// The premise of a differential invariant for the atom `l ~ r` (`~` among ≥, >, ≤, <, =):
@@ -213,16 +290,16 @@ pub fn ode_dinv_condition(ode: &OdeSystem, post: &Formula) -> Result<Formula, St
     let Formula::Cmp(op, l, r) = post else {
         return Err("a differential invariant must be an atom".into());
     };
-    let p = Poly::from_term(l).map_err(|e| format!("{e}"))?
-        - Poly::from_term(r).map_err(|e| format!("{e}"))?;
-    let d = lie(&p, ode)?;
+    let mut atoms = ConstantAtoms::new(ode);
+    let p = atoms.poly(l)? - atoms.poly(r)?;
+    let d = lie(&p, ode, &mut atoms)?;
     let op2 = match op {
         CmpOp::Ge | CmpOp::Gt => CmpOp::Ge,
         CmpOp::Le | CmpOp::Lt => CmpOp::Le,
         CmpOp::Eq => CmpOp::Eq,
         CmpOp::Ne => return Err("≠ is not supported by dI".into()),
     };
-    Ok(Formula::Cmp(op2, d.to_term(), Term::int(0)))
+    Ok(Formula::Cmp(op2, atoms.term(&d), Term::int(0)))
 }
 
 /// Differential invariant: `Γ ⊢ [{x'=e & Q}] l~r` from `Γ ⊢ l~r` and `Γc, Q ⊢ (l-r)' ~' 0`
