@@ -91,7 +91,9 @@ pub enum RecordStatus {
 ///
 /// The region is `{x : A x <= b}` (the `f64` entries read as exact rationals; these rows
 /// include the input box and over-approximate the phase rows) intersected with the exact
-/// activation region of `pattern` ([`crate::exact::in_pattern_region`]).
+/// activation region of `pattern` ([`crate::exact::in_pattern_region`]). A leaf that the run's
+/// limit left undecided is written with empty `A` and `b` (`"polytope_omitted": true`): its
+/// pattern determines it, and it has no witness to replay.
 #[derive(Clone, Debug, serde::Deserialize)]
 pub struct RegionRecord {
     #[serde(rename = "A")]

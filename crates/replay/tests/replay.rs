@@ -325,3 +325,29 @@ fn figure_data_shows_the_crash_the_euler_crash_and_the_regions() {
         assert!(series.points.contains(&p), "line {}", r.line);
     }
 }
+
+/// A leaf the verifier's limit left undecided is written without its polytope
+/// (`"polytope_omitted": true`, empty `A` and `b`): it is read, counted as skipped, not an error.
+#[test]
+fn undecided_records_without_polytope_are_skipped() {
+    let net = improved();
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/improved-regions.jsonl"),
+    )
+    .unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    v["A"] = serde_json::json!([]);
+    v["b"] = serde_json::json!([]);
+    v["status"] = serde_json::json!("uncertain");
+    v["decided_by"] = serde_json::json!("timeout");
+    v["polytope_omitted"] = serde_json::json!(true);
+    v["witness_input_exact"] = serde_json::Value::Null;
+    match check_line(&net, 1, &v.to_string()).unwrap() {
+        Line::Skip(s) => assert_eq!(format!("{s:?}"), "Uncertain"),
+        Line::Replay(_) => panic!("an undecided leaf has nothing to replay"),
+    }
+    // A certain region must keep its polytope rows consistent: an A without b is refused.
+    let mut w: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    w["b"] = serde_json::json!([]);
+    assert!(check_line(&net, 1, &w.to_string()).is_err());
+}

@@ -29,7 +29,9 @@ pub struct Args {
     /// first network takes about 3 minutes with all regions). With a polynomial spec it bounds
     /// the whole run: the region enumeration stops at 75 % of it so that the leaves found so far
     /// are still decided, leaves still undecided then are written as `uncertain` (`"decided_by":
-    /// "timeout"`), and the verdict is `unknown`, or `unsafe` if a certain region was found.
+    /// "timeout"`, with the pattern but without the polytope it determines:
+    /// `"polytope_omitted": true`), and the verdict is `unknown`, or `unsafe` if a certain
+    /// region was found.
     #[arg(long, value_name = "S", default_value_t = 3600.0)]
     pub timeout: f64,
     /// Worker threads (default: one per core).

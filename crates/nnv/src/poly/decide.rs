@@ -114,9 +114,18 @@ fn lp_point(
 /// A decided region as written to the regions JSONL.
 #[derive(Clone, Debug, Serialize)]
 pub struct PolyRegion {
+    /// The region `A x <= b` (over the network's inputs). Empty for a leaf the run's limit left
+    /// undecided ([`PolyRegion::polytope_omitted`]).
     #[serde(rename = "A")]
     pub a: Vec<Vec<f64>>,
     pub b: Vec<f64>,
+    /// `A` and `b` are left out: the leaf was not decided before the limit, and its region is
+    /// the input box intersected with the phase constraints of `pattern`
+    /// ([`crate::exact::region_constraints`]), so nothing is lost. A cut run on a wide network
+    /// leaves tens of thousands of such leaves, each with one polytope row per neuron (the
+    /// project's first network: 2.9 GB of rows that the pattern already determines).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub polytope_omitted: bool,
     #[serde(rename = "M")]
     pub m: Vec<Vec<f64>>,
     pub c: Vec<f64>,
@@ -1106,9 +1115,11 @@ impl<'a> Decider<'a> {
             }
             None => (None, None, None, None),
         };
+        let (a, b, polytope_omitted) = written_polytope(r, d);
         PolyRegion {
-            a: r.a.clone(),
-            b: r.b.clone(),
+            a,
+            b,
+            polytope_omitted,
             m: r.m.clone(),
             c: r.c.clone(),
             pattern: r.pattern.clone(),
@@ -1123,6 +1134,16 @@ impl<'a> Decider<'a> {
             witness_physical: wp,
             decide_s: [d.time_points, d.time_relax, d.time_smt],
         }
+    }
+}
+
+/// The polytope a region record carries: none for a leaf the limit left undecided (see
+/// [`PolyRegion::polytope_omitted`]).
+fn written_polytope(r: &Region, d: &Decision) -> (Vec<Vec<f64>>, Vec<f64>, bool) {
+    if d.how == TIMEOUT {
+        (Vec::new(), Vec::new(), true)
+    } else {
+        (r.a.clone(), r.b.clone(), false)
     }
 }
 
@@ -1299,4 +1320,34 @@ fn atom_formula(
         lhs,
         Term::int(0),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn undecided_leaves_omit_their_polytope() {
+        let region = Region {
+            a: vec![vec![1.0, 0.0], vec![0.0, -1.0]],
+            b: vec![1.0, 0.0],
+            m: vec![vec![1.0, 1.0]],
+            c: vec![0.0],
+            witness_input: vec![0.5, 0.5],
+            witness_input_exact: vec!["1/2".into(), "1/2".into()],
+            witness_output: vec![1.0],
+            disjunct: 0,
+            status: crate::RegionStatus::Uncertain,
+            pattern: vec![vec![1, 0]],
+        };
+        let (a, b, omitted) = written_polytope(&region, &Decision::timed_out());
+        assert!(omitted && a.is_empty() && b.is_empty());
+        let decided = Decision {
+            how: "relaxation".into(),
+            ..Decision::timed_out()
+        };
+        let (a, b, omitted) = written_polytope(&region, &decided);
+        assert!(!omitted);
+        assert_eq!((a, b), (region.a.clone(), region.b.clone()));
+    }
 }
