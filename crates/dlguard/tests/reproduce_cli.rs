@@ -6,6 +6,16 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
+/// The tables the report must have (the HTML also has the commands table).
+const TABLES: [&str; 6] = [
+    "proofs",
+    "verification",
+    "replay",
+    "table1",
+    "euler-table1",
+    "retrain",
+];
+
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../..")
@@ -46,8 +56,8 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-#[test]
-fn quick_reproduction_runs_from_the_repository_alone() {
+/// The shared quick run's output directory, after checking that the run exited 0.
+fn quick_run_succeeded() -> &'static PathBuf {
     let (dir, out) = quick_run();
     assert_eq!(
         out.status.code(),
@@ -55,6 +65,12 @@ fn quick_reproduction_runs_from_the_repository_alone() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    dir
+}
+
+#[test]
+fn quick_reproduction_runs_from_the_repository_alone() {
+    let dir = quick_run_succeeded();
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
     let steps = v["run"]["steps"].as_array().unwrap();
@@ -87,14 +103,7 @@ fn quick_reproduction_runs_from_the_repository_alone() {
     // Tables beside the paper's numbers, and the figures on disk.
     let tables = v["tables"].as_array().unwrap();
     let ids: Vec<&str> = tables.iter().map(|t| t["id"].as_str().unwrap()).collect();
-    for id in [
-        "proofs",
-        "verification",
-        "replay",
-        "table1",
-        "euler-table1",
-        "retrain",
-    ] {
+    for id in TABLES {
         assert!(ids.contains(&id), "table {id} missing: {ids:?}");
     }
     for t in tables {
@@ -154,13 +163,7 @@ fn the_report_loads_in_a_headless_browser() {
         eprintln!("SKIP: no chromium installed (.ci/run installs it)");
         return;
     };
-    let (dir, out) = quick_run();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let dir = quick_run_succeeded();
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     let probe = r#"<script>
 window.addEventListener('load', () => {
@@ -213,15 +216,7 @@ window.addEventListener('load', () => {
         .iter()
         .map(|t| t.as_str().unwrap())
         .collect();
-    for id in [
-        "proofs",
-        "verification",
-        "replay",
-        "table1",
-        "euler-table1",
-        "retrain",
-        "commands",
-    ] {
+    for id in TABLES.into_iter().chain(["commands"]) {
         let t = tables
             .iter()
             .find(|t| t.starts_with(&format!("{id}:")))

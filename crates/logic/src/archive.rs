@@ -752,11 +752,7 @@ fn import(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
                 p.expect(Tok::RBrace)?;
                 break;
             }
-            _ => {
-                let i = p.pos;
-                path.push(p.ident()?);
-                let _ = i;
-            }
+            _ => path.push(p.ident()?),
         }
     }
     let path_end = p.toks[p.pos - 1].span.end;

@@ -22,10 +22,9 @@ enum Expanded {
 /// Expands the definitions of one entry, memoising expanded bodies.
 pub struct Expander<'e> {
     defs: HashMap<&'e str, &'e Definition>,
-    /// Interpreted and implicit symbols and the qualified names their uses get
-    /// ([`crate::symbols::expanded_name`]).
-    fixed: HashMap<&'e str, String>,
-    source_defs: Vec<&'e Definition>,
+    /// Interpreted and implicit symbols: the qualified names their uses get
+    /// ([`crate::symbols::expanded_name`]) and their arities.
+    fixed: HashMap<&'e str, (String, usize)>,
     done: HashMap<String, Expanded>,
     stack: Vec<String>,
     source: &'e SourceRef,
@@ -47,12 +46,13 @@ impl<'e> Expander<'e> {
             .collect();
         let fixed = entry
             .all_definitions()
-            .filter_map(|d| crate::symbols::expanded_name(d).map(|q| (d.name.as_str(), q)))
+            .filter_map(|d| {
+                crate::symbols::expanded_name(d).map(|q| (d.name.as_str(), (q, d.arity())))
+            })
             .collect();
         Expander {
             defs,
             fixed,
-            source_defs: entry.all_definitions().collect(),
             done: HashMap::new(),
             stack: Vec::new(),
             source: &entry.source,
@@ -87,11 +87,7 @@ impl<'e> Expander<'e> {
     }
 
     fn fixed_constant(&self, x: &str) -> bool {
-        self.fixed.contains_key(x)
-            && self
-                .source_defs
-                .iter()
-                .any(|d| d.name == x && d.arity() == 0)
+        self.fixed.get(x).is_some_and(|(_, arity)| *arity == 0)
     }
 
     /// Substitution of `args` for the parameters of `def`.
@@ -135,7 +131,7 @@ impl<'e> Expander<'e> {
             // A nullary interpreted constant written without parentheses (`pi`); the sort
             // check forbids binding or assigning a declared constant, so `x` is that constant.
             Term::Var(x) if self.fixed_constant(x) => {
-                Term::FuncApp(self.fixed[x.as_str()].clone(), Vec::new())
+                Term::FuncApp(self.fixed[x.as_str()].0.clone(), Vec::new())
             }
             Term::Var(x) => match self.body(x)? {
                 Some((Expanded::Term(e), def)) if def.arity() == 0 => e,
@@ -143,7 +139,7 @@ impl<'e> Expander<'e> {
             },
             Term::FuncApp(f, args) => {
                 let args: Vec<Term> = args.iter().map(|a| self.term(a)).collect::<R<_>>()?;
-                if let Some(q) = self.fixed.get(f.as_str()) {
+                if let Some((q, _)) = self.fixed.get(f.as_str()) {
                     return Ok(Term::FuncApp(q.clone(), args));
                 }
                 match self.body(f)? {

@@ -217,12 +217,14 @@ pub fn interpreted_case(f: &str, args: &[Term]) -> Option<(Term, Term, Term, Ter
     }
 }
 
-/// The arity [`Interpreted`] symbols are decided at (`Unsupported` has none).
-pub fn interpreted_arity(i: Interpreted) -> Option<usize> {
-    match i {
-        Interpreted::Abs => Some(1),
-        Interpreted::Min | Interpreted::Max => Some(2),
-        Interpreted::Unsupported => None,
+impl Entry {
+    /// Does the entry define an interpreted or implicit symbol without a decision procedure
+    /// here (anything but the library's `abs`, `min`, `max`: `exp`, `sin`, a user's
+    /// `implicit Real tanh`)? Decisions that need one are refused.
+    pub fn uses_unsupported_interpretation(&self) -> bool {
+        self.all_definitions().any(|d| {
+            expanded_name(d).is_some_and(|q| interpreted(&q) == Some(Interpreted::Unsupported))
+        })
     }
 }
 

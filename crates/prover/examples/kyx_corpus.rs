@@ -8,19 +8,6 @@ use prover::{prove_entry, ProveOptions, Status};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-/// Uses an interpreted or implicit symbol other than kyx.math's abs, min, max (refused).
-fn refused_fragment(e: &logic::Entry) -> bool {
-    use logic::symbols::{expanded_name, interpreted, Interpreted};
-    e.all_definitions().any(|d| {
-        expanded_name(d).is_some_and(|q| {
-            !matches!(
-                interpreted(&q),
-                Some(Interpreted::Abs | Interpreted::Min | Interpreted::Max)
-            )
-        })
-    })
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(dir) = args.iter().find(|a| !a.starts_with("--")) else {
@@ -78,7 +65,7 @@ fn main() {
             slowest = slowest.max(t.elapsed().as_secs_f64());
             proved += usize::from(ok);
             if e.tactics.iter().any(|t| !t.text.contains("partial")) {
-                if refused_fragment(e) {
+                if e.uses_unsupported_interpretation() {
                     kx_refused += 1;
                     kx_refused_proved += usize::from(ok);
                 } else {

@@ -23,12 +23,6 @@ pub struct Hints {
     pub ode_groups: Vec<Vec<Formula>>,
 }
 
-impl Hints {
-    pub fn is_empty(&self) -> bool {
-        self.loops.is_empty() && self.odes.is_empty()
-    }
-}
-
 /// The tactic calls whose first formula argument is a loop invariant or a differential cut.
 const LOOP_TACTICS: [&str; 1] = ["loop"];
 const ODE_TACTICS: [&str; 3] = ["dC", "diffInvariant", "dc"];

@@ -10,7 +10,7 @@ use logic::ast::{CmpOp, Formula, OdeSystem, Program, Term};
 use logic::poly::Poly;
 use std::collections::BTreeMap;
 
-pub fn prove_by_dinv(
+fn prove_by_dinv(
     pr: &Prover,
     goal: &Sequent,
     ode: &OdeSystem,
@@ -536,41 +536,23 @@ fn replace_old(
     olds: &mut Vec<(Term, String)>,
     names: &mut std::collections::BTreeSet<String>,
 ) -> Formula {
-    let term = |t: &Term, olds: &mut Vec<(Term, String)>, names: &mut _| {
-        t.rewrite(&mut |s| match s {
-            Term::FuncApp(n, args)
-                if n == "old" && args.len() == 1 && crate::syntax::term_is_arith(&args[0]) =>
-            {
-                let e = &args[0];
-                if let Some((_, x0)) = olds.iter().find(|(o, _)| o == e) {
-                    return Some(Term::Var(x0.clone()));
-                }
-                let base = match e {
-                    Term::Var(v) => format!("{v}old"),
-                    _ => "old".to_string(),
-                };
-                let x0 = logic::symbols::fresh_name(&base, names);
-                names.insert(x0.clone());
-                olds.push((e.clone(), x0.clone()));
-                Some(Term::Var(x0))
+    crate::syntax::rewrite_terms(f, &mut |s| match s {
+        Term::FuncApp(n, args)
+            if n == "old" && args.len() == 1 && crate::syntax::term_is_arith(&args[0]) =>
+        {
+            let e = &args[0];
+            if let Some((_, x0)) = olds.iter().find(|(o, _)| o == e) {
+                return Some(Term::Var(x0.clone()));
             }
-            _ => None,
-        })
-    };
-    let rec = |g: &Formula, olds: &mut Vec<(Term, String)>, names: &mut _| {
-        Box::new(replace_old(g, olds, names))
-    };
-    match f {
-        Formula::Cmp(op, a, b) => {
-            let a = term(a, olds, names);
-            let b = term(b, olds, names);
-            Formula::Cmp(*op, a, b)
+            let base = match e {
+                Term::Var(v) => format!("{v}old"),
+                _ => "old".to_string(),
+            };
+            let x0 = logic::symbols::fresh_name(&base, names);
+            names.insert(x0.clone());
+            olds.push((e.clone(), x0.clone()));
+            Some(Term::Var(x0))
         }
-        Formula::Not(g) => Formula::Not(rec(g, olds, names)),
-        Formula::And(a, b) => Formula::And(rec(a, olds, names), rec(b, olds, names)),
-        Formula::Or(a, b) => Formula::Or(rec(a, olds, names), rec(b, olds, names)),
-        Formula::Imply(a, b) => Formula::Imply(rec(a, olds, names), rec(b, olds, names)),
-        Formula::Equiv(a, b) => Formula::Equiv(rec(a, olds, names), rec(b, olds, names)),
-        other => other.clone(),
-    }
+        _ => None,
+    })
 }

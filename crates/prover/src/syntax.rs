@@ -62,8 +62,8 @@ pub fn term_is_arith(t: &Term) -> bool {
         // oracle's case translation); other interpreted symbols are not arithmetic here.
         Term::FuncApp(f, args) => match logic::symbols::interpreted(f) {
             None => args.is_empty(),
-            Some(i) => {
-                logic::symbols::interpreted_arity(i) == Some(args.len())
+            Some(_) => {
+                logic::symbols::interpreted_case(f, args).is_some()
                     && args.iter().all(term_is_arith)
             }
         },
@@ -127,6 +127,37 @@ pub fn subst1(f: &Formula, x: &str, t: &Term) -> Option<Formula> {
     let mut m = BTreeMap::new();
     m.insert(x.to_string(), t.clone());
     subst_formula(f, &m)
+}
+
+/// `f` with the terms of its propositional structure (the atoms under `¬ ∧ ∨ → ↔`) rewritten by
+/// `g` ([`Term::rewrite`]); quantified and modal subformulas are kept as they are. Meant for
+/// quantifier-free first-order formulas, where no binder can capture a rewritten term.
+pub fn rewrite_terms(f: &Formula, g: &mut dyn FnMut(&Term) -> Option<Term>) -> Formula {
+    let mut r = |a: &Formula| Box::new(rewrite_terms(a, g));
+    match f {
+        Formula::Cmp(op, a, b) => {
+            let a = a.rewrite(g);
+            Formula::Cmp(*op, a, b.rewrite(g))
+        }
+        Formula::Not(a) => Formula::Not(r(a)),
+        Formula::And(a, b) => {
+            let a = r(a);
+            Formula::And(a, r(b))
+        }
+        Formula::Or(a, b) => {
+            let a = r(a);
+            Formula::Or(a, r(b))
+        }
+        Formula::Imply(a, b) => {
+            let a = r(a);
+            Formula::Imply(a, r(b))
+        }
+        Formula::Equiv(a, b) => {
+            let a = r(a);
+            Formula::Equiv(a, r(b))
+        }
+        other => other.clone(),
+    }
 }
 
 /// Conjunction of a list (True when empty).

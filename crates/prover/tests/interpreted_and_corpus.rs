@@ -125,23 +125,6 @@ fn tactic_hints_are_used_and_cannot_prove_a_false_formula() {
     assert_eq!(prove_all(ode)[0].1, Status::Proved);
 }
 
-/// Interpreted or implicit symbols other than the library's `abs`, `min`, `max` (`exp`, `sin`,
-/// a user's `implicit Real tanh`): refused by design, so such entries are counted apart.
-fn uses_transcendental(e: &logic::Entry) -> bool {
-    e.all_definitions().any(|d| {
-        logic::symbols::expanded_name(d).is_some_and(|q| {
-            !matches!(
-                logic::symbols::interpreted(&q),
-                Some(
-                    logic::symbols::Interpreted::Abs
-                        | logic::symbols::Interpreted::Min
-                        | logic::symbols::Interpreted::Max
-                )
-            )
-        })
-    })
-}
-
 #[test]
 fn keymaerax_corpus_prove_target() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/kyx-corpus");
@@ -178,7 +161,7 @@ fn keymaerax_corpus_prove_target() {
             }
             // KeYmaera X proves the entries whose tactic is complete (no `partial`).
             let has_complete_tactic = e.tactics.iter().any(|t| !t.text.contains("partial"));
-            if has_complete_tactic && !uses_transcendental(e) {
+            if has_complete_tactic && !e.uses_unsupported_interpretation() {
                 complete += 1;
                 proved += usize::from(r.status == Status::Proved);
                 eprintln!("{name}: {}: {:?} ({secs:.2} s)", e.name, r.status);

@@ -404,41 +404,35 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
             )?);
         }
         progress(&format!("Table 1 for the {} network", n.role));
-        steps.push(step(
-            opts,
-            &format!("table1-{}", n.role),
-            &format!("Table 1, the {} network", n.role),
-            &[
-                s("evaluate"),
-                s("--net"),
-                n.path.clone(),
-                s("--table"),
-                s("--seed"),
-                format!("{SEED}"),
-                s("--json"),
-                s("--figures"),
-                o(&figs.join(&n.role)),
-            ],
-            &[0],
-            None,
-        )?);
-        steps.push(step(
-            opts,
-            &format!("table1-euler-{}", n.role),
-            &format!("Table 1 with the Euler margin, the {} network", n.role),
-            &[
-                s("evaluate"),
-                s("--net"),
-                n.path.clone(),
-                s("--table"),
-                s("--euler-margin"),
-                s("--seed"),
-                format!("{SEED}"),
-                s("--json"),
-            ],
-            &[0],
-            None,
-        )?);
+        // Table 1 as in the paper (with its figures), and with the Euler margin: flags before
+        // and after the common ones.
+        for (id, title, before, after) in [
+            (
+                "table1",
+                "Table 1",
+                vec![],
+                vec![s("--figures"), o(&figs.join(&n.role))],
+            ),
+            (
+                "table1-euler",
+                "Table 1 with the Euler margin",
+                vec![s("--euler-margin")],
+                vec![],
+            ),
+        ] {
+            let mut args = vec![s("evaluate"), s("--net"), n.path.clone(), s("--table")];
+            args.extend(before);
+            args.extend([s("--seed"), format!("{SEED}"), s("--json")]);
+            args.extend(after);
+            steps.push(step(
+                opts,
+                &format!("{id}-{}", n.role),
+                &format!("{title}, the {} network", n.role),
+                &args,
+                &[0],
+                None,
+            )?);
+        }
     }
 
     progress("searching an Euler crash");

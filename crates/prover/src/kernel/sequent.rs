@@ -143,17 +143,7 @@ fn quantifier_free(f: &Formula) -> bool {
 
 /// `f` (quantifier-free) with every occurrence of the term `from` replaced by `to`.
 pub fn replace_term(f: &Formula, from: &Term, to: &Term) -> Formula {
-    let t = |u: &Term| u.rewrite(&mut |s| (s == from).then(|| to.clone()));
-    let r = |g: &Formula| Box::new(replace_term(g, from, to));
-    match f {
-        Formula::Cmp(op, a, b) => Formula::Cmp(*op, t(a), t(b)),
-        Formula::Not(a) => Formula::Not(r(a)),
-        Formula::And(a, b) => Formula::And(r(a), r(b)),
-        Formula::Or(a, b) => Formula::Or(r(a), r(b)),
-        Formula::Imply(a, b) => Formula::Imply(r(a), r(b)),
-        Formula::Equiv(a, b) => Formula::Equiv(r(a), r(b)),
-        other => other.clone(),
-    }
+    syntax::rewrite_terms(f, &mut |s| (s == from).then(|| to.clone()))
 }
 
 /// Discrete ghost: `Γ ⊢ φ` from `Γ, x0 = e ⊢ φ` for an arithmetic term `e` and a name `x0` that
