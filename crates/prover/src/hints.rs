@@ -188,6 +188,29 @@ mod tests {
         );
     }
 
+    /// Tactic text is whatever the archive holds: unbalanced parentheses, unterminated strings,
+    /// non-ASCII and long inputs give hints or none, never a panic.
+    #[test]
+    fn hostile_tactic_text_gives_no_panic() {
+        for t in [
+            "tactic a as ((((dC(\"x>=0\"",
+            "dC(\"x >= 0",
+            "dC({`x ≥ 0`}, 1); loop(\"ü > 0\", 1); tactic",
+            "tactic  as (dC(\"y>=0\"))",
+            ")))) tactic b as ) dC(",
+            "é(\"x\")",
+        ] {
+            let args = formula_arguments(t);
+            let defs = tactic_definitions(t);
+            assert!(defs.iter().all(|r| r.start <= r.end && r.end <= t.len()));
+            assert!(args.iter().all(|(at, _, _)| *at < t.len()));
+        }
+        let long = "dC(\"x>=0\", 1); ".repeat(20_000);
+        assert_eq!(formula_arguments(&long).len(), 20_000);
+        let nested = format!("tactic a as {}{}", "(".repeat(50_000), ")".repeat(50_000));
+        assert_eq!(tactic_definitions(&nested).len(), 1);
+    }
+
     #[test]
     fn candidates_are_post_pre_and_both() {
         let post = logic::parse_formula("x <= m").unwrap();
