@@ -122,6 +122,10 @@ fn parse_prints_normalised_archive_that_parses_again() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
     assert_eq!(v["entries"][0]["label"], "acc");
+    // Numbers are exact text, not num-bigint's serde arrays.
+    let text = String::from_utf8(json.stdout).unwrap();
+    assert!(text.contains(r#"{"Number":""#), "{text}");
+    assert!(!text.contains(r#"{"Number":["#), "{text}");
 }
 
 #[test]

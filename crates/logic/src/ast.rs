@@ -16,7 +16,8 @@ pub type Rational = num_rational::BigRational;
 pub enum Term {
     /// An exact number literal. Negative values only arise from `(-5)` literals or from
     /// transformations; the parser reads `-5` as `Neg(Number(5))`, as KeYmaera X does.
-    Number(Rational),
+    /// An exact number; JSON writes it as its exact text (`"0.5"`, `"1/3"`).
+    Number(#[serde(with = "crate::decimal::serde_exact")] Rational),
     /// A name without parentheses: a program variable, or a constant symbol declared `Real A;`.
     Var(String),
     /// The differential symbol `x'`.

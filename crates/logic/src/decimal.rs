@@ -12,7 +12,7 @@
 
 use crate::Rational;
 use num_bigint::BigInt;
-use num_traits::{Pow, Signed, Zero};
+use num_traits::{One, Pow, Signed, Zero};
 
 /// Why a literal was refused.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -188,6 +188,116 @@ mod tests {
         );
         // Zero with any exponent is zero.
         assert_eq!(parse_signed("0e999999").unwrap(), q("0"));
+    }
+}
+
+/// The exact text of a rational, the one form every JSON output writes numbers in: an integer
+/// (`5`, `-2`), a finite decimal where there is one (`0.3`, `-1.25`), else `p/q` (`-1/3`).
+/// [`parse_exact_text`] reads it back to the same value.
+pub fn exact_text(r: &Rational) -> String {
+    if r.denom().is_one() {
+        return r.numer().to_string();
+    }
+    finite_decimal(r).unwrap_or_else(|| format!("{}/{}", r.numer(), r.denom()))
+}
+
+/// `r` as a finite decimal, if its reduced denominator has no prime factors but 2 and 5.
+fn finite_decimal(r: &Rational) -> Option<String> {
+    use num_integer::Integer;
+    let mut den = r.denom().clone();
+    let (mut twos, mut fives) = (0u32, 0u32);
+    while den.is_even() {
+        den /= 2;
+        twos += 1;
+    }
+    while (&den % 5u32) == BigInt::from(0) {
+        den /= 5;
+        fives += 1;
+    }
+    if !den.is_one() {
+        return None;
+    }
+    let digits = twos.max(fives);
+    let scaled = (r.abs() * Rational::from_integer(BigInt::from(10).pow(digits))).to_integer();
+    let s = format!(
+        "{:0>width$}",
+        scaled.to_string(),
+        width = digits as usize + 1
+    );
+    let (int, frac) = s.split_at(s.len() - digits as usize);
+    let sign = if r.is_negative() { "-" } else { "" };
+    Some(format!("{sign}{int}.{frac}"))
+}
+
+/// Reads what [`exact_text`] writes: `-?digits(.digits)?` or `-?p/q`, exactly, with at most
+/// [`MAX_DIGITS`] digits and no range limit (an AST number may be any rational).
+pub fn parse_exact_text(s: &str) -> Result<Rational, DecimalError> {
+    if s.contains('/') {
+        return parse_fraction(s);
+    }
+    let body = s.strip_prefix('-').unwrap_or(s);
+    let (int, frac) = body.split_once('.').unwrap_or((body, ""));
+    let all_digits = |t: &str| t.bytes().all(|b| b.is_ascii_digit());
+    if int.is_empty()
+        || !all_digits(int)
+        || !all_digits(frac)
+        || (body.contains('.') && frac.is_empty())
+    {
+        return Err(DecimalError::Malformed);
+    }
+    if int.len() + frac.len() > MAX_DIGITS {
+        return Err(DecimalError::TooLong);
+    }
+    let mantissa: BigInt = format!("{int}{frac}")
+        .parse()
+        .map_err(|_| DecimalError::Malformed)?;
+    let r = Rational::new(mantissa, Pow::pow(&BigInt::from(10), frac.len() as u64));
+    Ok(if s.starts_with('-') { -r } else { r })
+}
+
+/// Serde for exact numbers as [`exact_text`] strings (`#[serde(with = "crate::decimal::serde_exact")]`),
+/// so that JSON readers see `"1/3"`, not a big integer's limb arrays.
+pub mod serde_exact {
+    use super::{exact_text, parse_exact_text};
+    use crate::Rational;
+
+    pub fn serialize<S: serde::Serializer>(r: &Rational, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&exact_text(r))
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Rational, D::Error> {
+        let text = <std::borrow::Cow<'de, str> as serde::Deserialize>::deserialize(d)?;
+        parse_exact_text(&text)
+            .map_err(|e| serde::de::Error::custom(format!("number `{text}`: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod exact_text_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn exact_text_is_integer_decimal_or_fraction() {
+        let q = |p: i64, d: i64| Rational::new(p.into(), d.into());
+        assert_eq!(exact_text(&q(5, 1)), "5");
+        assert_eq!(exact_text(&q(-3, 10)), "-0.3");
+        assert_eq!(exact_text(&q(1, 3)), "1/3");
+        assert_eq!(exact_text(&q(-7, 6)), "-7/6");
+        assert_eq!(exact_text(&q(1, 40)), "0.025");
+        for bad in [
+            "", "-", "1.", ".5", "1/0", "1e3", "+1", "0x1", "1.2.3", "- 1",
+        ] {
+            assert!(parse_exact_text(bad).is_err(), "{bad}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn exact_text_reads_back_to_the_same_value(p in any::<i64>(), d in 1i64..=i64::MAX, k in 0u32..40) {
+            let r = Rational::new(p.into(), BigInt::from(d) * BigInt::from(10).pow(k));
+            prop_assert_eq!(parse_exact_text(&exact_text(&r)).unwrap(), r);
+        }
     }
 }
 

@@ -10,7 +10,33 @@ use crate::archive::{DefBody, Definition, Entry, SourceRef};
 use crate::ast::{Annotation, Formula, OdeSystem, Program, Term};
 use crate::diag::Diagnostic;
 use crate::subst::{subst_formula, subst_term, Subst};
+use crate::symbols::{interpreted, Interpreted, INTERPRETED_QUALIFIER, LIBRARY_QUALIFIER};
 use std::collections::HashMap;
+
+impl Entry {
+    /// Does the entry define an interpreted or implicit symbol without a decision procedure
+    /// here (anything but the library's `abs`, `min`, `max`: `exp`, `sin`, a user's
+    /// `implicit Real tanh`)? Decisions that need one are refused.
+    pub fn uses_unsupported_interpretation(&self) -> bool {
+        self.all_definitions().any(|d| {
+            expanded_name(d).is_some_and(|q| interpreted(&q) == Some(Interpreted::Unsupported))
+        })
+    }
+}
+
+/// The name a definition's symbol is written with after expansion: qualified when it has a
+/// fixed meaning (see [`crate::symbols::Interpreted`]), `None` when it is uninterpreted or expanded away.
+pub fn expanded_name(d: &Definition) -> Option<String> {
+    let fixed = d.interpretation.is_some() || matches!(d.body, Some(DefBody::Implicit(_)));
+    if !fixed {
+        return None;
+    }
+    Some(if crate::archive::library::is_library_definition(d) {
+        format!("{LIBRARY_QUALIFIER}{}", d.name)
+    } else {
+        format!("{INTERPRETED_QUALIFIER}{}", d.name)
+    })
+}
 
 #[derive(Clone)]
 enum Expanded {
@@ -23,7 +49,7 @@ enum Expanded {
 pub struct Expander<'e> {
     defs: HashMap<&'e str, &'e Definition>,
     /// Interpreted and implicit symbols: the qualified names their uses get
-    /// ([`crate::symbols::expanded_name`]) and their arities.
+    /// ([`expanded_name`]) and their arities.
     fixed: HashMap<&'e str, (String, usize)>,
     done: HashMap<String, Expanded>,
     stack: Vec<String>,
@@ -46,9 +72,7 @@ impl<'e> Expander<'e> {
             .collect();
         let fixed = entry
             .all_definitions()
-            .filter_map(|d| {
-                crate::symbols::expanded_name(d).map(|q| (d.name.as_str(), (q, d.arity())))
-            })
+            .filter_map(|d| expanded_name(d).map(|q| (d.name.as_str(), (q, d.arity()))))
             .collect();
         Expander {
             defs,

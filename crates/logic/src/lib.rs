@@ -13,7 +13,6 @@ pub mod eval;
 pub mod expand;
 pub mod interval;
 pub mod lexer;
-pub mod library;
 pub mod ncubev;
 pub mod parser;
 pub mod poly;
@@ -22,7 +21,7 @@ pub mod sorts;
 pub mod subst;
 pub mod symbols;
 
-pub use archive::{parse_archive, Archive, Entry, EntryKind};
+pub use archive::{library, parse_archive, Archive, Entry, EntryKind};
 pub use ast::{CmpOp, Formula, Program, Rational, Term};
 pub use diag::Diagnostic;
 pub use parser::{parse_formula, parse_program, parse_term};

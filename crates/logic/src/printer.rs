@@ -549,7 +549,11 @@ fn definitions_block(s: &mut String, defs: &[Definition]) {
     for d in defs {
         s.push_str("  ");
         if d.imported {
-            s.push_str(&format!("import {}.{};", crate::library::PACKAGE, d.name));
+            s.push_str(&format!(
+                "import {}.{};",
+                crate::archive::library::PACKAGE,
+                d.name
+            ));
         } else {
             s.push_str(&print_definition(d));
         }

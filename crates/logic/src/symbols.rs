@@ -48,7 +48,6 @@
 //! [`Symbol::key`]: `x` for the variable and `x()` for the nullary function, so the two are
 //! different SMT constants and a quantifier over `x` cannot capture `x()`.
 
-use crate::archive::{DefBody, Entry};
 use crate::ast::{Annotation, Formula, OdeSystem, Program, Term};
 use std::collections::BTreeSet;
 use std::fmt;
@@ -215,31 +214,6 @@ pub fn interpreted_case(f: &str, args: &[Term]) -> Option<(Term, Term, Term, Ter
         (Interpreted::Max, [s, t]) => Some((s.clone(), t.clone(), t.clone(), s.clone())),
         _ => None,
     }
-}
-
-impl Entry {
-    /// Does the entry define an interpreted or implicit symbol without a decision procedure
-    /// here (anything but the library's `abs`, `min`, `max`: `exp`, `sin`, a user's
-    /// `implicit Real tanh`)? Decisions that need one are refused.
-    pub fn uses_unsupported_interpretation(&self) -> bool {
-        self.all_definitions().any(|d| {
-            expanded_name(d).is_some_and(|q| interpreted(&q) == Some(Interpreted::Unsupported))
-        })
-    }
-}
-
-/// The name a definition's symbol is written with after expansion: qualified when it has a
-/// fixed meaning (see [`Interpreted`]), `None` when it is uninterpreted or expanded away.
-pub fn expanded_name(d: &crate::archive::Definition) -> Option<String> {
-    let fixed = d.interpretation.is_some() || matches!(d.body, Some(DefBody::Implicit(_)));
-    if !fixed {
-        return None;
-    }
-    Some(if crate::library::is_library_definition(d) {
-        format!("{LIBRARY_QUALIFIER}{}", d.name)
-    } else {
-        format!("{INTERPRETED_QUALIFIER}{}", d.name)
-    })
 }
 
 /// The short name of a qualified symbol, for messages (`kyx.math.exp` gives `exp`).
@@ -410,31 +384,6 @@ pub fn arith_keys(f: &Formula) -> BTreeSet<String> {
     let mut syms = BTreeSet::new();
     formula_symbols(f, &mut syms);
     syms.iter().filter_map(Symbol::key).collect()
-}
-
-impl Entry {
-    /// Every name the entry declares or defines: program variables, definitions (shared ones
-    /// included) and their named parameters. Fresh names avoid these too, so that a name a tool
-    /// invents never reads like one of the user's.
-    pub fn declared_names(&self) -> BTreeSet<String> {
-        let mut out: BTreeSet<String> = self.program_vars.iter().map(|v| v.name.clone()).collect();
-        for d in self.all_definitions() {
-            out.insert(d.name.clone());
-            out.extend(d.params.iter().flatten().filter_map(|p| p.name.clone()));
-            let mut syms = BTreeSet::new();
-            match &d.body {
-                Some(DefBody::Term(t)) => term_symbols(t, &mut syms),
-                Some(DefBody::Formula(f)) => formula_symbols(f, &mut syms),
-                Some(DefBody::Program(p) | DefBody::Implicit(p)) => program_symbols(p, &mut syms),
-                None => {}
-            }
-            if let Some(i) = &d.interpretation {
-                formula_symbols(i, &mut syms);
-            }
-            out.extend(syms.into_iter().map(|s| s.name().to_string()));
-        }
-        out
-    }
 }
 
 // ------------------------------------------------------------------ fresh names

@@ -176,6 +176,22 @@ proptest! {
     }
 
     #[test]
+    fn json_roundtrip_is_exact_and_numbers_are_text(f in formula_at(3)) {
+        // `parse --json` writes the AST with serde; numbers are exact text (`"1/3"`), never a
+        // big integer's limb arrays, and read back to the same tree.
+        let json = serde_json::to_value(&f).unwrap();
+        let mut numbers = Vec::new();
+        collect_numbers(&json, &mut numbers);
+        for n in &numbers {
+            let text = n.as_str();
+            prop_assert!(text.is_some(), "number not a string: {}", n);
+            prop_assert!(logic::decimal::parse_exact_text(text.unwrap()).is_ok(), "{}", n);
+        }
+        let back: Formula = serde_json::from_value(json).unwrap();
+        prop_assert_eq!(back, f);
+    }
+
+    #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..200)) {
         let s = String::from_utf8_lossy(&bytes);
         let _ = parse_formula(&s);
@@ -264,6 +280,23 @@ const SOUP: &[&str] = &[
     "∧",
     "→",
 ];
+
+/// Every value under a `"Number"` key of a serialised AST.
+fn collect_numbers<'a>(v: &'a serde_json::Value, out: &mut Vec<&'a serde_json::Value>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                if k == "Number" {
+                    out.push(x);
+                } else {
+                    collect_numbers(x, out);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| collect_numbers(x, out)),
+        _ => {}
+    }
+}
 
 #[test]
 fn fixed_cases_that_need_care() {

@@ -114,3 +114,11 @@ pub fn forward(net: &Network, x: &[Interval]) -> Vec<Interval> {
     }
     v
 }
+
+impl Network {
+    /// Outward-rounded interval forward pass: every exact output for an input in the box lies
+    /// in the returned intervals.
+    pub fn forward_interval(&self, x: &[Interval]) -> Vec<Interval> {
+        forward(self, x)
+    }
+}

@@ -14,6 +14,7 @@ pub mod exact;
 pub mod interval;
 mod network;
 pub mod onnx;
+mod rational;
 
 pub use exact::{to_rational, ExactVector};
 pub use interval::Interval;

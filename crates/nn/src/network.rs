@@ -1,6 +1,6 @@
 //! The network type and its `f64` forward pass.
 
-use crate::exact::{rational_to_f64_enclosure, to_rational};
+use crate::rational::{rational_to_f64_enclosure, to_rational};
 use crate::Rational;
 
 /// Errors building or evaluating networks (shape mismatches, non-finite weights).
@@ -30,7 +30,7 @@ pub struct Layer {
     /// `Some((w_lo, w_hi, b_lo, b_hi))` when some `f64` weight differs from its exact value.
     pub enclosure: Option<Enclosure>,
     /// Integer form of the exact weights for the exact pass, built on first use.
-    integer: std::sync::OnceLock<crate::exact::IntegerLayer>,
+    integer: std::sync::OnceLock<crate::rational::IntegerLayer>,
     /// Dyadic form of the exact weights (`None` inside when one is not dyadic), built on first use.
     dyadic: std::sync::OnceLock<Option<crate::dyadic::DyadicLayer>>,
 }
@@ -147,9 +147,9 @@ impl Layer {
         })
     }
 
-    pub(crate) fn integer_form(&self) -> &crate::exact::IntegerLayer {
+    pub(crate) fn integer_form(&self) -> &crate::rational::IntegerLayer {
         self.integer
-            .get_or_init(|| crate::exact::IntegerLayer::new(&self.w_exact, &self.b_exact))
+            .get_or_init(|| crate::rational::IntegerLayer::new(&self.w_exact, &self.b_exact))
     }
 
     /// Dyadic form of the exact weights for the fast exact passes (`None` when some weight is
@@ -249,17 +249,6 @@ impl Network {
             }
         }
         v
-    }
-
-    /// Exact forward pass (see [`crate::exact`]).
-    pub fn forward_exact(&self, x: &[Rational]) -> Vec<Rational> {
-        crate::exact::forward(self, x)
-    }
-
-    /// Outward-rounded interval forward pass: every exact output for an input in the box lies
-    /// in the returned intervals.
-    pub fn forward_interval(&self, x: &[crate::Interval]) -> Vec<crate::Interval> {
-        crate::interval::forward(self, x)
     }
 
     /// A copy whose weights are rounded to `f32` (for export to tools that only read floats).

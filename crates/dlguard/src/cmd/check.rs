@@ -31,7 +31,12 @@ pub struct Args {
 
 pub fn run(args: Args) -> CmdResult {
     if args.spec.is_some() {
-        return super::spec::check_spec(&args);
+        let files = super::spec::SpecFiles {
+            spec: &args.spec,
+            fixed: &args.fixed,
+            mapping: &args.mapping,
+        };
+        return super::spec::check_spec(files, args.json);
     }
     let path = args
         .file

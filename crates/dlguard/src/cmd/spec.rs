@@ -7,9 +7,9 @@ use super::{read_file, CmdResult, Failure};
 use logic::ncubev::{Source, Spec};
 use logic::poly::show_term;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-fn path_arg<'a>(p: &'a Option<std::path::PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
+fn path_arg<'a>(p: &'a Option<PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
     p.as_deref()
         .ok_or_else(|| Failure::input(format!("error: dlguard check --spec needs {flag}")))
 }
@@ -20,10 +20,17 @@ fn exact(r: &logic::Rational) -> String {
     s.trim_start_matches('(').trim_end_matches(')').to_string()
 }
 
-pub fn check_spec(args: &super::check::Args) -> CmdResult {
-    let formula_path = path_arg(&args.spec, "--spec")?;
-    let fixed_path = path_arg(&args.fixed, "--fixed")?;
-    let mapping_path = path_arg(&args.mapping, "--mapping")?;
+/// The three files of an NCubeV specification as given on the command line.
+pub struct SpecFiles<'a> {
+    pub spec: &'a Option<PathBuf>,
+    pub fixed: &'a Option<PathBuf>,
+    pub mapping: &'a Option<PathBuf>,
+}
+
+pub fn check_spec(files: SpecFiles, json: bool) -> CmdResult {
+    let formula_path = path_arg(files.spec, "--spec")?;
+    let fixed_path = path_arg(files.fixed, "--fixed")?;
+    let mapping_path = path_arg(files.mapping, "--mapping")?;
     let (formula_src, fixed_src, mapping_src) = (
         read_file(formula_path)?,
         read_file(fixed_path)?,
@@ -53,7 +60,7 @@ pub fn check_spec(args: &super::check::Args) -> CmdResult {
     let degree = spec.max_degree();
 
     let mut out = String::new();
-    if args.json {
+    if json {
         let constants: Vec<_> = spec
             .constants
             .iter()

@@ -2,7 +2,7 @@
 //! promise that the output parses back to the same tree, only that it reads correctly).
 
 use crate::ast::{Rational, Term};
-use num_traits::{One, Signed};
+use num_traits::Signed;
 
 /// Renders a term with the usual precedences, parenthesising only where needed.
 pub fn show_term(t: &Term) -> String {
@@ -13,41 +13,12 @@ pub fn show_term(t: &Term) -> String {
 
 /// Renders an exact rational: an integer, a finite decimal, or `(p/q)`.
 pub fn show_rational(r: &Rational) -> String {
-    if r.denom().is_one() {
-        return r.numer().to_string();
+    let t = crate::decimal::exact_text(r);
+    if t.contains('/') {
+        format!("({t})")
+    } else {
+        t
     }
-    if let Some(d) = finite_decimal(r) {
-        return d;
-    }
-    format!("({}/{})", r.numer(), r.denom())
-}
-
-fn finite_decimal(r: &Rational) -> Option<String> {
-    use num_bigint::BigInt;
-    use num_integer::Integer;
-    let mut den = r.denom().clone();
-    let (mut twos, mut fives) = (0u32, 0u32);
-    while den.is_even() {
-        den /= 2;
-        twos += 1;
-    }
-    while (&den % 5u32) == BigInt::from(0) {
-        den /= 5;
-        fives += 1;
-    }
-    if !den.is_one() {
-        return None;
-    }
-    let digits = twos.max(fives);
-    let scaled = (r.abs() * Rational::from_integer(BigInt::from(10).pow(digits))).to_integer();
-    let s = format!(
-        "{:0>width$}",
-        scaled.to_string(),
-        width = digits as usize + 1
-    );
-    let (int, frac) = s.split_at(s.len() - digits as usize);
-    let sign = if r.is_negative() { "-" } else { "" };
-    Some(format!("{sign}{int}.{frac}"))
 }
 
 fn prec(t: &Term) -> u8 {

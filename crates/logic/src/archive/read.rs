@@ -1,251 +1,16 @@
-//! The `.kyx` archive level: entries, metadata, declarations, definitions, problems, tactics.
-//!
-//! Grammar (KeYmaera X `DLArchiveParser`, restated in the research notes A1):
-//! `archive ::= shareddefs? entry+`, `entry ::= kind (label ":")? STRING meta* decls* problem
-//! tactic* meta* "End" label? "."`. A file holding only declarations and a `Problem`, or only a
-//! bare formula, is read as one unnamed `ArchiveEntry`.
-//!
-//! Byte spans are kept for entries, definitions, declarations, problems and tactics so that later
-//! checks can point into the source. [`Span`] never takes part in equality, so trees parsed from
-//! differently formatted sources compare equal.
+//! Reading archives: the entry and block structure of both syntaxes (the legacy KeYmaera X 4 one is
+//! rewritten token by token into the current one), `import` statements resolved against
+//! [`super::library`], and the legacy built-ins. What a declaration or definition looks like is
+//! [`super::declarations`]; this module is not where the formula grammar lives (`crate::parser`).
 
-use crate::ast::{Formula, Program, Term};
+use super::declarations::{definition, program_vars_line};
+use super::library;
+use super::*;
+use crate::ast::Formula;
 use crate::diag::Diagnostic;
 use crate::lexer::Tok;
 use crate::parser::{PResult, Parser};
-use serde::{Deserialize, Serialize};
 use std::ops::Range;
-use std::sync::Arc;
-
-/// A byte range into the source. Equality ignores it (any two spans are equal).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct Span(pub Range<usize>);
-
-impl PartialEq for Span {
-    fn eq(&self, _: &Span) -> bool {
-        true
-    }
-}
-impl Eq for Span {}
-
-/// The file name and full text an archive was parsed from (for diagnostics after parsing).
-/// Equality ignores it, like [`Span`].
-#[derive(Clone, Debug, Default)]
-pub struct SourceRef(pub Arc<(String, String)>);
-
-impl SourceRef {
-    pub fn new(file: &str, text: &str) -> Self {
-        SourceRef(Arc::new((file.to_string(), text.to_string())))
-    }
-    pub fn file(&self) -> &str {
-        &self.0 .0
-    }
-    pub fn text(&self) -> &str {
-        &self.0 .1
-    }
-    /// A diagnostic pointing at `span` of this source.
-    pub fn diag(&self, span: Range<usize>, msg: impl Into<String>) -> Diagnostic {
-        Diagnostic::new(self.file(), self.text(), span, msg)
-    }
-}
-
-impl PartialEq for SourceRef {
-    fn eq(&self, _: &SourceRef) -> bool {
-        true
-    }
-}
-impl Eq for SourceRef {}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum EntryKind {
-    ArchiveEntry,
-    Lemma,
-    Theorem,
-    Exercise,
-}
-
-impl EntryKind {
-    pub fn keyword(self) -> &'static str {
-        match self {
-            EntryKind::ArchiveEntry => "ArchiveEntry",
-            EntryKind::Lemma => "Lemma",
-            EntryKind::Theorem => "Theorem",
-            EntryKind::Exercise => "Exercise",
-        }
-    }
-}
-
-/// Sorts of declared symbols. `HG` (hybrid games) is read as `HP`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Sort {
-    Real,
-    Bool,
-    Program,
-}
-
-impl Sort {
-    pub fn keyword(self) -> &'static str {
-        match self {
-            Sort::Real => "Real",
-            Sort::Bool => "Bool",
-            Sort::Program => "HP",
-        }
-    }
-}
-
-/// A metadata item such as `Description "...".` (the value is the raw string content).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Meta {
-    pub key: String,
-    pub value: String,
-}
-
-pub const META_KEYS: [&str; 7] = [
-    "Description",
-    "Title",
-    "Link",
-    "Author",
-    "See",
-    "Illustration",
-    "Citation",
-];
-
-/// A `ProgramVariables` declaration `Real x;`.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct VarDecl {
-    pub sort: Sort,
-    pub name: String,
-    pub span: Span,
-}
-
-/// A parameter `Real x` (or an unnamed `Real`, referred to by the dot terms `.` / `._i`).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Param {
-    pub sort: Sort,
-    pub name: Option<String>,
-}
-
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum DefBody {
-    /// `Real f(Real x) = e;`
-    Term(Term),
-    /// `Bool p(Real x) <-> F;`
-    Formula(Formula),
-    /// `HP a ::= { ... };`
-    Program(Program),
-    /// `implicit Real f(Real t) = {program};`: a function characterised by an ODE (kept, not expanded).
-    Implicit(Program),
-}
-
-/// One symbol of a `Definitions` block (declaration or definition).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Definition {
-    pub sort: Sort,
-    pub name: String,
-    /// `None` without parentheses (`Real A;`), `Some(vec![])` for `Real A();`.
-    pub params: Option<Vec<Param>>,
-    /// The interpretation `<<F>>` of an interpreted symbol.
-    pub interpretation: Option<Formula>,
-    pub body: Option<DefBody>,
-    /// The whole definition in the source.
-    pub span: Span,
-    /// Brought in by `import kyx.math...;` (its content is the library's, see
-    /// [`crate::library`]); printed back as an import.
-    #[serde(default)]
-    pub imported: bool,
-}
-
-impl Definition {
-    pub fn arity(&self) -> usize {
-        self.params.as_ref().map_or(0, |p| p.len())
-    }
-}
-
-/// A `Tactic "name" ... End.` block, kept as opaque (trimmed) text.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Tactic {
-    pub name: Option<String>,
-    pub text: String,
-    pub span: Span,
-}
-
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Entry {
-    pub kind: EntryKind,
-    pub name: String,
-    /// The `id` of `ArchiveEntry id: "name"`.
-    pub label: Option<String>,
-    pub meta: Vec<Meta>,
-    pub program_vars: Vec<VarDecl>,
-    /// The entry's own definitions (the archive's shared ones are in `shared_definitions`).
-    pub definitions: Vec<Definition>,
-    /// A copy of the archive's top-level `Definitions`, visible in this entry.
-    #[serde(skip)]
-    pub shared_definitions: Vec<Definition>,
-    pub problem: Formula,
-    pub problem_span: Span,
-    /// An `Exercise` whose Problem still has `__________` placeholders: its text as written
-    /// (the `problem` is then `true` and stands for nothing). Such an entry is reported as an
-    /// exercise, not checked or proved.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub exercise: Option<String>,
-    pub tactics: Vec<Tactic>,
-    pub span: Span,
-    #[serde(skip)]
-    pub source: SourceRef,
-}
-
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Archive {
-    /// The `package a.b` header of a library archive (such as `kyx.math` itself).
-    #[serde(default)]
-    pub package: Option<String>,
-    pub shared_definitions: Vec<Definition>,
-    pub entries: Vec<Entry>,
-    #[serde(skip)]
-    pub source: SourceRef,
-}
-
-impl Entry {
-    /// All definitions visible in the entry: the shared ones that the entry does not redefine,
-    /// then the entry's own. As in KeYmaera X's archive parser, an entry's definition of a name
-    /// takes precedence over a shared definition of the same name.
-    pub fn all_definitions(&self) -> impl Iterator<Item = &Definition> {
-        self.shared_definitions
-            .iter()
-            .filter(|s| !self.definitions.iter().any(|d| d.name == s.name))
-            .chain(self.definitions.iter())
-    }
-
-    /// Looks up a definition (shared or local) by name.
-    pub fn definition(&self, name: &str) -> Option<&Definition> {
-        self.all_definitions().find(|d| d.name == name)
-    }
-
-    /// Looks up a predicate definition `Bool name(...) <-> F;`.
-    pub fn predicate(&self, name: &str) -> Option<&Definition> {
-        self.definition(name)
-            .filter(|d| d.sort == Sort::Bool && matches!(d.body, Some(DefBody::Formula(_))))
-    }
-
-    /// Does the entry declare `name` in `ProgramVariables`?
-    pub fn is_program_var(&self, name: &str) -> bool {
-        self.program_vars.iter().any(|v| v.name == name)
-    }
-}
-
-// ----- parsing -------------------------------------------------------------------------------
-
-/// Which archive syntax a reader expects.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Syntax {
-    /// The current syntax, or the legacy KeYmaera X 4 one where the current parser fails on a
-    /// file that has legacy block headers (`Problem.`, `ProgramVariables.`).
-    #[default]
-    Auto,
-    Current,
-    Legacy,
-}
 
 /// Parses a `.kyx` archive in either syntax (see [`Syntax::Auto`]). Every command that reads
 /// `.kyx` files goes through here (or [`read_archive`] with an override).
@@ -319,31 +84,25 @@ pub fn parse_archive_legacy(file_name: &str, src: &str) -> Result<Archive, Diagn
 /// of them without declaring it imports the library's definition (and prints as
 /// `import kyx.math.abs;` in the current syntax).
 fn import_legacy_builtins(e: &mut Entry) {
-    use crate::symbols::{formula_symbols, program_symbols, term_symbols, Symbol};
-    let mut syms = std::collections::BTreeSet::new();
+    let mut syms = BTreeSet::new();
     formula_symbols(&e.problem, &mut syms);
     for d in e.all_definitions() {
-        match &d.body {
-            Some(DefBody::Term(t)) => term_symbols(t, &mut syms),
-            Some(DefBody::Formula(f)) => formula_symbols(f, &mut syms),
-            Some(DefBody::Program(p) | DefBody::Implicit(p)) => program_symbols(p, &mut syms),
-            None => {}
-        }
+        d.body_symbols(&mut syms);
     }
-    for b in crate::library::LEGACY_BUILTINS {
+    for b in library::LEGACY_BUILTINS {
         let used = syms
             .iter()
             .any(|s| matches!(s, Symbol::Func(n, k) if n == b && *k > 0));
         let declared = e.definition(b).is_some() || e.is_program_var(b);
         if used && !declared {
-            if let Some(d) = crate::library::lookup(b) {
+            if let Some(d) = library::lookup(b) {
                 e.definitions.push(d.clone());
             }
         }
     }
 }
 
-pub(crate) fn entry_kind(t: Tok) -> Option<EntryKind> {
+fn entry_kind(t: Tok) -> Option<EntryKind> {
     match t {
         Tok::ArchiveEntry => Some(EntryKind::ArchiveEntry),
         Tok::Lemma => Some(EntryKind::Lemma),
@@ -643,83 +402,17 @@ fn blocks(p: &mut Parser, d: &mut Decls) -> PResult<()> {
             {
                 p.bump();
                 while p.peek() != Tok::End {
-                    definition(p, &mut d.defs)?;
+                    if p.peek() == Tok::Ident && p.cur_text() == "import" {
+                        import(p, &mut d.defs)?;
+                    } else {
+                        definition(p, &mut d.defs)?;
+                    }
                 }
                 end_dot(p)?;
             }
             _ => return Ok(()),
         }
     }
-}
-
-fn sort(p: &mut Parser) -> PResult<Sort> {
-    match p.peek() {
-        Tok::Real => {
-            p.bump();
-            Ok(Sort::Real)
-        }
-        Tok::Bool => {
-            p.bump();
-            Ok(Sort::Bool)
-        }
-        Tok::Hp => {
-            p.bump();
-            Ok(Sort::Program)
-        }
-        _ => p.fail("a sort (`Real`, `Bool` or `HP`)"),
-    }
-}
-
-fn program_vars_line(p: &mut Parser, out: &mut Vec<VarDecl>) -> PResult<()> {
-    let s = sort(p)?;
-    loop {
-        let i = p.pos;
-        let name = p.ident()?;
-        out.push(VarDecl {
-            sort: s,
-            name,
-            span: Span(p.toks[i].span.clone()),
-        });
-        if !p.eat(Tok::Comma) {
-            break;
-        }
-    }
-    p.expect(Tok::Semi)?;
-    Ok(())
-}
-
-/// `ident ("<<" formula ">>")? ("(" params ")")?`
-fn declpart(p: &mut Parser) -> PResult<(String, Option<Formula>, Option<Vec<Param>>)> {
-    let name = p.ident()?;
-    let interp = if p.eat(Tok::InterpOpen) {
-        let f = p.formula()?;
-        p.expect(Tok::InterpClose)?;
-        Some(f)
-    } else {
-        None
-    };
-    let params = if p.eat(Tok::LParen) {
-        let mut ps = Vec::new();
-        if !p.eat(Tok::RParen) {
-            loop {
-                let s = sort(p)?;
-                let n = if p.peek() == Tok::Ident {
-                    Some(p.ident()?)
-                } else {
-                    None
-                };
-                ps.push(Param { sort: s, name: n });
-                if !p.eat(Tok::Comma) {
-                    break;
-                }
-            }
-            p.expect(Tok::RParen)?;
-        }
-        Some(ps)
-    } else {
-        None
-    };
-    Ok((name, interp, params))
 }
 
 /// `import kyx.math.abs;`, `import kyx.math.{abs,min};` or `import kyx.math.*;`: the library's
@@ -766,18 +459,18 @@ fn import(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
     let package_span = p.toks[first].span.start..path_end;
     let semi = p.expect(Tok::Semi)?;
     let span = Span(start..p.toks[semi].span.end);
-    if package != crate::library::PACKAGE {
+    if package != library::PACKAGE {
         return p.fatal(
             package_span,
             format!(
                 "unknown library `{package}` (the library dlguard knows is `{}`)",
-                crate::library::PACKAGE
+                library::PACKAGE
             ),
         );
     }
     // A symbol comes with the library symbols its meaning is written in (`pi` with `sin`).
     let mut push = |d: &'static Definition| {
-        for dep in crate::library::with_dependencies(d) {
+        for dep in library::with_dependencies(d) {
             if !out.iter().any(|o| o.imported && o.name == dep.name) {
                 let mut dep = dep.clone();
                 dep.span = span.clone();
@@ -786,14 +479,14 @@ fn import(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
         }
     };
     if all {
-        crate::library::kyx_math().iter().for_each(&mut push);
+        library::kyx_math().iter().for_each(&mut push);
         return Ok(());
     }
     for (n, nspan) in names {
-        match crate::library::lookup(&n) {
+        match library::lookup(&n) {
             Some(d) => push(d),
             None => {
-                let known: Vec<&str> = crate::library::kyx_math()
+                let known: Vec<&str> = library::kyx_math()
                     .iter()
                     .map(|d| d.name.as_str())
                     .collect();
@@ -801,79 +494,12 @@ fn import(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
                     nspan,
                     format!(
                         "`{}` has no `{n}` (it defines {})",
-                        crate::library::PACKAGE,
+                        library::PACKAGE,
                         known.join(", ")
                     ),
                 );
             }
         }
-    }
-    Ok(())
-}
-
-fn definition(p: &mut Parser, out: &mut Vec<Definition>) -> PResult<()> {
-    if p.peek() == Tok::Ident && p.cur_text() == "import" {
-        return import(p, out);
-    }
-    let start = p.toks[p.pos].span.start;
-    let implicit = p.eat(Tok::Implicit);
-    let s = sort(p)?;
-    if s == Sort::Program && !implicit {
-        let name = p.ident()?;
-        let body = if p.eat(Tok::Defines) {
-            p.expect(Tok::LBrace)?;
-            // `HP a ::= { x'=e, ... };`: the definition's braces are the ODE's.
-            let prog = if p.at_ode() {
-                p.bare_ode()?
-            } else {
-                p.program()?
-            };
-            p.expect(Tok::RBrace)?;
-            Some(DefBody::Program(prog))
-        } else {
-            None
-        };
-        let semi = p.expect(Tok::Semi)?;
-        out.push(Definition {
-            sort: s,
-            name,
-            params: None,
-            interpretation: None,
-            body,
-            span: Span(start..p.toks[semi].span.end),
-            imported: false,
-        });
-        return Ok(());
-    }
-    let mut parts = vec![declpart(p)?];
-    while p.eat(Tok::Comma) {
-        parts.push(declpart(p)?);
-    }
-    let body = if implicit {
-        p.expect(Tok::Eq)?;
-        p.expect(Tok::LBrace)?;
-        let prog = p.program()?;
-        p.expect(Tok::RBrace)?;
-        Some(DefBody::Implicit(prog))
-    } else if parts.len() == 1 && s == Sort::Real && p.eat(Tok::Eq) {
-        Some(DefBody::Term(p.term()?))
-    } else if parts.len() == 1 && s == Sort::Bool && p.eat(Tok::Equiv) {
-        Some(DefBody::Formula(p.formula()?))
-    } else {
-        None
-    };
-    let semi = p.expect(Tok::Semi)?;
-    let span = Span(start..p.toks[semi].span.end);
-    for (name, interpretation, params) in parts {
-        out.push(Definition {
-            sort: s,
-            name,
-            params,
-            interpretation,
-            body: body.clone(),
-            span: span.clone(),
-            imported: false,
-        });
     }
     Ok(())
 }

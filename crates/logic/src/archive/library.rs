@@ -13,7 +13,7 @@
 //! What the rest of dlguard may *decide* about these symbols is [`crate::symbols::Interpreted`];
 //! this module only says what they are.
 
-use crate::archive::Definition;
+use super::Definition;
 use std::sync::OnceLock;
 
 /// The package name, as written in `import` statements.
@@ -24,7 +24,6 @@ pub const LEGACY_BUILTINS: [&str; 3] = ["abs", "min", "max"];
 
 /// The library's definitions in `.kyx` syntax (one per line, in the library's order).
 const KYX_MATH: &str = r#"
-Definitions
   Real sqrt<< x>=0 & ._0^2 = x >>(Real x);
   Real div<< y!=0 & x=y*._0 >>(Real x, Real y);
   Real abs<< (x < 0 & ._0 = -(x)) | (x >= 0 & ._0 = x) >>(Real x);
@@ -38,19 +37,14 @@ Definitions
   implicit Real tanh(Real t) = {{tanh:=0;}; {tanh'=1-tanh^2}};
   implicit Real arcsin(Real t) = {{arcsin:=0; t:=0;}; {arcsin'=1/sqrt(1-t^2), t'=1}};
   implicit Real arctan(Real t) = {{arctan:=0; t:=0;}; {arctan'=1/(1+t^2), t'=1}};
-End.
-ArchiveEntry "kyx.math"
-  Problem true End.
-End.
 "#;
 
 /// Every definition of `kyx.math`, marked imported, in the library's order.
 pub fn kyx_math() -> &'static [Definition] {
     static DEFS: OnceLock<Vec<Definition>> = OnceLock::new();
     DEFS.get_or_init(|| {
-        let a = crate::archive::parse_archive("<kyx.math>", KYX_MATH)
-            .unwrap_or_else(|d| panic!("the built-in kyx.math library does not parse: {d}"));
-        a.shared_definitions
+        super::declarations::parse_definitions("<kyx.math>", KYX_MATH)
+            .unwrap_or_else(|d| panic!("the built-in kyx.math library does not parse: {d}"))
             .into_iter()
             .map(|mut d| {
                 d.imported = true;
@@ -69,8 +63,7 @@ pub fn lookup(name: &str) -> Option<&'static Definition> {
 /// `d`'s dependencies in the library (the library symbols its interpretation or body uses,
 /// transitively), then `d` itself.
 pub fn with_dependencies(d: &'static Definition) -> Vec<&'static Definition> {
-    use crate::archive::DefBody;
-    use crate::symbols::{formula_symbols, program_symbols};
+    use crate::symbols::formula_symbols;
     let mut out: Vec<&'static Definition> = Vec::new();
     fn visit(d: &'static Definition, out: &mut Vec<&'static Definition>) {
         if out.iter().any(|o| o.name == d.name) {
@@ -80,9 +73,7 @@ pub fn with_dependencies(d: &'static Definition) -> Vec<&'static Definition> {
         if let Some(i) = &d.interpretation {
             formula_symbols(i, &mut syms);
         }
-        if let Some(DefBody::Implicit(p)) = &d.body {
-            program_symbols(p, &mut syms);
-        }
+        d.body_symbols(&mut syms);
         // Mark before visiting the dependencies (sin and cos are defined together).
         out.push(d);
         for s in syms {
