@@ -92,7 +92,8 @@ pub struct Args {
     /// Draw the rows as bar charts (reward ± std, crash rate) into DIR/table1.png and .svg.
     #[arg(long, value_name = "DIR")]
     pub figures: Option<PathBuf>,
-    /// Print machine-readable JSON (one object per row) instead of the table.
+    /// Print machine-readable JSON instead of the table: one object, or with --table
+    /// `{"runs": [one object per row], "sampling_s", "time_s"}` (docs/json.md).
     #[arg(long)]
     pub json: bool,
 }
