@@ -1,33 +1,18 @@
 //! Runs the built `dlguard` binary on good and malformed archives.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn dlguard() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-}
+use common::{dlguard, repo_file, scratch, write};
 
-fn logic_data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../logic/tests/data")
-        .join(name)
+fn logic_data(name: &str) -> String {
+    repo_file(&format!("crates/logic/tests/data/{name}"))
 }
 
 #[test]
 fn check_good_archive_lists_entries() {
-    let out = dlguard()
-        .arg("check")
-        .arg(logic_data("basic_tutorial.kyx"))
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = dlguard(&["check", &logic_data("basic_tutorial.kyx"), "--json"])
+        .assert_code(0)
+        .json();
     let entries = v["entries"].as_array().unwrap();
     assert_eq!(entries.len(), 3);
     assert_eq!(entries[0]["name"], "Basic Examples/00: Drive forward");
@@ -37,13 +22,9 @@ fn check_good_archive_lists_entries() {
     assert_eq!(entries[0]["invariants"], serde_json::json!(["v >= 0"]));
     assert_eq!(entries[2]["has_tactic"], false);
     // Text output too.
-    let out = dlguard()
-        .arg("check")
-        .arg(logic_data("bouncing_ball.kyx"))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(0));
-    let text = String::from_utf8_lossy(&out.stdout);
+    let out = dlguard(&["check", &logic_data("bouncing_ball.kyx")]);
+    out.assert_code(0);
+    let text = &out.stdout;
     assert!(
         text.contains("Theorem \"Bouncing ball stays below its initial height\" (ball)"),
         "{text}"
@@ -51,24 +32,17 @@ fn check_good_archive_lists_entries() {
     assert!(text.contains("2*g*x <= 2*g*H-v^2 & x >= 0"), "{text}");
 }
 
-fn write_tmp(name: &str, content: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlguard-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, content).unwrap();
-    p
-}
-
 #[test]
 fn malformed_archive_exits_2_with_location() {
-    let p = write_tmp(
+    let p = write(
+        &scratch("malformed_archive"),
         "bad.kyx",
         "ArchiveEntry \"bad\"\nProgramVariables Real x; End.\nProblem\n  x >= 0 -> [x := x + ;] x >= 0\nEnd.\nEnd.\n",
     );
     for cmd in ["check", "parse"] {
-        let out = dlguard().arg(cmd).arg(&p).output().unwrap();
-        assert_eq!(out.status.code(), Some(2), "{cmd}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let out = dlguard(&[cmd, &p]);
+        out.assert_code(2);
+        let err = &out.stderr;
         assert!(err.contains("bad.kyx:4:23"), "{cmd}: {err}");
         assert!(err.contains("expected a term"), "{cmd}: {err}");
         // The offending line is shown.
@@ -81,49 +55,39 @@ fn malformed_archive_exits_2_with_location() {
 
 #[test]
 fn check_error_exits_2_with_location() {
-    let p = write_tmp(
+    let p = write(
+        &scratch("check_error"),
         "sort.kyx",
         "ArchiveEntry \"s\"\nDefinitions Real A; End.\nProgramVariables Real x; End.\nProblem [A := x;] x > 0 End.\nEnd.\n",
     );
-    let out = dlguard().arg("check").arg(&p).output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let out = dlguard(&["check", &p]);
+    out.assert_code(2);
+    let err = &out.stderr;
     assert!(err.contains("sort.kyx:4:10"), "{err}");
     assert!(err.contains("cannot assign to `A`"), "{err}");
 }
 
 #[test]
 fn missing_file_exits_2() {
-    let out = dlguard()
-        .args(["check", "/nonexistent/x.kyx"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    dlguard(&["check", "/nonexistent/x.kyx"])
+        .assert_code(2)
+        .assert_stderr("cannot read");
 }
 
 #[test]
 fn parse_prints_normalised_archive_that_parses_again() {
-    let out = dlguard()
-        .arg("parse")
-        .arg(logic_data("shared_unicode.kyx"))
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(0));
-    let printed = String::from_utf8(out.stdout).unwrap();
-    let p = write_tmp("norm.kyx", &printed);
-    let again = dlguard().arg("parse").arg(&p).output().unwrap();
-    assert_eq!(again.status.code(), Some(0));
-    assert_eq!(String::from_utf8(again.stdout).unwrap(), printed);
-    let json = dlguard()
-        .args(["parse", "--json"])
-        .arg(logic_data("acc_follower.kyx"))
-        .output()
-        .unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let out = dlguard(&["parse", &logic_data("shared_unicode.kyx")]);
+    out.assert_code(0);
+    let printed = out.stdout_utf8();
+    let p = write(&scratch("parse_prints"), "norm.kyx", printed);
+    let again = dlguard(&["parse", &p]);
+    again.assert_code(0);
+    assert_eq!(again.stdout_utf8(), printed);
+    let json = dlguard(&["parse", "--json", &logic_data("acc_follower.kyx")]);
+    let v = json.json();
     assert_eq!(v["entries"][0]["label"], "acc");
     // Numbers are exact text, not num-bigint's serde arrays.
-    let text = String::from_utf8(json.stdout).unwrap();
+    let text = json.stdout_utf8();
     assert!(text.contains(r#"{"Number":""#), "{text}");
     assert!(!text.contains(r#"{"Number":["#), "{text}");
 }
@@ -131,10 +95,7 @@ fn parse_prints_normalised_archive_that_parses_again() {
 #[test]
 fn help_has_examples() {
     for cmd in ["check", "parse"] {
-        let out = dlguard().args([cmd, "--help"]).output().unwrap();
-        assert!(
-            String::from_utf8_lossy(&out.stdout).contains("Examples:"),
-            "{cmd}"
-        );
+        let out = dlguard(&[cmd, "--help"]);
+        assert!(out.stdout.contains("Examples:"), "{cmd}");
     }
 }

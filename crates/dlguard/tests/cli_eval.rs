@@ -1,8 +1,9 @@
 //! `dlguard eval FILE.kyx --entry NAME --formula NAME --at ... [--exact|--interval] [--json]`.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
+
+use common::{scratch, write, Cmd, Run};
+use std::sync::OnceLock;
 
 const ARCHIVE: &str = r#"
 ArchiveEntry "Thirds"
@@ -16,35 +17,23 @@ Problem below(x, y) End.
 End.
 "#;
 
-/// Writes the archive to a file of its own (tests run in parallel).
-fn archive() -> String {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let dir = std::env::temp_dir().join(format!("dlguard-cli-eval-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let n = COUNTER.fetch_add(1, Ordering::SeqCst);
-    let p: PathBuf = dir.join(format!("thirds-{n}.kyx"));
-    std::fs::write(&p, ARCHIVE).unwrap();
-    p.display().to_string()
+/// The archive, written once for all tests here.
+fn archive() -> &'static str {
+    static FILE: OnceLock<String> = OnceLock::new();
+    FILE.get_or_init(|| write(&scratch("eval"), "thirds.kyx", ARCHIVE))
 }
 
-fn eval(extra: &[&str]) -> Output {
-    let file = archive();
-    let mut args = vec!["eval", file.as_str(), "--entry", "Thirds"];
-    args.extend_from_slice(extra);
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(&args)
-        .output()
-        .expect("run dlguard")
+fn eval(extra: &[&str]) -> Run {
+    Cmd::new(&["eval", archive(), "--entry", "Thirds"])
+        .args(extra)
+        .run()
 }
 
-fn json_value(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
-    v["value"].as_str().unwrap().to_string()
+fn json_value(out: &Run) -> String {
+    out.assert_code(0).json()["value"]
+        .as_str()
+        .unwrap()
+        .to_string()
 }
 
 #[test]
@@ -91,15 +80,14 @@ fn boundary_case_exact_false_and_interval_never_true() {
 
 #[test]
 fn errors_exit_2() {
-    let out = eval(&["--formula", "inv", "--at", "x=0", "--exact"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("division by zero"));
-    let out = eval(&["--formula", "below", "--at", "x=1", "--exact"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("needs values for y"));
-    let out = eval(&["--formula", "nope", "--at", "x=1"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("below"));
-    let out = eval(&["--formula", "below", "--at", "x=1,y=abc+", "--exact"]);
-    assert_eq!(out.status.code(), Some(2));
+    eval(&["--formula", "inv", "--at", "x=0", "--exact"])
+        .assert_code(2)
+        .assert_stderr("division by zero");
+    eval(&["--formula", "below", "--at", "x=1", "--exact"])
+        .assert_code(2)
+        .assert_stderr("needs values for y");
+    eval(&["--formula", "nope", "--at", "x=1"])
+        .assert_code(2)
+        .assert_stderr("below");
+    eval(&["--formula", "below", "--at", "x=1,y=abc+", "--exact"]).assert_code(2);
 }

@@ -1,58 +1,38 @@
 //! `dlguard check --spec F --fixed X --mapping M [--json]`, run as a binary.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn dlguard(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(args)
-        .output()
-        .expect("run dlguard")
+use common::{abz25, scratch, spec_args, write, Cmd, Run};
+use std::path::Path;
+
+/// Writes the three files of a property (`formula`, `fixed`, `mapping`) into `dir`.
+fn spec_files(dir: &Path, formula: &str, fixed: &str, mapping: &str) -> [String; 3] {
+    [
+        write(dir, "formula", formula),
+        write(dir, "fixed", fixed),
+        write(dir, "mapping", mapping),
+    ]
 }
 
-/// A fresh directory for this test's input files.
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlguard-cli-spec-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
-
-fn spec_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/abz25/spec");
-    if dir.join("mapping").is_file() {
-        Some(dir)
-    } else {
-        eprintln!("SKIP: {} is absent", dir.display());
-        None
-    }
+/// `dlguard check --spec F --fixed X --mapping M EXTRA`.
+fn check_spec([f, x, m]: &[String; 3], extra: &[&str]) -> Run {
+    Cmd::new(&["check"])
+        .args(spec_args(f, x, m))
+        .args(extra)
+        .run()
 }
 
 #[test]
 fn artifact_spec_as_json() {
-    let Some(dir) = spec_dir() else { return };
-    let p = |n: &str| dir.join(n).display().to_string();
-    let out = dlguard(&[
-        "check",
-        "--spec",
-        &p("formula-var-cars-2cars"),
-        "--fixed",
-        &p("fixed"),
-        "--mapping",
-        &p("mapping"),
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let Some(abz) = abz25("spec/mapping") else {
+        return;
+    };
+    let v = Cmd::new(&["check"])
+        .args(abz.spec_args("formula-var-cars-2cars", "fixed"))
+        .arg("--json")
+        .run()
+        .assert_code(0)
+        .json();
     let inputs = v["inputs"].as_array().unwrap();
     assert_eq!(inputs.len(), 25);
     assert_eq!(inputs[3], "vfNet");
@@ -73,39 +53,18 @@ fn artifact_spec_as_json() {
 
 #[test]
 fn small_spec_in_text_and_json() {
-    let dir = scratch("small");
-    let f = write(
-        &dir,
-        "formula",
+    let files = spec_files(
+        &scratch("small"),
         "0 <= x & x <= 1 -> isMax(y1, y1, y2) | c*x^2 < y2",
-    );
-    let x = write(&dir, "fixed", "\"c\" => \"1/3\",\n");
-    let m = write(
-        &dir,
-        "mapping",
+        "\"c\" => \"1/3\",\n",
         "\"x\" => (Input, 1),\n\"y1\" => (Output, 1),\n\"y2\" => (Output, 2)\n",
     );
-    let out = dlguard(&["check", "--spec", &f, "--fixed", &x, "--mapping", &m]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
+    let out = check_spec(&files, &[]);
+    let text = &out.assert_code(0).stdout;
     assert!(text.contains("c = 1/3"), "{text}");
     assert!(text.contains("1 y1, 2 y2"), "{text}");
     assert!(text.contains("atoms:       4"), "{text}");
-    let out = dlguard(&[
-        "check",
-        "--spec",
-        &f,
-        "--fixed",
-        &x,
-        "--mapping",
-        &m,
-        "--json",
-    ]);
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = check_spec(&files, &["--json"]).json();
     assert_eq!(v["atoms"], 4);
     assert_eq!(v["max_degree"], 2);
     assert_eq!(v["inputs"], serde_json::json!(["x"]));
@@ -113,36 +72,33 @@ fn small_spec_in_text_and_json() {
 
 #[test]
 fn malformed_formula_exits_2_with_location() {
-    let dir = scratch("malformed");
-    let f = write(&dir, "formula", "x <= 1 &\n  (y > 2");
-    let x = write(&dir, "fixed", "");
-    let m = write(
-        &dir,
-        "mapping",
+    let files = spec_files(
+        &scratch("malformed"),
+        "x <= 1 &\n  (y > 2",
+        "",
         "\"x\" => (Input, 1),\n\"y\" => (Output, 1)",
     );
-    let out = dlguard(&["check", "--spec", &f, "--fixed", &x, "--mapping", &m]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(&format!("{f}:2:9")), "{err}");
+    let out = check_spec(&files, &[]);
+    out.assert_code(2);
+    let err = &out.stderr;
+    assert!(err.contains(&format!("{}:2:9", files[0])), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
 
 #[test]
 fn unmapped_variable_and_missing_file_exit_2() {
     let dir = scratch("unmapped");
-    let f = write(&dir, "formula", "x <= z");
-    let x = write(&dir, "fixed", "");
-    let m = write(&dir, "mapping", "\"x\" => (Input, 1)");
-    let out = dlguard(&["check", "--spec", &f, "--fixed", &x, "--mapping", &m]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let files = spec_files(&dir, "x <= z", "", "\"x\" => (Input, 1)");
+    let out = check_spec(&files, &[]);
+    out.assert_code(2);
+    let err = &out.stderr;
     assert!(
-        err.contains(&format!("{f}:1:6")) && err.contains("`z`"),
+        err.contains(&format!("{}:1:6", files[0])) && err.contains("`z`"),
         "{err}"
     );
+    let [_, fixed, mapping] = files;
     let missing = dir.join("nope").display().to_string();
-    let out = dlguard(&["check", "--spec", &missing, "--fixed", &x, "--mapping", &m]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    check_spec(&[missing, fixed, mapping], &[])
+        .assert_code(2)
+        .assert_stderr("cannot read");
 }

@@ -1,35 +1,17 @@
 //! The Euler-margin lemmas (`models/highway/euler-margin.kyx`, issue 16 §3) are proved by
 //! `dlguard prove`, and each one with the margin or the shift made too small is not.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use common::{dlguard, repo_text, scratch, write};
 
-fn prove(path: &std::path::Path) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(["prove", "--json"])
-        .arg(path)
-        .output()
-        .expect("run dlguard");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-    )
-}
-
-fn model() -> String {
-    std::fs::read_to_string(repo().join("models/highway/euler-margin.kyx")).expect("bundled model")
-}
+const MODEL: &str = "models/highway/euler-margin.kyx";
 
 #[test]
 fn every_euler_lemma_is_proved() {
-    let (code, out) = prove(&repo().join("models/highway/euler-margin.kyx"));
-    assert_eq!(code, 0, "{out}");
-    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
-    let entries = v["entries"].as_array().expect("entries");
+    let run = dlguard(&["prove", "--json", MODEL]);
+    let out = &run.assert_code(0).stdout;
+    let entries = run.entries();
     assert_eq!(entries.len(), 5, "{out}");
     assert!(entries.iter().all(|e| e["status"] == "proved"), "{out}");
 }
@@ -37,7 +19,7 @@ fn every_euler_lemma_is_proved() {
 /// Each mutant weakens one lemma to a false formula; the prover must refuse every one.
 #[test]
 fn weakened_euler_lemmas_are_refused() {
-    let src = model();
+    let src = repo_text(MODEL);
     let mutants = [
         // The shift is dt/2·v, not dt/3·v.
         ("dt/2*(v + a*dt)", "dt/3*(v + a*dt)"),
@@ -59,22 +41,23 @@ fn weakened_euler_lemmas_are_refused() {
         // Rolling back faster than one frame of braking leaves the margin.
         ("-B*dt <= v & v <= 0", "-3*B*dt <= v & v <= 0"),
     ];
-    let dir = std::env::temp_dir().join(format!("dlguard-euler-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("weakened_euler_lemmas");
     for (k, (from, to)) in mutants.iter().enumerate() {
         assert_eq!(
             src.matches(from).count(),
             1,
             "mutant {k}: `{from}` must occur once"
         );
-        let path = dir.join(format!("mutant{k}.kyx"));
-        std::fs::write(&path, src.replacen(from, to, 1)).unwrap();
-        let (code, out) = prove(&path);
-        assert_eq!(code, 1, "mutant {k} ({to}) was not refused: {out}");
-        let v: serde_json::Value = serde_json::from_str(&out).expect("json");
-        let refused = v["entries"]
-            .as_array()
-            .unwrap()
+        let path = write(&dir, &format!("mutant{k}.kyx"), &src.replacen(from, to, 1));
+        let run = dlguard(&["prove", "--json", &path]);
+        let out = &run.stdout;
+        assert_eq!(
+            run.code,
+            Some(1),
+            "mutant {k} ({to}) was not refused: {out}"
+        );
+        let refused = run
+            .entries()
             .iter()
             .filter(|e| e["status"] != "proved")
             .count();

@@ -2,15 +2,17 @@
 //! a verdict or a located exit-2 error, within the time and memory bounds each test states,
 //! never in an abort (a stack overflow used to kill `check` on generated archives).
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+
+use common::{
+    head, repo, repo_text, scratch, spec_args, write, write_bytes, Cmd, ABZ25, FIRST_NET,
+    IMPROVED_CONFIG, IMPROVED_NET, NN_ENTRY, REGIONS_FIXTURE,
+};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-struct Run {
+/// A run of dlguard, measured.
+struct Measured {
     code: Option<i32>,
     stdout_len: usize,
     stderr: String,
@@ -19,17 +21,21 @@ struct Run {
     peak_rss: u64,
 }
 
-/// Runs dlguard, measuring its wall time and peak memory.
+/// Runs `dlguard ARGS`, measuring its wall time and peak memory.
+fn dlguard(args: &[&str]) -> Measured {
+    measure(&Cmd::new(args))
+}
+
+/// Runs the command, measuring its wall time and peak memory.
 // The child is reaped by `wait4` (which reports its resource use), not by `Child::wait`.
 #[allow(clippy::zombie_processes)]
-fn dlguard(args: &[&str]) -> Run {
+fn measure(cmd: &Cmd) -> Measured {
     use std::io::Read;
     let start = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .current_dir(repo())
-        .args(args)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
+    let mut child = cmd
+        .command()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .expect("run dlguard");
     let mut out = child.stdout.take().unwrap();
@@ -49,7 +55,7 @@ fn dlguard(args: &[&str]) -> Run {
     let _ = err.read_to_end(&mut stderr);
     let stdout_len = reader.join().unwrap();
     let (code, peak_rss) = wait_measured(child.id());
-    Run {
+    Measured {
         code,
         stdout_len,
         stderr: String::from_utf8_lossy(&stderr).into_owned(),
@@ -72,7 +78,7 @@ fn wait_measured(pid: u32) -> (Option<i32>, u64) {
 
 /// The bound every run of this suite states: a verdict or a located error in `secs` seconds and
 /// `mib` MiB of resident memory.
-fn within(r: &Run, what: &str, secs: u64, mib: u64) {
+fn within(r: &Measured, what: &str, secs: u64, mib: u64) {
     assert!(
         r.wall < Duration::from_secs(secs),
         "{what}: {:?} (bound {secs} s)",
@@ -86,7 +92,7 @@ fn within(r: &Run, what: &str, secs: u64, mib: u64) {
 }
 
 /// Exit 2 with a message that names the file and a line:column, within the bounds.
-fn located_error(r: &Run, what: &str, file: &str) {
+fn located_error(r: &Measured, what: &str, file: &str) {
     assert_eq!(r.code, Some(2), "{what}: {}", cut(&r.stderr));
     let name = std::path::Path::new(file)
         .file_name()
@@ -102,15 +108,7 @@ fn located_error(r: &Run, what: &str, file: &str) {
 }
 
 fn cut(s: &str) -> &str {
-    let mut end = s.len().min(600);
-    while !s.is_char_boundary(end) {
-        end -= 1;
-    }
-    &s[..end]
-}
-
-fn scratch(name: &str, text: &str) -> String {
-    scratch_bytes(name, text.as_bytes())
+    head(s, 600)
 }
 
 fn entry(problem: &str) -> String {
@@ -121,6 +119,7 @@ fn entry(problem: &str) -> String {
 /// compact JSON and printed; each run under 10 s, the JSON linear in the input.
 #[test]
 fn long_chains_are_processed() {
+    let dir = scratch("chains");
     let chains = [
         ("imp.kyx", entry(&vec!["x > 0"; 5_000].join(" -> "))),
         (
@@ -136,7 +135,7 @@ fn long_chains_are_processed() {
         ),
     ];
     for (name, text) in &chains {
-        let f = scratch(name, text);
+        let f = write(&dir, name, text);
         for args in [&["check", &f][..], &["parse", &f], &["parse", &f, "--json"]] {
             let r = dlguard(args);
             assert_eq!(r.code, Some(0), "{args:?}: {}", r.stderr);
@@ -154,8 +153,10 @@ fn long_chains_are_processed() {
 /// Deeper than the documented limit: a located error (exit 2), not an abort.
 #[test]
 fn trees_beyond_the_depth_limit_are_located_errors() {
+    let dir = scratch("depth");
     let n = logic::parser::MAX_TREE_DEPTH + 10;
-    let f = scratch(
+    let f = write(
+        &dir,
         "deep.kyx",
         &entry(&format!("{} > 0", vec!["x"; n].join(" + "))),
     );
@@ -164,17 +165,18 @@ fn trees_beyond_the_depth_limit_are_located_errors() {
     assert!(
         r.stderr.contains("nested more than"),
         "{}",
-        &r.stderr[..r.stderr.len().min(500)]
+        head(&r.stderr, 500)
     );
     assert!(
         r.stderr.contains(":3:"),
         "located: {}",
-        &r.stderr[..r.stderr.len().min(500)]
+        head(&r.stderr, 500)
     );
     // The message shows an excerpt, not the megabyte-long line.
     assert!(r.stderr.len() < 2_000, "{} bytes of error", r.stderr.len());
     // VNN-LIB nesting.
-    let v = scratch(
+    let v = write(
+        &dir,
         "deep.vnnlib",
         &format!(
             "(declare-const X_0 Real)\n(declare-const Y_0 Real)\n(assert {}(>= X_0 0.0){})\n",
@@ -182,7 +184,7 @@ fn trees_beyond_the_depth_limit_are_located_errors() {
             ")".repeat(10_000)
         ),
     );
-    let r = dlguard(&["verify", "--net", "nets/improved.onnx", "--vnnlib", &v]);
+    let r = dlguard(&["verify", "--net", IMPROVED_NET, "--vnnlib", &v]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("nested parentheses"), "{}", r.stderr);
     // The legacy reader, on the same chains.
@@ -190,7 +192,7 @@ fn trees_beyond_the_depth_limit_are_located_errors() {
         "Lemma \"l\".\nProgramVariables. R x. End.\nProblem. {} End.\nEnd.\n",
         vec!["x > 0"; 5_000].join(" -> ")
     );
-    let l = scratch("legacy.kyx", &legacy);
+    let l = write(&dir, "legacy.kyx", &legacy);
     let r = dlguard(&["check", "--legacy", &l]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
 }
@@ -198,17 +200,18 @@ fn trees_beyond_the_depth_limit_are_located_errors() {
 /// Names that the command does not know are typos: refused, not silently ignored.
 #[test]
 fn unknown_names_are_refused() {
+    let dir = scratch("names");
     let r = dlguard(&[
         "monitor",
-        "models/highway/abz25.kyx",
+        ABZ25,
         "--entry",
-        "ABZ/NN controller step",
+        NN_ENTRY,
         "--rename",
         "y9post=x1post",
     ]);
     assert_eq!(r.code, Some(2), "{}", r.stderr);
     assert!(r.stderr.contains("no variable `y9post`"), "{}", r.stderr);
-    let f = scratch("eval.kyx", &entry("x > 0"));
+    let f = write(&dir, "eval.kyx", &entry("x > 0"));
     let r = dlguard(&[
         "eval",
         &f,
@@ -229,12 +232,21 @@ fn unknown_names_are_refused() {
 /// 12.8 GB).
 #[test]
 fn straight_line_code_proves_in_linear_time() {
+    let dir = scratch("straight");
     let body = "x := x + 1; ".repeat(10_000);
-    let t = scratch("seq.kyx", &entry(&format!("x >= 0 -> [{body}] x > 0")));
+    let t = write(
+        &dir,
+        "seq.kyx",
+        &entry(&format!("x >= 0 -> [{body}] x > 0")),
+    );
     let r = dlguard(&["prove", &t]);
     assert_eq!(r.code, Some(0), "{}", cut(&r.stderr));
     within(&r, "10,000 assignments", 10, 400);
-    let f = scratch("seqf.kyx", &entry(&format!("x >= 0 -> [{body}] x > 10000")));
+    let f = write(
+        &dir,
+        "seqf.kyx",
+        &entry(&format!("x >= 0 -> [{body}] x > 10000")),
+    );
     let r = dlguard(&["prove", &f]);
     assert_eq!(r.code, Some(1), "{}", cut(&r.stderr));
     within(&r, "10,000 assignments, false", 10, 400);
@@ -247,6 +259,7 @@ fn straight_line_code_proves_in_linear_time() {
 /// mantissas beyond 10,000 digits, exponents that would build a billion-digit integer.
 #[test]
 fn hostile_numbers_are_located_errors() {
+    let dir = scratch("numbers");
     let kyx = [
         ("exp.kyx", entry("x < 1e308"), "no exponent"),
         (
@@ -256,13 +269,13 @@ fn hostile_numbers_are_located_errors() {
         ),
     ];
     for (name, text, why) in &kyx {
-        let f = scratch(name, text);
+        let f = write(&dir, name, text);
         let r = dlguard(&["check", &f]);
         located_error(&r, name, &f);
         assert!(r.stderr.contains(why), "{name}: {}", cut(&r.stderr));
         within(&r, name, 10, 1024);
     }
-    let mapping = scratch("map", "\"x\" => (Input, 1),\n\"y\" => (Output, 1)\n");
+    let mapping = write(&dir, "map", "\"x\" => (Input, 1),\n\"y\" => (Output, 1)\n");
     for (name, formula, fixed, why) in [
         ("f-big", "x <= 1e400 -> y <= 0", "", "out of range"),
         (
@@ -285,9 +298,9 @@ fn hostile_numbers_are_located_errors() {
             "digits",
         ),
     ] {
-        let f = scratch(name, formula);
-        let x = scratch(&format!("{name}.fixed"), fixed);
-        let r = dlguard(&["check", "--spec", &f, "--fixed", &x, "--mapping", &mapping]);
+        let f = write(&dir, name, formula);
+        let x = write(&dir, &format!("{name}.fixed"), fixed);
+        let r = measure(&Cmd::new(&["check"]).args(spec_args(&f, &x, &mapping)));
         assert_eq!(r.code, Some(2), "{name}: {}", cut(&r.stderr));
         assert!(r.stderr.contains(why), "{name}: {}", cut(&r.stderr));
         assert!(
@@ -298,13 +311,14 @@ fn hostile_numbers_are_located_errors() {
         within(&r, name, 10, 1024);
     }
     for (name, bound) in [("big.vnnlib", "1e400"), ("exp.vnnlib", "1e999999999")] {
-        let v = scratch(
+        let v = write(
+            &dir,
             name,
             &format!(
                 "(declare-const X_0 Real)\n(declare-const Y_0 Real)\n(assert (<= X_0 {bound}))\n(assert (>= X_0 0))\n(assert (>= Y_0 0))\n"
             ),
         );
-        let r = dlguard(&["verify", "--net", "nets/first.onnx", "--vnnlib", &v]);
+        let r = dlguard(&["verify", "--net", FIRST_NET, "--vnnlib", &v]);
         located_error(&r, name, &v);
         assert!(
             r.stderr.contains("out of range"),
@@ -319,48 +333,47 @@ fn hostile_numbers_are_located_errors() {
 /// never a panic inside a UTF-8 character.
 #[test]
 fn non_ascii_input_is_located() {
+    let dir = scratch("non-ascii");
     // (KeYmaera X's Unicode operators such as `≥` and `∧` are syntax; these are not.)
     for (i, bad) in ["x ≥ 0 ∧ xé < 1", "x > 0 & 𝑥 > 1", "x > «0»"]
         .iter()
         .enumerate()
     {
-        let k = scratch(&format!("u{i}.kyx"), &entry(bad));
+        let k = write(&dir, &format!("u{i}.kyx"), &entry(bad));
         located_error(&dlguard(&["check", &k]), bad, &k);
     }
-    let l = scratch(
+    let l = write(
+        &dir,
         "u-legacy.kyx",
         "Lemma \"l\".\nProgramVariables. R x. End.\nProblem. x ≥ 0 & xé > 1 End.\nEnd.\n",
     );
     located_error(&dlguard(&["check", "--legacy", &l]), "legacy", &l);
-    let mapping = scratch("umap", "\"x\" => (Input, 1),\n\"y\" => (Output, 1)\n");
-    let f = scratch("uformula", "x <= 1 -> y <= 0 ∧ 𝑥 > 1");
-    let empty = scratch("ufixed", "");
-    let r = dlguard(&[
-        "check",
-        "--spec",
-        &f,
-        "--fixed",
-        &empty,
-        "--mapping",
-        &mapping,
-    ]);
+    let mapping = write(&dir, "umap", "\"x\" => (Input, 1),\n\"y\" => (Output, 1)\n");
+    let f = write(&dir, "uformula", "x <= 1 -> y <= 0 ∧ 𝑥 > 1");
+    let empty = write(&dir, "ufixed", "");
+    let r = measure(&Cmd::new(&["check"]).args(spec_args(&f, &empty, &mapping)));
     located_error(&r, "ncubev formula", &f);
-    let m = scratch("umap2", "\"ẋ\" => (Input, 1),\n\"y\" => (Output, 1)\n");
-    let f2 = scratch("uformula2", "y <= 0");
-    let r = dlguard(&["check", "--spec", &f2, "--fixed", &empty, "--mapping", &m]);
+    let m = write(
+        &dir,
+        "umap2",
+        "\"ẋ\" => (Input, 1),\n\"y\" => (Output, 1)\n",
+    );
+    let f2 = write(&dir, "uformula2", "y <= 0");
+    let r = measure(&Cmd::new(&["check"]).args(spec_args(&f2, &empty, &m)));
     assert_eq!(r.code, Some(2), "{}", cut(&r.stderr));
-    let v = scratch(
+    let v = write(
+        &dir,
         "u.vnnlib",
         "(declare-const X_0 Real)\n(declare-const Y_0 Real)\n(assert (≤ X_0 1))\n",
     );
-    let r = dlguard(&["verify", "--net", "nets/first.onnx", "--vnnlib", &v]);
+    let r = dlguard(&["verify", "--net", FIRST_NET, "--vnnlib", &v]);
     located_error(&r, "vnnlib", &v);
-    let cfg = scratch(
+    let cfg = write(
+        &dir,
         "u.toml",
-        &include_str!("../../../configs/train/improved.toml")
-            .replace("steps = 40000", "stéps = 40000"),
+        &IMPROVED_CONFIG.replace("steps = 40000", "stéps = 40000"),
     );
-    let out = scratch("u-out/n.onnx", "");
+    let out = write(&dir, "u-out/n.onnx", "");
     let r = dlguard(&["train", "--config", &cfg, "--out", &out]);
     located_error(&r, "toml", &cfg);
     within(&r, "toml", 10, 1024);
@@ -370,8 +383,10 @@ fn non_ascii_input_is_located() {
 /// for every truncation, never a panic or an abort; 10 s and 1 GiB each.
 #[test]
 fn damaged_onnx_files_are_refused() {
-    let good = std::fs::read(repo().join("nets/first.onnx")).expect("bundled network");
-    let v = scratch(
+    let dir = scratch("onnx");
+    let good = std::fs::read(repo().join(FIRST_NET)).expect("bundled network");
+    let v = write(
+        &dir,
         "ok.vnnlib",
         &format!(
             "{}{}(assert (>= Y_0 1000000))\n",
@@ -386,18 +401,11 @@ fn damaged_onnx_files_are_refused() {
         ),
     );
     // The undamaged network answers (a verdict, not an input error).
-    let ok = dlguard(&[
-        "verify",
-        "--net",
-        "nets/first.onnx",
-        "--vnnlib",
-        &v,
-        "--quiet",
-    ]);
+    let ok = dlguard(&["verify", "--net", FIRST_NET, "--vnnlib", &v, "--quiet"]);
     assert!(matches!(ok.code, Some(0 | 1 | 3)), "{}", cut(&ok.stderr));
     for k in 1..=12 {
         let cut_at = good.len() * k / 13;
-        let p = scratch_bytes(&format!("trunc{k}.onnx"), &good[..cut_at]);
+        let p = write_bytes(&dir, &format!("trunc{k}.onnx"), &good[..cut_at]);
         let r = dlguard(&["verify", "--net", &p, "--vnnlib", &v, "--quiet"]);
         assert_eq!(r.code, Some(2), "truncated at {cut_at}: {}", cut(&r.stderr));
         assert!(
@@ -416,7 +424,7 @@ fn damaged_onnx_files_are_refused() {
             let i = (state >> 33) as usize % bad.len();
             bad[i] ^= (state >> 13) as u8 | 1;
         }
-        let p = scratch_bytes(&format!("flip{k}.onnx"), &bad);
+        let p = write_bytes(&dir, &format!("flip{k}.onnx"), &bad);
         let r = dlguard(&[
             "verify",
             "--net",
@@ -446,7 +454,8 @@ fn damaged_onnx_files_are_refused() {
 /// located exit-2 error within 10 s and 1 GiB.
 #[test]
 fn hostile_training_configs_are_located_errors() {
-    let base = include_str!("../../../configs/train/improved.toml");
+    let dir = scratch("toml");
+    let base = IMPROVED_CONFIG;
     let cases = [
         (
             "deep.toml",
@@ -466,21 +475,12 @@ fn hostile_training_configs_are_located_errors() {
     ];
     for (name, text) in &cases {
         assert_ne!(text, base, "{name}: the replacement did not apply");
-        let cfg = scratch(name, text);
-        let out = scratch(&format!("{name}-out/n.onnx"), "");
+        let cfg = write(&dir, name, text);
+        let out = write(&dir, &format!("{name}-out/n.onnx"), "");
         let r = dlguard(&["train", "--config", &cfg, "--out", &out]);
         located_error(&r, name, &cfg);
         within(&r, name, 10, 1024);
     }
-}
-
-/// A scratch file (in a per-process temporary directory; parent directories created).
-fn scratch_bytes(name: &str, bytes: &[u8]) -> String {
-    let dir = std::env::temp_dir().join(format!("dlguard-hostile-{}", std::process::id()));
-    let p = dir.join(name);
-    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-    std::fs::write(&p, bytes).unwrap();
-    p.display().to_string()
 }
 
 /// Regions files for `dlguard replay`: byte flips, deep JSON nesting, a megabyte of digits and
@@ -488,20 +488,10 @@ fn scratch_bytes(name: &str, bytes: &[u8]) -> String {
 /// kept the line valid), within 20 s and 1 GiB.
 #[test]
 fn hostile_regions_files_are_located_errors() {
-    let good =
-        std::fs::read_to_string(repo().join("crates/replay/tests/data/improved-regions.jsonl"))
-            .expect("fixture");
+    let dir = scratch("regions");
+    let good = repo_text(REGIONS_FIXTURE);
     let first = good.lines().next().unwrap();
-    let replay = |p: &str| {
-        dlguard(&[
-            "replay",
-            "--net",
-            "nets/improved.onnx",
-            "--regions",
-            p,
-            "--json",
-        ])
-    };
+    let replay = |p: &str| dlguard(&["replay", "--net", IMPROVED_NET, "--regions", p, "--json"]);
     let cases = [
         (
             "deep.jsonl",
@@ -522,7 +512,7 @@ fn hostile_regions_files_are_located_errors() {
         ),
     ];
     for (name, text) in &cases {
-        let p = scratch(name, text);
+        let p = write(&dir, name, text);
         let r = replay(&p);
         assert_eq!(r.code, Some(2), "{name}: {}", cut(&r.stderr));
         assert!(r.stderr.contains("line 1:"), "{name}: {}", cut(&r.stderr));
@@ -537,7 +527,7 @@ fn hostile_regions_files_are_located_errors() {
             let i = (state >> 33) as usize % bad.len();
             bad[i] = b"0123456789-./,:[]{}\"e"[(state >> 20) as usize % 21];
         }
-        let p = scratch_bytes(&format!("flip{k}.jsonl"), &bad);
+        let p = write_bytes(&dir, &format!("flip{k}.jsonl"), &bad);
         let r = replay(&p);
         assert!(
             matches!(r.code, Some(0 | 2)),

@@ -2,80 +2,27 @@
 //! verification, without hand-copied formulas: `dlguard monitor --emit spec --invariant ...`
 //! feeds `dlguard verify --spec-kyx` directly.
 
+mod common;
+
+use common::{
+    abz25, monitor_nn, read_json_lines, repo_file, repo_text, scratch, spec_export, write, Cmd,
+    Run, ABZ25, ABZ25_NN_PROPERTY, NN_MONITOR_ENTRY,
+};
 use logic::ast::Formula;
 use logic::Rational;
 use modelplex::cases::{CaseProver, CaseVerdict};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::sync::OnceLock;
-
-const ENTRY: &str = "ABZ/NN controller step";
-const EXPORTED_ENTRY: &str = "ABZ/NN controller step monitor";
-const RENAME: &str = "y1post=x1post,y2post=x2post,y3post=x3post";
-
-fn dlguard(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(args)
-        .output()
-        .expect("run dlguard")
-}
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlguard-chain-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
-
-fn model_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/highway/abz25.kyx")
-}
-
-fn shared() -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/abz25");
-    p.is_dir().then_some(p)
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// The four observed variables of the small test networks, as the artifact scales them.
 const SMALL_MAPPING: &str = "\"xfNet\" => (Input,1),\n\"vfNet\" => (Input,2),\n\"xlNet\" => (Input,3),\n\"vlNet\" => (Input,4),\n\"x1post\" => (Output,1),\n\"x2post\" => (Output,2),\n\"x3post\" => (Output,3)\n";
 const SMALL_FIXED: &str = "\"Amax\"=>5.0,\n\"Amin\"=>5.0,\n\"Bmin\"=>5.0,\n\"Bmax\"=>5.0,\n\"T\"=>1.0,\n\"L\"=>5,\n\"V\"=>40,\n\"xf\" => \"5*40*xfNet\",\n\"vf\" => \"2*40*vfNet\",\n\"xl\" => \"5*40*(xlNet+xfNet)\",\n\"vl\" => \"2*40*(vlNet+vfNet)\"\n";
 const SMALL_BOUNDS: &str = "0 <= xfNet & xfNet <= 1 & -1 <= vfNet & vfNet <= 1 & -1 <= xlNet & xlNet <= 1 & -1 <= vlNet & vlNet <= 1";
 
-/// Runs the export on `model` and returns (exit status, stdout, stderr, JSON report).
-fn export(model: &str, bounds: &str, extra: &[&str]) -> (Option<i32>, String, String) {
-    let mut args = vec![
-        "monitor",
-        model,
-        "--entry",
-        ENTRY,
-        "--kind",
-        "ctrl",
-        "--emit",
-        "spec",
-        "--invariant",
-        "invariantSimplified",
-        "--input-bounds",
-        bounds,
-        "--rename",
-        RENAME,
-    ];
-    args.extend_from_slice(extra);
-    let out = dlguard(&args);
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr(&out),
-    )
+/// Runs the export on `model` with the input bounds in the file `bounds`.
+fn export(model: &str, bounds: &str, extra: &[&str]) -> Run {
+    spec_export(model, bounds).args(extra).run()
 }
 
 struct Exported {
@@ -93,10 +40,7 @@ fn exported() -> &'static Exported {
     E.get_or_init(|| {
         let dir = scratch("export");
         let bounds = write(&dir, "bounds", SMALL_BOUNDS);
-        let model = model_path().display().to_string();
-        let (code, stdout, err) = export(&model, &bounds, &["--json"]);
-        assert_eq!(code, Some(0), "export failed: {err}\n{stdout}");
-        let report: serde_json::Value = serde_json::from_str(&stdout).expect("JSON report");
+        let report = export(ABZ25, &bounds, &["--json"]).assert_code(0).json();
         let text = report["emitted"]
             .as_str()
             .expect("emitted archive")
@@ -112,7 +56,7 @@ fn exported_problem(path: &str) -> Formula {
     let entry = archive
         .entries
         .iter()
-        .find(|e| e.name == EXPORTED_ENTRY)
+        .find(|e| e.name == NN_MONITOR_ENTRY)
         .expect("exported entry");
     entry.check().expect("the emitted entry is well-formed");
     entry.expanded_problem().unwrap()
@@ -180,9 +124,8 @@ fn export_parses_and_every_side_condition_is_proved() {
 /// The artifact's property (`versaille-property.txt`, verbatim as the problem of the entry
 /// "ABZ/Simplified NN property" beside the model), split at its implication.
 fn artifact_property() -> (Formula, Formula) {
-    let path = model_path().with_file_name("abz25-nn-property.kyx");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let archive = logic::parse_archive(&path.display().to_string(), &text).unwrap();
+    let text = repo_text(ABZ25_NN_PROPERTY);
+    let archive = logic::parse_archive(&repo_file(ABZ25_NN_PROPERTY), &text).unwrap();
     let entry = archive
         .entries
         .iter()
@@ -247,6 +190,7 @@ fn small_net(dir: &Path, kind: &str) -> String {
     p.display().to_string()
 }
 
+/// `dlguard verify` of the small network `net` against the exported archive `spec`.
 fn verify_small(dir: &Path, net: &str, spec: &str, regions: Option<&str>) -> serde_json::Value {
     let mapping = write(dir, "mapping", SMALL_MAPPING);
     let fixed = write(dir, "fixed", SMALL_FIXED);
@@ -257,7 +201,7 @@ fn verify_small(dir: &Path, net: &str, spec: &str, regions: Option<&str>) -> ser
         "--spec-kyx",
         spec,
         "--entry",
-        EXPORTED_ENTRY,
+        NN_MONITOR_ENTRY,
         "--fixed",
         &fixed,
         "--mapping",
@@ -269,16 +213,7 @@ fn verify_small(dir: &Path, net: &str, spec: &str, regions: Option<&str>) -> ser
     if let Some(r) = regions {
         args.extend_from_slice(&["--regions", r]);
     }
-    let out = dlguard(&args);
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("no JSON ({e}): {}", stderr(&out)));
-    let expected = match v["verdict"].as_str() {
-        Some("safe") => 0,
-        Some("unsafe") => 1,
-        _ => 3,
-    };
-    assert_eq!(out.status.code(), Some(expected), "{v}");
-    v
+    Cmd::new(&args).run().verdict_json()
 }
 
 fn rational(s: &str) -> Rational {
@@ -315,8 +250,7 @@ fn always_brake_is_safe_and_always_accelerate_is_unsafe_with_exact_witnesses() {
         ("V", 40),
     ];
     let mut checked = 0;
-    for line in std::fs::read_to_string(&regions).unwrap().lines() {
-        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+    for r in read_json_lines(&regions) {
         if r["status"] != "certain" {
             continue;
         }
@@ -371,7 +305,7 @@ fn wrong_contexts_and_invariants_change_the_verdict_or_are_refused() {
         "the careful network accelerates only safely: {v}"
     );
 
-    let model = std::fs::read_to_string(model_path()).unwrap();
+    let model = repo_text(ABZ25);
     let bounds = write(&dir, "bounds", SMALL_BOUNDS);
     let mutant = |name: &str, from: &str, to: &str| -> String {
         assert!(model.contains(from), "{from}");
@@ -381,12 +315,13 @@ fn wrong_contexts_and_invariants_change_the_verdict_or_are_refused() {
     // The software accelerates with Amax + 1, which the model does not allow: accelerating is
     // never accepted, so the careful network now violates the exported property.
     let m = mutant("accel.kyx", "-> afpost = Amax)", "-> afpost = Amax + 1)");
-    let (code, stdout, err) = export(&m, &bounds, &[]);
-    match code {
+    let run = export(&m, &bounds, &[]);
+    let (stdout, err) = (&run.stdout, &run.stderr);
+    match run.code {
         Some(3) => assert!(err.contains("refused"), "{err}"),
         Some(0) => {
             assert!(err.contains("rejects the context's choice"), "{err}");
-            let spec = write(&dir, "accel-monitor.kyx", &stdout);
+            let spec = write(&dir, "accel-monitor.kyx", stdout);
             let v = verify_small(&dir, &careful, &spec, None);
             assert_eq!(v["verdict"], "unsafe", "{v}");
         }
@@ -395,8 +330,8 @@ fn wrong_contexts_and_invariants_change_the_verdict_or_are_refused() {
 
     // A context that does not say how t0 is set leaves the clock in the monitor: refused.
     let m = mutant("clock.kyx", "t0post = t & ", "");
-    let (code, _, err) = export(&m, &bounds, &[]);
-    assert_eq!(code, Some(3), "{err}");
+    let run = export(&m, &bounds, &[]);
+    let err = &run.assert_code(3).stderr;
     assert!(
         err.contains("t0post") || err.contains("not observed"),
         "{err}"
@@ -408,9 +343,7 @@ fn wrong_contexts_and_invariants_change_the_verdict_or_are_refused() {
         "xf + L <= xl & xf + vf^2/(2*Bmin) + L < xl + vl^2/(2*Bmax);",
         "xf + 2*L <= xl & xf + vf^2/(2*Bmin) + L < xl + vl^2/(2*Bmax);",
     );
-    let (code, _, err) = export(&m, &bounds, &[]);
-    assert_eq!(code, Some(3), "{err}");
-    assert!(err.contains("(a)"), "{err}");
+    export(&m, &bounds, &[]).assert_code(3).assert_stderr("(a)");
 }
 
 /// The conjuncts of the artifact's precondition that are not conjuncts of its simplified
@@ -440,36 +373,25 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 /// side conditions).
 #[test]
 fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
-    let Some(shared) = shared() else {
-        eprintln!("SKIP: ../shared/abz25 is absent");
+    let Some(abz) = abz25("") else {
         return;
     };
     let dir = scratch("improved");
-    let bounds = write(&dir, "bounds", &artifact_observation_bounds(&shared));
-    let model = model_path().display().to_string();
-    let (code, stdout, err) = export(&model, &bounds, &[]);
-    assert_eq!(code, Some(0), "{err}");
-    let spec = write(&dir, "monitor.kyx", &stdout);
-    let p = |n: &str| shared.join(n).display().to_string();
+    let bounds = write(&dir, "bounds", &artifact_observation_bounds(&abz.dir));
+    let exported = export(ABZ25, &bounds, &[]);
+    let spec = write(&dir, "monitor.kyx", &exported.assert_code(0).stdout);
+    let net = abz.file("nets/nn_small_improved-ld-adjusted.onnx");
     let run = |prop: &[&str]| -> serde_json::Value {
-        let mut args = vec![
-            "verify",
-            "--net",
-            &*Box::leak(p("nets/nn_small_improved-ld-adjusted.onnx").into_boxed_str()),
-        ];
-        args.extend_from_slice(prop);
-        let fixed = p("spec/fixed-bmin");
-        let mapping = p("spec/mapping");
-        args.extend_from_slice(&["--fixed", &fixed, "--mapping", &mapping]);
-        args.extend_from_slice(&["--all-regions", "--json", "--quiet"]);
-        let out = dlguard(&args);
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
-            .unwrap_or_else(|e| panic!("no JSON ({e}): {}", stderr(&out)));
-        eprintln!("{args:?}: {v}");
+        let cmd = Cmd::new(&["verify", "--net", &net])
+            .args(prop)
+            .args(abz.fixed_mapping("fixed-bmin"))
+            .args(["--all-regions", "--json", "--quiet"]);
+        let v = cmd.run().json();
+        eprintln!("{}: {v}", cmd.line());
         v
     };
-    let chain = run(&["--spec-kyx", &spec, "--entry", EXPORTED_ENTRY]);
-    let artifact = run(&["--spec", &p("spec/formula-var-cars-arbitrary-cars")]);
+    let chain = run(&["--spec-kyx", &spec, "--entry", NN_MONITOR_ENTRY]);
+    let artifact = run(&["--spec", &abz.file("spec/formula-var-cars-arbitrary-cars")]);
     assert_eq!(chain["verdict"], artifact["verdict"], "{chain}\n{artifact}");
     assert_eq!(chain["verdict"], "unsafe");
     // Same precondition, and postconditions proved equivalent under it: the search sees the
@@ -491,36 +413,26 @@ fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
 fn rename_onto_an_observed_variable_is_bad_input() {
     let dir = scratch("rename");
     let bounds = write(&dir, "bounds", SMALL_BOUNDS);
-    let model = model_path().display().to_string();
-    let out = dlguard(&[
-        "monitor",
-        &model,
-        "--entry",
-        ENTRY,
-        "--emit",
-        "spec",
-        "--invariant",
-        "invariantSimplified",
-        "--input-bounds",
-        &bounds,
-        "--rename",
-        "y1post=vf",
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("already occurs"), "{}", stderr(&out));
+    monitor_nn(ABZ25)
+        .args([
+            "--emit",
+            "spec",
+            "--invariant",
+            "invariantSimplified",
+            "--input-bounds",
+            &bounds,
+            "--rename",
+            "y1post=vf",
+        ])
+        .run()
+        .assert_code(2)
+        .assert_stderr("already occurs");
     // An unknown invariant name is bad input too.
-    let out = dlguard(&[
-        "monitor",
-        &model,
-        "--entry",
-        ENTRY,
-        "--emit",
-        "spec",
-        "--invariant",
-        "noSuchInvariant",
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("noSuchInvariant"), "{}", stderr(&out));
+    monitor_nn(ABZ25)
+        .args(["--emit", "spec", "--invariant", "noSuchInvariant"])
+        .run()
+        .assert_code(2)
+        .assert_stderr("noSuchInvariant");
 }
 
 /// Keeps the scratch directory of the shared export alive until the tests end.

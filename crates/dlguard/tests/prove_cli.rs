@@ -1,7 +1,8 @@
 //! Runs the built `dlguard prove` on a small archive written here.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+
+use common::{on_path, scratch, write, Cmd, Run, ABZ25, ABZ25_NN_PROPERTY};
 
 const ARCHIVE: &str = r#"
 ArchiveEntry "Stopping car"
@@ -41,37 +42,20 @@ ArchiveEntry "Stopping car, no reaction term"
 End.
 "#;
 
-fn archive_file(tag: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("dlguard-prove-{tag}-{}.kyx", std::process::id()));
-    std::fs::write(&p, ARCHIVE).unwrap();
-    p
+/// The archive above, in a scratch directory of its own.
+fn archive_file(test: &str) -> String {
+    write(&scratch(test), "archive.kyx", ARCHIVE)
 }
 
-fn prove(args: &[&str], file: &PathBuf) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .arg("prove")
-        .arg(file)
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn entries(stdout: &str) -> Vec<serde_json::Value> {
-    let v: serde_json::Value = serde_json::from_str(stdout).expect("JSON output");
-    v["entries"].as_array().unwrap().clone()
+/// `dlguard prove FILE ARGS`.
+fn prove(args: &[&str], file: &str) -> Run {
+    Cmd::new(&["prove", file]).args(args).run()
 }
 
 #[test]
 fn statuses_reuse_and_exit_code() {
     let f = archive_file("all");
-    let (code, out, err) = prove(&["--json"], &f);
-    assert_eq!(code, Some(1), "one entry is not a theorem: {err}");
-    let es = entries(&out);
+    let es = prove(&["--json"], &f).assert_code(1).entries();
     assert_eq!(es.len(), 3);
     assert_eq!(es[0]["status"], "proved");
     assert_eq!(es[1]["status"], "proved");
@@ -81,7 +65,7 @@ fn statuses_reuse_and_exit_code() {
     assert!(es[0].get("lemmas_reused").is_none());
     assert!(es[1]["lemmas_reused"].as_u64().unwrap() >= 1, "{}", es[1]);
     // Proved on their own, nothing is reused.
-    let (code, out, _) = prove(
+    let es = prove(
         &[
             "--json",
             "--no-reuse",
@@ -89,14 +73,14 @@ fn statuses_reuse_and_exit_code() {
             "Stopping car, safety margin",
         ],
         &f,
-    );
-    assert_eq!(code, Some(0));
-    let es = entries(&out);
+    )
+    .assert_code(0)
+    .entries();
     assert_eq!(es[0]["status"], "proved");
     assert!(es[0].get("lemmas_reused").is_none());
     // Text output names the failing branch and a counterexample.
-    let (code, out, _) = prove(&["--entry", "Stopping car, no reaction term"], &f);
-    assert_eq!(code, Some(1));
+    let run = prove(&["--entry", "Stopping car, no reaction term"], &f);
+    let out = &run.assert_code(1).stdout;
     assert!(out.contains("NOT PROVED"), "{out}");
     assert!(out.contains("counterexample (re-checked"), "{out}");
     let _ = std::fs::remove_file(f);
@@ -104,20 +88,14 @@ fn statuses_reuse_and_exit_code() {
 
 #[test]
 fn cross_check_reports_counts() {
-    let have = ["cvc5", "z3"].iter().any(|b| {
-        Command::new(b)
-            .arg("--version")
-            .output()
-            .is_ok_and(|o| o.status.success())
-    });
-    if !have {
+    if !["cvc5", "z3"].into_iter().any(on_path) {
         eprintln!("SKIP: neither cvc5 nor z3 on the PATH");
         return;
     }
     let f = archive_file("cross");
-    let (code, out, err) = prove(&["--json", "--cross-check", "--entry", "Stopping car"], &f);
-    assert_eq!(code, Some(0), "{err}");
-    let es = entries(&out);
+    let es = prove(&["--json", "--cross-check", "--entry", "Stopping car"], &f)
+        .assert_code(0)
+        .entries();
     let c = &es[0]["cross_check"];
     assert_eq!(c["disagree"], 0);
     assert!(c["agree"].as_u64().unwrap() > 0, "{c}");
@@ -134,9 +112,7 @@ fn bad_options_are_input_errors() {
         &["--entry", "No such entry"][..],
         &["--invariant", "Stopping car"][..],
     ] {
-        let (code, _, err) = prove(args, &f);
-        assert_eq!(code, Some(2), "{args:?}: {err}");
-        assert!(err.contains("error"), "{args:?}: {err}");
+        prove(args, &f).assert_code(2).assert_stderr("error");
     }
     let _ = std::fs::remove_file(f);
 }
@@ -144,9 +120,9 @@ fn bad_options_are_input_errors() {
 #[test]
 fn profile_reports_cpu_and_queries() {
     let f = archive_file("profile");
-    let (code, out, err) = prove(&["--json", "--profile", "--entry", "Stopping car"], &f);
-    assert_eq!(code, Some(0), "{err}");
-    let es = entries(&out);
+    let es = prove(&["--json", "--profile", "--entry", "Stopping car"], &f)
+        .assert_code(0)
+        .entries();
     let e = &es[0];
     assert!(e["cpu_s"].as_f64().unwrap() > 0.0, "{e}");
     assert!(e["arith_cpu_s"].is_f64(), "{e}");
@@ -158,8 +134,8 @@ fn profile_reports_cpu_and_queries() {
     assert!(slow[0]["atoms"].as_u64().unwrap() > 0, "{p}");
     assert!(["valid", "invalid", "unknown"].contains(&slow[0]["verdict"].as_str().unwrap()));
     // Without --profile there is no profile.
-    let (_, out, _) = prove(&["--json", "--entry", "Stopping car"], &f);
-    assert!(entries(&out)[0].get("profile").is_none());
+    let es = prove(&["--json", "--entry", "Stopping car"], &f).entries();
+    assert!(es[0].get("profile").is_none());
     let _ = std::fs::remove_file(f);
 }
 
@@ -167,15 +143,14 @@ fn profile_reports_cpu_and_queries() {
 /// file, is not a theorem of the model (exit 1, its counterexample in the JSON).
 #[test]
 fn the_model_proves_and_its_nn_property_is_not_a_theorem() {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/highway"));
-    let (code, out, err) = prove(&["--json"], &dir.join("abz25.kyx"));
-    assert_eq!(code, Some(0), "{err}");
-    let es = entries(&out);
+    let run = prove(&["--json"], ABZ25);
+    let out = &run.assert_code(0).stdout;
+    let es = run.entries();
     assert!(es.len() >= 8);
     assert!(es.iter().all(|e| e["status"] == "proved"), "{out}");
-    let (code, out, err) = prove(&["--json"], &dir.join("abz25-nn-property.kyx"));
-    assert_eq!(code, Some(1), "{err}");
-    let es = entries(&out);
+    let es = prove(&["--json"], ABZ25_NN_PROPERTY)
+        .assert_code(1)
+        .entries();
     assert_eq!(es[0]["status"], "not_proved");
     let failure = &es[0]["failure"];
     assert_eq!(failure["reason"], "counterexample", "{failure}");
@@ -187,11 +162,6 @@ fn the_model_proves_and_its_nn_property_is_not_a_theorem() {
 /// loop come first in the model), and is also proved on its own (directly).
 #[test]
 fn nn_theorem_by_refinement_in_an_archive_run() {
-    let model = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../models/highway/abz25.kyx"
-    );
-    let model = PathBuf::from(model);
     let names = [
         "ABZ/Safety - Back",
         "ABZ/Refinement modelNN",
@@ -201,14 +171,12 @@ fn nn_theorem_by_refinement_in_an_archive_run() {
     for n in &names {
         args.extend(["--entry", n]);
     }
-    let (code, out, err) = prove(&args, &model);
-    assert_eq!(code, Some(0), "{err}");
-    let es = entries(&out);
+    let es = prove(&args, ABZ25).assert_code(0).entries();
     assert_eq!(es[2]["name"], names[2]);
     assert_eq!(es[2]["refinements_used"], 1, "{}", es[2]);
-    let (code, out, err) = prove(&["--json", "--entry", names[2]], &model);
-    assert_eq!(code, Some(0), "{err}");
-    let es = entries(&out);
+    let es = prove(&["--json", "--entry", names[2]], ABZ25)
+        .assert_code(0)
+        .entries();
     assert!(es[0].get("refinements_used").is_none(), "{}", es[0]);
     assert!(es[0]["goals"].as_u64().unwrap() > 100, "{}", es[0]);
 }
@@ -246,23 +214,23 @@ fn false_theorems_are_rejected_or_refuted() {
             "appears twice in one ODE",
         ),
     ];
+    let dir = scratch("false_theorems");
     for (i, (decls, problem, code, expect)) in cases.iter().enumerate() {
-        let p = std::env::temp_dir().join(format!("dlguard-false-{i}-{}.kyx", std::process::id()));
-        std::fs::write(
-            &p,
-            format!("ArchiveEntry \"f{i}\"\n {decls} Problem {problem} End.\nEnd.\n")
+        let p = write(
+            &dir,
+            &format!("false-{i}.kyx"),
+            &format!("ArchiveEntry \"f{i}\"\n {decls} Problem {problem} End.\nEnd.\n")
                 .replace("\n  Problem", "\n Problem"),
-        )
-        .unwrap();
-        let (status, stdout, stderr) = prove(&["--timeout", "5"], &p);
-        let all = format!("{stdout}{stderr}");
-        assert_eq!(status, Some(*code), "{problem}: {all}");
+        );
+        let run = prove(&["--timeout", "5"], &p);
+        let (stdout, all) = (&run.stdout, format!("{}{}", run.stdout, run.stderr));
+        assert_eq!(run.code, Some(*code), "{problem}: {all}");
         assert!(
             all.contains(expect),
             "{problem}: expected {expect:?} in {all}"
         );
         assert!(!stdout.contains("    proved"), "{problem}: {all}");
-        let (_, json, _) = prove(&["--json", "--timeout", "5"], &p);
+        let json = prove(&["--json", "--timeout", "5"], &p).stdout;
         assert!(!json.contains("\"proved\""), "{problem}: {json}");
         let _ = std::fs::remove_file(p);
     }
@@ -272,35 +240,34 @@ fn false_theorems_are_rejected_or_refuted() {
 /// loop invariant is used where the problem has none.
 #[test]
 fn legacy_detection_and_tactic_hints() {
-    let legacy =
-        std::env::temp_dir().join(format!("dlguard-prove-legacy-{}.kyx", std::process::id()));
-    std::fs::write(
-        &legacy,
+    let dir = scratch("legacy");
+    let legacy = write(
+        &dir,
+        "legacy.kyx",
         "Functions.\n  R m.\nEnd.\nProgramVariables.\n  R x.\nEnd.\nProblem.\n  x <= m -> [{x := x;}*@invariant(x <= m)] x <= m\nEnd.\n",
-    )
-    .unwrap();
-    let (code, out, err) = prove(&["--json"], &legacy);
-    assert_eq!(code, Some(0), "{err}");
-    assert_eq!(entries(&out)[0]["status"], "proved");
+    );
+    let es = prove(&["--json"], &legacy).assert_code(0).entries();
+    assert_eq!(es[0]["status"], "proved");
     // The legacy reader also takes the current syntax: forcing it changes nothing there.
     let f = archive_file("forced");
-    let (code, out, _) = prove(&["--legacy", "--json"], &f);
-    let (code2, out2, _) = prove(&["--json"], &f);
-    assert_eq!(code, code2);
-    let statuses =
-        |o: &str| -> Vec<String> { entries(o).iter().map(|e| e["status"].to_string()).collect() };
-    assert_eq!(statuses(&out), statuses(&out2));
-    let hinted =
-        std::env::temp_dir().join(format!("dlguard-prove-hint-{}.kyx", std::process::id()));
-    std::fs::write(
-        &hinted,
+    let forced = prove(&["--legacy", "--json"], &f);
+    let detected = prove(&["--json"], &f);
+    assert_eq!(forced.code, detected.code);
+    let statuses = |r: &Run| -> Vec<String> {
+        r.entries()
+            .iter()
+            .map(|e| e["status"].to_string())
+            .collect()
+    };
+    assert_eq!(statuses(&forced), statuses(&detected));
+    let hinted = write(
+        &dir,
+        "hint.kyx",
         "ArchiveEntry \"h\"\nProgramVariables Real x, v; End.\n\
          Problem x <= 5 & v = 0 -> [{{x := x + v;}; ?x + v <= 5;}*] x <= 5 End.\n\
          Tactic \"t\" implyR(1); loop(\"x <= 5\", 1); <(QE, QE, QE) End.\nEnd.\n",
-    )
-    .unwrap();
-    let (code, out, err) = prove(&["--json"], &hinted);
-    assert_eq!(code, Some(0), "{err}");
-    let note = entries(&out)[0]["note"].as_str().unwrap_or("").to_string();
+    );
+    let es = prove(&["--json"], &hinted).assert_code(0).entries();
+    let note = es[0]["note"].as_str().unwrap_or("").to_string();
     assert!(note.contains("1 invariant hint"), "{note}");
 }

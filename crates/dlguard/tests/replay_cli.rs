@@ -1,38 +1,22 @@
 //! `dlguard replay` end to end: the summary and JSONL on a fixture, and every bad input an
 //! exit-status-2 error that names its line.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(p)
-}
+use common::{
+    dlguard, read_json_lines, repo_text, scratch, write, Cmd, Run, FIRST_NET, IMPROVED_NET,
+    REGIONS_FIXTURE,
+};
 
 fn fixture() -> String {
-    std::fs::read_to_string(repo("crates/replay/tests/data/improved-regions.jsonl")).unwrap()
+    repo_text(REGIONS_FIXTURE)
 }
 
-fn dlguard(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(args)
-        .current_dir(repo(""))
-        .output()
-        .expect("run dlguard")
-}
-
-fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlguard-replay-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn replay(regions: &Path, extra: &[&str]) -> Output {
-    let r = regions.display().to_string();
-    let mut args = vec!["replay", "--net", "nets/improved.onnx", "--regions", &r];
-    args.extend_from_slice(extra);
-    dlguard(&args)
+/// `dlguard replay --net nets/improved.onnx --regions REGIONS EXTRA`.
+fn replay(regions: &str, extra: &[&str]) -> Run {
+    Cmd::new(&["replay", "--net", IMPROVED_NET, "--regions", regions])
+        .args(extra)
+        .run()
 }
 
 #[test]
@@ -45,20 +29,15 @@ fn summary_and_lines_account_for_every_region() {
     v["witness_input_exact"] = serde_json::Value::Null;
     text.push_str(&v.to_string());
     text.push('\n');
-    let regions = scratch("ok.jsonl", &text);
-    let out_path = regions.with_file_name("replays.jsonl");
-    let o = out_path.display().to_string();
-    let r = replay(
+    let dir = scratch("summary");
+    let regions = write(&dir, "ok.jsonl", &text);
+    let o = dir.join("replays.jsonl").display().to_string();
+    let s = replay(
         &regions,
         &["--json", "--out", &o, "--samples-per-region", "3"],
-    );
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
-    let s: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    )
+    .assert_code(0)
+    .json();
     assert_eq!(s["regions"], 13);
     assert_eq!(s["replayed"], 12);
     assert_eq!(s["skipped"]["uncertain"], 1);
@@ -66,11 +45,7 @@ fn summary_and_lines_account_for_every_region() {
     assert_eq!(s["brake_crashes"], 3, "{s}");
     assert_eq!(s["euler_crashes"], 2, "{s}");
     assert_eq!(s["samples_drawn"], 36, "{s}");
-    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&out_path)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = read_json_lines(&o);
     assert_eq!(lines.len(), 12);
     let crashed = lines.iter().filter(|l| l["crashed"] == true).count();
     assert_eq!(crashed, 6);
@@ -83,12 +58,11 @@ fn summary_and_lines_account_for_every_region() {
 
 /// Runs replay on `text` and expects exit 2 with a message naming `line` and containing `what`.
 fn refused(name: &str, text: &str, line: usize, what: &str) {
-    let regions = scratch(name, text);
+    let regions = write(&scratch(name), name, text);
     let r = replay(&regions, &[]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "{name}: {err}");
-    assert!(err.contains(&format!("line {line}:")), "{name}: {err}");
-    assert!(err.contains(what), "{name}: `{what}` not in {err}");
+    r.assert_code(2)
+        .assert_stderr(&format!("line {line}:"))
+        .assert_stderr(what);
     assert!(r.stdout.is_empty(), "{name}: no summary on bad input");
 }
 
@@ -150,16 +124,9 @@ fn bad_regions_files_are_refused_naming_the_line() {
 
 #[test]
 fn regions_of_another_network_are_refused() {
-    let regions = scratch("other.jsonl", &fixture());
-    let r = dlguard(&[
-        "replay",
-        "--net",
-        "nets/first.onnx",
-        "--regions",
-        &regions.display().to_string(),
-    ]);
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "{err}");
+    let regions = write(&scratch("other"), "other.jsonl", &fixture());
+    let r = dlguard(&["replay", "--net", FIRST_NET, "--regions", &regions]);
+    let err = &r.assert_code(2).stderr;
     assert!(
         err.contains("line 1:") && err.contains("another network"),
         "{err}"
@@ -168,13 +135,12 @@ fn regions_of_another_network_are_refused() {
 
 #[test]
 fn bad_flags_are_refused() {
-    let regions = scratch("flags.jsonl", &fixture());
+    let regions = write(&scratch("flags"), "flags.jsonl", &fixture());
     for extra in [
         &["--sim-freq", "0"][..],
         &["--bmin", "7"],
         &["--samples-per-region", "100000"],
     ] {
-        let r = replay(&regions, extra);
-        assert_eq!(r.status.code(), Some(2), "{extra:?}");
+        replay(&regions, extra).assert_code(2);
     }
 }

@@ -2,6 +2,9 @@
 //! `../shared`), and its HTML report loaded in a real headless browser (chromium; the test says
 //! SKIP when it is not installed, `.ci/run` installs it).
 
+mod common;
+
+use common::{on_path, repo, scratch, Cmd, Run};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -16,29 +19,19 @@ const TABLES: [&str; 6] = [
     "retrain",
 ];
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
 /// A clone of what `reproduce` reads (models, nets, configs; no `../shared` beside it), and the
 /// run's output directory, made once for all tests here.
-fn quick_run() -> &'static (PathBuf, std::process::Output) {
-    static RUN: OnceLock<(PathBuf, std::process::Output)> = OnceLock::new();
+fn quick_run() -> &'static (PathBuf, Run) {
+    static RUN: OnceLock<(PathBuf, Run)> = OnceLock::new();
     RUN.get_or_init(|| {
-        let base = std::env::temp_dir().join(format!("dlguard-reproduce-{}", std::process::id()));
-        let clone = base.join("clone");
+        let clone = scratch("reproduce").join("clone");
         for dir in ["models", "nets", "configs"] {
             copy_dir(&repo().join(dir), &clone.join(dir));
         }
         assert!(!clone.join("../shared").exists());
-        let out = Command::new(env!("CARGO_BIN_EXE_dlguard"))
-            .args(["reproduce", "--quick", "--out", "report"])
+        let out = Cmd::new(&["reproduce", "--quick", "--out", "report"])
             .current_dir(&clone)
-            .output()
-            .expect("run dlguard reproduce");
+            .run();
         (clone.join("report"), out)
     })
 }
@@ -59,12 +52,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// The shared quick run's output directory, after checking that the run exited 0.
 fn quick_run_succeeded() -> &'static PathBuf {
     let (dir, out) = quick_run();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    out.assert_code(0);
     dir
 }
 
@@ -147,12 +135,7 @@ fn quick_reproduction_runs_from_the_repository_alone() {
 fn chromium() -> Option<&'static str> {
     ["chromium", "chromium-browser", "google-chrome"]
         .into_iter()
-        .find(|b| {
-            Command::new(b)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
+        .find(|b| on_path(b))
 }
 
 /// The report in a real browser: every table and figure present, every image decoded (natural

@@ -1,36 +1,24 @@
 //! `dlguard train`: bad configurations exit with status 2 and a located message; a short run
 //! writes the network, log, plot and used configuration, and prints the JSON summary.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-const IMPROVED: &str = include_str!("../../../configs/train/improved.toml");
+use common::{scratch, write, Cmd, Run, IMPROVED_CONFIG as IMPROVED};
+use std::path::Path;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlguard-train-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// `dlguard train --config CONFIG --out OUT EXTRA`.
+fn train(config: &str, out: &Path, extra: &[&str]) -> Run {
+    Cmd::new(&["train", "--config", config, "--out"])
+        .arg(out)
+        .args(extra)
+        .run()
 }
 
-fn train(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .arg("train")
-        .args(args)
-        .output()
-        .expect("run dlguard")
-}
-
-fn run_with_config(name: &str, text: &str) -> Output {
+/// Trains with the configuration `text`, written to `c.toml` in a scratch directory of its own.
+fn run_with_config(name: &str, text: &str) -> Run {
     let dir = scratch(name);
-    let cfg = dir.join("c.toml");
-    std::fs::write(&cfg, text).unwrap();
-    let out = dir.join("n.onnx");
-    train(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ])
+    let cfg = write(&dir, "c.toml", text);
+    train(&cfg, &dir.join("n.onnx"), &[])
 }
 
 fn line_of(text: &str, prefix: &str) -> usize {
@@ -41,8 +29,7 @@ fn line_of(text: &str, prefix: &str) -> usize {
 fn missing_key_exits_2_with_location() {
     let text = IMPROVED.replace("batch_size = 32\n", "");
     let o = run_with_config("missing", &text);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = &o.assert_code(2).stderr;
     assert!(err.contains("batch_size"), "{err}");
     assert!(err.contains("c.toml:"), "no file location: {err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -52,8 +39,7 @@ fn missing_key_exits_2_with_location() {
 fn bad_toml_exits_2_with_line_and_column() {
     let text = IMPROVED.replace("gamma = 0.9", "gamma = [0.9");
     let o = run_with_config("syntax", &text);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = &o.assert_code(2).stderr;
     let line = line_of(&text, "gamma");
     assert!(
         err.contains(&format!("c.toml:{line}:")) || err.contains(&format!("c.toml:{}:", line + 1)),
@@ -65,23 +51,20 @@ fn bad_toml_exits_2_with_line_and_column() {
 fn wrong_type_and_range_exit_2() {
     let text = IMPROVED.replace("steps = 40000", "steps = \"many\"");
     let o = run_with_config("type", &text);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = &o.assert_code(2).stderr;
     assert!(
         err.contains(&format!("c.toml:{}:", line_of(&text, "steps"))),
         "{err}"
     );
     let text = IMPROVED.replace("invariant_fraction = 0.8", "invariant_fraction = 1.8");
     let o = run_with_config("range", &text);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = &o.assert_code(2).stderr;
     assert!(err.contains("invariant_fraction"), "{err}");
     assert!(
         err.contains(&format!("c.toml:{}:", line_of(&text, "invariant_fraction"))),
         "{err}"
     );
-    let o = train(&["--config", "/nonexistent/x.toml", "--out", "/tmp/x.onnx"]);
-    assert_eq!(o.status.code(), Some(2));
+    train("/nonexistent/x.toml", Path::new("/tmp/x.onnx"), &[]).assert_code(2);
 }
 
 /// Settings that used to be accepted silently: no gradient steps, a batch larger than the replay
@@ -105,8 +88,7 @@ fn degenerate_settings_exit_2() {
         let text = IMPROVED.replace(from, to);
         assert_ne!(text, IMPROVED, "{from} not in the configuration");
         let o = run_with_config(name, &text);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        let err = &o.assert_code(2).stderr;
         assert!(err.contains(key), "{name}: {err}");
         assert!(
             err.contains(&format!("c.toml:{}:", line_of(&text, key))),
@@ -119,58 +101,36 @@ fn degenerate_settings_exit_2() {
 #[test]
 fn unwritable_out_fails_before_training() {
     let dir = scratch("out");
-    let cfg = dir.join("c.toml");
-    std::fs::write(&cfg, IMPROVED).unwrap();
+    let cfg = write(&dir, "c.toml", IMPROVED);
     let start = std::time::Instant::now();
     let as_dir = dir.join("d.onnx");
     std::fs::create_dir_all(&as_dir).unwrap();
-    let o = train(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        as_dir.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("is a directory"), "{err}");
+    train(&cfg, &as_dir, &[])
+        .assert_code(2)
+        .assert_stderr("is a directory");
     let blocked = dir.join("c.toml").join("n.onnx");
-    let o = train(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        blocked.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--out"), "{err}");
+    train(&cfg, &blocked, &[])
+        .assert_code(2)
+        .assert_stderr("--out");
     assert!(start.elapsed() < std::time::Duration::from_secs(20));
 }
 
 #[test]
 fn short_run_writes_everything() {
     let dir = scratch("run");
-    let cfg = dir.join("small.toml");
     // Small and quick even in a debug build: 400 steps, 20 evaluation episodes.
     let text = IMPROVED
         .replace("episodes = 200", "episodes = 20")
         .replace("every = 1000", "every = 200");
-    std::fs::write(&cfg, text).unwrap();
+    let cfg = write(&dir, "small.toml", &text);
     let out = dir.join("net.onnx");
-    let o = train(&[
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--steps",
-        "400",
-        "--seed",
-        "7",
-        "--shielded",
-        "--json",
-    ]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{stderr}");
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json summary");
+    let j = train(
+        &cfg,
+        &out,
+        &["--steps", "400", "--seed", "7", "--shielded", "--json"],
+    )
+    .assert_code(0)
+    .json();
     for k in [
         "steps",
         "time_s",

@@ -1,20 +1,18 @@
 //! `dlguard verify --net N --vnnlib P`: verdicts and exit status, the VNN-COMP counterexample
 //! format, `--json`, the regions JSONL, and bad input (exit 2), on a network the test exports.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn dlguard(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(args)
-        .output()
-        .expect("run dlguard")
-}
+use common::{
+    dlguard, read_json_lines, repo_file, scratch, spec_args, write, Cmd, Run, IMPROVED_NET,
+};
+use std::path::Path;
 
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dlguard-verify-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// `dlguard verify --net NET --vnnlib PROP EXTRA`.
+fn verify(net: &str, prop: &str, extra: &[&str]) -> Run {
+    Cmd::new(&["verify", "--net", net, "--vnnlib", prop])
+        .args(extra)
+        .run()
 }
 
 /// y0 = relu(x0) - relu(x1) + relu(x0 + x1) / 4 (exported as float32 ONNX); its maximum over
@@ -48,9 +46,7 @@ fn property(dir: &Path, name: &str, threshold: f64) -> String {
          (assert (<= X_0 1.0))\n(assert (>= X_0 -1.0))\n(assert (<= X_1 1.0))\n(assert (>= X_1 -1.0))\n\
          (assert (>= Y_0 {threshold}))\n"
     );
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
+    write(dir, name, &text)
 }
 
 #[test]
@@ -59,10 +55,8 @@ fn sat_prints_a_counterexample_that_violates_the_property() {
     let (net, onnx) = tiny_net(&dir);
     let threshold = max_y0(&net) - 0.1;
     let prop = property(&dir, "sat.vnnlib", threshold);
-    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop, "--quiet"]);
-    assert_eq!(out.status.code(), Some(1), "{out:?}");
-    let text = String::from_utf8_lossy(&out.stdout);
-    let mut lines = text.lines();
+    let out = verify(&onnx, &prop, &["--quiet"]);
+    let mut lines = out.assert_code(1).stdout.lines();
     assert_eq!(lines.next(), Some("sat"));
     // ((X_0 v)\n (X_1 v)\n (Y_0 v)): parse the values back and re-evaluate the network.
     let rest: String = lines.collect::<Vec<_>>().join(" ");
@@ -91,19 +85,14 @@ fn unsat_and_json_fields() {
     let dir = scratch("unsat");
     let (net, onnx) = tiny_net(&dir);
     let prop = property(&dir, "unsat.vnnlib", max_y0(&net) + 0.1);
-    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop, "--json"]);
-    assert_eq!(out.status.code(), Some(0), "{out:?}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let v = verify(&onnx, &prop, &["--json"]).assert_code(0).json();
     assert_eq!(v["verdict"], "unsat");
     assert!(v["counterexample"].is_null());
     assert!(v["time_s"].as_f64().unwrap() >= 0.0);
     assert!(v["branches"].as_u64().is_some() && v["lps"].as_u64().is_some());
     // Every LP backend gives the same verdict.
     for lp in ["microlp", "good-lp", "dense"] {
-        let out = dlguard(&[
-            "verify", "--net", &onnx, "--vnnlib", &prop, "--json", "--lp", lp,
-        ]);
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        let v = verify(&onnx, &prop, &["--json", "--lp", lp]).json();
         assert_eq!(v["verdict"], "unsat", "--lp {lp}");
     }
 }
@@ -114,23 +103,13 @@ fn all_regions_jsonl_is_consistent() {
     let (net, onnx) = tiny_net(&dir);
     let prop = property(&dir, "regions.vnnlib", 0.5);
     let regions = dir.join("regions.jsonl").display().to_string();
-    let out = dlguard(&[
-        "verify",
-        "--net",
+    verify(
         &onnx,
-        "--vnnlib",
         &prop,
-        "--all-regions",
-        "--regions",
-        &regions,
-        "--json",
-    ]);
-    assert_eq!(out.status.code(), Some(1), "{out:?}");
-    let text = std::fs::read_to_string(&regions).unwrap();
-    let rows: Vec<serde_json::Value> = text
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
-        .collect();
+        &["--all-regions", "--regions", &regions, "--json"],
+    )
+    .assert_code(1);
+    let rows = read_json_lines(&regions);
     assert!(!rows.is_empty());
     for r in &rows {
         for key in [
@@ -189,43 +168,18 @@ fn all_regions_jsonl_is_consistent() {
 fn bad_input_exits_2_with_location() {
     let dir = scratch("bad");
     let (_, onnx) = tiny_net(&dir);
-    let bad = dir.join("bad.vnnlib");
-    std::fs::write(&bad, "(declare-const X_0 Real)\n(assert (<= X_0 1.0)\n").unwrap();
-    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", bad.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2), "{out:?}");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad.vnnlib"), "no file name in: {err}");
-    let garbage = dir.join("garbage.onnx");
-    std::fs::write(&garbage, b"not a protobuf").unwrap();
+    let bad = write(
+        &dir,
+        "bad.vnnlib",
+        "(declare-const X_0 Real)\n(assert (<= X_0 1.0)\n",
+    );
+    verify(&onnx, &bad, &[])
+        .assert_code(2)
+        .assert_stderr("bad.vnnlib");
+    let garbage = write(&dir, "garbage.onnx", "not a protobuf");
     let prop = property(&dir, "p.vnnlib", 0.5);
-    let out = dlguard(&[
-        "verify",
-        "--net",
-        garbage.to_str().unwrap(),
-        "--vnnlib",
-        &prop,
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{out:?}");
-    let out = dlguard(&[
-        "verify",
-        "--net",
-        &onnx,
-        "--vnnlib",
-        &prop,
-        "--timeout",
-        "-1",
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{out:?}");
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
+    verify(&garbage, &prop, &[]).assert_code(2);
+    verify(&onnx, &prop, &["--timeout", "-1"]).assert_code(2);
 }
 
 /// A graph ending in ArgMax outputs an action index: its scores are verified only on request,
@@ -233,10 +187,7 @@ fn stderr(out: &Output) -> String {
 #[test]
 fn argmax_graphs_need_scores_and_say_so() {
     let dir = scratch("argmax");
-    let net = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../nn/tests/data/sb3_argmax.onnx")
-        .display()
-        .to_string();
+    let net = repo_file("crates/nn/tests/data/sb3_argmax.onnx");
     let mut text = String::new();
     for i in 0..6 {
         text.push_str(&format!("(declare-const X_{i} Real)\n"));
@@ -251,15 +202,13 @@ fn argmax_graphs_need_scores_and_say_so() {
     }
     text.push_str("(assert (>= Y_0 1000000.0))\n");
     let prop = write(&dir, "scores.vnnlib", &text);
-    let out = dlguard(&["verify", "--net", &net, "--vnnlib", &prop]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("ArgMax"), "{}", stderr(&out));
-    assert!(stderr(&out).contains("--scores"), "{}", stderr(&out));
-    let out = dlguard(&[
-        "verify", "--net", &net, "--vnnlib", &prop, "--scores", "--json",
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    verify(&net, &prop, &[])
+        .assert_code(2)
+        .assert_stderr("ArgMax")
+        .assert_stderr("--scores");
+    let v = verify(&net, &prop, &["--scores", "--json"])
+        .assert_code(0)
+        .json();
     assert_eq!(v["verdict"], "unsat");
     assert_eq!(v["network_output"], "scores");
     assert_eq!(v["certified"], true);
@@ -283,9 +232,9 @@ fn dimension_mismatches_are_refused() {
     ];
     for (i, (text, expect)) in cases.iter().enumerate() {
         let prop = write(&dir, &format!("d{i}.vnnlib"), text);
-        let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop]);
-        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-        assert!(stderr(&out).contains(expect), "{}", stderr(&out));
+        verify(&onnx, &prop, &[])
+            .assert_code(2)
+            .assert_stderr(expect);
     }
 }
 
@@ -299,9 +248,7 @@ fn vacuous_properties_are_not_unsat() {
                 (assert (>= X_0 1.0))\n(assert (<= X_0 0.0))\n(assert (<= X_1 1.0))\n(assert (>= X_1 -1.0))\n\
                 (assert (>= Y_0 -100.0))\n";
     let prop = write(&dir, "empty-box.vnnlib", text);
-    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop, "--json"]);
-    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = verify(&onnx, &prop, &["--json"]).assert_code(3).json();
     assert_eq!(v["verdict"], "vacuous", "{v}");
     assert!(v["reason"].as_str().unwrap().contains("empty"), "{v}");
     // A box that is empty in one disjunct only: the other disjunct is still searched.
@@ -310,8 +257,7 @@ fn vacuous_properties_are_not_unsat() {
                             (and (>= X_0 -1.0) (<= X_0 1.0) (<= X_1 1.0) (>= X_1 -1.0))))\n\
                 (assert (>= Y_0 -100.0))\n";
     let prop = write(&dir, "half.vnnlib", text);
-    let out = dlguard(&["verify", "--net", &onnx, "--vnnlib", &prop]);
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    verify(&onnx, &prop, &[]).assert_code(1);
 }
 
 /// `tolerance=0` keeps the answers (the interval decisions have a rounding floor), and an
@@ -324,7 +270,7 @@ fn settings_cannot_remove_the_soundness_margin() {
     let unsat = property(&dir, "unsat.vnnlib", top + 0.05);
     let sat = property(&dir, "sat.vnnlib", top - 0.05);
     let with_setting = |prop: &str, setting: &str, extra: &[&str]| {
-        let mut args = vec![
+        Cmd::new(&[
             "verify",
             "--net",
             &onnx,
@@ -332,19 +278,16 @@ fn settings_cannot_remove_the_soundness_margin() {
             prop,
             "--setting",
             setting,
-        ];
-        args.extend_from_slice(extra);
-        dlguard(&args)
+        ])
+        .args(extra)
+        .run()
     };
     for (prop, code) in [(&unsat, 0), (&sat, 1)] {
-        let out = with_setting(prop, "tolerance=0", &[]);
-        assert_eq!(out.status.code(), Some(code), "{}", stderr(&out));
+        with_setting(prop, "tolerance=0", &[]).assert_code(code);
     }
     let out = with_setting(&unsat, "certify=false", &[]);
-    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
-    assert!(String::from_utf8_lossy(&out.stdout).starts_with("unsat (uncertified)"));
-    let out = with_setting(&unsat, "certify=false", &["--json"]);
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(out.assert_code(3).stdout.starts_with("unsat (uncertified)"));
+    let v = with_setting(&unsat, "certify=false", &["--json"]).json();
     assert_eq!(v["certified"], false, "{v}");
 }
 
@@ -362,20 +305,11 @@ fn polynomial_front_door() {
     let fixed = write(&dir, "fixed", "\"c\" => 1\n");
     let in_box = "-1 <= x0 & x0 <= 1 & -1 <= x1 & x1 <= 1";
     let run = |formula: &str, fixed: &str, extra: &[&str]| {
-        let mut args = vec![
-            "verify",
-            "--net",
-            &onnx,
-            "--spec",
-            formula,
-            "--fixed",
-            fixed,
-            "--mapping",
-            &mapping,
-            "--quiet",
-        ];
-        args.extend_from_slice(extra);
-        dlguard(&args)
+        Cmd::new(&["verify", "--net", &onnx])
+            .args(spec_args(formula, fixed, &mapping))
+            .arg("--quiet")
+            .args(extra)
+            .run()
     };
     for (i, formula) in [
         "1 <= x0 & x0 <= 0 & -1 <= x1 & x1 <= 1 -> y0 <= c".to_string(),
@@ -385,42 +319,31 @@ fn polynomial_front_door() {
     .enumerate()
     {
         let f = write(&dir, &format!("f{i}"), formula);
-        let out = run(&f, &fixed, &["--json"]);
-        assert_eq!(out.status.code(), Some(3), "{formula}: {}", stderr(&out));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = run(&f, &fixed, &["--json"]).assert_code(3).json();
         assert_eq!(v["verdict"], "vacuous", "{formula}: {v}");
     }
     // A real property on the same files is decided as before.
     let f = write(&dir, "real", &format!("{in_box} -> y0 <= 100"));
-    let out = run(&f, &fixed, &[]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    run(&f, &fixed, &[]).assert_code(0);
     // Fixing the output.
     let bad = write(&dir, "bad-fixed", "\"c\" => 1,\n\"y0\" => 10000\n");
-    let out = run(&f, &bad, &[]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(
-        stderr(&out).contains("`y0` is a network output"),
-        "{}",
-        stderr(&out)
-    );
+    run(&f, &bad, &[])
+        .assert_code(2)
+        .assert_stderr("`y0` is a network output");
 }
 
 #[test]
 fn empty_shield_speed_interval_is_refused() {
-    let net = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../nets/improved.onnx")
-        .display()
-        .to_string();
-    let out = dlguard(&[
+    dlguard(&[
         "evaluate",
         "--net",
-        &net,
+        IMPROVED_NET,
         "--episodes",
         "1",
         "--invariant-speeds",
         "40",
         "0",
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-    assert!(stderr(&out).contains("lo <= hi"), "{}", stderr(&out));
+    ])
+    .assert_code(2)
+    .assert_stderr("lo <= hi");
 }

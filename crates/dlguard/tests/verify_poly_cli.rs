@@ -1,27 +1,19 @@
 //! `dlguard verify --net N --spec F --fixed X --mapping M` and `--spec-kyx FILE --entry NAME`,
 //! run as a binary on networks the test exports itself, plus the bad-input errors (exit 2).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn dlguard(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dlguard"))
-        .args(args)
-        .output()
-        .expect("run dlguard")
-}
+use common::{
+    abz25, read_json_lines, scratch, spec_args, spec_export, write, Cmd, Run, ABZ25,
+    NN_MONITOR_ENTRY,
+};
+use std::path::Path;
 
-fn scratch(test: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("dlguard-verify-poly-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.display().to_string()
+/// `dlguard verify --net NET --spec SPEC --mapping MAPPING EXTRA`.
+fn verify_spec(net: &str, spec: &str, mapping: &str, extra: &[&str]) -> Run {
+    Cmd::new(&["verify", "--net", net, "--spec", spec, "--mapping", mapping])
+        .args(extra)
+        .run()
 }
 
 /// y0 = relu(a) - relu(b) + 1/4 * relu(a + b), y1 = 10 (exported as float32 ONNX).
@@ -50,25 +42,6 @@ const MAPPING: &str =
     "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n";
 const FIXED: &str = "\"speed\" => \"80*a\"\n";
 
-/// The JSON summary; the exit status must match its verdict (0 safe, 1 unsafe, 3 unknown).
-fn json(out: &Output) -> serde_json::Value {
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "no JSON on stdout ({e}); exit {:?}\nstdout: {}\nstderr: {}",
-            out.status.code(),
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        )
-    });
-    let expected = match v["verdict"].as_str() {
-        Some("safe") => 0,
-        Some("unsafe") => 1,
-        _ => 3,
-    };
-    assert_eq!(out.status.code(), Some(expected), "exit status of {v}");
-    v
-}
-
 fn rat(s: &str) -> (i128, i128) {
     match s.split_once('/') {
         Some((p, q)) => (p.parse().unwrap(), q.parse().unwrap()),
@@ -84,23 +57,11 @@ fn ncubev_format_regions_and_summary() {
     let x = write(&dir, "fixed", FIXED);
     let m = write(&dir, "mapping", MAPPING);
     let regions = dir.join("regions.jsonl").display().to_string();
-    let out = dlguard(&[
-        "verify",
-        "--net",
-        &net,
-        "--spec",
-        &f,
-        "--fixed",
-        &x,
-        "--mapping",
-        &m,
-        "--all-regions",
-        "--regions",
-        &regions,
-        "--json",
-        "--quiet",
-    ]);
-    let v = json(&out);
+    let v = Cmd::new(&["verify", "--net", &net])
+        .args(spec_args(&f, &x, &m))
+        .args(["--all-regions", "--regions", &regions, "--json", "--quiet"])
+        .run()
+        .verdict_json();
     assert_eq!(v["verdict"], "unsafe", "{v}");
     for k in ["certain", "uncertain", "refuted", "patterns"] {
         assert!(v["regions"][k].is_u64(), "regions.{k} missing: {v}");
@@ -111,10 +72,8 @@ fn ncubev_format_regions_and_summary() {
     );
     let certain = v["regions"]["certain"].as_u64().unwrap();
     assert!(certain > 0 && v["regions"]["patterns"].as_u64().unwrap() > 0);
-    let text = std::fs::read_to_string(&regions).unwrap();
     let mut seen = 0;
-    for line in text.lines() {
-        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+    for r in read_json_lines(&regions) {
         if r["status"] != "certain" {
             continue;
         }
@@ -148,18 +107,8 @@ fn kyx_property_agrees_with_ncubev_format() {
             "ArchiveEntry \"tiny disk\"\n  ProgramVariables\n    Real a; Real b; Real y0; Real y1;\n  End.\n  Problem\n    {FORMULA}\n  End.\nEnd.\n"
         ),
     );
-    let a = json(&dlguard(&[
-        "verify",
-        "--net",
-        &net,
-        "--spec",
-        &f,
-        "--mapping",
-        &m,
-        "--json",
-        "--quiet",
-    ]));
-    let b = json(&dlguard(&[
+    let a = verify_spec(&net, &f, &m, &["--json", "--quiet"]).verdict_json();
+    let b = Cmd::new(&[
         "verify",
         "--net",
         &net,
@@ -171,7 +120,9 @@ fn kyx_property_agrees_with_ncubev_format() {
         &m,
         "--json",
         "--quiet",
-    ]));
+    ])
+    .run()
+    .verdict_json();
     assert_eq!(a["verdict"], b["verdict"]);
     assert_eq!(a["regions"], b["regions"]);
 }
@@ -190,28 +141,16 @@ fn always_brake_network_is_safe() {
         "mapping",
         "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n",
     );
-    let v = json(&dlguard(&[
-        "verify",
-        "--net",
-        &net,
-        "--spec",
-        &f,
-        "--mapping",
-        &m,
-        "--json",
-        "--quiet",
-    ]));
+    let v = verify_spec(&net, &f, &m, &["--json", "--quiet"]).verdict_json();
     assert_eq!(v["verdict"], "safe", "{v}");
     assert_eq!(v["regions"]["certain"], 0);
     assert_eq!(v["regions"]["uncertain"], 0);
 }
 
-fn fails_with(args: &[&str], needle: &str) {
-    let out = dlguard(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert!(err.contains(needle), "expected `{needle}` in: {err}");
-    assert!(!err.contains("panicked"), "{err}");
+/// Exit 2, `needle` in the message, no panic.
+fn fails_with(out: Run, needle: &str) {
+    out.assert_code(2).assert_stderr(needle);
+    assert!(!out.stderr.contains("panicked"), "{}", out.stderr);
 }
 
 #[test]
@@ -221,42 +160,23 @@ fn bad_inputs_exit_2() {
     let f = write(&dir, "formula", FORMULA);
     let m = write(&dir, "mapping", MAPPING);
     fails_with(
-        &["verify", "--net", &net, "--spec", &f],
+        Cmd::new(&["verify", "--net", &net, "--spec", &f]).run(),
         "--mapping is required",
     );
     let unmapped = write(&dir, "unmapped", "-1 <= a & a <= 1 -> c <= y0");
-    fails_with(
-        &[
-            "verify",
-            "--net",
-            &net,
-            "--spec",
-            &unmapped,
-            "--mapping",
-            &m,
-        ],
-        "unmapped:1:",
-    );
+    fails_with(verify_spec(&net, &unmapped, &m, &[]), "unmapped:1:");
     let nonlin = write(
         &dir,
         "nonlin",
         "-1 <= a & a <= 1 & -1 <= b & b <= 1 -> y0*y0 <= 1",
     );
     fails_with(
-        &["verify", "--net", &net, "--spec", &nonlin, "--mapping", &m],
+        verify_spec(&net, &nonlin, &m, &[]),
         "outputs may only occur linearly",
     );
     let unbounded = write(&dir, "unbounded", "-1 <= a & a <= 1 -> y0 <= b");
     fails_with(
-        &[
-            "verify",
-            "--net",
-            &net,
-            "--spec",
-            &unbounded,
-            "--mapping",
-            &m,
-        ],
+        verify_spec(&net, &unbounded, &m, &[]),
         "input `b` has no lower bound",
     );
     let three = write(
@@ -270,7 +190,7 @@ fn bad_inputs_exit_2() {
         "-1 <= a & a <= 1 & -1 <= b & b <= 1 & -1 <= c & c <= 1 -> y0 <= c",
     );
     fails_with(
-        &["verify", "--net", &net, "--spec", &f3, "--mapping", &three],
+        verify_spec(&net, &f3, &three, &[]),
         "3 inputs but the network has 2",
     );
     let kyx = write(
@@ -279,7 +199,7 @@ fn bad_inputs_exit_2() {
         "ArchiveEntry \"x\"\n  ProgramVariables Real a; End.\n  Problem a >= 0 End.\nEnd.\n",
     );
     fails_with(
-        &[
+        Cmd::new(&[
             "verify",
             "--net",
             &net,
@@ -289,32 +209,14 @@ fn bad_inputs_exit_2() {
             "nope",
             "--mapping",
             &m,
-        ],
+        ])
+        .run(),
         "no entry named \"nope\"",
     );
+    let missing = dir.join("missing.onnx").display().to_string();
+    fails_with(verify_spec(&missing, &f, &m, &[]), "missing.onnx");
     fails_with(
-        &[
-            "verify",
-            "--net",
-            &dir.join("missing.onnx").display().to_string(),
-            "--spec",
-            &f,
-            "--mapping",
-            &m,
-        ],
-        "missing.onnx",
-    );
-    fails_with(
-        &[
-            "verify",
-            "--net",
-            &net,
-            "--spec",
-            &f,
-            "--mapping",
-            &m,
-            "--smt-timeout=-1",
-        ],
+        verify_spec(&net, &f, &m, &["--smt-timeout=-1"]),
         "--smt-timeout",
     );
 }
@@ -354,51 +256,26 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 /// formula is `monitor_chain::chain_agrees_with_the_artifact_formula_on_the_improved_network`).
 #[test]
 fn derived_monitor_on_the_paper_network_verifies() {
-    let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/abz25");
-    if !shared.is_dir() {
-        eprintln!("SKIP: ../shared/abz25 is absent");
+    let Some(abz) = abz25("") else {
         return;
-    }
+    };
     let dir = scratch("monitor");
-    let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/highway/abz25.kyx");
-    let model = model.display().to_string();
-    let bounds = write(&dir, "bounds", &artifact_observation_bounds(&shared));
-    let out = dlguard(&[
-        "monitor",
-        &model,
-        "--entry",
-        "ABZ/NN controller step",
-        "--kind",
-        "ctrl",
-        "--emit",
-        "spec",
-        "--invariant",
-        "invariantSimplified",
-        "--input-bounds",
-        &bounds,
-        "--rename",
-        "y1post=x1post,y2post=x2post,y3post=x3post",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let kyx = write(&dir, "monitor.kyx", &String::from_utf8_lossy(&out.stdout));
-    let p = |n: &str| shared.join(n).display().to_string();
+    let bounds = write(&dir, "bounds", &artifact_observation_bounds(&abz.dir));
+    let out = spec_export(ABZ25, &bounds).run();
+    let kyx = write(&dir, "monitor.kyx", &out.assert_code(0).stdout);
+    let net = abz.file("nets/nn_small_improved-ld-adjusted.onnx");
     let regions = dir.join("regions.jsonl").display().to_string();
-    let out = dlguard(&[
+    let v = Cmd::new(&[
         "verify",
         "--net",
-        &p("nets/nn_small_improved-ld-adjusted.onnx"),
+        &net,
         "--spec-kyx",
         &kyx,
         "--entry",
-        "ABZ/NN controller step monitor",
-        "--fixed",
-        &p("spec/fixed-bmin"),
-        "--mapping",
-        &p("spec/mapping"),
+        NN_MONITOR_ENTRY,
+    ])
+    .args(abz.fixed_mapping("fixed-bmin"))
+    .args([
         "--timeout",
         "20",
         "--smt-timeout",
@@ -407,8 +284,9 @@ fn derived_monitor_on_the_paper_network_verifies() {
         &regions,
         "--json",
         "--quiet",
-    ]);
-    let v = json(&out);
+    ])
+    .run()
+    .verdict_json();
     assert_eq!(v["verdict"], "unsafe", "{v}");
     let certain = v["regions"]["certain"].as_u64().unwrap();
     assert!(certain > 0, "{v}");
@@ -422,18 +300,17 @@ fn derived_monitor_on_the_paper_network_verifies() {
     };
     let fixed = logic::ncubev::parse_fixed(
         "fixed-bmin",
-        &std::fs::read_to_string(p("spec/fixed-bmin")).unwrap(),
+        &std::fs::read_to_string(abz.file("spec/fixed-bmin")).unwrap(),
     )
     .unwrap();
     let mapping = logic::ncubev::parse_mapping(
         "mapping",
-        &std::fs::read_to_string(p("spec/mapping")).unwrap(),
+        &std::fs::read_to_string(abz.file("spec/mapping")).unwrap(),
     )
     .unwrap();
-    let net = nn::onnx::load(Path::new(&p("nets/nn_small_improved-ld-adjusted.onnx"))).unwrap();
+    let net = nn::onnx::load(Path::new(&net)).unwrap();
     let mut checked = 0;
-    for line in std::fs::read_to_string(&regions).unwrap().lines() {
-        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+    for r in read_json_lines(&regions) {
         if r["status"] != "certain" {
             continue;
         }
