@@ -57,6 +57,21 @@ fn quick_run_succeeded() -> &'static PathBuf {
 }
 
 #[test]
+fn results_json_is_documented() {
+    // `results.json` is `{"run": <what reproduce --json prints>, "tables": [...]}`.
+    let dir = quick_run_succeeded();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    let mut c = common::json_docs::Checker::new();
+    c.value("`reproduce --json`", &v["run"]);
+    c.value(
+        "`reproduce --json`",
+        &serde_json::json!({ "tables": v["tables"] }),
+    );
+    c.finish();
+}
+
+#[test]
 fn quick_reproduction_runs_from_the_repository_alone() {
     let dir = quick_run_succeeded();
     let v: serde_json::Value =

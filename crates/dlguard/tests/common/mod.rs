@@ -7,6 +7,8 @@
 //! module only).
 #![allow(dead_code)]
 
+pub mod json_docs;
+
 use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 use std::process::Command;
