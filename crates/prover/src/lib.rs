@@ -4,7 +4,8 @@
 //!   calculus, box axioms for discrete programs, loop induction, the ODE solution axiom for
 //!   nilpotent systems, differential invariants/cuts/weakening, refinement rules, and the
 //!   arithmetic rule that asks the [`smt::ArithOracle`]s).
-//! * [`tactic`], [`refine_tactic`], [`ode_tactic`] — untrusted proof search on top of the kernel.
+//! * [`tactic`] — untrusted proof search on top of the kernel, one module per goal kind (its
+//!   module map says which).
 //! * [`external`] — a second solver process for cross-checking arithmetic.
 //! * [`entry`] — proving archive entries and reporting.
 
@@ -15,9 +16,7 @@ pub mod external;
 pub mod hints;
 pub mod kernel;
 pub mod ode;
-pub mod ode_tactic;
 pub mod profile;
-pub mod refine_tactic;
 pub mod syntax;
 pub mod tactic;
 
