@@ -372,6 +372,7 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 /// Takes about 35 s in release on the 2-core machine (two all-regions runs and the export's Z3
 /// side conditions).
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn chain_agrees_with_the_artifact_formula_on_the_improved_network() {
     let Some(abz) = abz25("") else {
         return;

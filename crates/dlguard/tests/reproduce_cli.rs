@@ -57,6 +57,7 @@ fn quick_run_succeeded() -> &'static PathBuf {
 }
 
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn results_json_is_documented() {
     // `results.json` is `{"run": <what reproduce --json prints>, "tables": [...]}`.
     let dir = quick_run_succeeded();
@@ -72,6 +73,7 @@ fn results_json_is_documented() {
 }
 
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn quick_reproduction_runs_from_the_repository_alone() {
     let dir = quick_run_succeeded();
     let v: serde_json::Value =
@@ -156,6 +158,7 @@ fn chromium() -> Option<&'static str> {
 /// The report in a real browser: every table and figure present, every image decoded (natural
 /// width > 0), nothing on the console. A screenshot is kept beside the report.
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn the_report_loads_in_a_headless_browser() {
     let Some(browser) = chromium() else {
         eprintln!("SKIP: no chromium installed (.ci/run installs it)");

@@ -255,6 +255,7 @@ fn artifact_observation_bounds(shared: &Path) -> String {
 /// certain region is an exact counterexample either way; the full comparison with the artifact's
 /// formula is `monitor_chain::chain_agrees_with_the_artifact_formula_on_the_improved_network`).
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn derived_monitor_on_the_paper_network_verifies() {
     let Some(abz) = abz25("") else {
         return;

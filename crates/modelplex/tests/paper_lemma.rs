@@ -92,6 +92,7 @@ fn parts() -> Parts {
 }
 
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn nn_monitor_is_correct() {
     let (m, e) = nn_monitor();
     let ctx = e.expand_predicate("ctxtConst", &[]).unwrap();

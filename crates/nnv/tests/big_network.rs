@@ -39,8 +39,8 @@ fn report(p: &nnv::Progress, t0: Instant) {
 }
 
 #[test]
-#[ignore]
-fn first_network_all_regions_diagnosis() {
+#[ignore = "probe (diagnosis aid, not a check): run it by name with -- --ignored --nocapture"]
+fn probe_first_network_all_regions() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/abz25");
     if !dir.is_dir() {
         eprintln!("SKIP: ../shared/abz25 is not available");

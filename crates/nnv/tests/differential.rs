@@ -398,10 +398,10 @@ fn all_regions_check(input_split_depth: usize) {
 
 /// All-regions enumeration on a random 25-16-16-3 network (the bench's), for profiling with
 /// settings from `NNV_SETTINGS`:
-/// `cargo test --release -p nnv --test differential all_regions_probe -- --ignored --nocapture`.
+/// `cargo test --release -p nnv --test differential probe_all_regions -- --ignored --nocapture`.
 #[test]
-#[ignore]
-fn all_regions_probe() {
+#[ignore = "probe (profiling aid, not a check): run it by name with -- --ignored --nocapture"]
+fn probe_all_regions() {
     let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut next = move || {
         state ^= state << 13;

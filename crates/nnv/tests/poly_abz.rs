@@ -105,6 +105,7 @@ fn paper_check(net: &str, formula: &str, fixed: &str, min_leaves: u64) {
 /// Improved network, all cars, `fixed-bmin` (NCubeV: 11,059 regions). About 15 s in release on
 /// the 2-core machine.
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
     paper_check(
         "nn_small_improved-ld-adjusted.onnx",
@@ -117,6 +118,7 @@ fn improved_network_all_cars_is_unsafe_with_exact_witnesses() {
 /// First network, 2 cars, `fixed` (NCubeV: 14,917 regions). About 2.5 minutes in release on the
 /// 2-core machine (the witness re-check in `BigInt` arithmetic included).
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn first_network_two_cars_is_unsafe_with_exact_witnesses() {
     paper_check(
         "highspeed-rew-1-adjusted.onnx",
@@ -154,6 +156,7 @@ fn abz_squares_are_the_speed_forms() {
 /// leaf of the relaxation is refuted exactly (consistent with the all-cars run, whose certain
 /// witnesses all have car 3 present).
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn improved_network_two_cars_bmin_candidates_are_all_refuted() {
     let Some(dir) = shared() else {
         eprintln!("SKIP: ../shared/abz25 is not available");

@@ -240,10 +240,10 @@ fn rl_benchmarks_subset_microlp_agrees_with_dense_simplex() {
 }
 
 /// One rl_benchmarks instance named by `NNV_INSTANCE` (e.g. `dubinsrejoin_case_unsafe_18`), for
-/// profiling: `NNV_INSTANCE=... cargo test --release -p nnv --test vnncomp one_instance -- --ignored --nocapture`.
+/// profiling: `NNV_INSTANCE=... cargo test --release -p nnv --test vnncomp probe_one_instance -- --ignored --nocapture`.
 #[test]
-#[ignore]
-fn one_instance() {
+#[ignore = "probe (profiling aid, not a check): run it by name with -- --ignored --nocapture"]
+fn probe_one_instance() {
     let Some(root) = shared() else {
         eprintln!("SKIP: ../shared not present");
         return;

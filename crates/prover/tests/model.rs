@@ -11,6 +11,7 @@ use std::sync::Arc;
 /// same process as the theorems: it used to come back undecided after many queries in one
 /// process (Z3's shared thread-local context and its timer), which fresh contexts fixed.
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn model_theorems_prove() {
     for name in [
         "ABZ/safeBackT invariant",

@@ -543,6 +543,7 @@ fn state() -> impl Strategy<Value = State> {
 }
 
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn proved_formulas_hold_under_every_reading_of_the_names() {
     let cases: u32 = std::env::var("SYMBOL_CASES")
         .ok()

@@ -47,6 +47,7 @@ fn improved_net_meets_the_acceptance_numbers() {
 }
 
 #[test]
+#[ignore = "paper check (slow): run by .ci/run, or cargo test --release -- --ignored --skip probe_"]
 fn improved_net_is_reproduced_from_its_recorded_config() {
     let used = repo("nets/improved.toml");
     let src = std::fs::read_to_string(&used).unwrap();
