@@ -66,11 +66,6 @@ fn the_tools_and_the_proof_outputs_are_documented() {
         "--json",
     ];
     c.json("`monitor --json`", &run(&args, &[0]));
-    let export = spec_export(MODEL, "models/highway/nn-interface/all-cars-bounds.txt")
-        .arg("--json")
-        .run();
-    export.assert_code(0);
-    c.json("`monitor --json`", &export.stdout);
     if let Some(a) = common::abz25("spec") {
         let mut args = vec!["check".to_string()];
         args.extend(a.spec_args("formula-var-cars-2cars", "fixed"));
@@ -90,9 +85,10 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
     // network with a short limit: a cut run (`reason`, undecided leaves without polytopes) that
     // still finds certain regions.
     let bounds = "models/highway/nn-interface/all-cars-bounds.txt";
-    let export = spec_export(MODEL, bounds).run();
+    let export = spec_export(MODEL, bounds).arg("--json").run();
     export.assert_code(0);
-    let spec = export.stdout;
+    c.json("`monitor --json`", &export.stdout);
+    let spec = export.json()["emitted"].as_str().unwrap().to_string();
     std::fs::write(dir.join("spec.kyx"), spec).unwrap();
     let args = [
         "verify",
