@@ -261,7 +261,7 @@ fn timeout_gives_unknown_not_safe() {
         .iter()
         .all(|r| r.status != Status::Refuted || r.decided_by != "timeout"));
     // Leaves left undecided keep their pattern and drop the polytope it determines (the unit
-    // test `decide::tests::undecided_leaves_omit_their_polytope` covers the rule itself).
+    // test `decide::report::tests::undecided_leaves_omit_their_polytope` covers the rule itself).
     for r in regions.iter().filter(|r| r.decided_by == "timeout") {
         assert!(r.polytope_omitted && r.a.is_empty() && r.b.is_empty());
         assert!(!r.pattern.is_empty());

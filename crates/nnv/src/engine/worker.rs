@@ -1,0 +1,151 @@
+//! The search loop over one input group: the root star and its LP witness, the root's
+//! over-approximation and falsification, the input-split recursion, then the depth-first
+//! exploration of the stars (rayon work stealing at every split), one decision per step: fix or
+//! split the next neuron, compose with the next layer, or check the leaf.
+//!
+//! Not for: the decisions themselves (`fix`, `split`, `overapprox`, `leaf`, `falsify`), nor
+//! the counters, modes and stop flags it reports through (the parent module).
+//!
+//! Where floating point enters: nowhere of its own; every prune and fix it acts on is certified
+//! where it is decided (the parent module lists where).
+
+use super::star::{Star, Step};
+use super::{LpKind, Mode, Search};
+use crate::lp::LpOutcome;
+use std::sync::atomic::Ordering::Relaxed;
+
+impl Search<'_> {
+    /// Runs the search from the root (caller installs the rayon pool).
+    pub fn run(&self) {
+        self.progress.groups_started.fetch_add(1, Relaxed);
+        let Some(mut root) = self.feasible_root() else {
+            return;
+        };
+        // Disjuncts the over-approximation excludes on the whole region need no falsification.
+        if self.settings.overapprox && !self.overapprox_keep(&mut root) {
+            return;
+        }
+        if self.mode == Mode::FirstCounterexample && self.sample(&root) {
+            return;
+        }
+        self.progress.open.fetch_add(1, Relaxed);
+        self.progress.branches.fetch_add(1, Relaxed);
+        match self.input_split_depth(&root) {
+            0 => self.explore(root),
+            depth => self.split_input(root, depth),
+        }
+    }
+
+    /// The root star of the group with the root LP's point as its first witness; `None` where
+    /// the LP proves the input region empty.
+    fn feasible_root(&self) -> Option<Star> {
+        let mut root = self.root();
+        // The root needs a witness; an empty input region has no counterexample.
+        let (rlo, rhi) = self.relaxed_box(&root.lo, &root.hi);
+        let rrows = self.relaxed(&root.rows);
+        let (out, y) = self.solve_duals(LpKind::Root, &rlo, &rhi, &rrows, &vec![0.0; self.n_in()]);
+        match out {
+            LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => return None,
+            LpOutcome::Optimal { x, .. } => root.points.push(x),
+            _ => {}
+        }
+        Some(root)
+    }
+
+    /// Input splitting before ReLU splitting (first-counterexample mode, few inputs): bisects
+    /// the star's box along the input with the largest width times first-layer weight mass,
+    /// drops the halves the over-approximation excludes (certified as every prune), and runs the
+    /// ReLU search on the rest after `depth` levels. The halves cover the box (the midpoint
+    /// belongs to both), so nothing is lost; the smaller boxes tighten every interval and
+    /// relaxation bound, which is what makes hard proofs short (as box contraction does).
+    fn split_input(&self, star: Star, depth: usize) {
+        if depth == 0 || self.should_stop() {
+            return self.explore(star);
+        }
+        let Some((j, mid)) = self.input_bisection(&star) else {
+            return self.explore(star);
+        };
+        let kept = self.input_halves(star, j, mid);
+        match kept.len() {
+            0 => {
+                self.progress.pruned.fetch_add(1, Relaxed);
+                self.progress.open.fetch_sub(1, Relaxed);
+            }
+            1 => {
+                let h = kept.into_iter().next().expect("one half");
+                self.split_input(h, depth - 1);
+            }
+            _ => {
+                self.progress.open.fetch_add(1, Relaxed);
+                self.progress.branches.fetch_add(1, Relaxed);
+                let mut it = kept.into_iter();
+                let (a, b) = (it.next().expect("half"), it.next().expect("half"));
+                rayon::join(
+                    || self.split_input(a, depth - 1),
+                    || self.split_input(b, depth - 1),
+                );
+            }
+        }
+    }
+
+    /// Steps the star until it is pruned, reaches its leaf or splits; the two halves of a split
+    /// are explored in parallel.
+    fn explore(&self, mut star: Star) {
+        loop {
+            if self.should_stop() {
+                break;
+            }
+            match self.step(&mut star) {
+                Step::Continue => {}
+                Step::Prune => {
+                    self.progress.pruned.fetch_add(1, Relaxed);
+                    break;
+                }
+                Step::Split(other) => {
+                    self.progress
+                        .max_depth
+                        .fetch_max(other.rows.len() as u64, Relaxed);
+                    self.progress.open.fetch_add(1, Relaxed);
+                    self.progress.branches.fetch_add(1, Relaxed);
+                    let other = *other;
+                    rayon::join(|| self.explore(star), || self.explore(other));
+                    return;
+                }
+            }
+        }
+        self.progress.open.fetch_sub(1, Relaxed);
+    }
+
+    /// Advances the star by one decision.
+    fn step(&self, star: &mut Star) -> Step {
+        let layers = &self.net.layers;
+        let last = star.layer + 1 == layers.len();
+        let next_neuron = if layers[star.layer].relu {
+            star.next_neuron()
+        } else {
+            None
+        };
+        match next_neuron {
+            Some(j) => {
+                star.neuron = j;
+                match self.fix_neuron(star) {
+                    Some(fixed) => fixed,
+                    None => self.split_neuron(star),
+                }
+            }
+            None if last => {
+                self.progress.leaves.fetch_add(1, Relaxed);
+                self.leaf(star);
+                Step::Prune
+            }
+            None => {
+                // Compose with the next layer.
+                self.next_layer(star);
+                if self.settings.overapprox && !self.overapprox_keep(star) {
+                    return Step::Prune;
+                }
+                Step::Continue
+            }
+        }
+    }
+}
