@@ -52,12 +52,13 @@ impl Search<'_> {
         Some(root)
     }
 
-    /// Input splitting before ReLU splitting (first-counterexample mode, few inputs): bisects
-    /// the star's box along the input with the largest width times first-layer weight mass,
-    /// drops the halves the over-approximation excludes (certified as every prune), and runs the
-    /// ReLU search on the rest after `depth` levels. The halves cover the box (the midpoint
-    /// belongs to both), so nothing is lost; the smaller boxes tighten every interval and
-    /// relaxation bound, which is what makes hard proofs short (as box contraction does).
+    /// Input splitting before ReLU splitting (to the depth that `input_split_depth` chooses for
+    /// the mode and the number of inputs): bisects the star's box along the input with the
+    /// largest width times first-layer weight mass, drops the halves the over-approximation
+    /// excludes (certified as every prune), and runs the ReLU search on the rest after `depth`
+    /// levels. The halves cover the box (the midpoint belongs to both), so nothing is lost; the
+    /// smaller boxes tighten every interval and relaxation bound, which is what makes hard
+    /// proofs short (as box contraction does).
     fn split_input(&self, star: Star, depth: usize) {
         if depth == 0 || self.should_stop() {
             return self.explore(star);
