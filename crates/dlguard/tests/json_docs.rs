@@ -161,6 +161,18 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
         "json",
     ];
     c.json("`sim trace --format json`", &run(&args, &[0]));
+    let args = [
+        "sim",
+        "bench",
+        "--steps",
+        "200",
+        "--rounds",
+        "1",
+        "--threads",
+        "1",
+        "--json",
+    ];
+    c.json("`sim bench --json`", &run(&args, &[0]));
     let states = run(&["sim", "initial-states", "--n", "2"], &[0]);
     std::fs::write(dir.join("states.jsonl"), states).unwrap();
     c.lines("`sim initial-states` lines", &dir.join("states.jsonl"));
