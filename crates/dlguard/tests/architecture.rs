@@ -52,19 +52,37 @@ fn module_of(src: &Path, file: &Path) -> Vec<String> {
     parts
 }
 
-/// The code of a file without comments and without its `#[cfg(test)]` tail (unit tests may
-/// reach anywhere in their crate).
+/// The code of a file without comments and without its `#[cfg(test)]` items (unit tests may
+/// reach anywhere in their crate): the item after the attribute is skipped to its closing brace.
 fn code_lines(text: &str) -> Vec<(usize, String)> {
     let mut out = Vec::new();
+    // Some(depth) while inside a test item: braces seen so far (None before its first brace).
+    let mut skipping: Option<Option<i64>> = None;
     for (i, line) in text.lines().enumerate() {
-        let t = line.trim_start();
-        if t.starts_with("#[cfg(test)]") {
-            break;
-        }
         let code = match line.find("//") {
             Some(k) => &line[..k],
             None => line,
         };
+        if skipping.is_none() && code.trim_start().starts_with("#[cfg(test)]") {
+            skipping = Some(None);
+            continue;
+        }
+        if let Some(depth) = skipping {
+            let opens = code.matches('{').count() as i64;
+            let closes = code.matches('}').count() as i64;
+            let d = depth.unwrap_or(0) + opens - closes;
+            let started = depth.is_some() || opens > 0;
+            skipping = if started && d <= 0 {
+                None
+            } else if started {
+                Some(Some(d))
+            } else if code.trim_end().ends_with(';') {
+                None // `#[cfg(test)] mod tests;` or a one-line item
+            } else {
+                Some(None)
+            };
+            continue;
+        }
         out.push((i + 1, code.to_string()));
     }
     out
@@ -289,7 +307,11 @@ fn the_circle_finder_finds_circles() {
     let dir = std::env::temp_dir().join(format!("dlguard-arch-{}", std::process::id()));
     let src = dir.join("src");
     std::fs::create_dir_all(src.join("a")).unwrap();
-    std::fs::write(src.join("lib.rs"), "pub mod a;\npub mod b;\npub mod c;\n").unwrap();
+    std::fs::write(
+        src.join("lib.rs"),
+        "pub mod a;\npub mod b;\npub mod c;\npub mod d;\n",
+    )
+    .unwrap();
     std::fs::write(
         src.join("a/mod.rs"),
         "mod x;\n// crate::c::f in a comment\n",
@@ -299,7 +321,13 @@ fn the_circle_finder_finds_circles() {
     std::fs::write(src.join("b.rs"), "pub fn g() { super::a::h() }\n").unwrap();
     std::fs::write(
         src.join("c.rs"),
-        "pub fn f() {}\n#[cfg(test)]\nmod tests { use crate::a::x; }\n",
+        "pub fn f() {}\n#[cfg(test)]\nmod tests {\n    use crate::a::x;\n}\n",
+    )
+    .unwrap();
+    // Code after a test module still counts: `d` uses `c`.
+    std::fs::write(
+        src.join("d.rs"),
+        "#[cfg(test)]\nmod tests { use crate::a::x; }\npub fn g() { crate::c::f() }\n",
     )
     .unwrap();
     let g = crate_graph(&src);
@@ -310,12 +338,11 @@ fn the_circle_finder_finds_circles() {
         .map(|c| c.iter().map(|m| m.join("::")).collect())
         .collect();
     assert_eq!(names, vec![vec!["a".to_string(), "b".to_string()]]);
-    // The comment and the test module added no edge to or from `c`.
-    assert!(!g.edges.contains_key(&vec!["c".to_string()]));
-    assert!(g
-        .edges
-        .values()
-        .all(|n| !n.contains_key(&vec!["c".to_string()])));
+    // The comment and the test modules added no edge from `c` or to `a`; `d`'s code after its
+    // test module added `d -> c`.
+    let (c, d) = (vec!["c".to_string()], vec!["d".to_string()]);
+    assert!(!g.edges.contains_key(&c));
+    assert_eq!(g.edges[&d].keys().collect::<Vec<_>>(), vec![&c]);
 }
 
 #[test]
