@@ -94,6 +94,11 @@ pub struct Args {
     /// `"network_output": "scores"`.
     #[arg(long)]
     pub scores: bool,
+    /// Also write VNN-COMP's result file (VNN-LIB properties): `sat` with the witness as
+    /// `((X_0 v) ... (Y_0 v) ...)`, `unsat` (certified only), `timeout` or `unknown`. The
+    /// competition scripts in `vnncomp/` use it.
+    #[arg(long, value_name = "RESULTS", requires = "vnnlib")]
+    pub vnncomp_result: Option<PathBuf>,
 }
 
 /// The network as the property must read it: a graph ending in ArgMax is refused unless
@@ -220,6 +225,10 @@ pub fn run(args: Args) -> CmdResult {
     .map_err(|e| Failure::input(format!("error: {e}")))?;
     writer.finish(args.quiet || args.json)?;
     print_outcome(&outcome, args.json, network_output(&net));
+    if let Some(path) = &args.vnncomp_result {
+        std::fs::write(path, vnncomp_result(&outcome))
+            .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
+    }
     Ok(verdict_exit_code(
         outcome.verdict.as_str(),
         outcome.certified,
@@ -337,6 +346,29 @@ fn report_progress(message: &dyn Fn() -> String, done: &std::sync::atomic::Atomi
 
 /// How often a run whose stderr is not a terminal prints a progress line.
 const PROGRESS_LINE_EVERY: Duration = Duration::from_secs(10);
+
+/// VNN-COMP's result file for an outcome. `unsat` only when every prune was certified (an
+/// uncertified one is `unknown`, never a claim); a vacuous property (no input satisfies the
+/// input constraints) has no counterexample, so it is `unsat` too. The witness is the exact
+/// counterexample rounded to the nearest `f64` per coordinate (the competition checks it in
+/// floating point with its own tolerance), its outputs the exact outputs rounded.
+fn vnncomp_result(o: &Outcome) -> String {
+    match (&o.verdict, &o.counterexample) {
+        (Verdict::Sat, Some(c)) => {
+            let x = c.input.iter().enumerate().map(|(i, v)| ("X", i, v));
+            let y = c.output.iter().enumerate().map(|(i, v)| ("Y", i, v));
+            let rows: Vec<String> = x
+                .chain(y)
+                .map(|(n, i, v)| format!("({n}_{i} {})", format_f64(nnv::region::to_f64(v))))
+                .collect();
+            format!("sat\n({})\n", rows.join("\n "))
+        }
+        (Verdict::Unsat, _) if o.certified => "unsat\n".into(),
+        (Verdict::Vacuous(_), _) => "unsat\n".into(),
+        (Verdict::Unknown(r), _) if r == "timeout" => "timeout\n".into(),
+        _ => "unknown\n".into(),
+    }
+}
 
 fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
     report_progress(
