@@ -63,9 +63,15 @@ fn code_lines(text: &str) -> Vec<(usize, String)> {
             Some(k) => &line[..k],
             None => line,
         };
-        if skipping.is_none() && code.trim_start().starts_with("#[cfg(test)]") {
-            skipping = Some(None);
-            continue;
+        let mut code = code;
+        if skipping.is_none() {
+            if let Some(rest) = code.trim_start().strip_prefix("#[cfg(test)]") {
+                skipping = Some(None);
+                code = rest; // the item may start on the attribute's line
+                if code.trim().is_empty() {
+                    continue;
+                }
+            }
         }
         if let Some(depth) = skipping {
             let opens = code.matches('{').count() as i64;
@@ -327,7 +333,7 @@ fn the_circle_finder_finds_circles() {
     // Code after a test module still counts: `d` uses `c`.
     std::fs::write(
         src.join("d.rs"),
-        "#[cfg(test)]\nmod tests { use crate::a::x; }\npub fn g() { crate::c::f() }\n",
+        "#[cfg(test)] mod tests {\n    use crate::a::x;\n}\npub fn g() { crate::c::f() }\n",
     )
     .unwrap();
     let g = crate_graph(&src);
