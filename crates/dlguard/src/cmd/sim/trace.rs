@@ -1,70 +1,14 @@
-//! `dlguard sim`: highway simulator traces and benchmarks.
+//! `dlguard sim trace`: one episode with a given action sequence, as CSV or JSON rows (the
+//! golden traces' format). Not the simulator (`highway::trace`).
 
-use super::{CmdResult, Failure};
+use super::{finite, parse_list, MAX_SIM_FREQ};
+use crate::cmd::{CmdResult, Failure};
 use highway::config::{
     ActionConfig, EnvConfig, Integrator, OtherVehicles, Physics, RewardConfig, SpecConfig,
 };
 use highway::trace::{csv_header, csv_line, run_trace, trace_from_reset, TraceRow};
 use highway::HighwayEnv;
 use std::io::Write;
-use std::time::Instant;
-
-/// The highest simulation frequency `--sim-freq` accepts (steps per second).
-const MAX_SIM_FREQ: u32 = 10_000;
-
-// Parsed once per process; boxing the large variant would buy nothing.
-#[allow(clippy::large_enum_variant)]
-#[derive(clap::Subcommand)]
-pub enum SimCommand {
-    /// Run one episode with a given action sequence and print a trace (one row per policy
-    /// step, row 0 after reset; stepping continues after a crash, as in highway-env).
-    Trace(TraceArgs),
-    /// Measure policy steps per second (15 Hz and 100 Hz, 4 cars, DiscreteAction,
-    /// observation included; single thread and all threads).
-    Bench(BenchArgs),
-    /// Sample initial observations inside the dL invariant (Hback + ordering of cars 3-5),
-    /// by rejection over seeded highway-env scenes (the paper's evaluation) or directly.
-    InitialStates(InitialStatesArgs),
-    /// Find a state inside the invariant where always-brake crashes at 15 Hz but not at 100 Hz
-    /// (an Euler crash) and draw the gap over time at both.
-    EulerCrash(super::euler_crash::EulerCrashArgs),
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum SamplerKind {
-    /// Reset highway-fast-v0 scenes for seeds first-seed, first-seed+1, ... and keep those inside.
-    Rejection,
-    /// Draw observations from the invariant set directly.
-    Direct,
-}
-
-#[derive(clap::Args)]
-#[command(
-    after_help = "Examples:\n  dlguard sim initial-states --n 100 > states.jsonl\n  dlguard sim initial-states --method direct --n 1000 --b-min 3 --first-seed 7\n\nOne JSON line per state: {\"obs\": the 25 normalised observation values (5 cars x presence, x, y,\nvx, vy), \"seed\": the reset seed of its scene}; the acceptance rate goes to stderr."
-)]
-pub struct InitialStatesArgs {
-    /// How states are drawn.
-    #[arg(long, value_enum, default_value = "rejection")]
-    method: SamplerKind,
-    /// Number of initial states.
-    #[arg(long, default_value_t = 1000)]
-    n: usize,
-    /// B_min of the invariant (B_max = 5, V = 40, L = 5).
-    #[arg(long, default_value_t = 5.0)]
-    b_min: f64,
-    /// Rejection: vehicles_density of the highway-fast-v0 scenes (the paper reduces it).
-    #[arg(long, default_value_t = 0.5)]
-    density: f64,
-    /// Rejection: other cars in the scene.
-    #[arg(long, default_value_t = 20)]
-    vehicles: usize,
-    /// First reset seed (rejection) or the sampler's seed (direct).
-    #[arg(long, default_value_t = 0)]
-    first_seed: u64,
-    /// Rejection: give up after this many scenes.
-    #[arg(long, default_value_t = 1_000_000)]
-    max_proposals: u64,
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum OthersArg {
@@ -208,63 +152,6 @@ pub struct TraceArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "csv")]
     format: Format,
-}
-
-#[derive(clap::Args)]
-#[command(
-    after_help = "Examples:\n  dlguard sim bench\n  dlguard sim bench --steps 100000 --threads 2 --json\n\nRecorded figures and the command that produced them: BENCHMARKS.md."
-)]
-pub struct BenchArgs {
-    /// Print machine-readable JSON.
-    #[arg(long)]
-    json: bool,
-    /// Policy steps per measurement and thread.
-    #[arg(long, default_value_t = 300_000)]
-    steps: u64,
-    /// Threads for the parallel measurement (default: all available).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Measurement rounds; each figure is the best round.
-    #[arg(long, default_value_t = 3)]
-    rounds: usize,
-}
-
-pub fn run(cmd: SimCommand) -> CmdResult {
-    match cmd {
-        SimCommand::Trace(a) => trace(a),
-        SimCommand::Bench(a) => bench(a),
-        SimCommand::InitialStates(a) => initial_states(a),
-        SimCommand::EulerCrash(a) => super::euler_crash::run(a),
-    }
-}
-
-fn parse_list<T: std::str::FromStr>(flag: &str, s: &str) -> Result<Vec<T>, Failure> {
-    if s.trim().is_empty() {
-        return Ok(Vec::new());
-    }
-    s.split(',')
-        .enumerate()
-        .map(|(k, item)| {
-            item.trim().parse::<T>().map_err(|_| {
-                Failure::input(format!(
-                    "error: --{flag}: element {} ({:?}) is not a valid {}",
-                    k + 1,
-                    item.trim(),
-                    std::any::type_name::<T>()
-                ))
-            })
-        })
-        .collect()
-}
-
-fn finite(flag: &str, v: f64) -> Result<f64, Failure> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(Failure::input(format!(
-            "error: --{flag}: {v} is not a finite number"
-        )))
-    }
 }
 
 fn build_config(a: &TraceArgs) -> Result<EnvConfig, Failure> {
@@ -450,69 +337,11 @@ fn render_trace(a: &TraceArgs) -> Result<String, Failure> {
     Ok(text)
 }
 
-fn trace(a: TraceArgs) -> CmdResult {
+pub(super) fn trace(a: TraceArgs) -> CmdResult {
     let text = render_trace(&a)?;
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())
         .map_err(|e| Failure::input(format!("error: writing the trace: {e}")))?;
-    Ok(0)
-}
-
-/// Prints one JSON object per line: `{"seed": s, "obs": [25 values]}` (plus a summary line
-/// on stderr). Replay a state with `dlguard sim trace --obs-seed` or, for rejection samples,
-/// `--config highway-fast-v0 --density D --seed s`.
-fn initial_states(a: InitialStatesArgs) -> CmdResult {
-    use highway::invariant::{rejection_sample, DirectSampler, DlConstants};
-    let b_min = finite("b-min", a.b_min)?;
-    if !(b_min > 0.0 && b_min <= 5.0) {
-        return Err(Failure::input(
-            "error: --b-min must be in (0, 5] (B_max = 5)",
-        ));
-    }
-    let consts = DlConstants::paper(b_min);
-    let states: Vec<(u64, [f64; 25])> = match a.method {
-        SamplerKind::Rejection => {
-            let cfg = EnvConfig {
-                vehicles_count: a.vehicles,
-                vehicles_density: finite("density", a.density)?,
-                action: ActionConfig::Discrete {
-                    acceleration_range: (-5.0, 5.0),
-                },
-                ..EnvConfig::highway_fast_v0()
-            };
-            let (found, stats) =
-                rejection_sample(&cfg, &consts, a.first_seed, a.n, a.max_proposals)
-                    .map_err(|e| Failure::input(format!("error: {e}")))?;
-            eprintln!(
-                "accepted {} of {} scenes ({:.2}%)",
-                stats.accepted,
-                stats.proposals,
-                100.0 * stats.accepted as f64 / stats.proposals.max(1) as f64
-            );
-            if found.len() < a.n {
-                return Err(Failure::input(format!(
-                    "error: only {} of {} states found within --max-proposals {}",
-                    found.len(),
-                    a.n,
-                    a.max_proposals
-                )));
-            }
-            found.into_iter().map(|s| (s.seed, s.obs)).collect()
-        }
-        SamplerKind::Direct => {
-            let mut sampler = DirectSampler::new(a.first_seed, consts);
-            (0..a.n as u64).map(|k| (k, sampler.sample())).collect()
-        }
-    };
-    let mut out = String::new();
-    for (seed, obs) in states {
-        out.push_str(&serde_json::json!({ "seed": seed, "obs": obs.to_vec() }).to_string());
-        out.push('\n');
-    }
-    std::io::stdout()
-        .lock()
-        .write_all(out.as_bytes())
-        .map_err(|e| Failure::input(format!("error: writing the states: {e}")))?;
     Ok(0)
 }
 
@@ -556,120 +385,10 @@ fn row_json(r: &TraceRow) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-/// Policy steps per second of `steps` steps on one environment: random actions from a
-/// cheap generator, resets (new seed) on termination or truncation included.
-fn steps_per_second(cfg: &EnvConfig, steps: u64, stream: u64) -> Result<(u64, f64), Failure> {
-    let mut env =
-        HighwayEnv::new(cfg.clone()).map_err(|e| Failure::input(format!("error: {e}")))?;
-    let mut seed = stream << 32;
-    env.reset(seed);
-    let mut state = stream.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut checksum = 0u64;
-    let t0 = Instant::now();
-    for _ in 0..steps {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        let r = env
-            .step((state % 3) as usize)
-            .map_err(|e| Failure::input(format!("error: {e}")))?;
-        checksum = checksum.wrapping_add(r.obs[6].to_bits() as u64);
-        if r.terminated || r.truncated {
-            seed += 1;
-            env.reset(seed);
-        }
-    }
-    let secs = t0.elapsed().as_secs_f64();
-    Ok((std::hint::black_box(checksum), steps as f64 / secs))
-}
-
-/// Total policy steps per second of `threads` OS threads, each stepping its own environment
-/// `steps` times, all started together (wall time covers all of them).
-fn parallel_steps_per_second(
-    cfg: &EnvConfig,
-    steps: u64,
-    threads: usize,
-    round: u64,
-) -> Result<f64, Failure> {
-    let t0 = Instant::now();
-    let results: Vec<Result<(u64, f64), Failure>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..threads as u64)
-            .map(|k| scope.spawn(move || steps_per_second(cfg, steps, (round << 8) + k + 1)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(Failure::input("error: a benchmark thread panicked")))
-            })
-            .collect()
-    });
-    let wall = t0.elapsed().as_secs_f64();
-    for r in results {
-        r?;
-    }
-    Ok((steps * threads as u64) as f64 / wall)
-}
-
-fn bench(a: BenchArgs) -> CmdResult {
-    if a.steps == 0 {
-        return Err(Failure::input("error: --steps must be positive"));
-    }
-    let threads = a
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        return Err(Failure::input("error: --threads must be positive"));
-    }
-    if a.rounds == 0 {
-        return Err(Failure::input("error: --rounds must be positive"));
-    }
-    let cfg15 = EnvConfig::probe(15);
-    let cfg100 = EnvConfig::probe(100);
-    let progress = indicatif::ProgressBar::new(3 * a.rounds as u64);
-    if a.json {
-        progress.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    // Warm-up so the first measurement does not pay for page faults and frequency ramp-up.
-    steps_per_second(&cfg15, (a.steps / 10).max(1), 99)?;
-    // Each figure is the best of `rounds` measurements: interference from other processes
-    // only ever slows a round down.
-    let (mut one15, mut all15, mut one100) = (0.0f64, 0.0f64, 0.0f64);
-    for round in 0..a.rounds as u64 {
-        progress.set_message("15 Hz, 1 thread");
-        one15 = one15.max(steps_per_second(&cfg15, a.steps, round << 8)?.1);
-        progress.inc(1);
-        progress.set_message(format!("15 Hz, {threads} threads"));
-        all15 = all15.max(parallel_steps_per_second(&cfg15, a.steps, threads, round)?);
-        progress.inc(1);
-        progress.set_message("100 Hz, 1 thread");
-        one100 = one100.max(steps_per_second(&cfg100, (a.steps / 5).max(1), round << 8)?.1);
-        progress.inc(1);
-    }
-    progress.finish_and_clear();
-    if a.json {
-        let doc = serde_json::json!({
-            "steps_per_s_15hz_1thread": one15,
-            "steps_per_s_15hz_all_threads": all15,
-            "steps_per_s_100hz_1thread": one100,
-            "threads": threads,
-        });
-        println!("{doc}");
-    } else {
-        println!("highway-v0, 1 lane, 4 IDM cars, DiscreteAction, observation included, random actions with resets");
-        println!("  15 Hz,  1 thread : {one15:>12.0} policy steps/s");
-        println!(
-            "  15 Hz, {threads:>2} threads: {all15:>12.0} policy steps/s ({:.2}x)",
-            all15 / one15
-        );
-        println!("  100 Hz, 1 thread : {one100:>12.0} policy steps/s");
-    }
-    Ok(0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cmd::sim::SimCommand;
     use clap::Parser;
 
     #[derive(Parser)]
