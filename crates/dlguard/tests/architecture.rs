@@ -8,18 +8,14 @@
 //! parent's items and a parent its children's (that is how a folder module is built); every
 //! other circle is reported with the lines that close it.
 
+mod common;
+
+use common::repo;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// Longer files are a sign that a module holds more than one concept (issue 19).
 const MAX_LINES: usize = 1000;
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     let mut entries: Vec<_> = std::fs::read_dir(dir)
@@ -263,7 +259,7 @@ fn circles(g: &Graph) -> Vec<Vec<Vec<String>>> {
 }
 
 fn crates() -> Vec<(String, PathBuf)> {
-    let mut out: Vec<(String, PathBuf)> = std::fs::read_dir(workspace().join("crates"))
+    let mut out: Vec<(String, PathBuf)> = std::fs::read_dir(repo().join("crates"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.join("src").is_dir())

@@ -4,6 +4,7 @@
 //! outputs and constants, the number of comparison atoms and the largest polynomial degree.
 
 use super::{read_file, CmdResult, Failure};
+use logic::decimal::exact_text;
 use logic::ncubev::{Source, Spec};
 use logic::poly::show_term;
 use std::fmt::Write as _;
@@ -12,12 +13,6 @@ use std::path::{Path, PathBuf};
 fn path_arg<'a>(p: &'a Option<PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
     p.as_deref()
         .ok_or_else(|| Failure::input(format!("error: dlguard check --spec needs {flag}")))
-}
-
-/// An exact rational as text: `5`, `0.3`, `1/3`.
-fn exact(r: &logic::Rational) -> String {
-    let s = logic::poly::show_rational(r);
-    s.trim_start_matches('(').trim_end_matches(')').to_string()
 }
 
 /// The three files of an NCubeV specification as given on the command line.
@@ -64,7 +59,7 @@ pub fn check_spec(files: SpecFiles, json: bool) -> CmdResult {
         let constants: Vec<_> = spec
             .constants
             .iter()
-            .map(|(n, v)| serde_json::json!({ "name": n, "value": exact(v) }))
+            .map(|(n, v)| serde_json::json!({ "name": n, "value": exact_text(v) }))
             .collect();
         let definitions: Vec<_> = spec
             .definitions
@@ -109,7 +104,7 @@ pub fn check_spec(files: SpecFiles, json: bool) -> CmdResult {
         let constants: Vec<String> = spec
             .constants
             .iter()
-            .map(|(n, v)| format!("{n} = {}", exact(v)))
+            .map(|(n, v)| format!("{n} = {}", exact_text(v)))
             .collect();
         let _ = writeln!(out, "  constants:   {}", constants.join(", "));
         if !spec.definitions.is_empty() {
