@@ -9,6 +9,10 @@ use common::{repo, scratch, shared};
 use std::path::Path;
 use std::process::Command;
 
+fn o_sat(t: &Path) -> String {
+    t.join("test_sat.onnx").display().to_string()
+}
+
 fn script(name: &str, args: &[&str]) -> i32 {
     Command::new("bash")
         .arg(repo().join("vnncomp").join(name))
@@ -121,8 +125,37 @@ fn the_competition_scripts_answer_in_its_format() {
         run_instance(&bad, &t.join("test_prop.vnnlib"), &dir, "60"),
         "error\n"
     );
+    // The result file is for VNN-LIB properties only: with a polynomial property the flag is
+    // refused (exit 2), never silently ignored.
+    let r = common::dlguard(&[
+        "verify",
+        "--net",
+        &o_sat(&t),
+        "--spec",
+        "f",
+        "--fixed",
+        "x",
+        "--mapping",
+        "m",
+        "--vnncomp-result",
+        &dir.join("poly.txt").display().to_string(),
+    ]);
+    r.assert_code(2).assert_stderr("--vnncomp-result");
+    // An unwritable result file is a located error too.
+    let r = common::dlguard(&[
+        "verify",
+        "--net",
+        &o_sat(&t),
+        "--vnnlib",
+        &t.join("test_prop.vnnlib").display().to_string(),
+        "--quiet",
+        "--vnncomp-result",
+        "/nonexistent-dir/r.txt",
+    ]);
+    r.assert_code(2)
+        .assert_stderr("cannot write /nonexistent-dir/r.txt");
     // Wrong script version or arity: refused.
-    let o = t.join("test_sat.onnx").display().to_string();
+    let o = o_sat(&t);
     assert_ne!(script("prepare_instance.sh", &["v2", "test", &o, &o]), 0);
     assert_ne!(script("run_instance.sh", &["v1", "test", &o]), 0);
 }

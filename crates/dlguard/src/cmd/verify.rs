@@ -97,7 +97,14 @@ pub struct Args {
     /// Also write VNN-COMP's result file (VNN-LIB properties): `sat` with the witness as
     /// `((X_0 v) ... (Y_0 v) ...)`, `unsat` (certified only), `timeout` or `unknown`. The
     /// competition scripts in `vnncomp/` use it.
-    #[arg(long, value_name = "RESULTS", requires = "vnnlib")]
+    // `requires` alone lets `--spec` through (clap skips the requirement when a conflicting
+    // argument is present), so the polynomial properties are excluded by name too.
+    #[arg(
+        long,
+        value_name = "RESULTS",
+        requires = "vnnlib",
+        conflicts_with_all = ["spec", "spec_kyx"]
+    )]
     pub vnncomp_result: Option<PathBuf>,
 }
 
