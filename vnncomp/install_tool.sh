@@ -6,4 +6,4 @@ if [ "${1:-}" != "v1" ]; then
   exit 1
 fi
 cd "$(dirname "$0")/.."
-cargo build --release --locked -p dlguard
+cargo build --release --locked -p dlguard -p dlguard-certcheck

@@ -199,6 +199,8 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
             "--vnnlib",
             &t("test_small.vnnlib"),
             "--json",
+            "--certificate",
+            &p("small.cert"),
         ];
         c.json(
             "`verify --json` (VNN-LIB and linear properties)",

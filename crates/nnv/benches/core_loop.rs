@@ -22,6 +22,7 @@ fn solve(
         threads,
         timeout: None,
         settings: Settings::default(),
+        certificate: false,
     };
     nnv::verify(net, spec, &options, lp, &Progress::default(), &|_| {}).unwrap()
 }

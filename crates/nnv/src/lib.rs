@@ -11,6 +11,7 @@
 //! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
 
 pub mod attack;
+pub mod cert;
 pub mod certify;
 pub mod engine;
 pub mod exact;
@@ -44,6 +45,9 @@ pub struct Options {
     pub threads: usize,
     pub timeout: Option<Duration>,
     pub settings: Settings,
+    /// Record a proof certificate ([`cert`]; `Outcome::proof` for an `unsat` verdict). Needs
+    /// `settings.certify` and turns off `settings.contract_box` (see [`certificate_settings`]).
+    pub certificate: bool,
 }
 
 impl Default for Options {
@@ -53,6 +57,7 @@ impl Default for Options {
             threads: 0,
             timeout: None,
             settings: Settings::default(),
+            certificate: false,
         }
     }
 }
@@ -97,6 +102,20 @@ pub struct Outcome {
     /// Every pruning step was certified exactly (`Settings::certify`). Without it an `unsat`
     /// rests on float LP answers and is reported as uncertified.
     pub certified: bool,
+    /// The proof certificate's body, for an `unsat` verdict with [`Options::certificate`].
+    pub proof: Option<cert::Body>,
+}
+
+/// The settings a certificate run uses: `settings` with box contraction off (its bounds are not
+/// certificate steps); `Err` where the settings cannot give a certificate (`certify=false`).
+pub fn certificate_settings(settings: &Settings) -> Result<Settings, String> {
+    if !settings.certify {
+        return Err("a certificate needs certified prunes (certify=true)".into());
+    }
+    Ok(Settings {
+        contract_box: false,
+        ..settings.clone()
+    })
 }
 
 /// Errors that are the user's input's fault.
@@ -106,6 +125,8 @@ pub enum VerifyError {
     Query(#[from] query::QueryError),
     #[error("cannot start worker threads: {0}")]
     Threads(String),
+    #[error("cannot write a certificate: {0}")]
+    Certificate(String),
 }
 
 /// Verifies `net` against `spec`: searches for an input in the unsafe set.
@@ -135,6 +156,7 @@ pub fn verify(
             regions_uncertain: 0,
             time_s: start.elapsed().as_secs_f64(),
             certified: true,
+            proof: options.certificate.then(|| cert::Body { groups: Vec::new() }),
         });
     }
     let deadline = options.timeout.map(|t| start + t);
@@ -150,15 +172,21 @@ pub fn verify(
     let pool = builder
         .build()
         .map_err(|e| VerifyError::Threads(e.to_string()))?;
+    let settings = if options.certificate {
+        certificate_settings(&options.settings).map_err(VerifyError::Certificate)?
+    } else {
+        options.settings.clone()
+    };
+    let mut proof = Vec::new();
     pool.install(|| {
         for g in &groups {
             if stop.load(Relaxed) {
                 break;
             }
-            engine::Search {
+            let root = engine::Search {
                 net,
                 group: g,
-                settings: &options.settings,
+                settings: &settings,
                 lp,
                 mode: options.mode,
                 deadline,
@@ -169,8 +197,12 @@ pub fn verify(
                 on_region,
                 split_weights: split_weights.clone(),
                 weights_t: weights_t.clone(),
+                record: options.certificate,
             }
             .run();
+            if options.certificate {
+                proof.push(cert::Group::of(g, root));
+            }
         }
     });
     let counterexample = found.into_inner().expect("lock");
@@ -186,6 +218,8 @@ pub fn verify(
     } else {
         Verdict::Unsat
     };
+    let proof =
+        (options.certificate && verdict == Verdict::Unsat).then_some(cert::Body { groups: proof });
     Ok(Outcome {
         verdict,
         counterexample,
@@ -196,5 +230,6 @@ pub fn verify(
         regions_uncertain: uncertain,
         time_s: start.elapsed().as_secs_f64(),
         certified: options.settings.certify,
+        proof,
     })
 }

@@ -113,6 +113,7 @@ fn options(certify: bool) -> Options {
             overapprox: false,
             ..Settings::default()
         },
+        certificate: false,
     }
 }
 

@@ -35,6 +35,7 @@ pub fn run(
         threads,
         timeout: Some(std::time::Duration::from_secs(300)),
         settings: nnv::Settings::default(),
+        certificate: false,
     };
     run_with(net, spec, &options)
 }

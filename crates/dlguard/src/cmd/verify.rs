@@ -106,10 +106,22 @@ pub struct Args {
         conflicts_with_all = ["spec", "spec_kyx"]
     )]
     pub vnncomp_result: Option<PathBuf>,
+    /// Write a proof certificate of an `unsat` verdict to this file (VNN-LIB properties; format
+    /// in docs/certificate.md), to be checked by the independent `dlguard-certcheck NET PROP
+    /// CERT`. Nothing is written for another verdict. Box contraction is off for such a run.
+    #[arg(
+        long,
+        value_name = "CERT",
+        requires = "vnnlib",
+        conflicts_with_all = ["spec", "spec_kyx", "all_regions"]
+    )]
+    pub certificate: Option<PathBuf>,
 }
 
 /// The network as the property must read it: a graph ending in ArgMax is refused unless
 /// `--scores` says that the property is about the scores before it (never silently).
+mod certificate;
+
 fn load_network(args: &Args) -> Result<nn::Network, Failure> {
     let net = nn::onnx::load(&args.net)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
@@ -208,7 +220,11 @@ pub fn run(args: Args) -> CmdResult {
         threads: args.threads,
         timeout,
         settings,
+        certificate: args.certificate.is_some(),
     };
+    if args.certificate.is_some() {
+        certificate::refuse_unless_supported(&net, &options.settings, &args.net)?;
+    }
     let writer = RegionWriter::create(args.regions.as_deref())?;
     let on_region = |r: Region| writer.write(&r);
     let progress = Progress::default();
@@ -231,7 +247,11 @@ pub fn run(args: Args) -> CmdResult {
     })
     .map_err(|e| Failure::input(format!("error: {e}")))?;
     writer.finish(args.quiet || args.json)?;
-    print_outcome(&outcome, args.json, network_output(&net));
+    let written = match &args.certificate {
+        Some(path) => certificate::write(&outcome, &net, &args, path)?,
+        None => None,
+    };
+    print_outcome(&outcome, args.json, network_output(&net), written.as_ref());
     if let Some(path) = &args.vnncomp_result {
         std::fs::write(path, vnncomp_result(&outcome))
             .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
@@ -393,7 +413,12 @@ fn draw_progress(progress: &Progress, done: &std::sync::atomic::AtomicBool) {
     );
 }
 
-fn print_outcome(o: &Outcome, json: bool, network_output: &str) {
+fn print_outcome(
+    o: &Outcome,
+    json: bool,
+    network_output: &str,
+    written: Option<&certificate::Written>,
+) {
     let cex = o.counterexample.as_ref().map(|c| {
         (
             c.input
@@ -420,8 +445,17 @@ fn print_outcome(o: &Outcome, json: bool, network_output: &str) {
         if let Verdict::Unknown(reason) | Verdict::Vacuous(reason) = &o.verdict {
             obj["reason"] = serde_json::Value::String(reason.clone());
         }
+        if let Some(w) = written {
+            obj["certificate"] = serde_json::to_value(w).expect("serialises");
+        }
         println!("{obj}");
         return;
+    }
+    if let Some(w) = written {
+        eprintln!(
+            "certificate: {} ({} bytes; {} nodes, {} leaves; written in {:.3} s)",
+            w.path, w.bytes, w.nodes, w.leaves, w.write_s
+        );
     }
     if o.verdict == Verdict::Unsat && !o.certified {
         println!("unsat (uncertified)");

@@ -108,28 +108,32 @@ impl Search<'_> {
     }
 
     /// May an LP's "infeasible" prune? Yes if certification is off or the multipliers prove
-    /// it exactly; a failed proof is counted and the branch is kept.
-    pub(super) fn infeasible_proved(
+    /// it exactly; a failed proof is counted and the branch is kept. Returns the multipliers
+    /// that proved it (empty with certification off), for the proof certificate.
+    pub(super) fn infeasible_proof(
         &self,
         lo: &[f64],
         hi: &[f64],
         rows: &[Row],
         y: &Option<Vec<f64>>,
-    ) -> bool {
+    ) -> Option<Vec<f64>> {
         if !self.settings.certify {
-            return true;
+            return Some(Vec::new());
         }
         let zero = vec![0.0; lo.len()];
-        let ok = self
+        let proof = self
             .multipliers(lo, hi, rows, &zero, y)
-            .is_some_and(|y| certify::certifies_infeasible(lo, hi, rows, &y));
-        self.counted(ok)
+            .filter(|y| certify::certifies_infeasible(lo, hi, rows, y));
+        self.counted(proof.is_some());
+        proof
     }
 
     /// May an LP's optimum fix a neuron? Yes if certification is off or the multipliers prove
     /// `objective · x + Σ offset >= 0` on the LP's polytope exactly; failures are counted.
+    /// Returns the multipliers that proved it (empty with certification off), for the proof
+    /// certificate.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn bound_proved(
+    pub(super) fn bound_proof(
         &self,
         lo: &[f64],
         hi: &[f64],
@@ -137,14 +141,15 @@ impl Search<'_> {
         objective: &[f64],
         offset: &[f64],
         y: &Option<Vec<f64>>,
-    ) -> bool {
+    ) -> Option<Vec<f64>> {
         if !self.settings.certify {
-            return true;
+            return Some(Vec::new());
         }
-        let ok = self
+        let proof = self
             .multipliers(lo, hi, rows, objective, y)
-            .is_some_and(|y| certify::certifies_lower_bound(lo, hi, rows, objective, offset, &y));
-        self.counted(ok)
+            .filter(|y| certify::certifies_lower_bound(lo, hi, rows, objective, offset, y));
+        self.counted(proof.is_some());
+        proof
     }
 
     /// The outcome `ok` of a certificate check, a failure counted

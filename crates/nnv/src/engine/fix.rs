@@ -17,6 +17,7 @@
 
 use super::star::{box_range, dot, Star, Step};
 use super::{LpKind, Search};
+use crate::cert;
 use crate::lp::{LpOutcome, Row};
 use std::sync::atomic::Ordering::Relaxed;
 
@@ -45,10 +46,12 @@ impl Search<'_> {
             let (l, u) = box_range(&row, ci, &star.lo, &star.hi);
             if l >= margin {
                 star.keep_neuron(i);
+                self.note_fix(star, cert::Phase::Active, &[]);
                 return Some(Step::Continue);
             }
             if u <= -margin {
                 star.zero_neuron(i, n);
+                self.note_fix(star, cert::Phase::Inactive, &[]);
                 return Some(Step::Continue);
             }
         }
@@ -112,27 +115,34 @@ impl Search<'_> {
         let neg: Vec<f64> = row.iter().map(|v| -v).collect();
         let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
         let rrows = self.relaxed(&star.rows);
-        if let Some(active) = self.dual_fix(star, &rlo, &rhi, &rrows, need_min, need_max) {
+        if let Some((active, y)) = self.dual_fix(star, &rlo, &rhi, &rrows, need_min, need_max) {
             if active {
                 star.keep_neuron(i);
+                self.note_fix(star, cert::Phase::Active, &y);
             } else {
                 star.zero_neuron(i, n);
+                self.note_fix(star, cert::Phase::Inactive, &y);
             }
             return Some(Step::Continue);
         }
         if need_min {
             let (out, y) = self.solve_duals(LpKind::FixMin, &rlo, &rhi, &rrows, row);
             match out {
-                LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => {
-                    return Some(Step::Prune);
+                LpOutcome::Infeasible => {
+                    if let Some(y) = self.infeasible_proof(&rlo, &rhi, &rrows, &y) {
+                        self.note_end(star, || cert::End::Empty(cert::sparse(&y)));
+                        return Some(Step::Prune);
+                    }
                 }
                 LpOutcome::Optimal { x, value } => {
                     // Positive on the whole (relaxed) star: active, once proved that
                     // `row·x + ci - err_i >= 0` there.
-                    if value + ci >= margin
-                        && self.bound_proved(&rlo, &rhi, &rrows, row, &[ci, -err_i], &y)
-                    {
+                    let proof = (value + ci >= margin)
+                        .then(|| self.bound_proof(&rlo, &rhi, &rrows, row, &[ci, -err_i], &y))
+                        .flatten();
+                    if let Some(proof) = proof {
                         star.keep_neuron(i);
+                        self.note_fix(star, cert::Phase::Active, &proof);
                         return Some(Step::Continue);
                     }
                     self.add_point(star, x);
@@ -144,15 +154,20 @@ impl Search<'_> {
         if need_max {
             let (out, y) = self.solve_duals(LpKind::FixMax, &rlo, &rhi, &rrows, &neg);
             match out {
-                LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => {
-                    return Some(Step::Prune);
+                LpOutcome::Infeasible => {
+                    if let Some(y) = self.infeasible_proof(&rlo, &rhi, &rrows, &y) {
+                        self.note_end(star, || cert::End::Empty(cert::sparse(&y)));
+                        return Some(Step::Prune);
+                    }
                 }
                 LpOutcome::Optimal { x, value } => {
                     // `-row·x - ci - err_i >= 0` proves the neuron inactive.
-                    if -value + ci <= -margin
-                        && self.bound_proved(&rlo, &rhi, &rrows, &neg, &[-ci, -err_i], &y)
-                    {
+                    let proof = (-value + ci <= -margin)
+                        .then(|| self.bound_proof(&rlo, &rhi, &rrows, &neg, &[-ci, -err_i], &y))
+                        .flatten();
+                    if let Some(proof) = proof {
                         star.zero_neuron(i, n);
+                        self.note_fix(star, cert::Phase::Inactive, &proof);
                         return Some(Step::Continue);
                     }
                     self.add_point(star, x);
@@ -162,6 +177,16 @@ impl Search<'_> {
             }
         }
         None
+    }
+
+    /// Records the fix of the star's current neuron with the multipliers that proved it.
+    fn note_fix(&self, star: &mut Star, phase: cert::Phase, y: &[f64]) {
+        let neuron = star.neuron;
+        self.note(star, || cert::Step::Fix {
+            neuron,
+            phase,
+            y: cert::sparse(y),
+        });
     }
 
     /// Keeps the multipliers of an optimal neuron LP (see [`Star::duals`]).
@@ -179,8 +204,8 @@ impl Search<'_> {
     /// Decides neuron `star.neuron` without an LP where an earlier LP's multipliers already
     /// prove its phase: for `y >= 0`, `a·x >= min over the box of (a + y^T A) x - y^T b` on the
     /// (relaxed) polytope, for every `a`. The float value only proposes; the exact check
-    /// ([`Search::bound_proved`]) decides, as for an LP optimum. `Some(true)`: active,
-    /// `Some(false)`: inactive. Costs `O(rows · n)` per multiplier vector instead of an LP.
+    /// ([`Search::bound_proof`]) decides, as for an LP optimum. `Some((true, y))`: active,
+    /// `Some((false, y))`: inactive, with the multipliers that proved it. Costs `O(rows · n)` per multiplier vector instead of an LP.
     fn dual_fix(
         &self,
         star: &Star,
@@ -189,7 +214,7 @@ impl Search<'_> {
         rrows: &[Row],
         need_min: bool,
         need_max: bool,
-    ) -> Option<bool> {
+    ) -> Option<(bool, Vec<f64>)> {
         if star.duals.is_empty() {
             return None;
         }
@@ -230,9 +255,12 @@ impl Search<'_> {
                     r[t] = obj[t] + ya[t];
                 }
                 let low = box_range(&r, -yb, rlo, rhi).0 + off[0];
-                if low >= margin && self.bound_proved(rlo, rhi, rrows, obj, &off, &padded()) {
+                if low < margin {
+                    continue;
+                }
+                if let Some(proof) = self.bound_proof(rlo, rhi, rrows, obj, &off, &padded()) {
                     self.progress.dual_fixes.fetch_add(1, Relaxed);
-                    return Some(active);
+                    return Some((active, proof));
                 }
             }
         }

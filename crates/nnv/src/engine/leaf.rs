@@ -18,6 +18,7 @@
 use super::certified::slack;
 use super::star::{box_abs_max, dot_abs, safe_up, Star};
 use super::{LpKind, Mode, Search};
+use crate::cert;
 use crate::lp::{LpOutcome, Row};
 use crate::query::{exact_check, ExactPoint, GroupDisjunct};
 use crate::region::{Region, RegionStatus};
@@ -142,11 +143,26 @@ impl Search<'_> {
     }
 
     /// A leaf: the network is affine on the star; check every live disjunct.
-    pub(super) fn leaf(&self, star: &Star) {
+    pub(super) fn leaf(&self, star: &mut Star) {
+        let mut refuted = Vec::new();
+        let complete = self.leaf_disjuncts(star, &mut refuted);
+        self.note_end(star, || {
+            if complete {
+                cert::End::Leaf(refuted)
+            } else {
+                cert::End::Open
+            }
+        });
+    }
+
+    /// The leaf's disjuncts one by one: refuted by a certified LP (the multipliers go to
+    /// `refuted`, for the certificate) or reported as a region. True if every one was refuted.
+    fn leaf_disjuncts(&self, star: &Star, refuted: &mut Vec<(usize, cert::Sparse)>) -> bool {
         let n = self.n_in();
+        let mut complete = true;
         for &di in &star.live {
             if self.should_stop() {
-                return;
+                return false;
             }
             let d = &self.group.disjuncts[di];
             let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
@@ -154,10 +170,17 @@ impl Search<'_> {
             rows.extend(self.output_rows(star, d, true));
             let (out, y) = self.solve_duals(LpKind::Leaf, &rlo, &rhi, &rows, &vec![0.0; n]);
             let x = match out {
-                LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rows, &y) => continue,
+                LpOutcome::Infeasible => match self.infeasible_proof(&rlo, &rhi, &rows, &y) {
+                    Some(y) => {
+                        refuted.push((di, cert::sparse(&y)));
+                        continue;
+                    }
+                    None => None,
+                },
                 LpOutcome::Optimal { x, .. } => Some(x),
                 _ => None,
             };
+            complete = false;
             let (status, (xr, yr)) = self.leaf_witness(star, d, x.as_deref());
             match status {
                 RegionStatus::Certain => {
@@ -187,10 +210,11 @@ impl Search<'_> {
             if status == RegionStatus::Certain {
                 self.record_found(xr, yr);
                 if self.mode == Mode::FirstCounterexample {
-                    return;
+                    return false;
                 }
             }
         }
+        complete
     }
 
     /// The witness of the leaf's region for disjunct `d`: the leaf LP's point `x` or, failing

@@ -169,6 +169,9 @@ pub struct Search<'a> {
     pub split_weights: Vec<(Vec<f64>, Vec<f64>)>,
     /// Per layer: the weights transposed (column `j`, the weights out of input `j`, contiguous).
     pub weights_t: Vec<Vec<f64>>,
+    /// Record the decisions for a proof certificate ([`crate::cert`]); [`Search::run`] then
+    /// returns the group's proof tree.
+    pub record: bool,
 }
 
 impl Search<'_> {

@@ -34,6 +34,7 @@
 use super::certified::slack;
 use super::star::{box_range, Star};
 use super::{LpKind, Search};
+use crate::cert;
 use crate::certify;
 use crate::lp::{LpOutcome, Row};
 use crate::query::GroupDisjunct;
@@ -46,6 +47,21 @@ use crate::query::GroupDisjunct;
 struct Rigorous {
     next: Option<(Vec<f64>, Vec<f64>)>,
     slots: [Option<certify::RigorousBounds>; 2],
+}
+
+impl Rigorous {
+    /// The certificate's name for the bounds a re-check used: intervals for the layer after the
+    /// star's (`coarse`), else back-substitution. (While recording, the cached next-layer bounds
+    /// are not used for re-checks: they come from incremental updates the checker does not
+    /// reproduce, and its own back-substitution is sometimes looser than them: with them, 2 of
+    /// the 193 `rl_benchmarks` certificates did not check.)
+    fn method(&self, coarse: bool) -> cert::BoundsMethod {
+        if coarse && self.next.is_none() {
+            cert::BoundsMethod::IntervalNext
+        } else {
+            cert::BoundsMethod::Backsub
+        }
+    }
 }
 
 impl Search<'_> {
@@ -63,19 +79,30 @@ impl Search<'_> {
         } else {
             self.forward_bounds(star)
         };
-        // Rigorous bounds for re-checking a pruning decision, built at the first one.
+        // Rigorous bounds for re-checking a pruning decision, built at the first one (without
+        // the cached next-layer bounds while recording, see `Rigorous::method`).
         let mut rigorous = Rigorous {
-            next: (self.settings.backsub_bounds && bounds.len() > 1).then(|| bounds[1].clone()),
+            next: (self.settings.backsub_bounds && bounds.len() > 1 && !self.record)
+                .then(|| bounds[1].clone()),
             ..Rigorous::default()
         };
         let mut keep = Vec::with_capacity(star.live.len());
         let layer = &self.net.layers[star.layer];
         let score = self.settings.split_by_score && layer.relu;
         let mut scores = vec![0.0; if score { layer.outputs } else { 0 }];
-        for &di in &star.live {
+        let live = std::mem::take(&mut star.live);
+        for &di in &live {
             let d = &self.group.disjuncts[di];
-            let Some(closest) = self.disjunct_kept(star, &bounds, &mut rigorous, d, score) else {
-                continue;
+            let closest = match self.disjunct_kept(star, &bounds, &mut rigorous, d, score) {
+                Ok(closest) => closest,
+                Err((bounds, by)) => {
+                    self.note(star, || cert::Step::Exclude {
+                        disjunct: di,
+                        bounds,
+                        by,
+                    });
+                    continue;
+                }
             };
             keep.push(di);
             if score && closest.len() == scores.len() {
@@ -92,9 +119,10 @@ impl Search<'_> {
     }
 
     /// Whether disjunct `d` survives the over-approximation on the star (layer bounds
-    /// `bounds`): `None` when the lower bound of one of its rows, or the LP over its
-    /// back-substituted rows, excludes it (re-checked rigorously); otherwise the sensitivities to
-    /// the star layer's neurons of the row closest to excluding it (with `score`; else empty).
+    /// `bounds`): `Err` with the proof when the lower bound of one of its rows, or the LP over
+    /// its back-substituted rows, excludes it (re-checked rigorously); otherwise the
+    /// sensitivities to the star layer's neurons of the row closest to excluding it (with
+    /// `score`; else empty).
     fn disjunct_kept(
         &self,
         star: &Star,
@@ -102,7 +130,7 @@ impl Search<'_> {
         rigorous: &mut Rigorous,
         d: &GroupDisjunct,
         score: bool,
-    ) -> Option<Vec<f64>> {
+    ) -> Result<Vec<f64>, (cert::BoundsMethod, cert::ExcludedBy)> {
         let n = self.n_in();
         let tol = self.settings.tolerance;
         let (lo, hi) = (&star.lo, &star.hi);
@@ -118,8 +146,10 @@ impl Search<'_> {
             }
             let (fl, _) = box_range(&f[..n], f[n], lo, hi);
             let margin = slack(tol, &f[..n], f[n] - r.rhs) + r.coeff_err;
-            if fl - r.rhs > margin && self.row_excludes_proved(star, rigorous, r) {
-                return None;
+            if fl - r.rhs > margin {
+                if let Some(method) = self.row_excludes_proved(star, rigorous, r) {
+                    return Err((method, cert::ExcludedBy::Row(ri)));
+                }
             }
             if score && fl - r.rhs > closest.0 {
                 closest = (fl - r.rhs, std::mem::take(&mut lambdas[ri]));
@@ -134,13 +164,15 @@ impl Search<'_> {
             let mut rows = self.relaxed(&star.rows);
             rows.extend(lp_rows);
             let (out, y) = self.solve_duals(LpKind::Overapprox, &rlo, &rhi, &rows, &vec![0.0; n]);
-            if out == LpOutcome::Infeasible
-                && self.overapprox_lp_proved(star, rigorous, d, &rlo, &rhi, &y)
-            {
-                return None;
+            if out == LpOutcome::Infeasible {
+                if let Some((method, y)) =
+                    self.overapprox_lp_proved(star, rigorous, d, &rlo, &rhi, &y)
+                {
+                    return Err((method, cert::ExcludedBy::Y(cert::sparse(&y))));
+                }
             }
         }
-        Some(closest.1)
+        Ok(closest.1)
     }
 
     /// The rigorous linear lower bounds of every row of a disjunct on the star (building the
@@ -176,32 +208,35 @@ impl Search<'_> {
 
     /// May the float over-approximation's "row `r` exceeds its bound on the whole box" exclude
     /// its disjunct? Yes if certification is off, or if the rigorous lower bound of the row
-    /// (exact network, all roundings bounded) exceeds `rhs` too; a failure is counted.
+    /// (exact network, all roundings bounded) exceeds `rhs` too; a failure is counted. Returns
+    /// which bounds proved it.
     fn row_excludes_proved(
         &self,
         star: &Star,
         rigorous: &mut Rigorous,
         r: &crate::spec::F64Row,
-    ) -> bool {
+    ) -> Option<cert::BoundsMethod> {
         if !self.settings.certify {
-            return true;
+            return Some(cert::BoundsMethod::Backsub);
         }
         // `low > rhs` exactly (the `f64` comparison of two `f64`s is exact; NaN fails); first
         // with the coarse (cheap) rigorous bounds, then with the full ones.
-        let ok = [true, false].into_iter().any(|coarse| {
+        let coarse = [true, false].into_iter().find(|&coarse| {
             let (f, k) = self
                 .rigorous_rows(star, rigorous, &[r], coarse)
                 .pop()
                 .expect("one row");
             certify::box_min_down(&f, k, &star.lo, &star.hi) > r.rhs
         });
-        self.counted(ok)
+        self.counted(coarse.is_some());
+        coarse.map(|c| rigorous.method(c))
     }
 
     /// May the over-approximation LP's (certified) infeasibility exclude disjunct `d`? Its
     /// output rows came from the float back-substitution; here they are replaced by the
     /// rigorous ones `f · x <= rhs - k` (implied by the disjunct on the star), and the LP
     /// multipliers `y` (or, failing that, a re-solve) must prove that system empty exactly.
+    /// Returns which bounds and which multipliers proved it.
     fn overapprox_lp_proved(
         &self,
         star: &Star,
@@ -210,9 +245,9 @@ impl Search<'_> {
         rlo: &[f64],
         rhi: &[f64],
         y: &Option<Vec<f64>>,
-    ) -> bool {
+    ) -> Option<(cert::BoundsMethod, Vec<f64>)> {
         if !self.settings.certify {
-            return true;
+            return Some((cert::BoundsMethod::Backsub, Vec::new()));
         }
         let refs: Vec<&crate::spec::F64Row> = d.rows.iter().collect();
         let mut rows = Vec::new();
@@ -226,15 +261,19 @@ impl Search<'_> {
                     b: nn::interval::up(r.rhs - k),
                 });
             }
-            if y.as_ref().is_some_and(|y| {
+            if let Some(y) = y.as_ref().filter(|y| {
                 y.len() == rows.len() && certify::certifies_infeasible(rlo, rhi, &rows, y)
             }) {
-                return true;
+                return Some((rigorous.method(coarse), y.clone()));
             }
         }
         let n = self.n_in();
         let (out, y2) = self.solve_duals(LpKind::Overapprox, rlo, rhi, &rows, &vec![0.0; n]);
-        out == LpOutcome::Infeasible && self.infeasible_proved(rlo, rhi, &rows, &y2)
+        if out != LpOutcome::Infeasible {
+            return None;
+        }
+        let y2 = self.infeasible_proof(rlo, rhi, &rows, &y2)?;
+        Some((cert::BoundsMethod::Backsub, y2))
     }
 
     /// Adds to `scores` how much splitting each undecided unstable neuron of the star's layer

@@ -15,6 +15,7 @@
 
 use super::star::{dot, Star, Step};
 use super::{LpKind, Mode, Search};
+use crate::cert;
 use crate::lp::{LpOutcome, Row};
 
 impl Star {
@@ -80,28 +81,23 @@ impl Search<'_> {
         (star.lo[j] < mid && mid < star.hi[j]).then_some((j, mid))
     }
 
-    /// The halves of the star's box at `x_j = mid` that the over-approximation keeps
-    /// (certified as every prune), each with the star's points inside it. The halves cover the
-    /// box (the midpoint belongs to both).
-    pub(super) fn input_halves(&self, star: Star, j: usize, mid: f64) -> Vec<Star> {
+    /// The two halves of the star's box at `x_j = mid` (low, high), each with the star's points
+    /// inside it and whether the over-approximation keeps it (certified as every prune). The
+    /// halves cover the box (the midpoint belongs to both).
+    pub(super) fn input_halves(&self, star: Star, j: usize, mid: f64) -> [(Star, bool); 2] {
         let n = self.n_in();
         let mut halves = [star.clone(), star];
         halves[0].hi[j] = mid;
         halves[1].lo[j] = mid;
-        halves
-            .into_iter()
-            .filter_map(|mut h| {
-                h.box_points.clear();
-                h.points
-                    .retain(|p| (0..n).all(|t| h.lo[t] <= p[t] && p[t] <= h.hi[t]));
-                self.overapprox_keep(&mut h).then_some(h)
-            })
-            .collect()
+        halves.map(|mut h| {
+            h.box_points.clear();
+            h.points
+                .retain(|p| (0..n).all(|t| h.lo[t] <= p[t] && p[t] <= h.hi[t]));
+            let keep = self.overapprox_keep(&mut h);
+            (h, keep)
+        })
     }
 
-    /// Splits the star on neuron `star.neuron`, whose sign `fix` could not decide: `star`
-    /// becomes the active half and `Step::Split` carries the inactive one, unless box
-    /// contraction or the over-approximation drops one half (the other goes on alone) or both.
     pub(super) fn split_neuron(&self, star: &mut Star) -> Step {
         let n = self.n_in();
         let i = star.neuron;
@@ -109,9 +105,8 @@ impl Search<'_> {
         let ci = star.c[i];
         let err_i = star.err[i];
         let neg: Vec<f64> = row.iter().map(|v| -v).collect();
-        // Split: `star` becomes the active half, `other` the inactive half.
-        // The exact phase `z >= 0` implies `-row·x <= ci + err_i` (and `z <= 0` implies
-        // `row·x <= -ci + err_i`), so the rows (rounded up) contain the exact halves.
+        // The certificate: the steps so far belong to the node this split ends (or continues).
+        let parent = std::mem::take(&mut star.journal);
         let mut other = star.clone();
         star.rows.push(Row {
             a: neg.clone(),
@@ -125,12 +120,12 @@ impl Search<'_> {
         star.keep_neuron(i);
         star.points.retain(|p| dot(&row, p) + ci >= 0.0);
         other.points.retain(|p| dot(&row, p) + ci <= 0.0);
-        // Contraction pays off where it prunes (proofs); enumerating all regions of a mostly
-        // unsafe input region gains little from it, so it runs in first-counterexample mode.
         if self.settings.contract_box
             && n <= self.settings.contract_max_inputs
             && self.mode == Mode::FirstCounterexample
         {
+            // Never while recording (the contracted bounds are not certificate steps).
+            debug_assert!(!self.record);
             let keep_star = self.contract(star);
             let keep_other = self.contract(&mut other);
             match (keep_star, keep_other) {
@@ -145,21 +140,60 @@ impl Search<'_> {
         }
         if self.settings.overapprox && self.settings.overapprox_every_split {
             let keep_other = self.overapprox_keep(&mut other);
-            if !self.overapprox_keep(star) {
-                if keep_other {
+            let keep_star = self.overapprox_keep(star);
+            match (keep_star, keep_other) {
+                (false, false) => {
+                    if self.record {
+                        let end = cert::End::Split {
+                            neuron: i,
+                            active: Box::new(star.node()),
+                            inactive: Box::new(other.node()),
+                        };
+                        star.end = Some(end);
+                        star.journal = parent;
+                    }
+                    return Step::Prune;
+                }
+                (false, true) => {
+                    let pruned = star.node();
                     *star = other;
+                    self.continue_one_side(star, parent, i, cert::Phase::Inactive, pruned);
                     return Step::Continue;
                 }
-                return Step::Prune;
-            }
-            if !keep_other {
-                return Step::Continue;
+                (true, false) => {
+                    let pruned = other.node();
+                    self.continue_one_side(star, parent, i, cert::Phase::Active, pruned);
+                    return Step::Continue;
+                }
+                (true, true) => {}
             }
         }
+        star.parent_journal = parent;
         Step::Split(Box::new(other))
     }
 
-    /// After a split where one half turned out empty: the other half goes on alone.
+    /// The certificate of a split whose other side is pruned: the star's journal becomes the
+    /// parent's steps, the one-sided split and the kept side's own steps.
+    fn continue_one_side(
+        &self,
+        star: &mut Star,
+        parent: Vec<cert::Step>,
+        neuron: usize,
+        kept: cert::Phase,
+        pruned: cert::Node,
+    ) {
+        if !self.record {
+            return;
+        }
+        let own = std::mem::replace(&mut star.journal, parent);
+        star.journal.push(cert::Step::SplitOne {
+            neuron,
+            kept,
+            other: Box::new(pruned),
+        });
+        star.journal.extend(own);
+    }
+
     fn after_split_one(&self, star: &mut Star) -> Step {
         if self.settings.overapprox
             && self.settings.overapprox_every_split
@@ -194,7 +228,9 @@ impl Search<'_> {
             e[j] = if upper { -1.0 } else { 1.0 };
             let (out, y) = self.solve_duals(LpKind::Contract, &rlo, &rhi, &rrows, &e);
             match out {
-                LpOutcome::Infeasible if self.infeasible_proved(&rlo, &rhi, &rrows, &y) => {
+                LpOutcome::Infeasible
+                    if self.infeasible_proof(&rlo, &rhi, &rrows, &y).is_some() =>
+                {
                     return false;
                 }
                 LpOutcome::Optimal { x, value } => {
@@ -202,13 +238,19 @@ impl Search<'_> {
                     if upper {
                         // max x_j = -value: prove v - x_j >= 0.
                         let v = -value + slack;
-                        if v < star.hi[j] && self.bound_proved(&rlo, &rhi, &rrows, &e, &[v], &y) {
+                        if v < star.hi[j]
+                            && self.bound_proof(&rlo, &rhi, &rrows, &e, &[v], &y).is_some()
+                        {
                             star.hi[j] = v;
                         }
                     } else {
                         // min x_j = value: prove x_j - v >= 0.
                         let v = value - slack;
-                        if v > star.lo[j] && self.bound_proved(&rlo, &rhi, &rrows, &e, &[-v], &y) {
+                        if v > star.lo[j]
+                            && self
+                                .bound_proof(&rlo, &rhi, &rrows, &e, &[-v], &y)
+                                .is_some()
+                        {
                             star.lo[j] = v;
                         }
                     }

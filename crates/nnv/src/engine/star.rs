@@ -17,6 +17,7 @@
 //!   added in `split`).
 
 use super::Search;
+use crate::cert;
 use crate::certify;
 use crate::lp::Row;
 use crate::next_bounds::NextLayerBounds;
@@ -57,6 +58,14 @@ pub(super) struct Star {
     /// Per box bound (`2j`: lower of `x_j`, `2j + 1`: upper): a point of the star attaining it,
     /// from the last contraction (see [`Search::contract`]).
     pub(super) box_points: Vec<Option<Vec<f64>>>,
+    /// The proof certificate's record of this star's decisions since its node began (filled
+    /// only when [`Search::record`] is on; see [`crate::cert`]).
+    pub(super) journal: Vec<cert::Step>,
+    /// At a ReLU split: the steps of the node that ends in the split (the children's own
+    /// journals start empty).
+    pub(super) parent_journal: Vec<cert::Step>,
+    /// How the star's node ends when a decision prunes it (`None`: every disjunct excluded).
+    pub(super) end: Option<cert::End>,
 }
 
 /// What one decision did to a star.
@@ -220,6 +229,9 @@ impl Search<'_> {
             next_bounds: None,
             order: None,
             box_points: Vec::new(),
+            journal: Vec::new(),
+            parent_journal: Vec::new(),
+            end: None,
             pattern: self
                 .net
                 .layers
@@ -249,7 +261,29 @@ impl Search<'_> {
     }
 }
 
+impl Search<'_> {
+    /// Appends a decision to the star's certificate record (when recording).
+    pub(super) fn note(&self, star: &mut Star, step: impl FnOnce() -> cert::Step) {
+        if self.record {
+            star.journal.push(step());
+        }
+    }
+
+    /// Sets how the star's node ends (when recording).
+    pub(super) fn note_end(&self, star: &mut Star, end: impl FnOnce() -> cert::End) {
+        if self.record {
+            star.end = Some(end());
+        }
+    }
+}
+
 impl Star {
+    /// The star's certificate node so far, ended by its recorded end (`Excluded` if none).
+    pub(super) fn node(&mut self) -> cert::Node {
+        let end = self.end.take().unwrap_or(cert::End::Excluded);
+        cert::Node::new(std::mem::take(&mut self.journal), end)
+    }
+
     /// Whether neuron `j` of the star's layer has a decided phase (the layer has ReLUs).
     pub(super) fn decided(&self, j: usize) -> bool {
         self.pattern[self.layer][j] != -1

@@ -517,6 +517,7 @@ pub fn verify_poly(
             sample_first: 0,
             ..opts.settings.clone()
         },
+        certificate: false,
     };
     let engine_out = if origin.is_empty() {
         None

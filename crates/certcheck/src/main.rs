@@ -1,0 +1,61 @@
+//! The command line: `dlguard-certcheck [--json] NET.onnx PROP.vnnlib CERT` prints `valid`
+//! (exit 0) or `invalid: <first failing step>` (exit 1); unreadable or malformed network and
+//! property files, and unreadable certificates, exit 2.
+
+use certcheck::{check, Kind};
+use serde_json::json;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage: dlguard-certcheck [--json] NET.onnx PROP.vnnlib CERT";
+
+fn main() -> ExitCode {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    if args.iter().any(|a| a == "-h" || a == "--help") {
+        println!("{USAGE}\nChecks a dlguard proof certificate (docs/certificate.md).");
+        return ExitCode::SUCCESS;
+    }
+    let json = args.iter().any(|a| a == "--json");
+    args.retain(|a| a != "--json");
+    let [net, prop, cert] = args.as_slice() else {
+        eprintln!("{USAGE}");
+        return ExitCode::from(2);
+    };
+    let error = |msg: String| {
+        match json {
+            true => println!("{}", json!({"result": "error", "message": msg})),
+            false => eprintln!("error: {msg}"),
+        }
+        ExitCode::from(2)
+    };
+    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
+    let (onnx, vnnlib, c) = match (read(net), read(prop), read(cert)) {
+        (Ok(a), Ok(b), Ok(c)) => (a, b, c),
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return error(e),
+    };
+    let Ok(vnnlib) = String::from_utf8(vnnlib) else {
+        return error(format!("{prop}: not UTF-8 text"));
+    };
+    match check(&onnx, &vnnlib, &c) {
+        Ok(s) if json => println!(
+            "{}",
+            json!({"result": "valid", "groups": s.groups, "dnf_conjunctions": s.dnf_conjunctions,
+                "nodes": s.nodes, "leaves": s.leaves, "farkas_checks": s.farkas_checks,
+                "bound_checks": s.bound_checks, "excludes": s.excludes, "seconds": s.seconds})
+        ),
+        Ok(s) => println!(
+            "valid\n{} groups, {} nodes, {} leaves, {} Farkas checks, {} bound checks, {} excludes, {:.3} s",
+            s.groups, s.nodes, s.leaves, s.farkas_checks, s.bound_checks, s.excludes, s.seconds
+        ),
+        Err(e) if e.kind != Kind::Certificate => {
+            return error(format!("{}: {e}", if e.kind == Kind::Network { net } else { prop }))
+        }
+        Err(e) => {
+            match json {
+                true => println!("{}", json!({"result": "invalid", "at": e.at, "reason": e.reason})),
+                false => println!("invalid: {e}"),
+            }
+            return ExitCode::from(1);
+        }
+    }
+    ExitCode::SUCCESS
+}

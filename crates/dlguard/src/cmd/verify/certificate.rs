@@ -1,0 +1,95 @@
+//! `verify --certificate`: which runs can give a certificate, and writing the file (format in
+//! `docs/certificate.md`; the body comes from `nnv::cert`).
+
+use super::Args;
+use crate::cmd::Failure;
+use nnv::{Outcome, Settings, Verdict};
+use std::path::Path;
+use std::time::Instant;
+
+/// What was written (for the report).
+#[derive(serde::Serialize)]
+pub struct Written {
+    pub path: String,
+    pub bytes: usize,
+    pub groups: usize,
+    pub nodes: usize,
+    pub leaves: usize,
+    pub write_s: f64,
+}
+
+/// Refuses, before the search, what a certificate cannot cover: uncertified prunes, and graphs
+/// the checker's small ONNX reader does not read as the search does (folded inexact weights, a
+/// trailing ArgMax).
+pub fn refuse_unless_supported(
+    net: &nn::Network,
+    settings: &Settings,
+    path: &Path,
+) -> Result<(), Failure> {
+    nnv::certificate_settings(settings)
+        .map_err(|e| Failure::input(format!("error: --certificate: {e}")))?;
+    if net.layers.iter().any(|l| l.enclosure.is_some()) {
+        return Err(Failure::input(format!(
+            "error: --certificate: {}: the graph's weights are not exact doubles (folded \
+             operations); certificates cover graphs of Gemm, MatMul, Add, Relu and Flatten nodes",
+            path.display()
+        )));
+    }
+    if net.argmax_stripped {
+        return Err(Failure::input(format!(
+            "error: --certificate: {}: the graph ends in ArgMax, which the checker does not read",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes the certificate of an `unsat` verdict; `None` (and a note) for another verdict.
+pub fn write(
+    outcome: &Outcome,
+    net: &nn::Network,
+    args: &Args,
+    path: &Path,
+) -> Result<Option<Written>, Failure> {
+    let Some(body) = &outcome.proof else {
+        if !args.quiet && !args.json {
+            eprintln!(
+                "note: no certificate written: the verdict is {}, certificates prove unsat",
+                outcome.verdict.as_str()
+            );
+        }
+        return Ok(None);
+    };
+    debug_assert_eq!(outcome.verdict, Verdict::Unsat);
+    let t = Instant::now();
+    let read = |p: &Path| {
+        std::fs::read(p)
+            .map_err(|e| Failure::input(format!("error: cannot read {}: {e}", p.display())))
+    };
+    let onnx = read(&args.net)?;
+    let spec = read(
+        args.vnnlib
+            .as_deref()
+            .expect("clap: --certificate requires --vnnlib"),
+    )?;
+    let layers: Vec<(usize, bool)> = net.layers.iter().map(|l| (l.outputs, l.relu)).collect();
+    let bytes =
+        nnv::cert::write(body, net.input_dim(), &layers, &onnx, &spec).map_err(|e| Failure {
+            code: 3,
+            message: format!("error: --certificate: {e}"),
+        })?;
+    std::fs::write(path, &bytes)
+        .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
+    let (nodes, leaves) = body.groups.iter().fold((0, 0), |(n, l), g| {
+        let (a, b) = g.root.size();
+        (n + a, l + b)
+    });
+    Ok(Some(Written {
+        path: path.display().to_string(),
+        bytes: bytes.len(),
+        groups: body.groups.len(),
+        nodes,
+        leaves,
+        write_s: t.elapsed().as_secs_f64(),
+    }))
+}
