@@ -417,3 +417,45 @@ fn vnnlib_errors_are_located() {
     }
     assert!(vnnlib::read(&big).unwrap_err().contains("exceeds"));
 }
+
+#[test]
+fn onnx_weight_first_matmul_and_sub_of_a_constant() {
+    // `Sub(x, c)` at the input, then `MatMul(W, x)` with W [out, in] = [2, 2], a bias, a ReLU,
+    // `Sub` after the ReLU (folded into the next layer), and `Sub` after an affine layer.
+    let nodes = vec![
+        node("Sub", &["x", "C"], &["s"], &[]),
+        node("MatMul", &["W", "s"], &["m"], &[]),
+        node("Add", &["m", "B"], &["a"], &[]),
+        node("Relu", &["a"], &["r"], &[]),
+        node("Sub", &["r", "D"], &["t"], &[]),
+        node("MatMul", &["t", "V"], &["v"], &[]),
+        node("Sub", &["v", "E"], &["y"], &[]),
+    ];
+    let inits = vec![
+        tensor("C", &[2], &[1.0, -2.0], true, false),
+        tensor("W", &[2, 2], &[1.0, 2.0, 3.0, 4.0], true, false),
+        tensor("B", &[2], &[0.5, 0.25], true, false),
+        tensor("D", &[1], &[0.5], true, false),
+        tensor("V", &[2, 1], &[1.0, -1.0], true, false),
+        tensor("E", &[1], &[3.0], true, false),
+    ];
+    let net = onnx::read(&model(&nodes, &inits, &["x"], &["y"])).unwrap();
+    assert_eq!(layer_shapes(&net), vec![(2, 2, true), (2, 1, false)]);
+    let l0 = &net.layers[0];
+    // y = W (x - c) + b: rows of W as written, bias b - W c = (0.5 - (1 - 4), 0.25 - (3 - 8)).
+    assert_eq!(l0.w, vec![vec![d(1.0), d(2.0)], vec![d(3.0), d(4.0)]]);
+    assert_eq!(l0.b, vec![d(3.5), d(5.25)]);
+    // v = V^T (r - 0.5) - 3: bias -(1 - 1) * 0.5 - 3.
+    assert_eq!(net.layers[1].w, vec![vec![d(1.0), d(-1.0)]]);
+    assert_eq!(net.layers[1].b, vec![d(-3.0)]);
+    // A constant minus the activation is not an affine shift the reader folds.
+    let bad = vec![
+        node("Sub", &["C", "x"], &["s"], &[]),
+        node("MatMul", &["s", "V"], &["y"], &[]),
+    ];
+    let inits = vec![
+        tensor("C", &[2], &[1.0, -2.0], true, false),
+        tensor("V", &[2, 1], &[1.0, -1.0], true, false),
+    ];
+    assert!(onnx::read(&model(&bad, &inits, &["x"], &["y"])).is_err());
+}
