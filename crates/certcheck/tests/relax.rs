@@ -178,17 +178,22 @@ fn relaxations_are_below_the_network() {
     assert!(checked > 5_000, "{checked}");
 }
 
-/// Profiling aid: the relaxation on the largest RL benchmark network (8-256-256-8).
-#[test]
-#[ignore = "probe: timing only"]
-fn probe_relaxation_on_dubinsrejoin() {
+/// The largest RL benchmark network (8-256-256-8), or `None` with a `SKIP:` line.
+fn dubinsrejoin() -> Option<onnx::Network> {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/vnncomp/rl_benchmarks/onnx/dubinsrejoin.onnx");
     let Ok(bytes) = std::fs::read(&p) else {
         println!("SKIP: {} is absent", p.display());
-        return;
+        return None;
     };
-    let net = onnx::read(&bytes).unwrap();
+    Some(onnx::read(&bytes).unwrap())
+}
+
+/// Profiling aid: the relaxation on the largest RL benchmark network (8-256-256-8).
+#[test]
+#[ignore = "probe: timing only"]
+fn probe_relaxation_on_dubinsrejoin() {
+    let Some(net) = dubinsrejoin() else { return };
     let q = |s: &str| s.parse::<BigRational>().unwrap();
     let bx = InBox::new(&vec![q("-1/10"); 8], &vec![q("1/10"); 8]);
     let z: Vec<DForm> = net.layers[0]
@@ -227,13 +232,7 @@ fn probe_relaxation_on_dubinsrejoin() {
 #[test]
 #[ignore = "probe: timing only"]
 fn probe_next_on_dubinsrejoin() {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/vnncomp/rl_benchmarks/onnx/dubinsrejoin.onnx");
-    let Ok(bytes) = std::fs::read(&p) else {
-        println!("SKIP: {} is absent", p.display());
-        return;
-    };
-    let net = onnx::read(&bytes).unwrap();
+    let Some(net) = dubinsrejoin() else { return };
     let z: Vec<DForm> = net.layers[0]
         .w
         .iter()

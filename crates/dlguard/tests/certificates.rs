@@ -110,24 +110,23 @@ fn what_cannot_give_a_certificate_is_refused() {
         t.join("test_small.vnnlib").display().to_string(),
     );
     let cert = dir.join("c.cert").display().to_string();
-    let base = [
-        "verify",
-        "--net",
-        &net,
-        "--vnnlib",
-        &prop,
-        "--certificate",
-        &cert,
-    ];
-    let with = |extra: &[&str]| {
-        let mut a: Vec<&str> = base.to_vec();
+    let with = |cert: &str, extra: &[&str]| {
+        let mut a = vec![
+            "verify",
+            "--net",
+            &net,
+            "--vnnlib",
+            &prop,
+            "--certificate",
+            cert,
+        ];
         a.extend_from_slice(extra);
         dlguard(&a)
     };
-    with(&["--setting", "certify=false"])
+    with(&cert, &["--setting", "certify=false"])
         .assert_code(2)
         .assert_stderr("certify=true");
-    with(&["--all-regions"]).assert_code(2);
+    with(&cert, &["--all-regions"]).assert_code(2);
     dlguard(&[
         "verify",
         "--net",
@@ -141,15 +140,5 @@ fn what_cannot_give_a_certificate_is_refused() {
     assert!(!Path::new(&cert).exists(), "nothing written on refusal");
     // An unwritable path is a located input error.
     let bad = dir.join("no/such/dir/c.cert").display().to_string();
-    dlguard(&[
-        "verify",
-        "--net",
-        &net,
-        "--vnnlib",
-        &prop,
-        "--certificate",
-        &bad,
-    ])
-    .assert_code(2)
-    .assert_stderr("cannot write");
+    with(&bad, &[]).assert_code(2).assert_stderr("cannot write");
 }

@@ -144,50 +144,33 @@ impl Node {
         Node { steps, end }
     }
 
+    /// The node's child nodes: the `other` sides of its one-sided splits, then its end's.
+    fn children(&self) -> impl Iterator<Item = &Node> {
+        let others = self.steps.iter().filter_map(|s| match s {
+            Step::SplitOne { other, .. } | Step::InputSplitOne { other, .. } => Some(&**other),
+            _ => None,
+        });
+        let ends: Vec<&Node> = match &self.end {
+            End::Split {
+                active, inactive, ..
+            } => vec![active, inactive],
+            End::InputSplit { low, high, .. } => vec![low, high],
+            _ => Vec::new(),
+        };
+        others.chain(ends)
+    }
+
     /// Whether the subtree is closed everywhere (no [`End::Open`]).
     pub fn complete(&self) -> bool {
-        let steps_ok = self.steps.iter().all(|s| match s {
-            Step::SplitOne { other, .. } | Step::InputSplitOne { other, .. } => other.complete(),
-            _ => true,
-        });
-        steps_ok
-            && match &self.end {
-                End::Open => false,
-                End::Split {
-                    active, inactive, ..
-                } => active.complete() && inactive.complete(),
-                End::InputSplit { low, high, .. } => low.complete() && high.complete(),
-                _ => true,
-            }
+        !matches!(self.end, End::Open) && self.children().all(Node::complete)
     }
 
     /// Counts of (nodes, leaves) in the subtree.
     pub fn size(&self) -> (usize, usize) {
-        let mut acc = (1, usize::from(matches!(self.end, End::Leaf(_))));
-        let mut add = |n: &Node| {
-            let (a, b) = n.size();
-            acc.0 += a;
-            acc.1 += b;
-        };
-        for s in &self.steps {
-            if let Step::SplitOne { other, .. } | Step::InputSplitOne { other, .. } = s {
-                add(other);
-            }
-        }
-        match &self.end {
-            End::Split {
-                active, inactive, ..
-            } => {
-                add(active);
-                add(inactive);
-            }
-            End::InputSplit { low, high, .. } => {
-                add(low);
-                add(high);
-            }
-            _ => {}
-        }
-        acc
+        let own = (1, usize::from(matches!(self.end, End::Leaf(_))));
+        self.children()
+            .map(Node::size)
+            .fold(own, |(n, l), (a, b)| (n + a, l + b))
     }
 }
 

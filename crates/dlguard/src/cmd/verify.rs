@@ -118,12 +118,28 @@ pub struct Args {
     pub certificate: Option<PathBuf>,
 }
 
-/// The network as the property must read it: a graph ending in ArgMax is refused unless
-/// `--scores` says that the property is about the scores before it (never silently).
 mod certificate;
 
+/// The network file's bytes (read once: a certificate hashes the bytes that were verified).
+fn read_network(args: &Args) -> Result<Vec<u8>, Failure> {
+    std::fs::read(&args.net).map_err(|source| {
+        let e = nn::onnx::OnnxError::Io {
+            path: args.net.display().to_string(),
+            source,
+        };
+        Failure::input(format!("error: {}: {e}", args.net.display()))
+    })
+}
+
+/// The network as the property must read it (see [`network_from`]).
 fn load_network(args: &Args) -> Result<nn::Network, Failure> {
-    let net = nn::onnx::load(&args.net)
+    network_from(args, &read_network(args)?)
+}
+
+/// The network as the property must read it: a graph ending in ArgMax is refused unless
+/// `--scores` says that the property is about the scores before it (never silently).
+fn network_from(args: &Args, bytes: &[u8]) -> Result<nn::Network, Failure> {
+    let net = nn::onnx::from_bytes(bytes)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
     if net.argmax_stripped && !args.scores {
         return Err(Failure::input(format!(
@@ -176,11 +192,13 @@ enum SpecSource<'a> {
     VnnLib(&'a Path),
 }
 
-fn load_spec(src: SpecSource) -> Result<nnv::Spec, Failure> {
+/// The property and its text (which a certificate hashes).
+fn load_spec(src: SpecSource) -> Result<(nnv::Spec, String), Failure> {
     match src {
         SpecSource::VnnLib(path) => {
             let text = read_file(path)?;
-            Ok(nnv::vnnlib::parse(&path.display().to_string(), &text)?)
+            let spec = nnv::vnnlib::parse(&path.display().to_string(), &text)?;
+            Ok((spec, text))
         }
     }
 }
@@ -201,7 +219,8 @@ pub fn run(args: Args) -> CmdResult {
     if args.spec.is_some() || args.spec_kyx.is_some() {
         return verify_poly::run(&args, settings, timeout);
     }
-    let net = load_network(&args)?;
+    let onnx = read_network(&args)?;
+    let net = network_from(&args, &onnx)?;
     let source = match &args.vnnlib {
         Some(p) => SpecSource::VnnLib(p),
         None => {
@@ -210,7 +229,7 @@ pub fn run(args: Args) -> CmdResult {
             ))
         }
     };
-    let spec = load_spec(source)?;
+    let (spec, spec_text) = load_spec(source)?;
     let options = Options {
         mode: if args.all_regions {
             Mode::AllRegions
@@ -248,7 +267,13 @@ pub fn run(args: Args) -> CmdResult {
     .map_err(|e| Failure::input(format!("error: {e}")))?;
     writer.finish(args.quiet || args.json)?;
     let written = match &args.certificate {
-        Some(path) => certificate::write(&outcome, &net, &args, path)?,
+        Some(path) => certificate::write(
+            &outcome,
+            &net,
+            (&onnx, spec_text.as_bytes()),
+            path,
+            !args.quiet && !args.json,
+        )?,
         None => None,
     };
     print_outcome(&outcome, args.json, network_output(&net), written.as_ref());

@@ -117,15 +117,10 @@ impl Search<'_> {
         rows: &[Row],
         y: &Option<Vec<f64>>,
     ) -> Option<Vec<f64>> {
-        if !self.settings.certify {
-            return Some(Vec::new());
-        }
         let zero = vec![0.0; lo.len()];
-        let proof = self
-            .multipliers(lo, hi, rows, &zero, y)
-            .filter(|y| certify::certifies_infeasible(lo, hi, rows, y));
-        self.counted(proof.is_some());
-        proof
+        self.checked(lo, hi, rows, &zero, y, |y| {
+            certify::certifies_infeasible(lo, hi, rows, y)
+        })
     }
 
     /// May an LP's optimum fix a neuron? Yes if certification is off or the multipliers prove
@@ -142,12 +137,29 @@ impl Search<'_> {
         offset: &[f64],
         y: &Option<Vec<f64>>,
     ) -> Option<Vec<f64>> {
+        self.checked(lo, hi, rows, objective, y, |y| {
+            certify::certifies_lower_bound(lo, hi, rows, objective, offset, y)
+        })
+    }
+
+    /// The multipliers of the LP ([`Search::multipliers`]) if they pass the exact `check`;
+    /// `Some(empty)` with certification off; a failure is counted.
+    #[allow(clippy::too_many_arguments)]
+    fn checked(
+        &self,
+        lo: &[f64],
+        hi: &[f64],
+        rows: &[Row],
+        objective: &[f64],
+        y: &Option<Vec<f64>>,
+        check: impl Fn(&[f64]) -> bool,
+    ) -> Option<Vec<f64>> {
         if !self.settings.certify {
             return Some(Vec::new());
         }
         let proof = self
             .multipliers(lo, hi, rows, objective, y)
-            .filter(|y| certify::certifies_lower_bound(lo, hi, rows, objective, offset, y));
+            .filter(|y| check(y));
         self.counted(proof.is_some());
         proof
     }

@@ -45,13 +45,11 @@ impl Search<'_> {
         if self.settings.interval_fix {
             let (l, u) = box_range(&row, ci, &star.lo, &star.hi);
             if l >= margin {
-                star.keep_neuron(i);
-                self.note_fix(star, cert::Phase::Active, &[]);
+                self.decide(star, cert::Phase::Active, &[]);
                 return Some(Step::Continue);
             }
             if u <= -margin {
-                star.zero_neuron(i, n);
-                self.note_fix(star, cert::Phase::Inactive, &[]);
+                self.decide(star, cert::Phase::Inactive, &[]);
                 return Some(Step::Continue);
             }
         }
@@ -108,7 +106,6 @@ impl Search<'_> {
         need_min: bool,
         need_max: bool,
     ) -> Option<Step> {
-        let n = self.n_in();
         let i = star.neuron;
         let ci = star.c[i];
         let err_i = star.err[i];
@@ -116,43 +113,38 @@ impl Search<'_> {
         let (rlo, rhi) = self.relaxed_box(&star.lo, &star.hi);
         let rrows = self.relaxed(&star.rows);
         if let Some((active, y)) = self.dual_fix(star, &rlo, &rhi, &rrows, need_min, need_max) {
-            if active {
-                star.keep_neuron(i);
-                self.note_fix(star, cert::Phase::Active, &y);
+            let phase = if active {
+                cert::Phase::Active
             } else {
-                star.zero_neuron(i, n);
-                self.note_fix(star, cert::Phase::Inactive, &y);
-            }
+                cert::Phase::Inactive
+            };
+            self.decide(star, phase, &y);
             return Some(Step::Continue);
         }
-        if need_min {
-            let (out, y) = self.solve_duals(LpKind::FixMin, &rlo, &rhi, &rrows, row);
-            match out {
-                LpOutcome::Infeasible => {
-                    if let Some(y) = self.infeasible_proof(&rlo, &rhi, &rrows, &y) {
-                        self.note_end(star, || cert::End::Empty(cert::sparse(&y)));
-                        return Some(Step::Prune);
-                    }
-                }
-                LpOutcome::Optimal { x, value } => {
-                    // Positive on the whole (relaxed) star: active, once proved that
-                    // `row·x + ci - err_i >= 0` there.
-                    let proof = (value + ci >= margin)
-                        .then(|| self.bound_proof(&rlo, &rhi, &rrows, row, &[ci, -err_i], &y))
-                        .flatten();
-                    if let Some(proof) = proof {
-                        star.keep_neuron(i);
-                        self.note_fix(star, cert::Phase::Active, &proof);
-                        return Some(Step::Continue);
-                    }
-                    self.add_point(star, x);
-                    self.add_dual(star, y);
-                }
-                _ => {}
+        // The minimising LP of `row` can prove the neuron active, the one of `-row` inactive:
+        // the objective plus its constant `off[0]` clears `margin` on the relaxed star, and
+        // `objective·x + off[0] - err_i >= 0` is proved there.
+        let sides = [
+            (
+                need_min,
+                LpKind::FixMin,
+                row,
+                [ci, -err_i],
+                cert::Phase::Active,
+            ),
+            (
+                need_max,
+                LpKind::FixMax,
+                &neg[..],
+                [-ci, -err_i],
+                cert::Phase::Inactive,
+            ),
+        ];
+        for (want, kind, objective, off, phase) in sides {
+            if !want {
+                continue;
             }
-        }
-        if need_max {
-            let (out, y) = self.solve_duals(LpKind::FixMax, &rlo, &rhi, &rrows, &neg);
+            let (out, y) = self.solve_duals(kind, &rlo, &rhi, &rrows, objective);
             match out {
                 LpOutcome::Infeasible => {
                     if let Some(y) = self.infeasible_proof(&rlo, &rhi, &rrows, &y) {
@@ -161,13 +153,11 @@ impl Search<'_> {
                     }
                 }
                 LpOutcome::Optimal { x, value } => {
-                    // `-row·x - ci - err_i >= 0` proves the neuron inactive.
-                    let proof = (-value + ci <= -margin)
-                        .then(|| self.bound_proof(&rlo, &rhi, &rrows, &neg, &[-ci, -err_i], &y))
+                    let proof = (value + off[0] >= margin)
+                        .then(|| self.bound_proof(&rlo, &rhi, &rrows, objective, &off, &y))
                         .flatten();
                     if let Some(proof) = proof {
-                        star.zero_neuron(i, n);
-                        self.note_fix(star, cert::Phase::Inactive, &proof);
+                        self.decide(star, phase, &proof);
                         return Some(Step::Continue);
                     }
                     self.add_point(star, x);
@@ -179,9 +169,14 @@ impl Search<'_> {
         None
     }
 
-    /// Records the fix of the star's current neuron with the multipliers that proved it.
-    fn note_fix(&self, star: &mut Star, phase: cert::Phase, y: &[f64]) {
+    /// Decides the star's current neuron and records the fix with the multipliers that proved
+    /// it (none: by the box range).
+    fn decide(&self, star: &mut Star, phase: cert::Phase, y: &[f64]) {
         let neuron = star.neuron;
+        match phase {
+            cert::Phase::Active => star.keep_neuron(neuron),
+            cert::Phase::Inactive => star.zero_neuron(neuron, self.n_in()),
+        }
         self.note(star, || cert::Step::Fix {
             neuron,
             phase,

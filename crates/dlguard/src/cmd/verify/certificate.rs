@@ -1,7 +1,6 @@
 //! `verify --certificate`: which runs can give a certificate, and writing the file (format in
 //! `docs/certificate.md`; the body comes from `nnv::cert`).
 
-use super::Args;
 use crate::cmd::Failure;
 use nnv::{Outcome, Settings, Verdict};
 use std::path::Path;
@@ -44,15 +43,17 @@ pub fn refuse_unless_supported(
     Ok(())
 }
 
-/// Writes the certificate of an `unsat` verdict; `None` (and a note) for another verdict.
+/// Writes the certificate of an `unsat` verdict; `None` (and a note, with `notes`) for another
+/// verdict. `files`: the ONNX and VNN-LIB bytes that were verified (the header hashes them).
 pub fn write(
     outcome: &Outcome,
     net: &nn::Network,
-    args: &Args,
+    files: (&[u8], &[u8]),
     path: &Path,
+    notes: bool,
 ) -> Result<Option<Written>, Failure> {
     let Some(body) = &outcome.proof else {
-        if !args.quiet && !args.json {
+        if notes {
             eprintln!(
                 "note: no certificate written: the verdict is {}, certificates prove unsat",
                 outcome.verdict.as_str()
@@ -62,21 +63,13 @@ pub fn write(
     };
     debug_assert_eq!(outcome.verdict, Verdict::Unsat);
     let t = Instant::now();
-    let read = |p: &Path| {
-        std::fs::read(p)
-            .map_err(|e| Failure::input(format!("error: cannot read {}: {e}", p.display())))
-    };
-    let onnx = read(&args.net)?;
-    let spec = read(
-        args.vnnlib
-            .as_deref()
-            .expect("clap: --certificate requires --vnnlib"),
-    )?;
     let layers: Vec<(usize, bool)> = net.layers.iter().map(|l| (l.outputs, l.relu)).collect();
     let bytes =
-        nnv::cert::write(body, net.input_dim(), &layers, &onnx, &spec).map_err(|e| Failure {
-            code: 3,
-            message: format!("error: --certificate: {e}"),
+        nnv::cert::write(body, net.input_dim(), &layers, files.0, files.1).map_err(|e| {
+            Failure {
+                code: 3,
+                message: format!("error: --certificate: {e}"),
+            }
         })?;
     std::fs::write(path, &bytes)
         .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
