@@ -91,14 +91,15 @@ impl InBox {
         self.lo.len()
     }
 
-    fn get(&self, i: usize) -> (BigRational, BigRational) {
+    /// `(lo_i, hi_i)`.
+    pub fn bounds(&self, i: usize) -> (BigRational, BigRational) {
         let q = |n: &BigInt| BigRational::new(n.clone(), self.den.clone());
         (q(&self.lo[i]), q(&self.hi[i]))
     }
 
     /// Intersects with `x_i <= v` (`low`) or `x_i >= v`; `i` must be below [`InBox::dim`].
     pub fn cut(&mut self, i: usize, v: &BigRational, low: bool) {
-        let (mut lo, mut hi): (Vec<_>, Vec<_>) = (0..self.dim()).map(|j| self.get(j)).unzip();
+        let (mut lo, mut hi): (Vec<_>, Vec<_>) = (0..self.dim()).map(|j| self.bounds(j)).unzip();
         if low {
             hi[i] = hi[i].clone().min(v.clone());
         } else {

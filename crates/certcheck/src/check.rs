@@ -22,6 +22,8 @@ pub struct Counts {
     pub farkas: u64,
     pub bound_checks: u64,
     pub excludes: u64,
+    /// Exclusions the float tier did not prove, checked by the exact rules.
+    pub exact_excludes: u64,
 }
 
 /// Where a check failed (`at`, e.g. `root.split(active).steps[4] (fix neuron 12 ...)`) and why.
@@ -120,6 +122,8 @@ pub struct Walk<'a> {
     net: &'a Network,
     disjuncts: Vec<Vec<Atom>>,
     counts: Counts,
+    /// Try the relaxation's float tier before its exact rules (`crate::Options::float_tier`).
+    float_tier: bool,
 }
 
 impl<'a> Walk<'a> {
@@ -130,6 +134,7 @@ impl<'a> Walk<'a> {
         disjuncts: Vec<Vec<Atom>>,
         root: &'a Node,
         counts: Counts,
+        float_tier: bool,
     ) -> Result<Counts, Fail> {
         let n_x = net.inputs;
         let mut lo: Vec<Option<BigRational>> = vec![None; n_x];
@@ -173,6 +178,7 @@ impl<'a> Walk<'a> {
             net,
             disjuncts,
             counts,
+            float_tier,
         };
         let path = Rc::new(Path {
             parent: None,
@@ -449,6 +455,7 @@ impl<'a> Walk<'a> {
             return Err(format!("disjunct {d} is not live (or does not exist)"));
         }
         let slot = usize::from(e.bounds == BoundsMethod::Backsub);
+        let interval = e.bounds == BoundsMethod::IntervalNext;
         let view = View {
             net: self.net,
             bx: &st.bx,
@@ -456,24 +463,47 @@ impl<'a> Walk<'a> {
             z: &st.z,
             phase: &st.phase,
         };
-        let bounds = match &st.cache[slot] {
+        // The float tier first (rule 6), then, if its bounds do not prove the exclusion, the
+        // exact rules; the cache keeps whichever bounds proved the last one.
+        let mut bounds = match &st.cache[slot] {
             Some(b) => b.clone(),
-            None => Rc::new(view.bounds(e.bounds == BoundsMethod::IntervalNext)?),
+            None => Rc::new(view.bounds(interval, self.float_tier)?),
         };
+        let mut r = self.excluded_by(st, &view, &bounds, d, &e.by);
+        if r.is_err() && bounds.fast() {
+            self.counts.exact_excludes += 1;
+            bounds = Rc::new(view.bounds(interval, false)?);
+            r = self.excluded_by(st, &view, &bounds, d, &e.by);
+        }
+        r?;
+        st.cache[slot] = Some(bounds);
+        st.live[d] = false;
+        Ok(())
+    }
+
+    /// Whether `by` excludes disjunct `d` with the relaxation's `bounds`.
+    fn excluded_by(
+        &mut self,
+        st: &State,
+        view: &View,
+        bounds: &Bounds,
+        d: usize,
+        by: &By,
+    ) -> Result<(), String> {
         let atoms = std::mem::take(&mut self.disjuncts[d]);
         let (last, n_y) = (self.net.layers.len() - 1, self.net.outputs());
         let mut ell = |a: usize| -> Result<QForm, String> {
             let atom = atoms
                 .get(a)
-                .ok_or(format!("disjunct {d} has {} atoms", atoms.len()))?;
+                .ok_or_else(|| format!("disjunct {d} has {} atoms", atoms.len()))?;
             let (c, den) = scaled_y(atom, n_y);
-            Ok(with_x(
-                atom,
-                view.lower(&bounds, last, c, Dyadic::zero())?,
-                &den,
-            ))
+            let lower = match view.lower_fast(bounds, last, &c) {
+                Some(f) => f,
+                None => view.lower(bounds, last, c, Dyadic::zero())?,
+            };
+            Ok(with_x(atom, lower, &den))
         };
-        let r = match &e.by {
+        let r = match by {
             By::Row(r) => ell(*r).and_then(|l| match st.bx.min_q(&l) {
                 m if m.is_positive() => Ok(()),
                 m => Err(format!(
@@ -483,10 +513,7 @@ impl<'a> Walk<'a> {
             By::Y(y) => self.farkas(st, y, atoms.len(), &mut ell),
         };
         self.disjuncts[d] = atoms;
-        r?;
-        st.cache[slot] = Some(bounds);
-        st.live[d] = false;
-        Ok(())
+        r
     }
 }
 

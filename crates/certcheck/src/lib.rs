@@ -3,8 +3,9 @@
 //! re-derives every claim of the certificate exactly; it shares no code with the verifier and
 //! trusts no number the verifier computed except as a candidate to be checked.
 //!
-//! Not for: finding proofs, reading networks beyond chains of affine layers and ReLUs, or
-//! anything that needs floating-point arithmetic (`f64` is only a rounding target).
+//! Not for: finding proofs, or reading networks beyond chains of affine layers and ReLUs.
+//! Arithmetic is exact, except in the float tier of the relaxation ([`fast`]), whose results
+//! are rigorous bounds and which falls back to the exact rules when they do not suffice.
 //! What is checked and why it suffices: `README.md` beside this crate.
 
 pub mod affine;
@@ -12,6 +13,7 @@ pub mod atom;
 pub mod cert;
 pub mod check;
 pub mod cover;
+pub mod fast;
 pub mod number;
 pub mod onnx;
 pub mod relax;
@@ -32,6 +34,8 @@ pub struct Summary {
     pub farkas_checks: u64,
     pub bound_checks: u64,
     pub excludes: u64,
+    /// Of the `excludes`, those the float tier did not prove (checked by the exact rules).
+    pub exact_excludes: u64,
     pub seconds: f64,
 }
 
@@ -75,13 +79,38 @@ fn stack_for(depth: usize) -> usize {
     (16 << 20) + depth.min(cert::MAX_DEPTH) * 4096
 }
 
+/// How to check.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Evaluate each `exclude` first with the relaxation's float tier ([`fast`]; README item
+    /// 14b), falling back to the exact rules; off: the exact rules only (slower, and nothing
+    /// to review beyond item 14).
+    pub float_tier: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { float_tier: true }
+    }
+}
+
 /// Checks `cert` against the network `onnx` and the property `vnnlib`.
 pub fn check(onnx: &[u8], vnnlib: &str, cert: &[u8]) -> Result<Summary, Invalid> {
+    check_with(onnx, vnnlib, cert, &Options::default())
+}
+
+/// [`check`] with options.
+pub fn check_with(
+    onnx: &[u8],
+    vnnlib: &str,
+    cert: &[u8],
+    opts: &Options,
+) -> Result<Summary, Invalid> {
     let internal = |what: String| invalid(Kind::Certificate, "")(format!("internal error: {what}"));
     std::thread::scope(|s| {
         let t = std::thread::Builder::new()
             .stack_size(stack_for(cert::depth(cert)))
-            .spawn_scoped(s, || check_here(onnx, vnnlib, cert))
+            .spawn_scoped(s, || check_here(onnx, vnnlib, cert, opts))
             .map_err(|e| internal(format!("cannot start the checking thread: {e}")))?;
         t.join()
             .map_err(|_| internal("the checking thread panicked".into()))?
@@ -89,7 +118,7 @@ pub fn check(onnx: &[u8], vnnlib: &str, cert: &[u8]) -> Result<Summary, Invalid>
 }
 
 /// [`check`] on the current thread, which must have the stack of [`stack_for`].
-fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8]) -> Result<Summary, Invalid> {
+fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8], opts: &Options) -> Result<Summary, Invalid> {
     let t0 = Instant::now();
     let net = onnx::read(onnx).map_err(invalid(Kind::Network, ""))?;
     let spec = vnnlib::read(vnnlib).map_err(invalid(Kind::Spec, ""))?;
@@ -137,12 +166,18 @@ fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8]) -> Result<Summary, Invalid
     cover::check(&spec.dnf, &claims).map_err(cert_err("coverage"))?;
     let mut counts = check::Counts::default();
     for (g, ((input, disjuncts), group)) in groups.into_iter().zip(&body.groups).enumerate() {
-        counts = check::Walk::group(&net, &input, disjuncts, &group.root, counts).map_err(|f| {
-            Invalid {
-                kind: Kind::Certificate,
-                at: format!("group {g} / {}", f.at),
-                reason: f.reason,
-            }
+        let walk = check::Walk::group(
+            &net,
+            &input,
+            disjuncts,
+            &group.root,
+            counts,
+            opts.float_tier,
+        );
+        counts = walk.map_err(|f| Invalid {
+            kind: Kind::Certificate,
+            at: format!("group {g} / {}", f.at),
+            reason: f.reason,
         })?;
     }
     Ok(Summary {
@@ -153,6 +188,7 @@ fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8]) -> Result<Summary, Invalid
         farkas_checks: counts.farkas,
         bound_checks: counts.bound_checks,
         excludes: counts.excludes,
+        exact_excludes: counts.exact_excludes,
         seconds: t0.elapsed().as_secs_f64(),
     })
 }

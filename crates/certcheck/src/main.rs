@@ -1,21 +1,27 @@
-//! The command line: `dlguard-certcheck [--json] NET.onnx PROP.vnnlib CERT` prints `valid`
+//! The command line: `dlguard-certcheck [--json] [--exact] NET.onnx PROP.vnnlib CERT` prints `valid`
 //! (exit 0) or `invalid: <first failing step>` (exit 1); unreadable or malformed network and
 //! property files, and unreadable certificates, exit 2.
 
-use certcheck::{check, Kind};
+use certcheck::{check_with, Kind, Options};
 use serde_json::json;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: dlguard-certcheck [--json] NET.onnx PROP.vnnlib CERT";
+const USAGE: &str = "usage: dlguard-certcheck [--json] [--exact] NET.onnx PROP.vnnlib CERT";
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     if args.iter().any(|a| a == "-h" || a == "--help") {
-        println!("{USAGE}\nChecks a dlguard proof certificate (docs/certificate.md).");
+        println!(
+            "{USAGE}\nChecks a dlguard proof certificate (docs/certificate.md).\n  \
+             --exact  the relaxation's exact rules only, without the float tier (slower)"
+        );
         return ExitCode::SUCCESS;
     }
     let json = args.iter().any(|a| a == "--json");
-    args.retain(|a| a != "--json");
+    let opts = Options {
+        float_tier: !args.iter().any(|a| a == "--exact"),
+    };
+    args.retain(|a| a != "--json" && a != "--exact");
     let [net, prop, cert] = args.as_slice() else {
         eprintln!("{USAGE}");
         return ExitCode::from(2);
@@ -35,16 +41,17 @@ fn main() -> ExitCode {
     let Ok(vnnlib) = String::from_utf8(vnnlib) else {
         return error(format!("{prop}: not UTF-8 text"));
     };
-    match check(&onnx, &vnnlib, &c) {
+    match check_with(&onnx, &vnnlib, &c, &opts) {
         Ok(s) if json => println!(
             "{}",
             json!({"result": "valid", "groups": s.groups, "dnf_conjunctions": s.dnf_conjunctions,
                 "nodes": s.nodes, "leaves": s.leaves, "farkas_checks": s.farkas_checks,
-                "bound_checks": s.bound_checks, "excludes": s.excludes, "seconds": s.seconds})
+                "bound_checks": s.bound_checks, "excludes": s.excludes,
+                "exact_excludes": s.exact_excludes, "seconds": s.seconds})
         ),
         Ok(s) => println!(
-            "valid\n{} groups, {} nodes, {} leaves, {} Farkas checks, {} bound checks, {} excludes, {:.3} s",
-            s.groups, s.nodes, s.leaves, s.farkas_checks, s.bound_checks, s.excludes, s.seconds
+            "valid\n{} groups, {} nodes, {} leaves, {} Farkas checks, {} bound checks, {} excludes ({} by the exact rules), {:.3} s",
+            s.groups, s.nodes, s.leaves, s.farkas_checks, s.bound_checks, s.excludes, s.exact_excludes, s.seconds
         ),
         Err(e) if e.kind != Kind::Certificate => {
             return error(format!("{}: {e}", if e.kind == Kind::Network { net } else { prop }))

@@ -64,6 +64,20 @@ impl Dyadic {
         Dyadic::new(i.into(), 0)
     }
 
+    /// The `f64` of exactly this value, if there is one (`None` when it would need rounding).
+    pub fn to_f64(&self) -> Option<f64> {
+        let Mant::S(m) = self.m else { return None };
+        let (m, e) = (i64::try_from(m).ok()?, self.e);
+        if m.unsigned_abs() >= 1 << 53 || !(-1074..=971).contains(&e) {
+            return None;
+        }
+        // m 2^e with |m| < 2^53 and the result in range: first a normal intermediate, then
+        // (only for tiny values) a power of two whose product is exact when it is representable.
+        let (e1, e2) = if e < -1022 { (e + 600, -600) } else { (e, 0) };
+        let v = (m as f64) * pow2(e1) * pow2(e2);
+        (Dyadic::from_f64(v).as_ref() == Some(self)).then_some(v)
+    }
+
     /// The exact value of a finite `f64`.
     pub fn from_f64(x: f64) -> Option<Dyadic> {
         if !x.is_finite() {
@@ -435,4 +449,9 @@ pub fn round_dyadic(x: &Dyadic, dir: Dir) -> Option<Dyadic> {
         return Some(x.clone());
     }
     round(&m, &BigInt::one(), x.e, dir)
+}
+
+/// `2^e` for `-1022 <= e <= 1023` (exact: built from its bits).
+fn pow2(e: i64) -> f64 {
+    f64::from_bits(((e + 1023) as u64) << 52)
 }

@@ -17,11 +17,32 @@ pub struct Layer {
     pub wt: Vec<Vec<Dyadic>>,
     pub b: Vec<Dyadic>,
     pub relu: bool,
+    /// `w` and `b` as `f64` for the float tier (`crate::fast`); `NaN` where a value is not an
+    /// `f64` (a folded `Sub`), which makes that tier give up.
+    pub wf: Vec<Vec<f64>>,
+    pub bf: Vec<f64>,
+    /// Per input `i`: `max_o |w_oi|` (`NaN` if some weight is).
+    pub colmax: Vec<f64>,
 }
 
 impl Layer {
     pub fn outputs(&self) -> usize {
         self.b.len()
+    }
+
+    /// Fills `wf`, `bf` and `colmax` from `w` and `b` (once the layer is complete).
+    pub fn set_floats(&mut self) {
+        let float = |v: &[Dyadic]| -> Vec<f64> {
+            v.iter().map(|d| d.to_f64().unwrap_or(f64::NAN)).collect()
+        };
+        self.wf = self.w.iter().map(|r| float(r)).collect();
+        self.bf = float(&self.b);
+        let max = |m: f64, v: &f64| if v.is_nan() { f64::NAN } else { m.max(v.abs()) };
+        self.colmax = self
+            .wt
+            .iter()
+            .map(|c| float(c).iter().fold(0.0, max))
+            .collect();
     }
 }
 
@@ -302,9 +323,12 @@ pub fn read(bytes: &[u8]) -> Result<Network, String> {
     if b.layers.is_empty() {
         return Err("the network has no affine layer".into());
     }
+    let mut layers = b.layers;
+    // The float copies, once every `Add` has reached its layer's bias.
+    layers.iter_mut().for_each(Layer::set_floats);
     Ok(Network {
         inputs: b.inputs,
-        layers: b.layers,
+        layers,
     })
 }
 
@@ -442,7 +466,7 @@ impl Builder {
                 "takes {inp} inputs, the previous layer gives {prev}"
             ));
         }
-        let wt = (0..inp)
+        let wt: Vec<Vec<Dyadic>> = (0..inp)
             .map(|i| w.iter().map(|row| row[i].clone()).collect())
             .collect();
         let mut b = vec![Dyadic::zero(); w.len()];
@@ -460,6 +484,9 @@ impl Builder {
             }
         }
         self.layers.push(Layer {
+            wf: Vec::new(),
+            colmax: Vec::new(),
+            bf: Vec::new(),
             b,
             w,
             wt,

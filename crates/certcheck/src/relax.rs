@@ -5,6 +5,7 @@
 //! rounded bounds, the slopes and the constants the rules introduce.
 
 use crate::affine::{DForm, InBox};
+use crate::fast::{interval_layer, FloatLayer, FloatNode};
 use crate::number::{self, round, round_dyadic, Dir, Dyadic};
 use crate::onnx::Network;
 use num_bigint::BigInt;
@@ -37,6 +38,65 @@ pub struct LayerBounds {
 /// Bounds of layer `k` (of `g`) and of every later ReLU layer (`None` for the others).
 pub struct Bounds {
     layers: Vec<Option<LayerBounds>>,
+    /// With the float tier: the node and the same bounds as `f64` (exact copies).
+    float: Option<(FloatNode, Vec<Option<FloatLayer>>)>,
+}
+
+impl Bounds {
+    /// Whether some bound came from the float tier (or can be used by it).
+    pub fn fast(&self) -> bool {
+        self.float.is_some()
+    }
+
+    /// Layer `t`'s `(l, u)`, if the relaxation has bounds for it.
+    pub fn layer(&self, t: usize) -> Option<(&[Dyadic], &[Dyadic])> {
+        let b = self.layers.get(t)?.as_ref()?;
+        Some((&b.l, &b.u))
+    }
+}
+
+/// The `f64` copy of a layer's bounds; `mag` bounds `|h_j|`: `max(|l|, |u|)` at layer `k`
+/// (where `h_j` is `g_j` or `relu(z_j)`), `max(u, 0)` at a later ReLU layer.
+fn float_copy(b: &LayerBounds, at_k: bool, identity: &dyn Fn(usize) -> bool) -> Option<FloatLayer> {
+    let f = |d: &Dyadic| d.to_f64();
+    let l: Vec<f64> = b.l.iter().map(f).collect::<Option<_>>()?;
+    let u: Vec<f64> = b.u.iter().map(f).collect::<Option<_>>()?;
+    let s: Vec<f64> =
+        b.s.iter()
+            .map(|s| s.as_ref().map_or(Some(f64::NAN), f))
+            .collect::<Option<_>>()?;
+    let mag = l
+        .iter()
+        .zip(&u)
+        .map(|(l, u)| match at_k {
+            true => l.abs().max(u.abs()),
+            false => u.max(0.0),
+        })
+        .collect();
+    FloatLayer::new(l, u, &s, mag, identity)
+}
+
+/// Layer bounds from the float tier, with its slopes `up(u / down(u - l))` (any slope at
+/// least `u / (u - l)` is valid); `None` if a value is not finite.
+fn float_layer_bounds(l: &[f64], u: &[f64]) -> Option<LayerBounds> {
+    let d = |v: &[f64]| {
+        v.iter()
+            .map(|x| Dyadic::from_f64(*x))
+            .collect::<Option<Vec<_>>>()
+    };
+    let s = l
+        .iter()
+        .zip(u)
+        .map(|(l, u)| match *l < 0.0 && *u > 0.0 {
+            true => Dyadic::from_f64((u / (u - l).next_down()).next_up()).map(Some),
+            false => Some(None),
+        })
+        .collect::<Option<_>>()?;
+    Some(LayerBounds {
+        l: d(l)?,
+        u: d(u)?,
+        s,
+    })
 }
 
 fn rounded(num: &Dyadic, den: &BigInt, dir: Dir) -> Result<Dyadic, String> {
@@ -72,10 +132,73 @@ impl View<'_> {
         self.net.layers[self.k].relu && self.phase.get(j) == Some(&Phase::Inactive)
     }
 
-    /// Bounds of the relaxation; `interval` asks for layer `k + 1` by interval arithmetic.
-    pub fn bounds(&self, interval: bool) -> Result<Bounds, String> {
-        let mut layers: Vec<Option<LayerBounds>> =
-            (0..self.net.layers.len()).map(|_| None).collect();
+    /// Whether neuron `j` of layer `k` is decided (or the layer has no ReLU).
+    fn decided(&self, j: usize) -> bool {
+        self.phase.get(j) != Some(&Phase::Undecided)
+    }
+
+    /// Bounds of the relaxation (rules 1 and 4); `interval` asks for layer `k + 1` by interval
+    /// arithmetic; `fast` computes every layer it can with the float tier (rule 6).
+    pub fn bounds(&self, interval: bool, fast: bool) -> Result<Bounds, String> {
+        let n = self.net.layers.len();
+        let mut layers: Vec<Option<LayerBounds>> = (0..n).map(|_| None).collect();
+        let mut float = match fast {
+            true => self.float_node().map(|node| {
+                (
+                    node,
+                    (0..n).map(|_| None).collect::<Vec<Option<FloatLayer>>>(),
+                )
+            }),
+            false => None,
+        };
+        let quick = float.as_ref().and_then(|(node, _)| node.layer_k());
+        let bk = match quick.and_then(|(mut l, mut u)| {
+            for j in (0..l.len()).filter(|j| self.inactive(*j)) {
+                (l[j], u[j]) = (0.0, 0.0); // g_j = h_j = 0
+            }
+            float_layer_bounds(&l, &u)
+        }) {
+            Some(b) => b,
+            None => self.exact_layer_k()?,
+        };
+        if let Some((_, fl)) = &mut float {
+            let relu = self.net.layers[self.k].relu;
+            fl[self.k] = float_copy(&bk, true, &|j| !relu || self.decided(j));
+        }
+        layers[self.k] = Some(bk);
+        for t in self.k + 1..n {
+            if !self.net.layers[t].relu {
+                continue;
+            }
+            let quick = float
+                .as_ref()
+                .and_then(|(node, fl)| self.float_bounds(node, fl, t, interval))
+                .and_then(|(l, u): (Vec<f64>, Vec<f64>)| float_layer_bounds(&l, &u));
+            let b = match quick {
+                Some(b) => b,
+                None => self.exact_layer(&mut layers, t, interval)?,
+            };
+            if let Some((_, fl)) = &mut float {
+                fl[t] = float_copy(&b, false, &|_| false);
+            }
+            layers[t] = Some(b);
+        }
+        Ok(Bounds { layers, float })
+    }
+
+    /// The float tier's view of the node (`g_j = 0` for inactive neurons).
+    fn float_node(&self) -> Option<FloatNode> {
+        let g: Vec<DForm> = (0..self.z.len())
+            .map(|j| match self.inactive(j) {
+                true => DForm::zero(self.net.inputs),
+                false => self.z[j].clone(),
+            })
+            .collect();
+        FloatNode::new(self.bx, &g)
+    }
+
+    /// Rule 1, exactly.
+    fn exact_layer_k(&self) -> Result<LayerBounds, String> {
         let (mut l, mut u) = (Vec::new(), Vec::new());
         for (j, g) in self.z.iter().enumerate() {
             if self.inactive(j) {
@@ -88,43 +211,49 @@ impl View<'_> {
             let (nhi, den) = self.bx.min_d(&g.neg());
             u.push(rounded(&nhi.neg(), den, Dir::Up)?);
         }
-        layers[self.k] = Some(layer_bounds(l, u)?);
-        for t in self.k + 1..self.net.layers.len() {
-            let layer = &self.net.layers[t];
-            if !layer.relu {
-                continue;
+        layer_bounds(l, u)
+    }
+
+    /// Rule 4 for layer `t > k`, exactly, from the bounds of the layers before it.
+    fn exact_layer(
+        &self,
+        layers: &mut Vec<Option<LayerBounds>>,
+        t: usize,
+        interval: bool,
+    ) -> Result<LayerBounds, String> {
+        let layer = &self.net.layers[t];
+        let (mut l, mut u) = (Vec::new(), Vec::new());
+        if interval && t == self.k + 1 {
+            let prev = layers[self.k].as_ref().ok_or("no layer bounds")?;
+            let relu_k = self.net.layers[self.k].relu;
+            let zero = Dyadic::zero();
+            let h: Vec<(&Dyadic, &Dyadic)> = (0..prev.l.len())
+                .map(|j| match relu_k && !self.decided(j) {
+                    true => (max(&prev.l[j], &zero), max(&prev.u[j], &zero)),
+                    false => (&prev.l[j], &prev.u[j]),
+                })
+                .collect();
+            for (row, b) in layer.w.iter().zip(&layer.b) {
+                let end = |low: bool| {
+                    let terms = row
+                        .iter()
+                        .zip(&h)
+                        .map(|(w, (hl, hu))| w.mul(if w.is_positive() == low { hl } else { hu }));
+                    number::sum(terms.chain([b.clone()]))
+                };
+                l.push(
+                    round_dyadic(&end(true), Dir::Down).ok_or("a bound is beyond the f64 range")?,
+                );
+                u.push(
+                    round_dyadic(&end(false), Dir::Up).ok_or("a bound is beyond the f64 range")?,
+                );
             }
-            let (mut l, mut u) = (Vec::new(), Vec::new());
-            if interval && t == self.k + 1 {
-                let prev = layers[self.k].as_ref().ok_or("no layer bounds")?;
-                let relu_k = self.net.layers[self.k].relu;
-                let zero = Dyadic::zero();
-                let h: Vec<(&Dyadic, &Dyadic)> = (0..prev.l.len())
-                    .map(
-                        |j| match relu_k && self.phase.get(j) == Some(&Phase::Undecided) {
-                            true => (max(&prev.l[j], &zero), max(&prev.u[j], &zero)),
-                            false => (&prev.l[j], &prev.u[j]),
-                        },
-                    )
-                    .collect();
-                for (row, b) in layer.w.iter().zip(&layer.b) {
-                    let end = |low: bool| {
-                        let terms = row.iter().zip(&h).map(|(w, (hl, hu))| {
-                            w.mul(if w.is_positive() == low { hl } else { hu })
-                        });
-                        number::sum(terms.chain([b.clone()]))
-                    };
-                    l.push(
-                        round_dyadic(&end(true), Dir::Down)
-                            .ok_or("a bound is beyond the f64 range")?,
-                    );
-                    u.push(
-                        round_dyadic(&end(false), Dir::Up)
-                            .ok_or("a bound is beyond the f64 range")?,
-                    );
-                }
-            } else {
-                let bounds = Bounds { layers };
+        } else {
+            let bounds = Bounds {
+                layers: std::mem::take(layers),
+                float: None,
+            };
+            let r = (|| {
                 for (row, b) in layer.w.iter().zip(&layer.b) {
                     let lo = self.lower(&bounds, t - 1, row.clone(), b.clone())?;
                     let (n, den) = self.bx.min_d(&lo);
@@ -134,11 +263,57 @@ impl View<'_> {
                     let (n, den) = self.bx.min_d(&lo);
                     u.push(rounded(&n.neg(), den, Dir::Up)?);
                 }
-                layers = bounds.layers;
-            }
-            layers[t] = Some(layer_bounds(l, u)?);
+                Ok::<(), String>(())
+            })();
+            *layers = bounds.layers;
+            r?;
         }
-        Ok(Bounds { layers })
+        layer_bounds(l, u)
+    }
+
+    /// Layer `t`'s bounds by the float tier: intervals for `interval_next` at `k + 1`, else the
+    /// float back-substitution of each row and its negation (`None`: the tier gives up).
+    fn float_bounds(
+        &self,
+        node: &FloatNode,
+        fl: &[Option<FloatLayer>],
+        t: usize,
+        interval: bool,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        let layer = &self.net.layers[t];
+        if interval && t == self.k + 1 {
+            let prev = fl[self.k].as_ref()?;
+            let relu_k = self.net.layers[self.k].relu;
+            let h: Vec<(f64, f64)> = (0..prev.l.len())
+                .map(|j| match relu_k && !self.decided(j) {
+                    true => (prev.l[j].max(0.0), prev.u[j].max(0.0)),
+                    false => (prev.l[j], prev.u[j]),
+                })
+                .collect();
+            return interval_layer(&layer.wf, &layer.bf, &h);
+        }
+        let (mut lo, mut hi) = (Vec::new(), Vec::new());
+        for (row, b) in layer.wf.iter().zip(&layer.bf) {
+            let (c, k) = node.lower(self.net, self.k, fl, t - 1, row.clone(), *b)?;
+            lo.push(node.min(&c, k));
+            let neg: Vec<f64> = row.iter().map(|w| -w).collect();
+            let (c, k) = node.lower(self.net, self.k, fl, t - 1, neg, -b)?;
+            hi.push(-node.min(&c, k));
+        }
+        Some((lo, hi))
+    }
+
+    /// `lower(t, a, 0)` by the float tier when `bounds` has it and `a` is all `f64` values.
+    pub fn lower_fast(&self, bounds: &Bounds, t: usize, a: &[Dyadic]) -> Option<DForm> {
+        let (node, fl) = bounds.float.as_ref()?;
+        let a: Vec<f64> = a.iter().map(Dyadic::to_f64).collect::<Option<_>>()?;
+        let (c, k) = node.lower(self.net, self.k, fl, t, a, 0.0)?;
+        Some(DForm {
+            c: c.iter()
+                .map(|v| Dyadic::from_f64(*v))
+                .collect::<Option<_>>()?,
+            k: Dyadic::from_f64(k)?,
+        })
     }
 
     /// `lower(t, a, κ)`: an affine lower bound of `a · h_t(x) + κ` valid on the node (`t >= k`).

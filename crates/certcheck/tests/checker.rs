@@ -4,7 +4,7 @@
 mod common;
 
 use certcheck::number::{dot, round_rational, Dir, Dyadic};
-use certcheck::{check, Invalid, Kind};
+use certcheck::{check, check_with, Invalid, Kind, Options};
 use common::{certificate, tiny_net, TINY_BODY, TINY_SPEC};
 use num_rational::BigRational;
 
@@ -124,6 +124,51 @@ fn an_exclude_by_row_that_fails_is_named() {
         e.reason
             .contains("lower bound of atom 0 is -1/2, must be > 0"),
         "{e}"
+    );
+}
+
+#[test]
+fn exclusions_the_float_tier_cannot_prove_fall_back_to_the_exact_rules() {
+    // As the last test, with Y_0 >= 1 + 10^-30: the exact lower bound of the atom is 10^-30,
+    // far below the float tier's rounding slack.
+    let k = format!("1{}1/1{}", "0".repeat(29), "0".repeat(30));
+    let body = TINY_BODY.replace(
+        r#""y":[[0,"-1"]],"k":"3""#,
+        &format!(r#""y":[[0,"-1"]],"k":"{k}""#),
+    );
+    let onnx = tiny_net();
+    let spec = TINY_SPEC.replace("(>= Y_0 3)", &format!("(>= Y_0 1.{}1)", "0".repeat(29)));
+    let cert = certificate(&onnx, &spec, &body);
+    let both = check(&onnx, &spec, &cert).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(both.exact_excludes, 1, "{both:?}");
+    let exact = Options { float_tier: false };
+    let only_exact = check_with(&onnx, &spec, &cert, &exact).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        (only_exact.excludes, only_exact.exact_excludes),
+        (both.excludes, 0)
+    );
+    // The margin of 10^-30 is needed: at 0 the exact rules reject too.
+    let body0 = TINY_BODY.replace(r#""y":[[0,"-1"]],"k":"3""#, r#""y":[[0,"-1"]],"k":"1""#);
+    let spec0 = TINY_SPEC.replace("(>= Y_0 3)", "(>= Y_0 1)");
+    let e = check(&onnx, &spec0, &certificate(&onnx, &spec0, &body0)).unwrap_err();
+    assert!(
+        e.reason.contains("lower bound of atom 0 is 0, must be > 0"),
+        "{e}"
+    );
+    // The original certificate needs no exact exclusion; with the exact rules only it is the
+    // same summary.
+    let s = run(TINY_BODY).unwrap();
+    assert_eq!(s.exact_excludes, 0);
+    let e = check_with(
+        &onnx,
+        TINY_SPEC,
+        &certificate(&onnx, TINY_SPEC, TINY_BODY),
+        &exact,
+    )
+    .unwrap();
+    assert_eq!(
+        (e.nodes, e.excludes, e.farkas_checks),
+        (s.nodes, s.excludes, s.farkas_checks)
     );
 }
 

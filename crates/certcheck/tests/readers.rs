@@ -448,6 +448,18 @@ fn onnx_weight_first_matmul_and_sub_of_a_constant() {
     // v = V^T (r - 0.5) - 3: bias -(1 - 1) * 0.5 - 3.
     assert_eq!(net.layers[1].w, vec![vec![d(1.0), d(-1.0)]]);
     assert_eq!(net.layers[1].b, vec![d(-3.0)]);
+    // The float tier's copies are of the finished layers (biases after `Add` and `Sub`).
+    for l in &net.layers {
+        let f: Vec<f64> = l.b.iter().map(|b| b.to_f64().unwrap()).collect();
+        assert_eq!(l.bf, f);
+        let w: Vec<Vec<f64>> =
+            l.w.iter()
+                .map(|r| r.iter().map(|v| v.to_f64().unwrap()).collect())
+                .collect();
+        assert_eq!(l.wf, w);
+    }
+    assert_eq!(l0.bf, vec![3.5, 5.25]);
+    assert_eq!(l0.colmax, vec![3.0, 4.0]);
     // A constant minus the activation is not an affine shift the reader folds.
     let bad = vec![
         node("Sub", &["C", "x"], &["s"], &[]),

@@ -1,5 +1,8 @@
 //! The relaxation against the exact network: on random networks, boxes and decided phases, the
-//! lower bound `ℓ(x)` of `a · N(x)` never exceeds it at sampled points where the phases hold.
+//! lower bound `ℓ(x)` of `a · N(x)` never exceeds it, and every layer's bounds contain its
+//! pre-activations, at sampled points where the phases hold; for the exact rules and for the
+//! float tier (with weights short enough for exact `f64` forms and long enough to need the
+//! rounding radius).
 
 mod common;
 
@@ -16,24 +19,29 @@ fn dy(r: &mut Rng, bits: u32) -> Dyadic {
     Dyadic::new(m.into(), -(bits as i64) + 2)
 }
 
-fn random_net(r: &mut Rng, sizes: &[usize]) -> Network {
+fn random_net(r: &mut Rng, sizes: &[usize], bits: u32) -> Network {
     let layers = sizes
         .windows(2)
         .enumerate()
         .map(|(t, w)| {
             let (inp, out) = (w[0], w[1]);
             let w: Vec<Vec<Dyadic>> = (0..out)
-                .map(|_| (0..inp).map(|_| dy(r, 12)).collect())
+                .map(|_| (0..inp).map(|_| dy(r, bits)).collect())
                 .collect();
             let wt = (0..inp)
                 .map(|i| w.iter().map(|row| row[i].clone()).collect())
                 .collect();
-            Layer {
+            let mut l = Layer {
                 w,
                 wt,
                 b: (0..out).map(|_| dy(r, 10)).collect(),
                 relu: t + 2 < sizes.len(),
-            }
+                wf: Vec::new(),
+                bf: Vec::new(),
+                colmax: Vec::new(),
+            };
+            l.set_floats();
+            l
         })
         .collect();
     Network {
@@ -78,9 +86,10 @@ fn at(f: &DForm, x: &[Dyadic]) -> Dyadic {
 #[test]
 fn relaxations_are_below_the_network() {
     let mut r = Rng(11);
-    let mut checked = 0;
-    for case in 0..60 {
-        let net = random_net(&mut r, &[3, 6, 5, 4, 2]);
+    let (mut checked, mut fast_runs) = (0, 0);
+    for case in 0..80 {
+        let bits = if case % 2 == 0 { 12 } else { 40 };
+        let net = random_net(&mut r, &[3, 6, 5, 4, 2], bits);
         let center: Vec<Dyadic> = (0..3).map(|_| dy(&mut r, 8)).collect();
         let radius = Dyadic::new(1.into(), -(1 + (case % 4) as i64));
         let lo: Vec<Dyadic> = center.iter().map(|c| c.sub(&radius)).collect();
@@ -137,11 +146,16 @@ fn relaxations_are_below_the_network() {
             phase: &phase,
         };
         let a: Vec<Dyadic> = (0..2).map(|_| dy(&mut r, 6)).collect();
-        for interval in [false, true] {
-            let bounds = view.bounds(interval).unwrap();
-            let ell = view
-                .lower(&bounds, net.layers.len() - 1, a.clone(), Dyadic::zero())
-                .unwrap();
+        for (interval, fast) in [(false, false), (true, false), (false, true), (true, true)] {
+            let bounds = view.bounds(interval, fast).unwrap();
+            fast_runs += usize::from(bounds.fast());
+            let last = net.layers.len() - 1;
+            let ell = match fast {
+                true => view.lower_fast(&bounds, last, &a).unwrap(),
+                false => view
+                    .lower(&bounds, last, a.clone(), Dyadic::zero())
+                    .unwrap(),
+            };
             for _ in 0..200 {
                 let x: Vec<Dyadic> = (0..3)
                     .map(|i| {
@@ -169,13 +183,31 @@ fn relaxations_are_below_the_network() {
                 let value = certcheck::number::dot(a.iter().zip(y));
                 assert!(
                     at(&ell, &x).cmp_to(&value).is_le(),
-                    "case {case}: ℓ above a·N(x)"
+                    "case {case} (fast {fast}): ℓ above a·N(x)"
                 );
+                for (t, z) in zx.iter().enumerate().skip(k) {
+                    let Some((l, u)) = bounds.layer(t) else {
+                        continue;
+                    };
+                    for (j, v) in z.iter().enumerate() {
+                        if t == k && phase[j] == Phase::Inactive {
+                            continue; // g_j = 0 there
+                        }
+                        assert!(
+                            l[j].cmp_to(v).is_le() && v.cmp_to(&u[j]).is_le(),
+                            "case {case} (fast {fast}): z[{t}][{j}] outside its bounds"
+                        );
+                    }
+                }
                 checked += 1;
             }
         }
     }
-    assert!(checked > 5_000, "{checked}");
+    assert!(
+        fast_runs >= 150,
+        "the float tier ran {fast_runs} times of 160"
+    );
+    assert!(checked > 10_000, "{checked}");
 }
 
 /// The largest RL benchmark network (8-256-256-8), or `None` with a `SKIP:` line.
@@ -215,7 +247,7 @@ fn probe_relaxation_on_dubinsrejoin() {
     };
     for interval in [true, false] {
         let t0 = std::time::Instant::now();
-        let b = view.bounds(interval).unwrap();
+        let b = view.bounds(interval, true).unwrap();
         let t1 = t0.elapsed();
         let a: Vec<Dyadic> = (0..8)
             .map(|j| Dyadic::int(if j == 0 { 1 } else { -1 }))
