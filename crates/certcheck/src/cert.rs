@@ -196,6 +196,10 @@ pub struct Exclude {
     pub disjunct: usize,
     pub bounds: BoundsMethod,
     pub by: By,
+    /// With `backsub`: `(neuron, l, u)` of layer `k`, the relaxation layer `k + 1`'s bounds
+    /// are built with (docs/certificate.md, rule 4).
+    #[serde(default)]
+    pub next_relax: Option<Vec<(usize, String, String)>>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -5,6 +5,7 @@
 use crate::affine::{Acc, DForm, Form, InBox, QForm, Row};
 use crate::atom::Atom;
 use crate::cert::{BoundsMethod, By, End, Exclude, Fix, Half, Node, PhaseName, Sparse, Step};
+use crate::fast::FloatForms;
 use crate::number::{self, Dyadic, Num};
 use crate::onnx::Network;
 use crate::relax::{Bounds, Phase, View};
@@ -118,10 +119,16 @@ fn child(p: &Rc<Path>, seg: String) -> Rc<Path> {
 /// A node to check from step `from` on, in state `st`.
 struct Item<'a>(&'a Node, usize, State, Rc<Path>);
 
+/// Layer forms and the float tier's copy of them (`None`: not `f64`-finite).
+type FormsCache = (Rc<Vec<DForm>>, Option<Rc<FloatForms>>);
+
 pub struct Walk<'a> {
     net: &'a Network,
     disjuncts: Vec<Vec<Atom>>,
     counts: Counts,
+    /// The float tier's copy of the last layer forms it read (holding the `Rc` keeps its
+    /// address from being reused by other forms); `None` inside: they are not `f64`-finite.
+    forms: Option<FormsCache>,
     /// Try the relaxation's float tier before its exact rules (`crate::Options::float_tier`).
     float_tier: bool,
 }
@@ -178,6 +185,7 @@ impl<'a> Walk<'a> {
             net,
             disjuncts,
             counts,
+            forms: None,
             float_tier,
         };
         let path = Rc::new(Path {
@@ -454,29 +462,48 @@ impl<'a> Walk<'a> {
         if !st.live.get(d).copied().unwrap_or(false) {
             return Err(format!("disjunct {d} is not live (or does not exist)"));
         }
-        let slot = usize::from(e.bounds == BoundsMethod::Backsub);
         let interval = e.bounds == BoundsMethod::IntervalNext;
+        let given = match &e.next_relax {
+            Some(_) if interval => return Err("next_relax needs the backsub method".into()),
+            Some(r) => Some(next_relax(r)?),
+            None => None,
+        };
+        // Bounds with a given relaxation are the exclusion's own (never cached).
+        let slot = usize::from(e.bounds == BoundsMethod::Backsub);
+        let forms = match (&self.forms, self.float_tier) {
+            (Some((z, f)), true) if Rc::ptr_eq(z, &st.z) => f.clone(),
+            (_, true) => {
+                let f = FloatForms::new(&st.z).map(Rc::new);
+                self.forms = Some((st.z.clone(), f.clone()));
+                f
+            }
+            (_, false) => None,
+        };
         let view = View {
             net: self.net,
             bx: &st.bx,
             k: st.k,
             z: &st.z,
             phase: &st.phase,
+            forms,
         };
         // The float tier first (rule 6), then, if its bounds do not prove the exclusion, the
         // exact rules; the cache keeps whichever bounds proved the last one.
-        let mut bounds = match &st.cache[slot] {
-            Some(b) => b.clone(),
-            None => Rc::new(view.bounds(interval, self.float_tier)?),
+        let g = given.as_deref();
+        let mut bounds = match (&st.cache[slot], g) {
+            (Some(b), None) => b.clone(),
+            _ => Rc::new(view.bounds(interval, self.float_tier, g)?),
         };
         let mut r = self.excluded_by(st, &view, &bounds, d, &e.by);
         if r.is_err() && bounds.fast() {
             self.counts.exact_excludes += 1;
-            bounds = Rc::new(view.bounds(interval, false)?);
+            bounds = Rc::new(view.bounds(interval, false, g)?);
             r = self.excluded_by(st, &view, &bounds, d, &e.by);
         }
         r?;
-        st.cache[slot] = Some(bounds);
+        if g.is_none() {
+            st.cache[slot] = Some(bounds);
+        }
         st.live[d] = false;
         Ok(())
     }
@@ -515,6 +542,32 @@ impl<'a> Walk<'a> {
         self.disjuncts[d] = atoms;
         r
     }
+}
+
+/// An exclusion's `next_relax`: strictly increasing neurons, each `[l, u]` with `l < 0 < u`,
+/// read exactly and rounded outward to `f64` (a wider interval is as valid).
+fn next_relax(r: &[(usize, String, String)]) -> Result<Vec<(usize, Dyadic, Dyadic)>, String> {
+    let mut out: Vec<(usize, Dyadic, Dyadic)> = Vec::with_capacity(r.len());
+    for (j, l, u) in r {
+        if out.last().is_some_and(|p| p.0 >= *j) {
+            return Err(format!("next_relax: neuron {j} is not in increasing order"));
+        }
+        let f = |t: &str, dir| {
+            let rounded = match number::parse(t)? {
+                Num::D(d) => number::round_dyadic(&d, dir),
+                Num::Q(q) => number::round_rational(&q, dir),
+            };
+            rounded.ok_or_else(|| format!("next_relax: {t} is beyond the f64 range"))
+        };
+        let (l, u) = (f(l, number::Dir::Down)?, f(u, number::Dir::Up)?);
+        if !(l.is_negative() && u.is_positive()) {
+            return Err(format!(
+                "next_relax: neuron {j}'s [l, u] does not contain 0 inside"
+            ));
+        }
+        out.push((*j, l, u));
+    }
+    Ok(out)
 }
 
 fn unreachable() -> Result<QForm, String> {

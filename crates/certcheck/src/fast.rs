@@ -14,6 +14,7 @@
 use crate::affine::{DForm, InBox};
 use crate::number::{round, Dir, Dyadic};
 use crate::onnx::Network;
+use std::rc::Rc;
 
 /// The rounding-error bound of a sum of `n` products (or terms) whose absolute values add up
 /// to `m` in `f64`.
@@ -185,26 +186,77 @@ impl FloatLayer {
     }
 }
 
-/// The node as the float tier sees it: a box containing `B`, and layer `k`'s forms `g_j` with
-/// a radius `r_j >= max over the box of |g_j(x) - gf_j(x)|` for their `f64` versions `gf_j`.
-pub struct FloatNode {
-    lo: Vec<f64>,
-    hi: Vec<f64>,
-    mag: Vec<f64>,
-    /// Per neuron of layer `k`: `n` coefficients, then the constant.
+/// Layer `k`'s forms `z_j` as `f64` (`gf_j`, coefficients then constant) with per-value
+/// rounding errors: independent of the box and the phases, so built once per layer state.
+pub struct FloatForms {
     g: Vec<Vec<f64>>,
     /// Transposed: per coordinate (the constant last), every neuron's value, and the largest
     /// magnitude.
     gt: Vec<Vec<f64>>,
     gmax: Vec<f64>,
+    /// Per neuron: `|value - gf|` bounds, or `None` when every value is an `f64`.
+    err: Vec<Option<Vec<f64>>>,
+}
+
+impl FloatForms {
+    pub fn new(z: &[DForm]) -> Option<FloatForms> {
+        let (mut g, mut errs) = (Vec::new(), Vec::new());
+        for f in z {
+            let (mut row, mut err) = (Vec::new(), None::<Vec<f64>>);
+            for (i, c) in f.c.iter().chain([&f.k]).enumerate() {
+                if let Some(v) = c.to_f64() {
+                    row.push(v);
+                    continue;
+                }
+                let (d, u) = (rounded(c, Dir::Down)?, rounded(c, Dir::Up)?);
+                row.push(d);
+                err.get_or_insert_with(|| vec![0.0; f.c.len() + 1])[i] = (u - d).next_up();
+            }
+            g.push(row);
+            errs.push(err);
+        }
+        let width = z.first().map_or(1, |f| f.c.len() + 1);
+        let gt: Vec<Vec<f64>> = (0..width)
+            .map(|i| g.iter().map(|g: &Vec<f64>| g[i]).collect())
+            .collect();
+        let gmax = gt
+            .iter()
+            .map(|c| c.iter().fold(0.0, |m, v| v.abs().max(m)))
+            .collect();
+        let forms = FloatForms {
+            g,
+            gt,
+            gmax,
+            err: errs,
+        };
+        let finite = forms.g.iter().flatten().all(|v| v.is_finite())
+            && forms.err.iter().flatten().flatten().all(|v| v.is_finite());
+        finite.then_some(forms)
+    }
+}
+
+/// The node as the float tier sees it: a box containing `B`, and layer `k`'s forms `g_j`
+/// (`z_j`, or 0 for an inactive neuron) with a radius `r_j >= max over the box of
+/// |g_j(x) - gf_j(x)|` for their `f64` versions `gf_j`.
+pub struct FloatNode {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    mag: Vec<f64>,
+    forms: Rc<FloatForms>,
+    /// Per neuron: 0 for an inactive one (`g_j = 0`), else 1.
+    active: Vec<f64>,
     /// Some `r_j` is not zero.
     has_radius: bool,
     r: Vec<f64>,
 }
 
 impl FloatNode {
-    /// `g` are layer `k`'s `g_j` (zero forms for inactive neurons).
-    pub fn new(bx: &InBox, g: &[DForm]) -> Option<FloatNode> {
+    /// `forms` are layer `k`'s `z_j`; `inactive(j)` for the inactive neurons.
+    pub fn new(
+        bx: &InBox,
+        forms: Rc<FloatForms>,
+        inactive: &dyn Fn(usize) -> bool,
+    ) -> Option<FloatNode> {
         let (mut lo, mut hi) = (Vec::new(), Vec::new());
         for i in 0..bx.dim() {
             let (l, h) = bx.bounds(i);
@@ -216,45 +268,33 @@ impl FloatNode {
             .zip(&hi)
             .map(|(l, h)| l.abs().max(h.abs()))
             .collect();
-        let (mut gs, mut r) = (Vec::new(), Vec::new());
-        for f in g {
-            let (mut row, mut err) = (Vec::new(), Vec::new());
-            for c in f.c.iter().chain([&f.k]) {
-                if let Some(v) = c.to_f64() {
-                    row.push(v);
-                    err.push(0.0);
-                    continue;
-                }
-                let (d, u) = (rounded(c, Dir::Down)?, rounded(c, Dir::Up)?);
-                row.push(d);
-                err.push((u - d).next_up());
-            }
-            // r_j = |k error| + Σ_i |c_i error| mag_i (all terms >= 0; exactly 0 when every
-            // value converted exactly).
-            let k_err = err.pop().unwrap_or(0.0);
-            let sum = err.iter().zip(&mag).fold(k_err, |acc, (e, m)| acc + e * m);
-            let r_j = if sum == 0.0 {
-                0.0
-            } else {
-                upper(sum, err.len() + 1)
-            };
-            gs.push(row);
-            r.push(r_j);
-        }
-        let gt: Vec<Vec<f64>> = (0..=lo.len())
-            .map(|i| gs.iter().map(|g: &Vec<f64>| g[i]).collect())
+        let active: Vec<f64> = (0..forms.g.len())
+            .map(|j| if inactive(j) { 0.0 } else { 1.0 })
             .collect();
-        let gmax = gt
+        // r_j = |k error| + Σ_i |c_i error| mag_i (all terms >= 0; exactly 0 when every
+        // value is an f64, or the neuron is inactive).
+        let r: Vec<f64> = forms
+            .err
             .iter()
-            .map(|c| c.iter().fold(0.0, |m, v| v.abs().max(m)))
+            .zip(&active)
+            .map(|(e, a)| match e {
+                Some(e) if *a != 0.0 => {
+                    let n = e.len() - 1;
+                    let sum = e[..n]
+                        .iter()
+                        .zip(&mag)
+                        .fold(e[n], |acc, (e, m)| acc + e * m);
+                    upper(sum, n + 1)
+                }
+                _ => 0.0,
+            })
             .collect();
         let node = FloatNode {
             lo,
             hi,
             mag,
-            g: gs,
-            gt,
-            gmax,
+            forms,
+            active,
             has_radius: r.iter().any(|r| *r != 0.0),
             r,
         };
@@ -263,14 +303,19 @@ impl FloatNode {
 
     fn finite(&self) -> bool {
         self.mag.iter().chain(&self.r).all(|v| v.is_finite())
-            && self.g.iter().flatten().all(|v| v.is_finite())
     }
 
     /// Bounds `[l_j, u_j]` of layer `k`'s `g_j` over the box (rule 1, by this tier).
     pub fn layer_k(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         let n = self.lo.len();
         let (mut l, mut u) = (Vec::new(), Vec::new());
-        for (g, r) in self.g.iter().zip(&self.r) {
+        for ((g, r), a) in self.forms.g.iter().zip(&self.r).zip(&self.active) {
+            if *a == 0.0 {
+                // g_j = 0.
+                l.push(0.0);
+                u.push(0.0);
+                continue;
+            }
             let (c, k) = (&g[..n], g[n]);
             l.push((self.min(c, k) - r).next_down());
             let neg: Vec<f64> = c.iter().map(|v| -v).collect();
@@ -343,12 +388,17 @@ impl FloatNode {
                 }
                 // Σ a_j g_j >= Σ a_j gf_j - Σ |a_j| r_j; Σ a_j gf_j = c · x + c0 up to the
                 // combination's errors, charged with |x_i| <= mag_i.
+                // g_j = 0 for an inactive neuron (its coefficient is dropped, exactly).
+                for (c, act) in a.iter_mut().zip(&self.active) {
+                    *c *= act;
+                }
                 let abs = a.iter().fold(0.0, |s, v| s + v.abs());
-                let mut c = Vec::with_capacity(self.gt.len());
+                let mut c = Vec::with_capacity(self.forms.gt.len());
                 for ((col, gmax), m) in self
+                    .forms
                     .gt
                     .iter()
-                    .zip(&self.gmax)
+                    .zip(&self.forms.gmax)
                     .zip(self.mag.iter().chain([&1.0]))
                 {
                     let (v, e) = dot(&a, col, abs * gmax);

@@ -5,10 +5,11 @@
 //! rounded bounds, the slopes and the constants the rules introduce.
 
 use crate::affine::{DForm, InBox};
-use crate::fast::{interval_layer, FloatLayer, FloatNode};
+use crate::fast::{interval_layer, FloatForms, FloatLayer, FloatNode};
 use crate::number::{self, round, round_dyadic, Dir, Dyadic};
 use crate::onnx::Network;
 use num_bigint::BigInt;
+use std::rc::Rc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
@@ -25,10 +26,13 @@ pub struct View<'a> {
     /// `z_j(x)` of layer `k`.
     pub z: &'a [DForm],
     pub phase: &'a [Phase],
+    /// `z` as the float tier reads it, if the caller has it already (else built here).
+    pub forms: Option<Rc<FloatForms>>,
 }
 
 /// Pre-activation bounds `[l, u]` of one layer, and the slope `up(u / (u - l))` where
 /// `l < 0 < u`.
+#[derive(Clone)]
 pub struct LayerBounds {
     l: Vec<Dyadic>,
     u: Vec<Dyadic>,
@@ -139,7 +143,16 @@ impl View<'_> {
 
     /// Bounds of the relaxation (rules 1 and 4); `interval` asks for layer `k + 1` by interval
     /// arithmetic; `fast` computes every layer it can with the float tier (rule 6).
-    pub fn bounds(&self, interval: bool, fast: bool) -> Result<Bounds, String> {
+    ///
+    /// `given` (with back-substitution): `(j, l, u)` replacing neuron `j`'s bounds of layer
+    /// `k` in the relaxation that layer `k + 1`'s bounds are built with (rule 4); each must be
+    /// an undecided neuron of a ReLU layer with `[l, u]` containing its exact range.
+    pub fn bounds(
+        &self,
+        interval: bool,
+        fast: bool,
+        given: Option<&[(usize, Dyadic, Dyadic)]>,
+    ) -> Result<Bounds, String> {
         let n = self.net.layers.len();
         let mut layers: Vec<Option<LayerBounds>> = (0..n).map(|_| None).collect();
         let mut float = match fast {
@@ -151,21 +164,19 @@ impl View<'_> {
             }),
             false => None,
         };
-        let quick = float.as_ref().and_then(|(node, _)| node.layer_k());
-        let bk = match quick.and_then(|(mut l, mut u)| {
-            for j in (0..l.len()).filter(|j| self.inactive(*j)) {
-                (l[j], u[j]) = (0.0, 0.0); // g_j = h_j = 0
-            }
-            float_layer_bounds(&l, &u)
-        }) {
-            Some(b) => b,
-            None => self.exact_layer_k()?,
+        let bk = self.layer_k_bounds(float.as_ref().map(|(node, _)| node))?;
+        let relu = self.net.layers[self.k].relu;
+        let identity = |j: usize| !relu || self.decided(j);
+        // Layer k's bounds for building layer k + 1's: the given ones where listed.
+        let for_next = match given {
+            Some(g) => Some(self.given_layer_k(&bk, g)?),
+            None => None,
         };
         if let Some((_, fl)) = &mut float {
-            let relu = self.net.layers[self.k].relu;
-            fl[self.k] = float_copy(&bk, true, &|j| !relu || self.decided(j));
+            fl[self.k] = float_copy(for_next.as_ref().unwrap_or(&bk), true, &identity);
         }
-        layers[self.k] = Some(bk);
+        let own = for_next.is_some().then(|| bk.clone());
+        layers[self.k] = Some(for_next.unwrap_or(bk));
         for t in self.k + 1..n {
             if !self.net.layers[t].relu {
                 continue;
@@ -182,36 +193,93 @@ impl View<'_> {
                 fl[t] = float_copy(&b, false, &|_| false);
             }
             layers[t] = Some(b);
+            if let Some(own) = own.as_ref().filter(|_| t == self.k + 1) {
+                // Everything after layer k + 1 (and the atoms) uses layer k's own bounds.
+                if let Some((_, fl)) = &mut float {
+                    fl[self.k] = float_copy(own, true, &identity);
+                }
+                layers[self.k] = Some(own.clone());
+            }
         }
         Ok(Bounds { layers, float })
     }
 
+    /// Layer `k`'s bounds by the float tier where it has them, else exactly.
+    fn layer_k_bounds(&self, node: Option<&FloatNode>) -> Result<LayerBounds, String> {
+        let quick = node
+            .and_then(FloatNode::layer_k)
+            .and_then(|(mut l, mut u)| {
+                for j in (0..l.len()).filter(|j| self.inactive(*j)) {
+                    (l[j], u[j]) = (0.0, 0.0);
+                }
+                float_layer_bounds(&l, &u)
+            });
+        match quick {
+            Some(b) => Ok(b),
+            None => self.exact_layer_k(),
+        }
+    }
+
+    /// `own` with the given neurons' bounds replaced, each checked to contain `own` (valid
+    /// bounds, so the given ones contain the exact range too) or else the exact range.
+    fn given_layer_k(
+        &self,
+        own: &LayerBounds,
+        given: &[(usize, Dyadic, Dyadic)],
+    ) -> Result<LayerBounds, String> {
+        let (mut l, mut u) = (own.l.clone(), own.u.clone());
+        for (j, gl, gu) in given {
+            let j = *j;
+            if j >= l.len() || !self.net.layers[self.k].relu || self.decided(j) {
+                return Err(format!(
+                    "next_relax: neuron {j} is not an undecided neuron of ReLU layer {}",
+                    self.k
+                ));
+            }
+            let inside = |lo: &Dyadic, hi: &Dyadic| gl.cmp_to(lo).is_le() && gu.cmp_to(hi).is_ge();
+            if !inside(&own.l[j], &own.u[j]) {
+                let (lo, hi) = self.exact_range(j)?;
+                if !inside(&lo, &hi) {
+                    return Err(format!(
+                        "next_relax: neuron {j}'s interval does not contain its range on the node"
+                    ));
+                }
+            }
+            (l[j], u[j]) = (gl.clone(), gu.clone());
+        }
+        layer_bounds(l, u)
+    }
+
     /// The float tier's view of the node (`g_j = 0` for inactive neurons).
     fn float_node(&self) -> Option<FloatNode> {
-        let g: Vec<DForm> = (0..self.z.len())
-            .map(|j| match self.inactive(j) {
-                true => DForm::zero(self.net.inputs),
-                false => self.z[j].clone(),
-            })
-            .collect();
-        FloatNode::new(self.bx, &g)
+        let forms = match &self.forms {
+            Some(f) => f.clone(),
+            None => Rc::new(FloatForms::new(self.z)?),
+        };
+        FloatNode::new(self.bx, forms, &|j| self.inactive(j))
     }
 
     /// Rule 1, exactly.
     fn exact_layer_k(&self) -> Result<LayerBounds, String> {
         let (mut l, mut u) = (Vec::new(), Vec::new());
-        for (j, g) in self.z.iter().enumerate() {
-            if self.inactive(j) {
-                l.push(Dyadic::zero()); // g_j = h_j = 0
-                u.push(Dyadic::zero());
-                continue;
-            }
-            let (lo, den) = self.bx.min_d(g);
-            l.push(rounded(&lo, den, Dir::Down)?);
-            let (nhi, den) = self.bx.min_d(&g.neg());
-            u.push(rounded(&nhi.neg(), den, Dir::Up)?);
+        for j in 0..self.z.len() {
+            let (lo, hi) = self.exact_range(j)?;
+            l.push(lo);
+            u.push(hi);
         }
         layer_bounds(l, u)
+    }
+
+    /// Neuron `j`'s exact range over the box, rounded outward (rule 1).
+    fn exact_range(&self, j: usize) -> Result<(Dyadic, Dyadic), String> {
+        if self.inactive(j) {
+            return Ok((Dyadic::zero(), Dyadic::zero())); // g_j = h_j = 0
+        }
+        let g = &self.z[j];
+        let (lo, den) = self.bx.min_d(g);
+        let lo = rounded(&lo, den, Dir::Down)?;
+        let (nhi, den) = self.bx.min_d(&g.neg());
+        Ok((lo, rounded(&nhi.neg(), den, Dir::Up)?))
     }
 
     /// Rule 4 for layer `t > k`, exactly, from the bounds of the layers before it.

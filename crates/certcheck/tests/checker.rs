@@ -173,6 +173,51 @@ fn exclusions_the_float_tier_cannot_prove_fall_back_to_the_exact_rules() {
 }
 
 #[test]
+fn next_relax_must_contain_the_range_of_undecided_neurons() {
+    // The root's exclusion (layer 0, x in [-1, 1], z_0 = x): the relaxation of layer 1's
+    // bounds may use any interval containing [-1, 1] for an undecided neuron.
+    let with = |relax: &str| {
+        edit(
+            r#"{"exclude":{"disjunct":1,"bounds":"backsub","by":{"row":0}}}"#,
+            &format!(
+                r#"{{"exclude":{{"disjunct":1,"bounds":"backsub","by":{{"row":0}},"next_relax":{relax}}}}}"#
+            ),
+        )
+    };
+    let s = run(&with(r#"[[0,"-2","3p-1"]]"#)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.excludes, 2);
+    assert!(run(&with(r#"[[0,"-1","1"],[1,"-1","1"]]"#)).is_ok());
+    let at = "group 0 / root.steps[0] (exclude disjunct 1)";
+    rejected(
+        &with(r#"[[0,"-1/2","2"]]"#),
+        at,
+        "does not contain its range",
+    );
+    rejected(
+        &with(r#"[[1,"-2","1/2"]]"#),
+        at,
+        "does not contain its range",
+    );
+    rejected(&with(r#"[[0,"1/4","2"]]"#), at, "does not contain 0 inside");
+    rejected(
+        &with(r#"[[1,"-2","2"],[0,"-2","2"]]"#),
+        at,
+        "increasing order",
+    );
+    rejected(&with(r#"[[2,"-2","2"]]"#), at, "not an undecided neuron");
+    // A decided neuron (the first group's input_split_one side fixes both, then `next`; the
+    // exclusion after a `next` is at the output layer, not a ReLU layer).
+    rejected(
+        &edit(
+            r#"{"exclude":{"disjunct":0,"bounds":"interval_next","by":{"y":[[0,"1"],[2,"1p0"]]}}}"#,
+            r#"{"exclude":{"disjunct":0,"bounds":"interval_next","by":{"y":[[0,"1"],[2,"1p0"]]},"next_relax":[]}}"#,
+        ),
+        "exclude disjunct 0",
+        "next_relax needs the backsub method",
+    );
+}
+
+#[test]
 fn coverage_missing_a_conjunction_is_named() {
     let cut = TINY_BODY
         .find(",\n{\"input\":[{\"x\":[[0,\"-1\"]],\"y\":[],\"k\":\"2\"")

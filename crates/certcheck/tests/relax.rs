@@ -144,10 +144,11 @@ fn relaxations_are_below_the_network() {
             k,
             z: &z,
             phase: &phase,
+            forms: None,
         };
         let a: Vec<Dyadic> = (0..2).map(|_| dy(&mut r, 6)).collect();
         for (interval, fast) in [(false, false), (true, false), (false, true), (true, true)] {
-            let bounds = view.bounds(interval, fast).unwrap();
+            let bounds = view.bounds(interval, fast, None).unwrap();
             fast_runs += usize::from(bounds.fast());
             let last = net.layers.len() - 1;
             let ell = match fast {
@@ -244,10 +245,11 @@ fn probe_relaxation_on_dubinsrejoin() {
         k: 0,
         z: &z,
         phase: &phase,
+        forms: None,
     };
     for interval in [true, false] {
         let t0 = std::time::Instant::now();
-        let b = view.bounds(interval, true).unwrap();
+        let b = view.bounds(interval, true, None).unwrap();
         let t1 = t0.elapsed();
         let a: Vec<Dyadic> = (0..8)
             .map(|j| Dyadic::int(if j == 0 { 1 } else { -1 }))

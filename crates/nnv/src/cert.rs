@@ -71,7 +71,15 @@ pub enum BoundsMethod {
     IntervalNext,
     /// Back-substitution for every layer.
     Backsub,
+    /// Back-substitution, the layer after the star's from the search's cached relaxation of
+    /// the star's layer (written as `backsub` with the exclusion's `next_relax`).
+    #[serde(rename = "backsub")]
+    Cached,
 }
+
+/// The unstable neurons of a star's layer as the cached next-layer bounds relaxed them:
+/// `(neuron, l, u)`, the `[l, u]` of each one's triangle (exact text).
+pub type NextRelax = std::sync::Arc<Vec<(usize, String, String)>>;
 
 /// How an exclusion is proved: one row's lower bound is positive, or a Farkas vector.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -106,6 +114,9 @@ pub enum Step {
         disjunct: usize,
         bounds: BoundsMethod,
         by: ExcludedBy,
+        /// With [`BoundsMethod::Cached`]: the relaxation the next layer's bounds were built with.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        next_relax: Option<NextRelax>,
     },
 }
 

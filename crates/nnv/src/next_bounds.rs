@@ -70,6 +70,14 @@ impl Relax {
         }
     }
 
+    /// The triangle's `[l, u]`, if it is one.
+    pub(crate) fn triangle(self) -> Option<(f64, f64)> {
+        match self {
+            Relax::Triangle(l, u) => Some((l, u)),
+            _ => None,
+        }
+    }
+
     /// Can the cached relaxation `self` stand for `new`? A triangle over a wider interval that
     /// contains the new one is still valid (only looser); keeping it when the interval shrank by
     /// less than 10% saves the update.

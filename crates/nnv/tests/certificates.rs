@@ -131,6 +131,8 @@ fn rebuild(header: &Value, body: &[u8], spec: &str) -> Vec<u8> {
 fn certificates_of_unsat_verdicts_are_valid_and_milp_confirms_them() {
     let mut rng = Rng(0x5eed_cafe_0000_0001);
     let (mut unsat, mut sat, mut forged) = (0, 0, 0);
+    // Certificates with an exclusion by the search's cached next-layer bounds (`next_relax`).
+    let mut cached = 0;
     for k in 0..90 {
         let c = case(&mut rng, k);
         let t = c
@@ -165,6 +167,7 @@ fn certificates_of_unsat_verdicts_are_valid_and_milp_confirms_them() {
             if !exact_search {
                 unsat += 1;
             }
+            cached += usize::from(String::from_utf8_lossy(&cert).contains("next_relax"));
             // The same proof tree, claiming every disjunct's atoms with 1000 added to their
             // right-hand sides (the networks' outputs here stay far below): the whole box is then
             // unsafe, so no certificate of it can be valid.
@@ -218,11 +221,16 @@ fn certificates_of_unsat_verdicts_are_valid_and_milp_confirms_them() {
         }
     }
     eprintln!(
-        "certificates: {unsat} unsat (valid, MILP agrees), {sat} sat, {forged} forged rejected"
+        "certificates: {unsat} unsat (valid, MILP agrees), {sat} sat, {forged} forged rejected, \
+         {cached} with next_relax"
     );
     assert!(
         unsat >= 20 && sat >= 10,
         "too one-sided: {unsat} unsat / {sat} sat"
+    );
+    assert!(
+        cached >= 5,
+        "only {cached} certificates use the cached next-layer bounds"
     );
 }
 

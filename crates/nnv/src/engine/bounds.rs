@@ -18,6 +18,11 @@ use super::star::{box_range, dot, Star};
 use super::Search;
 use crate::certify;
 use crate::next_bounds::{map_magnitudes, NextLayerBounds, Relax};
+
+/// Per layer from the star's: lower and upper pre-activation bounds.
+pub(super) type LayerBoundsList = Vec<(Vec<f64>, Vec<f64>)>;
+/// The next layer's cached linear bounds a [`Search::backsub_bounds`] result came from.
+pub(super) type CachedNext = Option<std::sync::Arc<NextLayerBounds>>;
 use nn::Network;
 
 /// Every layer's weights transposed (see [`Search::weights_t`]).
@@ -164,7 +169,8 @@ impl Search<'_> {
     /// Pre-activation bounds of every layer from the star's layer on, each neuron bounded by
     /// back-substitution through the relaxations of the layers before it (CROWN/DeepPoly style
     /// with the star's exact affine map at the bottom).
-    pub(super) fn backsub_bounds(&self, star: &mut Star) -> Vec<(Vec<f64>, Vec<f64>)> {
+    /// Also the next layer's cached linear bounds the second entry came from (if any).
+    pub(super) fn backsub_bounds(&self, star: &mut Star) -> (LayerBoundsList, CachedNext) {
         let layers = &self.net.layers;
         let k0 = star.layer;
         // Rigorous bounds of the star's layer and (from the cache, which carries its rounding
@@ -173,6 +179,7 @@ impl Search<'_> {
         let map = star.map(&decided);
         let s_mag = map_magnitudes(&map);
         let mut out = vec![certify::star_layer_bounds(&map, &s_mag)];
+        let mut cached = None;
         if k0 + 1 < layers.len() {
             let h_max: Vec<f64> = if layers[k0 + 1].enclosure.is_some() {
                 let (bl, bu) = &out[0];
@@ -190,6 +197,7 @@ impl Search<'_> {
             };
             let nb = self.next_layer_bounds(star, &out[0].clone(), &s_mag);
             out.push(nb.layer_bounds(self.net, &star.lo, &star.hi, &h_max));
+            cached = Some(nb);
         }
         let n = self.n_in();
         let (lo, hi) = (&star.lo, &star.hi);
@@ -213,7 +221,7 @@ impl Search<'_> {
             }
             out.push((bl, bu));
         }
-        out
+        (out, cached)
     }
 
     /// The next layer's linear bounds for the star, reusing (and updating) the parent's.

@@ -46,20 +46,22 @@ use crate::query::GroupDisjunct;
 #[derive(Default)]
 struct Rigorous {
     next: Option<(Vec<f64>, Vec<f64>)>,
+    /// While recording: the relaxation of the star's layer the cached `next` bounds were
+    /// built with (the checker rebuilds them from it; its own bounds of the star's layer can
+    /// relax differently, and then its back-substitution is sometimes looser than the cache:
+    /// without it, 2 of the 193 `rl_benchmarks` certificates did not check).
+    next_relax: Option<cert::NextRelax>,
     slots: [Option<certify::RigorousBounds>; 2],
 }
 
 impl Rigorous {
-    /// The certificate's name for the bounds a re-check used: intervals for the layer after the
-    /// star's (`coarse`), else back-substitution. (While recording, the cached next-layer bounds
-    /// are not used for re-checks: they come from incremental updates the checker does not
-    /// reproduce, and its own back-substitution is sometimes looser than them: with them, 2 of
-    /// the 193 `rl_benchmarks` certificates did not check.)
+    /// The certificate's name for the bounds a re-check used: with `coarse`, the cached next
+    /// layer's or else intervals for the layer after the star's; else back-substitution.
     fn method(&self, coarse: bool) -> cert::BoundsMethod {
-        if coarse && self.next.is_none() {
-            cert::BoundsMethod::IntervalNext
-        } else {
-            cert::BoundsMethod::Backsub
+        match (coarse, self.next.is_some()) {
+            (true, true) => cert::BoundsMethod::Cached,
+            (true, false) => cert::BoundsMethod::IntervalNext,
+            (false, _) => cert::BoundsMethod::Backsub,
         }
     }
 }
@@ -74,16 +76,26 @@ impl Search<'_> {
         if star.live.is_empty() {
             return false;
         }
-        let bounds = if self.settings.backsub_bounds {
+        let (bounds, cached) = if self.settings.backsub_bounds {
             self.backsub_bounds(star)
         } else {
-            self.forward_bounds(star)
+            (self.forward_bounds(star), None)
         };
-        // Rigorous bounds for re-checking a pruning decision, built at the first one (without
-        // the cached next-layer bounds while recording, see `Rigorous::method`).
+        // Rigorous bounds for re-checking a pruning decision, built at the first one.
+        // Each triangle widened by 2^-40 relative: still valid (any wider interval is), and the
+        // checker then finds its own (float) bounds inside without an exact computation.
+        let next_relax = cached.filter(|_| self.record).map(|nb| {
+            let wider = |v: f64, d: f64| v + d * (v.abs() * 2f64.powi(-40) + 2f64.powi(-1000));
+            let triangles = nb.states.iter().enumerate().filter_map(|(j, s)| {
+                let (l, u) = s.triangle()?;
+                let (l, u) = (wider(l, -1.0), wider(u, 1.0));
+                Some((j, cert::dyadic_text(l), cert::dyadic_text(u)))
+            });
+            std::sync::Arc::new(triangles.collect())
+        });
         let mut rigorous = Rigorous {
-            next: (self.settings.backsub_bounds && bounds.len() > 1 && !self.record)
-                .then(|| bounds[1].clone()),
+            next: (self.settings.backsub_bounds && bounds.len() > 1).then(|| bounds[1].clone()),
+            next_relax,
             ..Rigorous::default()
         };
         let mut keep = Vec::with_capacity(star.live.len());
@@ -96,10 +108,15 @@ impl Search<'_> {
             let closest = match self.disjunct_kept(star, &bounds, &mut rigorous, d, score) {
                 Ok(closest) => closest,
                 Err((bounds, by)) => {
+                    let next_relax = match bounds {
+                        cert::BoundsMethod::Cached => rigorous.next_relax.clone(),
+                        _ => None,
+                    };
                     self.note(star, || cert::Step::Exclude {
                         disjunct: di,
                         bounds,
                         by,
+                        next_relax,
                     });
                     continue;
                 }
