@@ -14,6 +14,7 @@ pub mod cert;
 pub mod check;
 pub mod cover;
 pub mod fast;
+pub mod ncubev;
 pub mod number;
 pub mod onnx;
 pub mod relax;

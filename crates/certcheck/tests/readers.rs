@@ -471,3 +471,35 @@ fn onnx_weight_first_matmul_and_sub_of_a_constant() {
     ];
     assert!(onnx::read(&model(&bad, &inits, &["x"], &["y"])).is_err());
 }
+
+#[test]
+fn ncubev_unsafe_set_is_the_negated_formula() {
+    use certcheck::ncubev::read;
+    let q = |n: i64, d: i64| num_rational::BigRational::new(n.into(), d.into());
+    let m = r#""x" => (Input, 1), "y" => (Output, 1)"#;
+    // x in [0, 2], a = 2 x (fixed), and the property y >= a^2 / 4 - 1 unless x = 1.
+    let s = read(
+        "0 <= x & x <= 2 -> (y >= a^2/4 - 1 | x = 1)",
+        r#""a" => "2*x""#,
+        m,
+    )
+    .unwrap();
+    assert_eq!((s.inputs, s.outputs), (1, 1));
+    let unsafe_at = |x: (i64, i64), y: (i64, i64)| s.unsafe_set.holds(&[q(x.0, x.1), q(y.0, y.1)]);
+    assert!(unsafe_at((1, 2), (-1, 1))); // y = -1 < 1/4 - 1
+    assert!(!unsafe_at((1, 2), (-3, 4))); // y = -3/4 = x^2 - 1: on the boundary, safe
+    assert!(unsafe_at((1, 2), (-4, 5)));
+    assert!(!unsafe_at((1, 1), (-5, 1))); // x = 1: the property holds
+    assert!(!unsafe_at((3, 1), (-5, 1))); // outside the precondition
+                                          // Comparisons of both directions and `!=`, nested negation.
+    let s = read("!(x != 0) -> !!(y > x)", "", m).unwrap();
+    assert!(s.unsafe_set.holds(&[q(0, 1), q(0, 1)]));
+    assert!(!s.unsafe_set.holds(&[q(0, 1), q(1, 1)]));
+    assert!(!s.unsafe_set.holds(&[q(1, 1), q(0, 1)]));
+    for bad in ["x <=", "x <= 1 ->", "(x <= 1", "x <= 1 & & y", "x @ 1"] {
+        assert!(read(bad, "", m).is_err(), "{bad}");
+    }
+    assert!(read("x <= 1", "", r#""x" => (Input, 2)"#)
+        .unwrap_err()
+        .contains("indices"));
+}
