@@ -55,6 +55,9 @@ fn sparse(y: &Sparse, n: usize) -> Result<Vec<(usize, Num)>, String> {
     Ok(out)
 }
 
+/// A ReLU layer the walk has left: its forms and phases.
+type PastLayer = (Rc<Vec<DForm>>, Vec<Phase>);
+
 #[derive(Clone)]
 struct State {
     bx: InBox,
@@ -65,6 +68,9 @@ struct State {
     live: Vec<bool>,
     /// The relaxation's bounds per method, valid until the box, `k` or a phase changes.
     cache: [Option<Rc<Bounds>>; 2],
+    /// The ReLU layers before `k`: their forms and (all decided) phases, for the phase rows a
+    /// `leaf` may use.
+    past: Rc<Vec<PastLayer>>,
 }
 
 impl State {
@@ -180,6 +186,7 @@ impl<'a> Walk<'a> {
             phase: vec![Phase::Undecided; first.outputs()],
             live: vec![true; disjuncts.len()],
             cache: [None, None],
+            past: Rc::new(Vec::new()),
         };
         let mut w = Walk {
             net,
@@ -371,7 +378,14 @@ impl<'a> Walk<'a> {
             f.k = f.k.add(b);
             f
         });
-        st.z = Rc::new(z.collect());
+        let z = Rc::new(z.collect());
+        if relu {
+            let old = std::mem::replace(&mut st.z, z);
+            let phase = std::mem::take(&mut st.phase);
+            Rc::make_mut(&mut st.past).push((old, phase));
+        } else {
+            st.z = z;
+        }
         st.phase = vec![Phase::Undecided; layer.outputs()];
         st.k += 1;
         st.cache = [None, None];
@@ -408,13 +422,28 @@ impl<'a> Walk<'a> {
         n_extra: usize,
         extra: &mut dyn FnMut(usize) -> Result<QForm, String>,
     ) -> Result<(), String> {
+        self.farkas_strict(st, y, n_extra, extra, &|_| false)
+    }
+
+    /// [`Walk::farkas`], where the extra rows `strict(i)` are strict (`< 0`): a minimum of 0
+    /// then passes too if one of them has a positive multiplier.
+    fn farkas_strict(
+        &mut self,
+        st: &State,
+        y: &Sparse,
+        n_extra: usize,
+        extra: &mut dyn FnMut(usize) -> Result<QForm, String>,
+        strict: &dyn Fn(usize) -> bool,
+    ) -> Result<(), String> {
         let y = sparse(y, st.rows.len() + n_extra)?;
         let m = self.sum(st, &y, None, extra)?;
         self.counts.farkas += 1;
-        match m.is_positive() {
+        let n = st.rows.len();
+        let strict_weight = || y.iter().any(|(i, _)| *i >= n && strict(*i - n));
+        match m.is_positive() || (m.is_zero() && strict_weight()) {
             true => Ok(()),
             false => Err(format!(
-                "Farkas check fails: min over the box is {m}, must be > 0"
+                "Farkas check fails: min over the box is {m}, must be > 0 (or 0 with weight on a strict atom)"
             )),
         }
     }
@@ -434,9 +463,30 @@ impl<'a> Walk<'a> {
             )));
         }
         let relu = self.net.layers[st.k].relu;
+        // After the atoms: the phase rows of every earlier ReLU layer, then of layer k (each
+        // neuron decided: `-z_j` active, `z_j` inactive).
+        let mut phase_rows: Vec<(&DForm, Phase)> = Vec::new();
+        for (z, phase) in st.past.iter() {
+            phase_rows.extend(z.iter().zip(phase.iter().copied()));
+        }
+        if relu {
+            phase_rows.extend(st.z.iter().zip(st.phase.iter().copied()));
+        }
         for (d, y) in entries {
             let atoms = std::mem::take(&mut self.disjuncts[*d]);
+            let n_atoms = atoms.len();
             let mut row = |a: usize| {
+                if a >= n_atoms {
+                    let (z, p) = phase_rows
+                        .get(a - n_atoms)
+                        .ok_or("multiplier index out of range")?;
+                    let r = if *p == Phase::Active {
+                        z.neg()
+                    } else {
+                        (*z).clone()
+                    };
+                    return Ok(r.to_rational());
+                }
                 let (mut c, den) = scaled_y(&atoms[a], self.net.outputs());
                 for (c, p) in c.iter_mut().zip(&st.phase) {
                     if relu && *p == Phase::Inactive {
@@ -449,7 +499,9 @@ impl<'a> Walk<'a> {
                     &den,
                 ))
             };
-            let r = self.farkas(st, y, atoms.len(), &mut row);
+            let strict = |a: usize| atoms.get(a).is_some_and(|t| t.strict);
+            let n_extra = n_atoms + phase_rows.len();
+            let r = self.farkas_strict(st, y, n_extra, &mut row, &strict);
             self.disjuncts[*d] = atoms;
             r.map_err(|r| (format!("leaf, disjunct {d}"), r))?;
         }

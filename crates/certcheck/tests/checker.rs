@@ -218,6 +218,25 @@ fn next_relax_must_contain_the_range_of_undecided_neurons() {
 }
 
 #[test]
+fn leaf_multipliers_index_rows_then_atoms_then_phase_rows() {
+    // The first group's low half: R is empty (both input atoms are box bounds), one atom, then
+    // the phase rows of layer 0's two neurons: indices 0, 1, 2 exist, 3 does not.
+    let leaf = r#"{"leaf":[[0,[[0,"1"]]]]}}}}"#;
+    assert!(run(TINY_BODY).is_ok());
+    rejected(
+        &edit(leaf, r#"{"leaf":[[0,[[3,"1"]]]]}}}}"#),
+        "root.steps[1].other.end (leaf, disjunct 0)",
+        "multiplier index 3 is out of range (3 rows)",
+    );
+    // A phase row alone proves nothing here.
+    rejected(
+        &edit(leaf, r#"{"leaf":[[0,[[2,"1"]]]]}}}}"#),
+        "root.steps[1].other.end (leaf, disjunct 0)",
+        "Farkas check fails",
+    );
+}
+
+#[test]
 fn coverage_missing_a_conjunction_is_named() {
     let cut = TINY_BODY
         .find(",\n{\"input\":[{\"x\":[[0,\"-1\"]],\"y\":[],\"k\":\"2\"")

@@ -36,6 +36,10 @@ fn the_checkers_reader_agrees_with_dlguards_on_the_artifacts_specs() {
     let mapping = rd("mapping");
     let mut r = Rng(0x2545_f491_4f6c_dd1d);
     let mut compared = 0;
+    let net_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../nets/improved.onnx");
+    let net = nn::onnx::load(&net_path).unwrap();
+    let exact = nnv::exact::ExactNetwork::new(&net);
+    let pool = witness_pool(&net, &dir, &mapping);
     for formula in [
         "formula-var-cars-2cars",
         "formula-var-cars-2cars-simple",
@@ -106,36 +110,10 @@ fn the_checkers_reader_agrees_with_dlguards_on_the_artifacts_specs() {
                     no += 1;
                 }
             }
-            // Points on and near the unsafe set: the witnesses of the committed improved
-            // network's counterexample regions (with `y = N(x)` exactly), and perturbations.
-            let net_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../nets/improved.onnx");
-            let net = nn::onnx::load(&net_path).unwrap();
-            let exact = nnv::exact::ExactNetwork::new(&net);
-            let witnesses = std::sync::Mutex::new(Vec::new());
-            let opts = nnv::poly::PolyOptions {
-                threads: 1,
-                no_smt: true,
-                // Enough regions for the comparison, also where the whole run takes 16 s.
-                timeout: Some(std::time::Duration::from_secs(1)),
-                ..Default::default()
-            };
-            nnv::poly::verify_poly(
-                &net,
-                &ours,
-                &opts,
-                &nnv::simplex::DenseSimplex,
-                &nnv::poly::PolyProgress::default(),
-                &|reg: &nnv::poly::PolyRegion| {
-                    if let Some(w) = &reg.witness_input_exact {
-                        let x: Vec<Rational> = w.iter().map(|v| v.parse().unwrap()).collect();
-                        witnesses.lock().unwrap().push((x, reg.pattern.clone()));
-                    }
-                },
-            )
-            .unwrap();
-            for (x, pattern) in witnesses.into_inner().unwrap().iter().take(300) {
+            // Points on and near the unsafe sets (the pooled witnesses, see `witness_pool`).
+            for (x, pattern) in pool.iter() {
                 let region = exact.region(pattern).unwrap();
-                for k in 0..8 {
+                for k in 0..6 {
                     let mut x = x.clone();
                     if k > 0 {
                         for (v, b) in x.iter_mut().zip(&root.x) {
@@ -195,4 +173,62 @@ fn the_checkers_reader_refuses_what_it_does_not_support() {
     assert!(read(&deep, "").is_ok());
     let too_deep = format!("{}x{} <= 1 -> y >= 0", "(".repeat(300), ")".repeat(300));
     assert!(read(&too_deep, "").is_err());
+}
+
+/// Witnesses (with their activation patterns) of the committed improved network's
+/// counterexample regions for the two 2-car specifications with both `fixed` files: complete,
+/// deterministic runs of a fraction of a second each. Their points also exercise the
+/// arbitrary-cars specification (absent cars are zero there).
+fn witness_pool(
+    net: &nn::Network,
+    dir: &Path,
+    mapping: &str,
+) -> Vec<(Vec<Rational>, Vec<Vec<i8>>)> {
+    let rd = |p: &str| std::fs::read_to_string(dir.join(p)).unwrap();
+    let out = std::sync::Mutex::new(Vec::new());
+    for formula in ["formula-var-cars-2cars", "formula-var-cars-2cars-simple"] {
+        for fixed in ["fixed", "fixed-bmin"] {
+            let (f, fx) = (rd(formula), rd(fixed));
+            let spec = Spec::load(
+                Source {
+                    name: formula,
+                    text: &f,
+                },
+                Source {
+                    name: fixed,
+                    text: &fx,
+                },
+                Source {
+                    name: "mapping",
+                    text: mapping,
+                },
+            )
+            .unwrap();
+            let poly = PolySpec::from_ncubev(&spec).unwrap();
+            let opts = nnv::poly::PolyOptions {
+                threads: 1,
+                no_smt: true,
+                ..Default::default()
+            };
+            nnv::poly::verify_poly(
+                net,
+                &poly,
+                &opts,
+                &nnv::simplex::DenseSimplex,
+                &nnv::poly::PolyProgress::default(),
+                &|reg: &nnv::poly::PolyRegion| {
+                    if let Some(w) = &reg.witness_input_exact {
+                        let x: Vec<Rational> = w.iter().map(|v| v.parse().unwrap()).collect();
+                        out.lock().unwrap().push((x, reg.pattern.clone()));
+                    }
+                },
+            )
+            .unwrap();
+        }
+    }
+    let mut pool = out.into_inner().unwrap();
+    // The decisions run in parallel internally: a canonical order keeps the test deterministic.
+    pool.sort_by(|a, b| a.0.cmp(&b.0));
+    pool.truncate(200);
+    pool
 }

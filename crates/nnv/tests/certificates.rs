@@ -489,3 +489,72 @@ fn every_mutant_that_cannot_be_a_proof_is_rejected() {
         );
     }
 }
+
+/// Tied outputs: `Y_0` and `Y_1` are the same function (same weights) of a ReLU layer, and the
+/// property's unsafe set `Y_0 < Y_1` is exactly empty while the float leaf LP (with its
+/// tolerances) keeps it. The exact leaf refutation (an exact Farkas vector over the leaf's
+/// rows, the strict atom weighted) proves it `unsat`, with and without a certificate, and the
+/// certificate checks; `Y_0 <= Y_1` holds everywhere and is a counterexample instead.
+#[test]
+fn tied_outputs_are_refuted_exactly() {
+    use nn::{Layer, Network};
+    let hidden = Layer::from_f64(
+        2,
+        3,
+        vec![1.0, -1.0, -1.0, 1.0, 0.1, 0.3],
+        vec![0.0, 0.0, -0.1],
+        true,
+    )
+    .unwrap();
+    let out = Layer::from_f64(
+        3,
+        2,
+        vec![0.7, 0.2, -0.3, 0.7, 0.2, -0.3],
+        vec![0.05, 0.05],
+        false,
+    )
+    .unwrap();
+    let net = Network::new(vec![hidden, out]).unwrap();
+    let text = |op: &str| {
+        format!(
+            "(declare-const X_0 Real)\n(declare-const X_1 Real)\n(declare-const Y_0 Real)\n\
+             (declare-const Y_1 Real)\n(assert (>= X_0 0))\n(assert (<= X_0 1))\n\
+             (assert (>= X_1 0))\n(assert (<= X_1 1))\n(assert ({op} Y_0 Y_1))\n"
+        )
+    };
+    let onnx = nn::onnx::to_bytes(&net, nn::onnx::ExportPrecision::Auto);
+    let case = |op: &str| {
+        let text = text(op);
+        let spec =
+            nnv::vnnlib::parse("tie.vnnlib", &text).unwrap_or_else(|d| panic!("{}", d.render()));
+        Case {
+            onnx: onnx.clone(),
+            text,
+            net: net.clone(),
+            spec,
+            boxes: vec![(0.0, 1.0); 2],
+            disjuncts: Vec::new(),
+        }
+    };
+    let strict = case("<");
+    for exact_search in [false, true] {
+        let (verdict, cert) = certify(&strict, exact_search);
+        assert_eq!(verdict, Verdict::Unsat, "exact search {exact_search}");
+        let cert = cert.expect("a certificate");
+        check(&strict, &cert).unwrap_or_else(|e| panic!("invalid: {e}"));
+        // The leaf's proof is the strict atom's weight (a minimum of exactly 0).
+        assert!(String::from_utf8_lossy(&cert).contains("leaf"));
+    }
+    // Without a certificate too.
+    let options = Options {
+        mode: Mode::FirstCounterexample,
+        threads: 1,
+        ..Options::default()
+    };
+    assert_eq!(
+        common::run_with(&net, &strict.spec, &options).0.verdict,
+        Verdict::Unsat
+    );
+    // `<=`: every point is a counterexample.
+    assert_eq!(certify(&case("<="), false).0, Verdict::Sat);
+}

@@ -180,8 +180,19 @@ impl Search<'_> {
                 LpOutcome::Optimal { x, .. } => Some(x),
                 _ => None,
             };
-            complete = false;
             let (status, (xr, yr)) = self.leaf_witness(star, d, x.as_deref());
+            // A disjunct the float LP keeps without an exact witness may still be exactly empty
+            // (nearly tied outputs): an exact Farkas vector refutes it (and goes to the
+            // certificate). Not in all-regions mode, whose uncertain regions are decided later
+            // (the polynomial pipeline), unless recording.
+            let exact_try = self.record || self.mode == Mode::FirstCounterexample;
+            if exact_try && self.settings.certify && status == RegionStatus::Uncertain {
+                if let Some(y) = self.exact_leaf_proof(star, d) {
+                    refuted.push((di, y));
+                    continue;
+                }
+            }
+            complete = false;
             match status {
                 RegionStatus::Certain => {
                     self.progress.regions_certain.fetch_add(1, Relaxed);

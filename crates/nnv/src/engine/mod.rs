@@ -53,6 +53,7 @@
 
 mod bounds;
 mod certified;
+mod exact_leaf;
 mod falsify;
 mod fix;
 mod leaf;

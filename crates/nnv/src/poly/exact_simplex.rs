@@ -82,6 +82,31 @@ pub fn feasible_seeded(x: &[RInterval], rows: &[LinearAtom], seed: &[usize]) -> 
     }
 }
 
+/// Multipliers `y >= 0`, one per row of `rows`, proving `{x in box : rows}` empty (exactly
+/// checked, box rows left out: their weights are what the box contributes), or `None` if the
+/// rows are feasible or the answer is unknown. With `u = x - lo`, the check `y^T A >= 0`,
+/// `y^T b < 0` (or `<= 0` with weight on a strict row) over the box's `u >= 0` rows means
+/// `min over the box of Σ y_i r_i(x)` is positive (or zero with a strict row weighted).
+pub fn farkas(x: &[RInterval], rows: &[LinearAtom]) -> Option<Vec<Rational>> {
+    if x.iter().any(|r| r.lo > r.hi) {
+        return None;
+    }
+    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
+    let (sys, origin) = shifted_rows(x, rows, &free)?;
+    match solve_lazily(&sys, free.len(), &[])? {
+        Found::Farkas(y) if farkas_checks(&sys, &y) => {
+            let mut out = vec![Rational::zero(); rows.len()];
+            for (yi, o) in y.into_iter().zip(origin) {
+                if let Some(o) = o {
+                    out[o] = yi;
+                }
+            }
+            Some(out)
+        }
+        _ => None,
+    }
+}
+
 /// Does `p` lie in the box and satisfy every row exactly?
 pub fn point_satisfies(x: &[RInterval], rows: &[LinearAtom], p: &[Rational]) -> bool {
     if p.len() != x.len() || p.iter().zip(x).any(|(v, r)| *v < r.lo || *v > r.hi) {
