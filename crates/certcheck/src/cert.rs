@@ -217,6 +217,15 @@ pub enum End {
     Split(Split),
     InputSplit(InputSplit),
     Excluded,
+    Regions(Regions),
+}
+
+/// An all-regions leaf: the live disjuncts refuted (as `leaf` entries) and those left open.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Regions {
+    pub refuted: Vec<(usize, Sparse)>,
+    pub open: Vec<usize>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -256,8 +265,8 @@ pub fn open<'a>(cert: &'a [u8], onnx: &[u8], vnnlib: &[u8]) -> Result<(Header, &
         format!("header: version {v} (this checker reads version 1)"),
     )?;
     ensure(
-        verdict == "unsat",
-        format!("header: verdict `{verdict}` (only `unsat` is certified)"),
+        verdict == "unsat" || verdict == "regions",
+        format!("header: verdict `{verdict}` (`unsat` or `regions` are certified)"),
     )?;
     let (n, want) = (body.len() as u64, h.body.bytes);
     ensure(

@@ -18,6 +18,8 @@ use std::rc::Rc;
 /// What a walk did, for the summary line.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Counts {
+    /// The open regions of a `regions` certificate (`regions` ends), in walk order.
+    pub regions: Vec<OpenRegion>,
     pub nodes: u64,
     pub leaves: u64,
     pub farkas: u64,
@@ -25,6 +27,18 @@ pub struct Counts {
     pub excludes: u64,
     /// Exclusions the float tier did not prove, checked by the exact rules.
     pub exact_excludes: u64,
+}
+
+/// A region a `regions` certificate leaves open: every counterexample of the group lies in
+/// one of them. `path` is its node (`group G / root...`), `lo`/`hi` its box, `pattern` the
+/// phases of every ReLU layer (1 active, 0 inactive), `disjunct` the group's disjunct.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OpenRegion {
+    pub path: String,
+    pub lo: Vec<String>,
+    pub hi: Vec<String>,
+    pub pattern: Vec<Vec<u8>>,
+    pub disjunct: usize,
 }
 
 /// Where a check failed (`at`, e.g. `root.split(active).steps[4] (fix neuron 12 ...)`) and why.
@@ -137,6 +151,8 @@ pub struct Walk<'a> {
     forms: Option<FormsCache>,
     /// Try the relaxation's float tier before its exact rules (`crate::Options::float_tier`).
     float_tier: bool,
+    /// `regions` ends are allowed (the header's verdict is `regions`).
+    allow_regions: bool,
 }
 
 impl<'a> Walk<'a> {
@@ -148,6 +164,7 @@ impl<'a> Walk<'a> {
         root: &'a Node,
         counts: Counts,
         float_tier: bool,
+        allow_regions: bool,
     ) -> Result<Counts, Fail> {
         let n_x = net.inputs;
         let mut lo: Vec<Option<BigRational>> = vec![None; n_x];
@@ -194,6 +211,7 @@ impl<'a> Walk<'a> {
             counts,
             forms: None,
             float_tier,
+            allow_regions,
         };
         let path = Rc::new(Path {
             parent: None,
@@ -251,6 +269,29 @@ impl<'a> Walk<'a> {
                 .farkas(&st, y, 0, &mut |_| unreachable())
                 .map(|_| None)
                 .map_err(tag("empty".into())),
+            End::Regions(r) if !self.allow_regions => Err((
+                "regions".into(),
+                "an open region in an unsat certificate (header verdict `regions` needed)".into(),
+            )),
+            End::Regions(r) => self.leaf_with_open(&st, &r.refuted, &r.open).map(|_| {
+                let pattern = self.pattern(&st);
+                let (lo, hi) = (0..st.bx.dim())
+                    .map(|i| {
+                        let (l, h) = st.bx.bounds(i);
+                        (l.to_string(), h.to_string())
+                    })
+                    .unzip::<_, _, Vec<_>, Vec<_>>();
+                for d in &r.open {
+                    self.counts.regions.push(OpenRegion {
+                        path: render(&path),
+                        lo: lo.clone(),
+                        hi: hi.clone(),
+                        pattern: pattern.clone(),
+                        disjunct: *d,
+                    });
+                }
+                None
+            }),
             End::Excluded => match st.live.iter().position(|l| *l) {
                 Some(d) => Err(("excluded".into(), format!("disjunct {d} is still live"))),
                 None => Ok(None),
@@ -450,13 +491,30 @@ impl<'a> Walk<'a> {
 
     /// One Farkas check per live disjunct, over `R` and its atoms with `Y = h(x)`.
     fn leaf(&mut self, st: &State, entries: &[(usize, Sparse)]) -> Result<(), (String, String)> {
+        self.leaf_with_open(st, entries, &[])
+    }
+
+    /// A `leaf`, except that the disjuncts `open` (increasing, none of them refuted) are left
+    /// open: the live set must be exactly the refuted and the open ones.
+    fn leaf_with_open(
+        &mut self,
+        st: &State,
+        entries: &[(usize, Sparse)],
+        open: &[usize],
+    ) -> Result<(), (String, String)> {
         let leaf = |r| ("leaf".to_string(), r);
         self.all_decided(st).map_err(leaf)?;
         if st.k + 1 != self.net.layers.len() {
             return Err(leaf(format!("layer {} is not the last layer", st.k)));
         }
         let live: Vec<usize> = (0..st.live.len()).filter(|d| st.live[*d]).collect();
-        let listed: Vec<usize> = entries.iter().map(|e| e.0).collect();
+        let increasing = |v: &[usize]| v.windows(2).all(|w| w[0] < w[1]);
+        let mut listed: Vec<usize> = entries.iter().map(|e| e.0).collect();
+        if !increasing(&listed) || !increasing(open) {
+            return Err(leaf("refuted and open disjuncts must be increasing".into()));
+        }
+        listed.extend_from_slice(open);
+        listed.sort_unstable();
         if live != listed {
             return Err(leaf(format!(
                 "the entries are for disjuncts {listed:?}, the live disjuncts are {live:?}"
@@ -506,6 +564,20 @@ impl<'a> Walk<'a> {
             r.map_err(|r| (format!("leaf, disjunct {d}"), r))?;
         }
         Ok(())
+    }
+
+    /// The phases of every ReLU layer up to `k` (1 active, 0 inactive; all decided).
+    fn pattern(&self, st: &State) -> Vec<Vec<u8>> {
+        let code = |p: &Phase| u8::from(*p == Phase::Active);
+        let mut out: Vec<Vec<u8>> = st
+            .past
+            .iter()
+            .map(|(_, ph)| ph.iter().map(code).collect())
+            .collect();
+        if self.net.layers[st.k].relu {
+            out.push(st.phase.iter().map(code).collect());
+        }
+        out
     }
 
     fn exclude(&mut self, st: &mut State, e: &Exclude) -> Result<(), String> {

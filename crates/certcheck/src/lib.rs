@@ -28,6 +28,9 @@ use std::time::Instant;
 /// What a valid certificate held.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
+    /// For a `regions` certificate: the regions it leaves open; every counterexample lies in
+    /// one of them (empty for `unsat`: there is none).
+    pub regions: Vec<check::OpenRegion>,
     pub groups: usize,
     pub dnf_conjunctions: usize,
     pub nodes: u64,
@@ -166,7 +169,9 @@ fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8], opts: &Options) -> Result<
         .collect();
     cover::check(&spec.dnf, &claims).map_err(cert_err("coverage"))?;
     let mut counts = check::Counts::default();
+    let allow_regions = h.verdict == "regions";
     for (g, ((input, disjuncts), group)) in groups.into_iter().zip(&body.groups).enumerate() {
+        let before = counts.regions.len();
         let walk = check::Walk::group(
             &net,
             &input,
@@ -174,14 +179,19 @@ fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8], opts: &Options) -> Result<
             &group.root,
             counts,
             opts.float_tier,
+            allow_regions,
         );
         counts = walk.map_err(|f| Invalid {
             kind: Kind::Certificate,
             at: format!("group {g} / {}", f.at),
             reason: f.reason,
         })?;
+        for r in &mut counts.regions[before..] {
+            r.path = format!("group {g} / {}", r.path);
+        }
     }
     Ok(Summary {
+        regions: counts.regions.clone(),
         groups: body.groups.len(),
         dnf_conjunctions: spec.dnf.len(),
         nodes: counts.nodes,

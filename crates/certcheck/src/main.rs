@@ -45,20 +45,39 @@ fn main() -> ExitCode {
         Ok(s) if json => println!(
             "{}",
             json!({"result": "valid", "groups": s.groups, "dnf_conjunctions": s.dnf_conjunctions,
+                "open_regions": s.regions.iter().map(|r| json!({"at": r.path, "disjunct": r.disjunct,
+                    "lo": r.lo, "hi": r.hi, "pattern": r.pattern})).collect::<Vec<_>>(),
                 "nodes": s.nodes, "leaves": s.leaves, "farkas_checks": s.farkas_checks,
                 "bound_checks": s.bound_checks, "excludes": s.excludes,
                 "exact_excludes": s.exact_excludes, "seconds": s.seconds})
         ),
-        Ok(s) => println!(
-            "valid\n{} groups, {} nodes, {} leaves, {} Farkas checks, {} bound checks, {} excludes ({} by the exact rules), {:.3} s",
-            s.groups, s.nodes, s.leaves, s.farkas_checks, s.bound_checks, s.excludes, s.exact_excludes, s.seconds
-        ),
+        Ok(s) => {
+            println!(
+                "valid\n{} groups, {} nodes, {} leaves, {} Farkas checks, {} bound checks, {} excludes ({} by the exact rules), {:.3} s",
+                s.groups, s.nodes, s.leaves, s.farkas_checks, s.bound_checks, s.excludes, s.exact_excludes, s.seconds
+            );
+            if !s.regions.is_empty() {
+                println!(
+                    "every counterexample lies in one of these {} open regions (node, disjunct):",
+                    s.regions.len()
+                );
+                for r in &s.regions {
+                    println!("  {} (disjunct {})", r.path, r.disjunct);
+                }
+            }
+        }
         Err(e) if e.kind != Kind::Certificate => {
-            return error(format!("{}: {e}", if e.kind == Kind::Network { net } else { prop }))
+            return error(format!(
+                "{}: {e}",
+                if e.kind == Kind::Network { net } else { prop }
+            ))
         }
         Err(e) => {
             match json {
-                true => println!("{}", json!({"result": "invalid", "at": e.at, "reason": e.reason})),
+                true => println!(
+                    "{}",
+                    json!({"result": "invalid", "at": e.at, "reason": e.reason})
+                ),
                 false => println!("invalid: {e}"),
             }
             return ExitCode::from(1);

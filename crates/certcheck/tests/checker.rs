@@ -237,6 +237,48 @@ fn leaf_multipliers_index_rows_then_atoms_then_phase_rows() {
 }
 
 #[test]
+fn regions_ends_need_a_regions_certificate_and_are_listed() {
+    let body = edit(
+        r#"{"leaf":[[0,[[1,"1"]]]]}"#,
+        r#"{"regions":{"refuted":[],"open":[0]}}"#,
+    );
+    rejected(&body, "(regions)", "an open region in an unsat certificate");
+    let onnx = tiny_net();
+    let cert = certificate(&onnx, TINY_SPEC, &body);
+    let regions = String::from_utf8(cert).unwrap().replacen(
+        r#""verdict": "unsat""#,
+        r#""verdict": "regions""#,
+        1,
+    );
+    let s = check(&onnx, TINY_SPEC, regions.as_bytes()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.regions.len(), 1);
+    let r = &s.regions[0];
+    assert!(
+        r.path.starts_with("group 1 / root.split(inactive)"),
+        "{}",
+        r.path
+    );
+    assert_eq!((r.disjunct, r.pattern.clone()), (0, vec![vec![1, 0]]));
+    assert_eq!(
+        (r.lo.clone(), r.hi.clone()),
+        (vec!["2".to_string()], vec!["3".to_string()])
+    );
+    // A live disjunct neither refuted nor open, or both, is rejected.
+    let both = edit(
+        r#"{"leaf":[[0,[[1,"1"]]]]}"#,
+        r#"{"regions":{"refuted":[[0,[[1,"1"]]]],"open":[0]}}"#,
+    );
+    let cert = certificate(&onnx, TINY_SPEC, &both);
+    let cert = String::from_utf8(cert).unwrap().replacen(
+        r#""verdict": "unsat""#,
+        r#""verdict": "regions""#,
+        1,
+    );
+    let e = check(&onnx, TINY_SPEC, cert.as_bytes()).unwrap_err();
+    assert!(e.reason.contains("the live disjuncts are [0]"), "{e}");
+}
+
+#[test]
 fn coverage_missing_a_conjunction_is_named() {
     let cut = TINY_BODY
         .find(",\n{\"input\":[{\"x\":[[0,\"-1\"]],\"y\":[],\"k\":\"2\"")

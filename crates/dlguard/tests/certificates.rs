@@ -126,7 +126,17 @@ fn what_cannot_give_a_certificate_is_refused() {
     with(&cert, &["--setting", "certify=false"])
         .assert_code(2)
         .assert_stderr("certify=true");
-    with(&cert, &["--all-regions"]).assert_code(2);
+    // All regions is allowed (test_small is unsat: a certificate without open regions).
+    with(&cert, &["--all-regions"]).assert_code(0);
+    let bytes = std::fs::read(&cert).unwrap();
+    let s = check(
+        &t.join("test_small.onnx"),
+        &t.join("test_small.vnnlib"),
+        &bytes,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.regions.is_empty());
+    std::fs::remove_file(&cert).unwrap();
     dlguard(&[
         "verify",
         "--net",

@@ -138,6 +138,12 @@ pub enum End {
         high: Box<Node>,
     },
     Excluded,
+    /// An all-regions run's leaf with reported regions: the live disjuncts refuted by a Farkas
+    /// vector (as in [`End::Leaf`]) and those left open (their regions were reported).
+    Regions {
+        refuted: Vec<(usize, Sparse)>,
+        open: Vec<usize>,
+    },
     /// Not a certificate end: the search stopped here (timeout, or a counterexample elsewhere).
     /// A tree with an open end is never written.
     #[serde(skip)]
@@ -182,6 +188,15 @@ impl Node {
         self.children()
             .map(Node::size)
             .fold(own, |(n, l), (a, b)| (n + a, l + b))
+    }
+
+    /// The open (reported) disjunct regions in the subtree.
+    pub fn open_regions(&self) -> usize {
+        let own = match &self.end {
+            End::Regions { open, .. } => open.len(),
+            _ => 0,
+        };
+        own + self.children().map(Node::open_regions).sum::<usize>()
     }
 }
 
@@ -267,10 +282,12 @@ pub fn write(
         ));
     }
     let text = serde_json::to_vec(body).map_err(|e| e.to_string())?;
+    // With open regions the claim is that every counterexample lies in one of them.
+    let regions: usize = body.groups.iter().map(|g| g.root.open_regions()).sum();
     let header = serde_json::json!({
         "format": "dlguard-certificate",
         "version": 1,
-        "verdict": "unsat",
+        "verdict": if regions > 0 { "regions" } else { "unsat" },
         "network": {
             "inputs": net_inputs,
             "layers": layers,

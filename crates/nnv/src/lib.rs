@@ -102,7 +102,8 @@ pub struct Outcome {
     /// Every pruning step was certified exactly (`Settings::certify`). Without it an `unsat`
     /// rests on float LP answers and is reported as uncertified.
     pub certified: bool,
-    /// The proof certificate's body, for an `unsat` verdict with [`Options::certificate`].
+    /// The proof certificate's body, for an `unsat` verdict with [`Options::certificate`], or
+    /// for a finished all-regions run (then its open ends are the reported regions).
     pub proof: Option<cert::Body>,
 }
 
@@ -218,8 +219,11 @@ pub fn verify(
     } else {
         Verdict::Unsat
     };
-    let proof =
-        (options.certificate && verdict == Verdict::Unsat).then_some(cert::Body { groups: proof });
+    // An all-regions run that finished has a certificate too: every counterexample lies in
+    // its reported regions (open ends of the tree).
+    let finished = options.mode == Mode::AllRegions && !timed_out.load(Relaxed);
+    let proof = (options.certificate && (verdict == Verdict::Unsat || finished))
+        .then_some(cert::Body { groups: proof });
     Ok(Outcome {
         verdict,
         counterexample,

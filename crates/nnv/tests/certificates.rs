@@ -14,6 +14,7 @@ mod random;
 
 use nn::Network;
 use nnv::{Mode, Options, Settings, Verdict};
+use num_traits::{Signed, Zero};
 use random::*;
 use serde_json::Value;
 
@@ -557,4 +558,136 @@ fn tied_outputs_are_refuted_exactly() {
     );
     // `<=`: every point is a counterexample.
     assert_eq!(certify(&case("<="), false).0, Verdict::Sat);
+}
+
+/// Exact pre-activations of every layer at `x` (the test's own forward pass).
+fn pre_activations(net: &Network, x: &[nnv::Rational]) -> Vec<Vec<nnv::Rational>> {
+    let mut h: Vec<nnv::Rational> = x.to_vec();
+    let mut out = Vec::new();
+    for l in &net.layers {
+        let z: Vec<nnv::Rational> = (0..l.outputs)
+            .map(|o| {
+                let mut v = q(l.b[o]);
+                for (w, hv) in l.row(o).iter().zip(&h) {
+                    v += q(*w) * hv;
+                }
+                v
+            })
+            .collect();
+        h = z
+            .iter()
+            .map(|v| {
+                if l.relu && v.is_negative() {
+                    nnv::Rational::zero()
+                } else {
+                    v.clone()
+                }
+            })
+            .collect();
+        out.push(z);
+    }
+    out
+}
+
+/// All-regions runs with a certificate: the checker accepts it, its open regions are the
+/// reported ones, and every counterexample found by exact sampling of the box lies in an open
+/// region (in its box, with its phases, satisfying its disjunct).
+#[test]
+fn all_regions_certificates_leave_open_exactly_the_counterexample_regions() {
+    let mut rng = Rng(0x0a11_2e61_0005_0003);
+    let (mut with_regions, mut sampled_cex) = (0, 0);
+    for k in 0..60 {
+        let c = case(&mut rng, k);
+        let options = Options {
+            mode: Mode::AllRegions,
+            threads: 1,
+            timeout: Some(std::time::Duration::from_secs(60)),
+            settings: Settings::default(),
+            certificate: true,
+        };
+        let reported = std::sync::Mutex::new(0usize);
+        let progress = nnv::Progress::default();
+        let o = nnv::verify(
+            &c.net,
+            &c.spec,
+            &options,
+            &nnv::simplex::DenseSimplex,
+            &progress,
+            &|_r| {
+                *reported.lock().unwrap() += 1;
+            },
+        )
+        .unwrap();
+        let layers: Vec<(usize, bool)> = c.net.layers.iter().map(|l| (l.outputs, l.relu)).collect();
+        let body = o
+            .proof
+            .as_ref()
+            .expect("a finished all-regions run has a certificate");
+        let cert =
+            nnv::cert::write(body, c.net.input_dim(), &layers, &c.onnx, c.text.as_bytes()).unwrap();
+        let s = check(&c, &cert).unwrap_or_else(|e| panic!("case {k}: invalid: {e}"));
+        assert_eq!(s.regions.len(), *reported.lock().unwrap(), "case {k}");
+        if o.verdict == Verdict::Unsat {
+            assert!(s.regions.is_empty());
+            continue;
+        }
+        with_regions += usize::from(!s.regions.is_empty());
+        let parse = |v: &Vec<String>| -> Vec<nnv::Rational> {
+            v.iter().map(|t| t.parse().unwrap()).collect()
+        };
+        let regions: Vec<_> = s
+            .regions
+            .iter()
+            .map(|r| (parse(&r.lo), parse(&r.hi), r))
+            .collect();
+        for _ in 0..300 {
+            let x: Vec<nnv::Rational> = c
+                .boxes
+                .iter()
+                .map(|(lo, hi)| {
+                    q(*lo)
+                        + (q(*hi) - q(*lo))
+                            * nnv::Rational::new(((rng.next() * 64.0) as i64).into(), 64.into())
+                })
+                .collect();
+            let z = pre_activations(&c.net, &x);
+            let y = z.last().unwrap().clone();
+            let sat: Vec<usize> = (0..c.disjuncts.len())
+                .filter(|&d| {
+                    c.disjuncts[d].iter().all(|(g, h)| {
+                        let v: nnv::Rational = g.iter().zip(&y).map(|(g, y)| q(*g) * y).sum();
+                        v <= q(*h)
+                    })
+                })
+                .collect();
+            if sat.is_empty() || z.iter().flatten().any(|v| v.is_zero()) {
+                continue;
+            }
+            sampled_cex += 1;
+            let inside = regions.iter().any(|(lo, hi, r)| {
+                sat.contains(&r.disjunct)
+                    && x.iter()
+                        .zip(lo.iter().zip(hi))
+                        .all(|(v, (l, h))| l <= v && v <= h)
+                    && c.net
+                        .layers
+                        .iter()
+                        .zip(&z)
+                        .filter(|(l, _)| l.relu)
+                        .zip(&r.pattern)
+                        .all(|((_, zl), p)| {
+                            zl.iter().zip(p).all(|(v, p)| (*p == 1) == v.is_positive())
+                        })
+            });
+            assert!(
+                inside,
+                "case {k}: a counterexample at {x:?} outside every open region"
+            );
+        }
+    }
+    eprintln!("all-regions certificates: {with_regions} with open regions, {sampled_cex} sampled counterexamples inside them");
+    assert!(
+        with_regions >= 10 && sampled_cex >= 200,
+        "{with_regions} / {sampled_cex}"
+    );
 }

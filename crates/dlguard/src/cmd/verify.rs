@@ -108,12 +108,14 @@ pub struct Args {
     pub vnncomp_result: Option<PathBuf>,
     /// Write a proof certificate of an `unsat` verdict to this file (VNN-LIB properties; format
     /// in docs/certificate.md), to be checked by the independent `dlguard-certcheck NET PROP
-    /// CERT`. Nothing is written for another verdict. Box contraction is off for such a run.
+    /// CERT`; with --all-regions, of a finished run whatever its verdict: every counterexample
+    /// lies in one of its reported regions. Nothing is written for another verdict. Box
+    /// contraction is off for such a run.
     #[arg(
         long,
         value_name = "CERT",
         requires = "vnnlib",
-        conflicts_with_all = ["spec", "spec_kyx", "all_regions"]
+        conflicts_with_all = ["spec", "spec_kyx"]
     )]
     pub certificate: Option<PathBuf>,
 }

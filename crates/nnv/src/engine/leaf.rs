@@ -144,20 +144,27 @@ impl Search<'_> {
 
     /// A leaf: the network is affine on the star; check every live disjunct.
     pub(super) fn leaf(&self, star: &mut Star) {
-        let mut refuted = Vec::new();
-        let complete = self.leaf_disjuncts(star, &mut refuted);
-        self.note_end(star, || {
-            if complete {
-                cert::End::Leaf(refuted)
-            } else {
-                cert::End::Open
-            }
+        let (mut refuted, mut open) = (Vec::new(), Vec::new());
+        let complete = self.leaf_disjuncts(star, &mut refuted, &mut open);
+        // All regions: a leaf whose every live disjunct was refuted or reported is closed, its
+        // reported regions listed as open (the claim is then "no counterexample outside them").
+        let listed = refuted.len() + open.len() == star.live.len();
+        let regions = self.mode == Mode::AllRegions && listed && !self.should_stop();
+        self.note_end(star, || match (complete, regions) {
+            (true, _) => cert::End::Leaf(refuted),
+            (false, true) => cert::End::Regions { refuted, open },
+            (false, false) => cert::End::Open,
         });
     }
 
     /// The leaf's disjuncts one by one: refuted by a certified LP (the multipliers go to
     /// `refuted`, for the certificate) or reported as a region. True if every one was refuted.
-    fn leaf_disjuncts(&self, star: &Star, refuted: &mut Vec<(usize, cert::Sparse)>) -> bool {
+    fn leaf_disjuncts(
+        &self,
+        star: &Star,
+        refuted: &mut Vec<(usize, cert::Sparse)>,
+        open: &mut Vec<usize>,
+    ) -> bool {
         let n = self.n_in();
         let mut complete = true;
         for &di in &star.live {
@@ -193,6 +200,7 @@ impl Search<'_> {
                 }
             }
             complete = false;
+            open.push(di);
             match status {
                 RegionStatus::Certain => {
                     self.progress.regions_certain.fetch_add(1, Relaxed);

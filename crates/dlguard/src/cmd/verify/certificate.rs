@@ -2,7 +2,7 @@
 //! `docs/certificate.md`; the body comes from `nnv::cert`).
 
 use crate::cmd::Failure;
-use nnv::{Outcome, Settings, Verdict};
+use nnv::{Outcome, Settings};
 use std::path::Path;
 use std::time::Instant;
 
@@ -14,6 +14,8 @@ pub struct Written {
     pub groups: usize,
     pub nodes: usize,
     pub leaves: usize,
+    /// Regions the certificate leaves open (all-regions runs; 0 for `unsat`).
+    pub open_regions: usize,
     pub write_s: f64,
 }
 
@@ -43,8 +45,8 @@ pub fn refuse_unless_supported(
     Ok(())
 }
 
-/// Writes the certificate of an `unsat` verdict; `None` (and a note, with `notes`) for another
-/// verdict. `files`: the ONNX and VNN-LIB bytes that were verified (the header hashes them).
+/// Writes the certificate of an `unsat` verdict or of a finished all-regions run; `None` (and a
+/// note, with `notes`) otherwise. `files`: the ONNX and VNN-LIB bytes that were verified (the header hashes them).
 pub fn write(
     outcome: &Outcome,
     net: &nn::Network,
@@ -55,13 +57,12 @@ pub fn write(
     let Some(body) = &outcome.proof else {
         if notes {
             eprintln!(
-                "note: no certificate written: the verdict is {}, certificates prove unsat",
+                "note: no certificate written: the verdict is {}, certificates prove unsat (or, with --all-regions, that every counterexample lies in the regions of a finished run)",
                 outcome.verdict.as_str()
             );
         }
         return Ok(None);
     };
-    debug_assert_eq!(outcome.verdict, Verdict::Unsat);
     let t = Instant::now();
     let layers: Vec<(usize, bool)> = net.layers.iter().map(|l| (l.outputs, l.relu)).collect();
     let bytes =
@@ -83,6 +84,7 @@ pub fn write(
         groups: body.groups.len(),
         nodes,
         leaves,
+        open_regions: body.groups.iter().map(|g| g.root.open_regions()).sum(),
         write_s: t.elapsed().as_secs_f64(),
     }))
 }
