@@ -8,17 +8,12 @@ use nnv::poly::{PolySpec, Prepared};
 use nnv::Rational;
 use std::path::Path;
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
+mod random;
+use random::Rng;
+
+/// A uniform integer below `n`.
+fn below(r: &mut Rng, n: u64) -> u64 {
+    ((r.next() * n as f64) as u64).min(n - 1)
 }
 
 fn q(n: i64, d: i64) -> Rational {
@@ -47,22 +42,7 @@ fn the_checkers_reader_agrees_with_dlguards_on_the_artifacts_specs() {
     ] {
         for fixed in ["fixed", "fixed-bmin"] {
             let (f, fx) = (rd(formula), rd(fixed));
-            let spec = Spec::load(
-                Source {
-                    name: formula,
-                    text: &f,
-                },
-                Source {
-                    name: fixed,
-                    text: &fx,
-                },
-                Source {
-                    name: "mapping",
-                    text: &mapping,
-                },
-            )
-            .unwrap();
-            let ours = PolySpec::from_ncubev(&spec).unwrap();
+            let ours = dlguard_reading(formula, &f, fixed, &fx, &mapping);
             let theirs = certcheck::ncubev::read(&f, &fx, &mapping)
                 .unwrap_or_else(|e| panic!("{formula} / {fixed}: {e}"));
             assert_eq!(
@@ -81,21 +61,21 @@ fn the_checkers_reader_agrees_with_dlguards_on_the_artifacts_specs() {
                     .map(|b| {
                         let zero = Rational::from_integer(0.into());
                         let has_zero = b.lo <= zero && zero <= b.hi;
-                        match r.below(20) {
+                        match below(&mut r, 20) {
                             _ if b.lo == b.hi => b.lo.clone(),
                             // Mostly zero, so that the specs' "absent car" equalities hold.
                             0..=8 if has_zero => zero,
                             0..=10 => b.lo.clone(),
                             11..=12 => b.hi.clone(),
                             _ => {
-                                let t = q(r.below(33) as i64, 32);
+                                let t = q(below(&mut r, 33) as i64, 32);
                                 &b.lo + (&b.hi - &b.lo) * t
                             }
                         }
                     })
                     .collect();
                 let y: Vec<Rational> = (0..ours.n_outputs())
-                    .map(|_| q(r.below(9) as i64 - 4, 2))
+                    .map(|_| q(below(&mut r, 9) as i64 - 4, 2))
                     .collect();
                 let expected = ours.is_unsafe(&x, &y);
                 let z: Vec<Rational> = x.iter().chain(&y).cloned().collect();
@@ -118,7 +98,7 @@ fn the_checkers_reader_agrees_with_dlguards_on_the_artifacts_specs() {
                     if k > 0 {
                         for (v, b) in x.iter_mut().zip(&root.x) {
                             if b.lo != b.hi {
-                                *v += q(r.below(9) as i64 - 4, 256);
+                                *v += q(below(&mut r, 9) as i64 - 4, 256);
                             }
                         }
                     }
@@ -189,22 +169,7 @@ fn witness_pool(
     for formula in ["formula-var-cars-2cars", "formula-var-cars-2cars-simple"] {
         for fixed in ["fixed", "fixed-bmin"] {
             let (f, fx) = (rd(formula), rd(fixed));
-            let spec = Spec::load(
-                Source {
-                    name: formula,
-                    text: &f,
-                },
-                Source {
-                    name: fixed,
-                    text: &fx,
-                },
-                Source {
-                    name: "mapping",
-                    text: mapping,
-                },
-            )
-            .unwrap();
-            let poly = PolySpec::from_ncubev(&spec).unwrap();
+            let poly = dlguard_reading(formula, &f, fixed, &fx, mapping);
             let opts = nnv::poly::PolyOptions {
                 threads: 1,
                 no_smt: true,
@@ -231,4 +196,11 @@ fn witness_pool(
     pool.sort_by(|a, b| a.0.cmp(&b.0));
     pool.truncate(200);
     pool
+}
+
+/// dlguard's reading of a property (the reference for the checker's).
+fn dlguard_reading(formula: &str, f: &str, fixed: &str, fx: &str, mapping: &str) -> PolySpec {
+    let src = |name, text| Source { name, text };
+    let spec = Spec::load(src(formula, f), src(fixed, fx), src("mapping", mapping)).unwrap();
+    PolySpec::from_ncubev(&spec).unwrap()
 }
