@@ -119,9 +119,20 @@ impl InBox {
         (number::sum(terms.chain([k])), &self.den)
     }
 
+    /// [`InBox::min_d`] as a rational, *not reduced* (its sign and comparisons are what the
+    /// checks need, and reducing the large box denominators dominated the bound checks):
+    /// `m 2^e / den` with a positive denominator. Show it with [`shown`].
     pub fn min_d_rational(&self, f: &DForm) -> BigRational {
         let (n, d) = self.min_d(f);
-        n.to_rational() / BigRational::from_integer(d.clone())
+        let m = n.mantissa();
+        if m.is_zero() {
+            return BigRational::zero();
+        }
+        let e = n.exponent();
+        match e >= 0 {
+            true => BigRational::new_raw(m << e as u64, d.clone()),
+            false => BigRational::new_raw(m, d << (-e) as u64),
+        }
     }
 
     pub fn min_q(&self, f: &QForm) -> BigRational {
@@ -199,4 +210,9 @@ impl Acc {
             }
         }
     }
+}
+
+/// A rational in lowest terms, for messages (minima may be returned unreduced).
+pub fn shown(q: &BigRational) -> BigRational {
+    BigRational::new(q.numer().clone(), q.denom().clone())
 }

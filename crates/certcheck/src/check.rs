@@ -2,7 +2,7 @@
 //! step and end with the check it must pass, and the Farkas and bound checks. Nodes are taken
 //! from an explicit stack, so a deep tree costs memory, not native stack.
 
-use crate::affine::{Acc, DForm, Form, InBox, QForm, Row};
+use crate::affine::{shown, Acc, DForm, Form, InBox, QForm, Row};
 use crate::atom::Atom;
 use crate::cert::{BoundsMethod, By, End, Exclude, Fix, Half, Node, PhaseName, Sparse, Step};
 use crate::fast::FloatForms;
@@ -365,7 +365,8 @@ impl<'a> Walk<'a> {
         let m = self.sum(st, &y, Some(&s), &mut |_| unreachable())?;
         if m.is_negative() {
             return Err(format!(
-                "bound check fails: min over the box is {m}, must be >= 0"
+                "bound check fails: min over the box is {}, must be >= 0",
+                shown(&m)
             ));
         }
         st.decide(f.neuron, f.phase, false);
@@ -484,7 +485,8 @@ impl<'a> Walk<'a> {
         match m.is_positive() || (m.is_zero() && strict_weight()) {
             true => Ok(()),
             false => Err(format!(
-                "Farkas check fails: min over the box is {m}, must be > 0 (or 0 with weight on a strict atom)"
+                "Farkas check fails: min over the box is {}, must be > 0 (or 0 with weight on a strict atom)",
+                shown(&m)
             )),
         }
     }
@@ -658,7 +660,8 @@ impl<'a> Walk<'a> {
             By::Row(r) => ell(*r).and_then(|l| match st.bx.min_q(&l) {
                 m if m.is_positive() => Ok(()),
                 m => Err(format!(
-                    "min over the box of the lower bound of atom {r} is {m}, must be > 0"
+                    "min over the box of the lower bound of atom {r} is {}, must be > 0",
+                    shown(&m)
                 )),
             }),
             By::Y(y) => self.farkas(st, y, atoms.len(), &mut ell),

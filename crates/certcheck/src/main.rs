@@ -4,14 +4,22 @@
 
 use certcheck::{check_with, Kind, Options};
 use serde_json::json;
+use std::io::Write;
 use std::process::ExitCode;
+
+/// `println!` that ignores a closed stdout (e.g. `| head`): the answer is the exit status.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
 
 const USAGE: &str = "usage: dlguard-certcheck [--json] [--exact] NET.onnx PROP.vnnlib CERT";
 
 fn main() -> ExitCode {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     if args.iter().any(|a| a == "-h" || a == "--help") {
-        println!(
+        out!(
             "{USAGE}\nChecks a dlguard proof certificate (docs/certificate.md).\n  \
              --exact  the relaxation's exact rules only, without the float tier (slower)"
         );
@@ -28,7 +36,7 @@ fn main() -> ExitCode {
     };
     let error = |msg: String| {
         match json {
-            true => println!("{}", json!({"result": "error", "message": msg})),
+            true => out!("{}", json!({"result": "error", "message": msg})),
             false => eprintln!("error: {msg}"),
         }
         ExitCode::from(2)
@@ -42,7 +50,7 @@ fn main() -> ExitCode {
         return error(format!("{prop}: not UTF-8 text"));
     };
     match check_with(&onnx, &vnnlib, &c, &opts) {
-        Ok(s) if json => println!(
+        Ok(s) if json => out!(
             "{}",
             json!({"result": "valid", "groups": s.groups, "dnf_conjunctions": s.dnf_conjunctions,
                 "open_regions": s.regions.iter().map(|r| json!({"at": r.path, "disjunct": r.disjunct,
@@ -52,17 +60,17 @@ fn main() -> ExitCode {
                 "exact_excludes": s.exact_excludes, "seconds": s.seconds})
         ),
         Ok(s) => {
-            println!(
+            out!(
                 "valid\n{} groups, {} nodes, {} leaves, {} Farkas checks, {} bound checks, {} excludes ({} by the exact rules), {:.3} s",
                 s.groups, s.nodes, s.leaves, s.farkas_checks, s.bound_checks, s.excludes, s.exact_excludes, s.seconds
             );
             if !s.regions.is_empty() {
-                println!(
+                out!(
                     "every counterexample lies in one of these {} open regions (node, disjunct):",
                     s.regions.len()
                 );
                 for r in &s.regions {
-                    println!("  {} (disjunct {})", r.path, r.disjunct);
+                    out!("  {} (disjunct {})", r.path, r.disjunct);
                 }
             }
         }
@@ -74,11 +82,11 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             match json {
-                true => println!(
+                true => out!(
                     "{}",
                     json!({"result": "invalid", "at": e.at, "reason": e.reason})
                 ),
-                false => println!("invalid: {e}"),
+                false => out!("invalid: {e}"),
             }
             return ExitCode::from(1);
         }
