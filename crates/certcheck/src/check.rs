@@ -188,18 +188,11 @@ impl<'a> Walk<'a> {
             hi.into_iter().flatten().collect(),
         );
         let first = &net.layers[0];
-        let z = first.w.iter().zip(&first.b);
         let st = State {
             bx: InBox::new(&lo, &hi),
             rows,
             k: 0,
-            z: Rc::new(
-                z.map(|(w, b)| Form {
-                    c: w.clone(),
-                    k: b.clone(),
-                })
-                .collect(),
-            ),
+            z: Rc::new(first.forms()),
             phase: vec![Phase::Undecided; first.outputs()],
             live: vec![true; disjuncts.len()],
             cache: [None, None],
@@ -269,7 +262,7 @@ impl<'a> Walk<'a> {
                 .farkas(&st, y, 0, &mut |_| unreachable())
                 .map(|_| None)
                 .map_err(tag("empty".into())),
-            End::Regions(r) if !self.allow_regions => Err((
+            End::Regions(_) if !self.allow_regions => Err((
                 "regions".into(),
                 "an open region in an unsat certificate (header verdict `regions` needed)".into(),
             )),

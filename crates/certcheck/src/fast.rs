@@ -144,8 +144,7 @@ pub struct FloatLayer {
     pub mag: Vec<f64>,
     pos: Vec<f64>,
     neg: Vec<f64>,
-    lrel: Vec<f64>,
-    /// `-lrel`.
+    /// `-lrel_j` (`> 0` exactly for a relaxed neuron).
     nlrel: Vec<f64>,
 }
 
@@ -159,7 +158,7 @@ impl FloatLayer {
         mag: Vec<f64>,
         identity: &dyn Fn(usize) -> bool,
     ) -> Option<FloatLayer> {
-        let (mut pos, mut neg, mut lrel) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut pos, mut neg, mut nlrel) = (Vec::new(), Vec::new(), Vec::new());
         for (j, ((l, u), s)) in l.iter().zip(&u).zip(s).enumerate() {
             let (p, n, r) = if identity(j) || *l >= 0.0 {
                 (1.0, 1.0, 0.0)
@@ -172,7 +171,7 @@ impl FloatLayer {
             };
             pos.push(p);
             neg.push(n);
-            lrel.push(r);
+            nlrel.push(-r);
         }
         Some(FloatLayer {
             l,
@@ -180,8 +179,7 @@ impl FloatLayer {
             mag,
             pos,
             neg,
-            nlrel: lrel.iter().map(|l| -l).collect(),
-            lrel,
+            nlrel,
         })
     }
 }
@@ -350,8 +348,6 @@ impl FloatNode {
         consts.add(kappa);
         loop {
             let relu = net.layers.get(t)?.relu;
-            // A lower bound of Σ -c'_j l_j over the relaxed neurons.
-            let (mut shift, mut shifted) = (0.0, 0);
             if relu {
                 let r = layers.get(t)?.as_ref()?;
                 if r.pos.len() != a.len() {
@@ -361,13 +357,13 @@ impl FloatNode {
                 // arithmetic; written as selects so that it vectorises): the factor chosen by
                 // the sign, then for a relaxed neuron (`c < 0`, `lrel < 0`) the rounding of
                 // `c s` moved down.
-                for (c, ((p, n), l)) in a.iter_mut().zip(r.pos.iter().zip(&r.neg).zip(&r.lrel)) {
+                for (c, ((p, n), nl)) in a.iter_mut().zip(r.pos.iter().zip(&r.neg).zip(&r.nlrel)) {
                     let x = *c;
                     let v = x * pick(x > 0.0, *p, *n);
-                    *c = pick((x < 0.0) & (*l < 0.0), below(v), v);
+                    *c = pick((x < 0.0) & (*nl > 0.0), below(v), v);
                 }
-                // The constants -c'_j l_j of the relaxed neurons, the only ones with both
-                // c'_j < 0 and lrel_j < 0 (elsewhere min(c', 0) or lrel is 0).
+                // A lower bound of the constants -c'_j l_j of the relaxed neurons, the only ones
+                // with both c'_j < 0 and -lrel_j > 0 (elsewhere min(c', 0) or lrel is 0).
                 // The terms have one sign (c' <= 0, -lrel >= 0): |Σ| is the sum of magnitudes.
                 let m = (a
                     .iter()
@@ -376,11 +372,7 @@ impl FloatNode {
                     .sum::<f64>())
                 .abs();
                 let (v, e) = dot_with(&a, &r.nlrel, upper(m, a.len()), |c| c.min(0.0));
-                shift = v - e;
-                shifted = a.len();
-            }
-            if shifted > 0 {
-                consts.add(shift.next_down());
+                consts.add((v - e).next_down());
             }
             if t <= k {
                 if t < k || a.len() != self.r.len() {

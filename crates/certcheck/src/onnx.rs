@@ -7,6 +7,7 @@
 //! AttributeProto name = 1, f = 2, i = 3, ints = 8; TensorProto dims = 1, data_type = 2,
 //! float_data = 4, name = 8, raw_data = 9, double_data = 10; ValueInfoProto name = 1.
 
+use crate::affine::{DForm, Form};
 use crate::number::Dyadic;
 use std::collections::{HashMap, HashSet};
 
@@ -28,6 +29,19 @@ pub struct Layer {
 impl Layer {
     pub fn outputs(&self) -> usize {
         self.b.len()
+    }
+
+    /// Its pre-activations `z_o = w_o · h + b_o` as affine forms of its inputs (for the first
+    /// layer: of the network input `x`).
+    pub fn forms(&self) -> Vec<DForm> {
+        self.w
+            .iter()
+            .zip(&self.b)
+            .map(|(w, b)| Form {
+                c: w.clone(),
+                k: b.clone(),
+            })
+            .collect()
     }
 
     /// Fills `wf`, `bf` and `colmax` from `w` and `b` (once the layer is complete).

@@ -43,8 +43,11 @@ pub struct LayerBounds {
 pub struct Bounds {
     layers: Vec<Option<LayerBounds>>,
     /// With the float tier: the node and the same bounds as `f64` (exact copies).
-    float: Option<(FloatNode, Vec<Option<FloatLayer>>)>,
+    float: FloatState,
 }
+
+/// The float tier's node and its copies of the layer bounds.
+type FloatState = Option<(FloatNode, Vec<Option<FloatLayer>>)>;
 
 impl Bounds {
     /// Whether some bound came from the float tier (or can be used by it).
@@ -165,43 +168,63 @@ impl View<'_> {
             false => None,
         };
         let bk = self.layer_k_bounds(float.as_ref().map(|(node, _)| node))?;
-        let relu = self.net.layers[self.k].relu;
-        let identity = |j: usize| !relu || self.decided(j);
-        // Layer k's bounds for building layer k + 1's: the given ones where listed.
-        let for_next = match given {
-            Some(g) => Some(self.given_layer_k(&bk, g)?),
-            None => None,
-        };
-        if let Some((_, fl)) = &mut float {
-            fl[self.k] = float_copy(for_next.as_ref().unwrap_or(&bk), true, &identity);
+        // Layer k + 1's bounds are built with the given bounds of layer k where listed; every
+        // later layer and the atoms use layer k's own (whether or not k + 1 has a ReLU).
+        let mut first = self.k + 1;
+        if let Some(g) = given {
+            let for_next = self.given_layer_k(&bk, g)?;
+            self.set_layer_k(for_next, &mut layers, &mut float);
+            if first < n {
+                self.layer_into(first, interval, &mut layers, &mut float)?;
+            }
+            first += 1;
         }
-        let own = for_next.is_some().then(|| bk.clone());
-        layers[self.k] = Some(for_next.unwrap_or(bk));
-        for t in self.k + 1..n {
-            if !self.net.layers[t].relu {
-                continue;
-            }
-            let quick = float
-                .as_ref()
-                .and_then(|(node, fl)| self.float_bounds(node, fl, t, interval))
-                .and_then(|(l, u): (Vec<f64>, Vec<f64>)| float_layer_bounds(&l, &u));
-            let b = match quick {
-                Some(b) => b,
-                None => self.exact_layer(&mut layers, t, interval)?,
-            };
-            if let Some((_, fl)) = &mut float {
-                fl[t] = float_copy(&b, false, &|_| false);
-            }
-            layers[t] = Some(b);
-            if let Some(own) = own.as_ref().filter(|_| t == self.k + 1) {
-                // Everything after layer k + 1 (and the atoms) uses layer k's own bounds.
-                if let Some((_, fl)) = &mut float {
-                    fl[self.k] = float_copy(own, true, &identity);
-                }
-                layers[self.k] = Some(own.clone());
-            }
+        self.set_layer_k(bk, &mut layers, &mut float);
+        for t in first..n {
+            self.layer_into(t, interval, &mut layers, &mut float)?;
         }
         Ok(Bounds { layers, float })
+    }
+
+    /// Sets layer `k`'s bounds (and their float copy).
+    fn set_layer_k(
+        &self,
+        b: LayerBounds,
+        layers: &mut [Option<LayerBounds>],
+        float: &mut FloatState,
+    ) {
+        let relu = self.net.layers[self.k].relu;
+        if let Some((_, fl)) = float {
+            fl[self.k] = float_copy(&b, true, &|j| !relu || self.decided(j));
+        }
+        layers[self.k] = Some(b);
+    }
+
+    /// Layer `t > k`'s bounds (rule 4) into `layers` (and their float copy): by the float tier
+    /// where it has them, else exactly; nothing for a layer without ReLU.
+    fn layer_into(
+        &self,
+        t: usize,
+        interval: bool,
+        layers: &mut Vec<Option<LayerBounds>>,
+        float: &mut FloatState,
+    ) -> Result<(), String> {
+        if !self.net.layers[t].relu {
+            return Ok(());
+        }
+        let quick = float
+            .as_ref()
+            .and_then(|(node, fl)| self.float_bounds(node, fl, t, interval))
+            .and_then(|(l, u): (Vec<f64>, Vec<f64>)| float_layer_bounds(&l, &u));
+        let b = match quick {
+            Some(b) => b,
+            None => self.exact_layer(layers, t, interval)?,
+        };
+        if let Some((_, fl)) = float {
+            fl[t] = float_copy(&b, false, &|_| false);
+        }
+        layers[t] = Some(b);
+        Ok(())
     }
 
     /// Layer `k`'s bounds by the float tier where it has them, else exactly.

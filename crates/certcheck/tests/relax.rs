@@ -6,7 +6,7 @@
 
 mod common;
 
-use certcheck::affine::{DForm, Form, InBox};
+use certcheck::affine::{DForm, InBox};
 use certcheck::number::Dyadic;
 use certcheck::onnx::{self, Layer, Network};
 use certcheck::relax::{Phase, View};
@@ -103,15 +103,7 @@ fn relaxations_are_below_the_network() {
         // The current layer k, with layer 0..k phases taken from the center.
         let k = case % 3;
         let zc = eval(&net, &center);
-        let mut z: Vec<DForm> = net.layers[0]
-            .w
-            .iter()
-            .zip(&net.layers[0].b)
-            .map(|(w, b)| Form {
-                c: w.clone(),
-                k: b.clone(),
-            })
-            .collect();
+        let mut z: Vec<DForm> = net.layers[0].forms();
         for t in 1..=k {
             let active: Vec<bool> = zc[t - 1].iter().map(|v| !v.is_negative()).collect();
             let l = &net.layers[t];
@@ -229,15 +221,7 @@ fn probe_relaxation_on_dubinsrejoin() {
     let Some(net) = dubinsrejoin() else { return };
     let q = |s: &str| s.parse::<BigRational>().unwrap();
     let bx = InBox::new(&vec![q("-1/10"); 8], &vec![q("1/10"); 8]);
-    let z: Vec<DForm> = net.layers[0]
-        .w
-        .iter()
-        .zip(&net.layers[0].b)
-        .map(|(w, b)| Form {
-            c: w.clone(),
-            k: b.clone(),
-        })
-        .collect();
+    let z: Vec<DForm> = net.layers[0].forms();
     let phase = vec![Phase::Undecided; 256];
     let view = View {
         net: &net,
@@ -267,15 +251,7 @@ fn probe_relaxation_on_dubinsrejoin() {
 #[ignore = "probe: timing only"]
 fn probe_next_on_dubinsrejoin() {
     let Some(net) = dubinsrejoin() else { return };
-    let z: Vec<DForm> = net.layers[0]
-        .w
-        .iter()
-        .zip(&net.layers[0].b)
-        .map(|(w, b)| Form {
-            c: w.clone(),
-            k: b.clone(),
-        })
-        .collect();
+    let z: Vec<DForm> = net.layers[0].forms();
     let t0 = std::time::Instant::now();
     let z1: Vec<DForm> = net.layers[1]
         .w

@@ -32,6 +32,12 @@ pub struct GroupDisjunct {
     pub rows: Vec<F64Row>,
 }
 
+/// Whether an input atom is a bound of one input (it goes to the group's box); the others
+/// are the group's rows, in order (`InputGroup::rows`, and the certificate's `R`).
+pub fn is_input_bound(a: &LinearAtom) -> bool {
+    a.expr.terms.len() == 1
+}
+
 /// Errors turning a specification into search problems.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum QueryError {
@@ -87,7 +93,7 @@ pub fn groups(net: &Network, spec: &Spec, dnf_limit: usize) -> Result<Vec<InputG
         let mut rows = Vec::new();
         let mut coeff_errs = Vec::new();
         for a in &d.input_atoms {
-            if a.expr.terms.len() == 1 {
+            if is_input_bound(a) {
                 let (&v, c) = a.expr.terms.iter().next().expect("one term");
                 let Var::Input(i) = v else {
                     unreachable!("input atom")

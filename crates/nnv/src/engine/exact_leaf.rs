@@ -25,14 +25,13 @@ impl Search<'_> {
     /// a `leaf` entry (the star's rows `R`, then `d`'s atoms, then the phase rows), or `None`.
     pub(super) fn exact_leaf_proof(&self, star: &Star, d: &GroupDisjunct) -> Option<cert::Sparse> {
         let n = self.n_in();
-        // The group's input rows are the first rows of `R` (the checker's rows from the atoms
-        // with other than one input term, in order); the star's split rows after them get no
-        // weight (the phase rows below cover them).
+        // The group's input rows are the first rows of `R` (in order); the star's split rows
+        // after them get no weight (the phase rows below cover them).
         let group: Vec<LinearAtom> = self
             .group
             .input_atoms
             .iter()
-            .filter(|a| a.expr.terms.values().filter(|c| !c.is_zero()).count() != 1)
+            .filter(|a| !crate::query::is_input_bound(a))
             .cloned()
             .collect();
         if group.len() > star.rows.len() {

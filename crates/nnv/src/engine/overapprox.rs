@@ -46,10 +46,12 @@ use crate::query::GroupDisjunct;
 #[derive(Default)]
 struct Rigorous {
     next: Option<(Vec<f64>, Vec<f64>)>,
-    /// While recording: the relaxation of the star's layer the cached `next` bounds were
-    /// built with (the checker rebuilds them from it; its own bounds of the star's layer can
-    /// relax differently, and then its back-substitution is sometimes looser than the cache:
-    /// without it, 2 of the 193 `rl_benchmarks` certificates did not check).
+    /// While recording: the cache the `next` bounds came from, whose relaxation of the star's
+    /// layer an exclusion by them records (the checker rebuilds the bounds from it; its own
+    /// bounds of the star's layer can relax differently, and then its back-substitution is
+    /// sometimes looser than the cache: without it, 2 of the 193 `rl_benchmarks` certificates
+    /// did not check). Written out on first use.
+    cached: Option<std::sync::Arc<crate::next_bounds::NextLayerBounds>>,
     next_relax: Option<cert::NextRelax>,
     slots: [Option<certify::RigorousBounds>; 2],
 }
@@ -63,6 +65,23 @@ impl Rigorous {
             (true, false) => cert::BoundsMethod::IntervalNext,
             (false, _) => cert::BoundsMethod::Backsub,
         }
+    }
+
+    /// The cache's triangles, each widened by 2^-40 relative: still valid (any wider interval
+    /// is), and the checker then finds its own (float) bounds inside without an exact
+    /// computation.
+    fn next_relax(&mut self) -> Option<cert::NextRelax> {
+        if self.next_relax.is_none() {
+            let nb = self.cached.as_ref()?;
+            let wider = |v: f64, d: f64| v + d * (v.abs() * 2f64.powi(-40) + 2f64.powi(-1000));
+            let triangles = nb.states.iter().enumerate().filter_map(|(j, s)| {
+                let (l, u) = s.triangle()?;
+                let (l, u) = (wider(l, -1.0), wider(u, 1.0));
+                Some((j, cert::dyadic_text(l), cert::dyadic_text(u)))
+            });
+            self.next_relax = Some(std::sync::Arc::new(triangles.collect()));
+        }
+        self.next_relax.clone()
     }
 }
 
@@ -82,20 +101,9 @@ impl Search<'_> {
             (self.forward_bounds(star), None)
         };
         // Rigorous bounds for re-checking a pruning decision, built at the first one.
-        // Each triangle widened by 2^-40 relative: still valid (any wider interval is), and the
-        // checker then finds its own (float) bounds inside without an exact computation.
-        let next_relax = cached.filter(|_| self.record).map(|nb| {
-            let wider = |v: f64, d: f64| v + d * (v.abs() * 2f64.powi(-40) + 2f64.powi(-1000));
-            let triangles = nb.states.iter().enumerate().filter_map(|(j, s)| {
-                let (l, u) = s.triangle()?;
-                let (l, u) = (wider(l, -1.0), wider(u, 1.0));
-                Some((j, cert::dyadic_text(l), cert::dyadic_text(u)))
-            });
-            std::sync::Arc::new(triangles.collect())
-        });
         let mut rigorous = Rigorous {
             next: (self.settings.backsub_bounds && bounds.len() > 1).then(|| bounds[1].clone()),
-            next_relax,
+            cached: cached.filter(|_| self.record),
             ..Rigorous::default()
         };
         let mut keep = Vec::with_capacity(star.live.len());
@@ -109,7 +117,7 @@ impl Search<'_> {
                 Ok(closest) => closest,
                 Err((bounds, by)) => {
                     let next_relax = match bounds {
-                        cert::BoundsMethod::Cached => rigorous.next_relax.clone(),
+                        cert::BoundsMethod::Cached => rigorous.next_relax(),
                         _ => None,
                     };
                     self.note(star, || cert::Step::Exclude {
