@@ -9,13 +9,13 @@ secs=${1:-120}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(parse_archive parse_formula ncubev_spec vnnlib onnx train_config regions_line certcheck)
+  targets=(parse_archive parse_formula ncubev_spec vnnlib onnx train_config regions_line certcheck certcheck_poly)
 fi
 export RUSTC_BOOTSTRAP=1
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 # Seed corpora from the repository's own files (fresh each run; nothing is written back).
-mkdir -p "$work"/{parse_archive,parse_formula,ncubev_spec,vnnlib,onnx,train_config,regions_line,certcheck}
+mkdir -p "$work"/{parse_archive,parse_formula,ncubev_spec,vnnlib,onnx,train_config,regions_line,certcheck,certcheck_poly}
 cp ../models/highway/*.kyx ../crates/logic/tests/data/*.kyx "$work/parse_archive/"
 cp seeds/parse_formula/* "$work/parse_formula/" 2>/dev/null || true
 printf 'x <= 1 & y >= 0 -> y <= x + 2\0"c" => 2.5e-1\0"x" => (Input, 1),\n"y" => (Output, 1)\n' > "$work/ncubev_spec/seed"
@@ -24,6 +24,7 @@ cp ../nets/first.onnx ../crates/nn/tests/data/*.onnx "$work/onnx/"
 cp ../configs/train/*.toml "$work/train_config/"
 head -n 1 ../crates/replay/tests/data/improved-regions.jsonl > "$work/regions_line/seed"
 cp seeds/certcheck/* "$work/certcheck/"
+cp seeds/certcheck_poly/* "$work/certcheck_poly/"
 cargo fuzz build -O >/dev/null
 for t in "${targets[@]}"; do
   log="$work/$t.log"

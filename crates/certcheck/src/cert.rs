@@ -54,6 +54,91 @@ pub struct BodyHeader {
 #[serde(deny_unknown_fields)]
 pub struct Body {
     pub groups: Vec<Group>,
+    /// The cover tree of a polynomial specification (`None` for VNN-LIB).
+    #[serde(default)]
+    pub cover: Option<Cover>,
+}
+
+/// How the groups cover a polynomial specification's unsafe set ([`crate::poly`]).
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Cover {
+    /// `[lo, hi]` per input, each implied by a top-level literal of the unsafe set.
+    #[serde(rename = "box")]
+    pub bx: Vec<(String, String)>,
+    pub root: CNode,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct CNode {
+    pub steps: Vec<CStep>,
+    pub end: CEnd,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(rename_all = "snake_case")]
+pub enum CStep {
+    Derive(Derive),
+    Relax(Relax),
+}
+
+/// A fact implied by the facts so far: `min over B of (-row + Σ y_i f_i) >= 0`.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Derive {
+    pub row: JAtom,
+    pub y: Sparse,
+}
+
+/// A fact implied by a known literal `p ⋈ 0`: `p - row = Σ λ f_a f_b + Σ λ s^2 + c`, `c >= 0`.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Relax {
+    pub lit: usize,
+    pub row: JAtom,
+    #[serde(default)]
+    pub products: Vec<(String, Factor, Factor)>,
+    #[serde(default)]
+    pub squares: Vec<(String, JAtom)>,
+}
+
+/// A non-positive affine form: fact `f` (`["f", j]`) or a box bound (`["lo", i]`: `lo_i - x_i`,
+/// `["hi", i]`: `x_i - hi_i`).
+pub type Factor = (FactorKind, usize);
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FactorKind {
+    F,
+    Lo,
+    Hi,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(rename_all = "snake_case")]
+pub enum CEnd {
+    Case(Case),
+    Empty(Sparse),
+    False,
+    Group(usize),
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub atom: JPoly,
+    pub pos: Box<CNode>,
+    pub neg: Box<CNode>,
+}
+
+/// `Σ c m <= 0` (`< 0` when strict): monomials as `[[variable, exponent], ...]` (inputs
+/// `0..n`, outputs `n..n+m`).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct JPoly {
+    pub terms: Vec<(Vec<(usize, u32)>, String)>,
+    pub strict: bool,
 }
 
 #[derive(Deserialize, Debug)]

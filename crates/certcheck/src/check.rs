@@ -49,7 +49,7 @@ pub struct Fail {
 }
 
 /// Reads a sparse vector over `n` rows: strictly increasing indices, positive numbers.
-fn sparse(y: &Sparse, n: usize) -> Result<Vec<(usize, Num)>, String> {
+pub(crate) fn sparse(y: &Sparse, n: usize) -> Result<Vec<(usize, Num)>, String> {
     let mut out: Vec<(usize, Num)> = Vec::new();
     for (i, v) in y {
         if out.last().is_some_and(|(j, _)| j >= i) {

@@ -88,7 +88,7 @@ pub fn check(dnf: &[Vec<Atom>], claims: &[Claim]) -> Result<(), String> {
     Ok(())
 }
 
-fn show(a: &Atom) -> String {
+pub(crate) fn show(a: &Atom) -> String {
     let mut s: Vec<String> = a.x.iter().map(|(i, c)| format!("{c}*X_{i}")).collect();
     s.extend(a.y.iter().map(|(j, c)| format!("{c}*Y_{j}")));
     s.push(a.k.to_string());

@@ -17,6 +17,7 @@ pub mod fast;
 pub mod ncubev;
 pub mod number;
 pub mod onnx;
+pub mod poly;
 pub mod relax;
 pub mod vnnlib;
 
@@ -40,7 +41,37 @@ pub struct Summary {
     pub excludes: u64,
     /// Of the `excludes`, those the float tier did not prove (checked by the exact rules).
     pub exact_excludes: u64,
+    /// For a polynomial specification: what its cover tree held.
+    pub cover: Option<poly::Counts>,
     pub seconds: f64,
+}
+
+/// The property a certificate is about.
+#[derive(Clone, Copy, Debug)]
+pub enum Property<'a> {
+    /// A VNN-LIB file's text.
+    Vnnlib(&'a str),
+    /// An NCubeV property: the formula, `fixed` and `mapping` files' texts.
+    Ncubev {
+        formula: &'a str,
+        fixed: &'a str,
+        mapping: &'a str,
+    },
+}
+
+impl Property<'_> {
+    /// The bytes the header's `spec.fnv64` hashes: the VNN-LIB text, or the three NCubeV texts
+    /// joined by NUL bytes.
+    pub fn bytes(&self) -> Vec<u8> {
+        match self {
+            Property::Vnnlib(t) => t.as_bytes().to_vec(),
+            Property::Ncubev {
+                formula,
+                fixed,
+                mapping,
+            } => [formula.as_bytes(), fixed.as_bytes(), mapping.as_bytes()].join(&0u8),
+        }
+    }
 }
 
 /// Which input a failure is about: the two files the certificate is checked against (their
@@ -90,11 +121,16 @@ pub struct Options {
     /// 14b), falling back to the exact rules; off: the exact rules only (slower, and nothing
     /// to review beyond item 14).
     pub float_tier: bool,
+    /// Threads that walk the groups (0: one per core).
+    pub threads: usize,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { float_tier: true }
+        Options {
+            float_tier: true,
+            threads: 0,
+        }
     }
 }
 
@@ -110,33 +146,67 @@ pub fn check_with(
     cert: &[u8],
     opts: &Options,
 ) -> Result<Summary, Invalid> {
+    check_property(onnx, Property::Vnnlib(vnnlib), cert, opts)
+}
+
+/// Checks `cert` against the network `onnx` and a VNN-LIB or NCubeV property.
+pub fn check_property(
+    onnx: &[u8],
+    prop: Property,
+    cert: &[u8],
+    opts: &Options,
+) -> Result<Summary, Invalid> {
     let internal = |what: String| invalid(Kind::Certificate, "")(format!("internal error: {what}"));
     std::thread::scope(|s| {
         let t = std::thread::Builder::new()
             .stack_size(stack_for(cert::depth(cert)))
-            .spawn_scoped(s, || check_here(onnx, vnnlib, cert, opts))
+            .spawn_scoped(s, || check_here(onnx, prop, cert, opts))
             .map_err(|e| internal(format!("cannot start the checking thread: {e}")))?;
         t.join()
             .map_err(|_| internal("the checking thread panicked".into()))?
     })
 }
 
+/// The property as the coverage check needs it.
+enum Spec {
+    Dnf(Vec<Vec<atom::Atom>>),
+    Poly(ncubev::PolySpec),
+}
+
 /// [`check`] on the current thread, which must have the stack of [`stack_for`].
-fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8], opts: &Options) -> Result<Summary, Invalid> {
+fn check_here(
+    onnx: &[u8],
+    prop: Property,
+    cert: &[u8],
+    opts: &Options,
+) -> Result<Summary, Invalid> {
     let t0 = Instant::now();
     let net = onnx::read(onnx).map_err(invalid(Kind::Network, ""))?;
-    let spec = vnnlib::read(vnnlib).map_err(invalid(Kind::Spec, ""))?;
-    if (spec.inputs, spec.outputs) != (net.inputs, net.outputs()) {
+    let (inputs, outputs, spec) = match prop {
+        Property::Vnnlib(t) => {
+            let s = vnnlib::read(t).map_err(invalid(Kind::Spec, ""))?;
+            (s.inputs, s.outputs, Spec::Dnf(s.dnf))
+        }
+        Property::Ncubev {
+            formula,
+            fixed,
+            mapping,
+        } => {
+            let s = ncubev::read(formula, fixed, mapping).map_err(invalid(Kind::Spec, ""))?;
+            (s.inputs, s.outputs, Spec::Poly(s))
+        }
+    };
+    if (inputs, outputs) != (net.inputs, net.outputs()) {
         return Err(invalid(Kind::Spec, "")(format!(
             "the property declares {} inputs and {} outputs, the network has {} and {}",
-            spec.inputs,
-            spec.outputs,
+            inputs,
+            outputs,
             net.inputs,
             net.outputs()
         )));
     }
     let cert_err = |at: &'static str| invalid(Kind::Certificate, at);
-    let (h, body) = cert::open(cert, onnx, vnnlib.as_bytes()).map_err(cert_err("header"))?;
+    let (h, body) = cert::open(cert, onnx, &prop.bytes()).map_err(cert_err("header"))?;
     let shape: Vec<(usize, bool)> = net.layers.iter().map(|l| (l.outputs(), l.relu)).collect();
     if h.network.inputs != net.inputs || h.network.layers != shape {
         return Err(cert_err("header")(format!(
@@ -163,43 +233,118 @@ fn check_here(onnx: &[u8], vnnlib: &str, cert: &[u8], opts: &Options) -> Result<
             })?;
         groups.push(atoms);
     }
-    let claims: Vec<cover::Claim> = groups
-        .iter()
-        .map(|(input, disjuncts)| cover::Claim { input, disjuncts })
-        .collect();
-    cover::check(&spec.dnf, &claims).map_err(cert_err("coverage"))?;
+    let (dnf_conjunctions, cover_counts) = match (&spec, &body.cover) {
+        (Spec::Dnf(dnf), None) => {
+            let claims: Vec<cover::Claim> = groups
+                .iter()
+                .map(|(input, disjuncts)| cover::Claim { input, disjuncts })
+                .collect();
+            cover::check(dnf, &claims).map_err(cert_err("coverage"))?;
+            (dnf.len(), None)
+        }
+        (Spec::Poly(p), Some(c)) => {
+            let counts = poly::check(p, c, &groups).map_err(|(at, reason)| Invalid {
+                kind: Kind::Certificate,
+                at: format!("cover / {at}"),
+                reason,
+            })?;
+            (0, Some(counts))
+        }
+        (Spec::Dnf(_), Some(_)) => {
+            return Err(cert_err("body")(
+                "a cover tree, but the property is VNN-LIB".into(),
+            ))
+        }
+        (Spec::Poly(_), None) => {
+            return Err(cert_err("body")(
+                "no cover tree, but the property is polynomial (NCubeV)".into(),
+            ))
+        }
+    };
     let mut counts = check::Counts::default();
     let allow_regions = h.verdict == "regions";
-    for (g, ((input, disjuncts), group)) in groups.into_iter().zip(&body.groups).enumerate() {
-        let before = counts.regions.len();
+    // The groups are independent claims: walked on `threads` threads, results taken in group
+    // order (the first failing group is the one reported, as in a sequential walk).
+    let threads = match opts.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    }
+    .min(groups.len().max(1));
+    let slots: Vec<std::sync::Mutex<Option<Result<check::Counts, Invalid>>>> = (0..groups.len())
+        .map(|_| std::sync::Mutex::new(None))
+        .collect();
+    let walk_group = |g: usize| {
+        let (input, disjuncts) = &groups[g];
         let walk = check::Walk::group(
             &net,
-            &input,
-            disjuncts,
-            &group.root,
-            counts,
+            input,
+            disjuncts.clone(),
+            &body.groups[g].root,
+            check::Counts::default(),
             opts.float_tier,
             allow_regions,
         );
-        counts = walk.map_err(|f| Invalid {
+        walk.map_err(|f| Invalid {
             kind: Kind::Certificate,
             at: format!("group {g} / {}", f.at),
             reason: f.reason,
-        })?;
-        for r in &mut counts.regions[before..] {
-            r.path = format!("group {g} / {}", r.path);
+        })
+    };
+    let failed = std::sync::atomic::AtomicUsize::new(usize::MAX);
+    std::thread::scope(|s| {
+        for t in 0..threads {
+            let (slots, walk_group, failed) = (&slots, &walk_group, &failed);
+            let spawned = std::thread::Builder::new()
+                .stack_size(stack_for(depth))
+                .spawn_scoped(s, move || {
+                    for g in (t..slots.len()).step_by(threads) {
+                        // Past a failed group nothing later is reported.
+                        if g > failed.load(std::sync::atomic::Ordering::Relaxed) {
+                            break;
+                        }
+                        let r = walk_group(g);
+                        if r.is_err() {
+                            failed.fetch_min(g, std::sync::atomic::Ordering::Relaxed);
+                        }
+                        *slots[g].lock().expect("lock") = Some(r);
+                    }
+                });
+            if spawned.is_err() {
+                // No thread: this share is walked here, after the others.
+                for g in (t..slots.len()).step_by(threads) {
+                    *slots[g].lock().expect("lock") = Some(walk_group(g));
+                }
+            }
         }
+    });
+    for (g, slot) in slots.into_iter().enumerate() {
+        let Some(r) = slot.into_inner().expect("lock") else {
+            // Not walked: a group before it failed and was reported above.
+            continue;
+        };
+        let c = r?;
+        counts.nodes += c.nodes;
+        counts.leaves += c.leaves;
+        counts.farkas += c.farkas;
+        counts.bound_checks += c.bound_checks;
+        counts.excludes += c.excludes;
+        counts.exact_excludes += c.exact_excludes;
+        counts.regions.extend(c.regions.into_iter().map(|mut r| {
+            r.path = format!("group {g} / {}", r.path);
+            r
+        }));
     }
     Ok(Summary {
         regions: counts.regions.clone(),
         groups: body.groups.len(),
-        dnf_conjunctions: spec.dnf.len(),
+        dnf_conjunctions,
         nodes: counts.nodes,
         leaves: counts.leaves,
         farkas_checks: counts.farkas,
         bound_checks: counts.bound_checks,
         excludes: counts.excludes,
         exact_excludes: counts.exact_excludes,
+        cover: cover_counts,
         seconds: t0.elapsed().as_secs_f64(),
     })
 }

@@ -141,7 +141,10 @@ fn exclusions_the_float_tier_cannot_prove_fall_back_to_the_exact_rules() {
     let cert = certificate(&onnx, &spec, &body);
     let both = check(&onnx, &spec, &cert).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(both.exact_excludes, 1, "{both:?}");
-    let exact = Options { float_tier: false };
+    let exact = Options {
+        float_tier: false,
+        threads: 1,
+    };
     let only_exact = check_with(&onnx, &spec, &cert, &exact).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(
         (only_exact.excludes, only_exact.exact_excludes),

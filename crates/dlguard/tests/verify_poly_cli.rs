@@ -344,3 +344,57 @@ fn derived_monitor_on_the_paper_network_verifies() {
     }
     assert_eq!(checked as u64, certain);
 }
+
+#[test]
+fn a_polynomial_certificate_is_written_and_checks() {
+    let dir = scratch("poly_certificate");
+    let net = tiny_net(&dir, false);
+    let f = write(&dir, "formula", FORMULA);
+    let x = write(&dir, "fixed", FIXED);
+    let m = write(&dir, "mapping", MAPPING);
+    let cert = dir.join("p.cert").display().to_string();
+    let v = Cmd::new(&["verify", "--net", &net])
+        .args(spec_args(&f, &x, &m))
+        .args(["--all-regions", "--certificate", &cert, "--json", "--quiet"])
+        .run()
+        .verdict_json();
+    assert_eq!(v["verdict"], "unsafe", "{v}");
+    let written = &v["certificate"];
+    let open = written["open_regions"]
+        .as_u64()
+        .expect("a certificate report");
+    assert!(open > 0, "{v}");
+    let rd = |p: &str| std::fs::read_to_string(p).unwrap();
+    let s = certcheck::check_property(
+        &std::fs::read(&net).unwrap(),
+        certcheck::Property::Ncubev {
+            formula: &rd(&f),
+            fixed: &rd(&x),
+            mapping: &rd(&m),
+        },
+        &std::fs::read(&cert).unwrap(),
+        &certcheck::Options::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.regions.len() as u64, open);
+    assert!(s.cover.is_some_and(|c| c.leaves > 0));
+    // Against another formula (a smaller disk), the hashes already disagree.
+    let other = write(&dir, "formula2", &FORMULA.replace("1/4", "1/8"));
+    assert!(certcheck::check_property(
+        &std::fs::read(&net).unwrap(),
+        certcheck::Property::Ncubev {
+            formula: &rd(&other),
+            fixed: &rd(&x),
+            mapping: &rd(&m),
+        },
+        &std::fs::read(&cert).unwrap(),
+        &certcheck::Options::default(),
+    )
+    .is_err());
+    // Without --fixed, and with --spec-kyx, a certificate is refused before the search.
+    std::fs::remove_file(&cert).unwrap();
+    verify_spec(&net, &f, &m, &["--certificate", &cert])
+        .assert_code(2)
+        .assert_stderr("--fixed");
+    assert!(!Path::new(&cert).exists());
+}

@@ -255,6 +255,62 @@ impl Group {
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Body {
     pub groups: Vec<Group>,
+    /// For a polynomial specification: how the groups cover its unsafe set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cover: Option<Cover>,
+}
+
+/// The cover tree of a polynomial property with its root box (docs/certificate.md,
+/// "Polynomial specifications"; written by `poly::certificate`).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Cover {
+    #[serde(rename = "box")]
+    pub bx: Vec<(String, String)>,
+    pub root: CNode,
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct CNode {
+    pub steps: Vec<CStep>,
+    pub end: CEnd,
+}
+
+/// A factor of a product: a fact (`"f"`, its index).
+pub type Factor = (&'static str, usize);
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum CStep {
+    Derive {
+        row: Atom,
+        y: Sparse,
+    },
+    Relax {
+        lit: usize,
+        row: Atom,
+        products: Vec<(String, Factor, Factor)>,
+        squares: Vec<(String, Atom)>,
+    },
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum CEnd {
+    Case {
+        atom: JPoly,
+        pos: Box<CNode>,
+        neg: Box<CNode>,
+    },
+    Empty(Sparse),
+    False,
+    Group(usize),
+}
+
+/// A polynomial atom as the format writes it.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct JPoly {
+    pub terms: Vec<(Vec<(usize, u32)>, String)>,
+    pub strict: bool,
 }
 
 /// FNV-1a, 64 bits (the format's file hashes; they catch mismatched or damaged files only).
@@ -369,6 +425,7 @@ mod tests {
                 disjuncts: vec![],
                 root: split(open, closed),
             }],
+            cover: None,
         };
         assert!(write(&body, 1, &[(1, false)], b"", b"").is_err());
     }

@@ -157,7 +157,10 @@ pub fn verify(
             regions_uncertain: 0,
             time_s: start.elapsed().as_secs_f64(),
             certified: true,
-            proof: options.certificate.then(|| cert::Body { groups: Vec::new() }),
+            proof: options.certificate.then(|| cert::Body {
+                groups: Vec::new(),
+                cover: None,
+            }),
         });
     }
     let deadline = options.timeout.map(|t| start + t);
@@ -222,8 +225,11 @@ pub fn verify(
     // An all-regions run that finished has a certificate too: every counterexample lies in
     // its reported regions (open ends of the tree).
     let finished = options.mode == Mode::AllRegions && !timed_out.load(Relaxed);
-    let proof = (options.certificate && (verdict == Verdict::Unsat || finished))
-        .then_some(cert::Body { groups: proof });
+    let proof =
+        (options.certificate && (verdict == Verdict::Unsat || finished)).then_some(cert::Body {
+            groups: proof,
+            cover: None,
+        });
     Ok(Outcome {
         verdict,
         counterexample,

@@ -72,6 +72,11 @@ pub struct Settings {
     /// dense simplex re-solves the LP to get them. Also re-checks every prune of the
     /// over-approximation with rigorously rounded back-substitution bounds before taking it.
     pub certify: bool,
+    /// When recording a certificate (or looking for a first counterexample): refute a leaf the
+    /// float LP leaves feasible (typically nearly tied outputs) by an exact rational simplex
+    /// over its exact rows. Costly where many leaves are thin: on the improved ABZ network's
+    /// all-regions run it refutes 210 more leaves but takes the engine from about 9 s to 40 s.
+    pub exact_leaves: bool,
     /// Relative margin for floating-point decisions: a neuron is fixed or a set pruned only when
     /// the float computation clears this margin.
     pub tolerance: f64,
@@ -103,6 +108,7 @@ impl Default for Settings {
             attack_steps: 30,
             interior_witness: true,
             certify: true,
+            exact_leaves: true,
             tolerance: 1e-7,
             dnf_limit: 100_000,
         }
@@ -136,6 +142,7 @@ impl Settings {
                 "split_by_score" => self.split_by_score = b()?,
                 "interior_witness" => self.interior_witness = b()?,
                 "certify" => self.certify = b()?,
+                "exact_leaves" => self.exact_leaves = b()?,
                 "point_pool" => self.point_pool = count()?,
                 "input_split_depth" => self.input_split_depth = count()?,
                 "input_split_depth_all_regions" => self.input_split_depth_all_regions = count()?,

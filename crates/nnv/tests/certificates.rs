@@ -158,7 +158,10 @@ fn certificates_of_unsat_verdicts_are_valid_and_milp_confirms_them() {
             let s = check(&c, &cert).unwrap_or_else(|e| panic!("case {k}: invalid: {e}"));
             assert!(s.nodes >= 1);
             // The checker's exact rules alone accept it too (the float tier only saves time).
-            let exact = certcheck::Options { float_tier: false };
+            let exact = certcheck::Options {
+                float_tier: false,
+                threads: 1,
+            };
             certcheck::check_with(&c.onnx, &c.text, &cert, &exact)
                 .unwrap_or_else(|e| panic!("case {k}: invalid by the exact rules: {e}"));
             assert!(

@@ -56,6 +56,9 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = LpBackend::Dense)]
     pub lp: LpBackend,
     /// Search setting overrides, e.g. `overapprox=false,sample_first=0` (see nnv::Settings).
+    /// Polynomial properties start from `exact_leaves=false`: their exact decisions refute thin
+    /// leaves anyway, and in the engine it costs more (improved ABZ network, all regions: 20 s
+    /// instead of 42 s; with it, a certificate leaves 4,919 open regions instead of 5,339).
     #[arg(long, value_name = "NAME=VALUE,...")]
     pub setting: Option<String>,
     /// A polynomial property in NCubeV's formula format (`pre -> post`; needs --fixed and
@@ -106,17 +109,14 @@ pub struct Args {
         conflicts_with_all = ["spec", "spec_kyx"]
     )]
     pub vnncomp_result: Option<PathBuf>,
-    /// Write a proof certificate of an `unsat` verdict to this file (VNN-LIB properties; format
-    /// in docs/certificate.md), to be checked by the independent `dlguard-certcheck NET PROP
+    /// Write a proof certificate of an `unsat` verdict to this file (format in
+    /// docs/certificate.md), to be checked by the independent `dlguard-certcheck NET PROP
     /// CERT`; with --all-regions, of a finished run whatever its verdict: every counterexample
     /// lies in one of its reported regions. Nothing is written for another verdict. Box
-    /// contraction is off for such a run.
-    #[arg(
-        long,
-        value_name = "CERT",
-        requires = "vnnlib",
-        conflicts_with_all = ["spec", "spec_kyx"]
-    )]
+    /// contraction is off for such a run. With --spec (needs --fixed): of the finished run
+    /// (`dlguard-certcheck NET FORMULA CERT --fixed F --mapping M`); its open regions are the
+    /// leaves the engine did not refute (none for a `safe` the engine proved alone).
+    #[arg(long, value_name = "CERT", conflicts_with = "spec_kyx")]
     pub certificate: Option<PathBuf>,
 }
 
@@ -131,11 +131,6 @@ fn read_network(args: &Args) -> Result<Vec<u8>, Failure> {
         };
         Failure::input(format!("error: {}: {e}", args.net.display()))
     })
-}
-
-/// The network as the property must read it (see [`network_from`]).
-fn load_network(args: &Args) -> Result<nn::Network, Failure> {
-    network_from(args, &read_network(args)?)
 }
 
 /// The network as the property must read it: a graph ending in ArgMax is refused unless
@@ -211,14 +206,18 @@ fn format_f64(v: f64) -> String {
 }
 
 pub fn run(args: Args) -> CmdResult {
-    let mut settings = Settings::default();
+    let poly = args.spec.is_some() || args.spec_kyx.is_some();
+    let mut settings = Settings {
+        exact_leaves: !poly,
+        ..Settings::default()
+    };
     if let Some(s) = &args.setting {
         settings
             .apply_overrides(s)
             .map_err(|e| Failure::input(format!("error: --setting: {e}")))?;
     }
     let timeout = Some(seconds("--timeout", args.timeout)?);
-    if args.spec.is_some() || args.spec_kyx.is_some() {
+    if poly {
         return verify_poly::run(&args, settings, timeout);
     }
     let onnx = read_network(&args)?;
@@ -512,7 +511,7 @@ fn print_outcome(
 
 /// `verify --spec` / `--spec-kyx`: polynomial properties, every counterexample region.
 mod verify_poly {
-    use super::{load_network, network_output, read_file, Args, CmdResult, Failure};
+    use super::{network_output, read_file, Args, CmdResult, Failure};
     use logic::ncubev::{Source, Spec};
     use nnv::poly::{PolyOptions, PolyProgress, PolyRegion, PolySpec};
     use std::path::Path;
@@ -584,7 +583,16 @@ mod verify_poly {
         }
         let poly = PolySpec::from_ncubev(&spec)
             .map_err(|e| Failure::input(format!("error: {formula_name}: {e}")))?;
-        let net = load_network(args)?;
+        let onnx = super::read_network(args)?;
+        let net = super::network_from(args, &onnx)?;
+        if args.certificate.is_some() {
+            super::certificate::refuse_unless_supported(&net, &settings, &args.net)?;
+            if args.fixed.is_none() {
+                return Err(Failure::input(
+                    "error: --certificate with --spec needs --fixed (the checker reads the three NCubeV files)",
+                ));
+            }
+        }
         let smt_timeout = super::super::seconds("--smt-timeout", args.smt_timeout)?;
         if !(args.max_gap.is_finite() && args.max_gap > 0.0) {
             return Err(Failure::input(format!(
@@ -599,6 +607,7 @@ mod verify_poly {
             max_gap: args.max_gap,
             settings,
             no_smt: args.no_smt,
+            certificate: args.certificate.is_some(),
             ..PolyOptions::default()
         };
         let writer = super::RegionWriter::create(args.regions.as_deref())?;
@@ -622,6 +631,29 @@ mod verify_poly {
         })
         .map_err(|e| Failure::input(format!("error: {e}")))?;
         writer.finish(args.quiet || args.json)?;
+        let written = match (&args.certificate, &outcome.proof) {
+            (Some(path), Some(Ok(body))) => {
+                let spec_bytes = [
+                    formula_text.as_bytes(),
+                    fixed_text.as_bytes(),
+                    mapping_text.as_bytes(),
+                ]
+                .join(&0u8);
+                Some(super::certificate::write_body(
+                    body,
+                    &net,
+                    (&onnx, &spec_bytes),
+                    path,
+                )?)
+            }
+            (Some(_), Some(Err(e))) => {
+                if !args.quiet {
+                    eprintln!("note: no certificate written: {e}");
+                }
+                None
+            }
+            _ => None,
+        };
         if args.json {
             let mut obj = serde_json::json!({
                 "verdict": outcome.verdict,
@@ -648,6 +680,9 @@ mod verify_poly {
             if let Some(r) = &outcome.reason {
                 obj["reason"] = serde_json::Value::String(r.clone());
             }
+            if let Some(w) = &written {
+                obj["certificate"] = serde_json::to_value(w).expect("serialises");
+            }
             println!("{obj}");
         } else {
             if outcome.verdict == "safe" && !outcome.certified {
@@ -671,6 +706,12 @@ mod verify_poly {
             );
             if let Some(r) = &outcome.reason {
                 eprintln!("{}: {r}", outcome.verdict);
+            }
+            if let Some(w) = &written {
+                println!(
+                    "certificate: {} ({} bytes; {} groups, {} open regions; written in {:.3} s)",
+                    w.path, w.bytes, w.groups, w.open_regions, w.write_s
+                );
             }
         }
         Ok(super::verdict_exit_code(

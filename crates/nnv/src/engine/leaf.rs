@@ -192,7 +192,8 @@ impl Search<'_> {
             // (nearly tied outputs): an exact Farkas vector refutes it (and goes to the
             // certificate). Not in all-regions mode, whose uncertain regions are decided later
             // (the polynomial pipeline), unless recording.
-            let exact_try = self.record || self.mode == Mode::FirstCounterexample;
+            let exact_try = self.settings.exact_leaves
+                && (self.record || self.mode == Mode::FirstCounterexample);
             if exact_try && self.settings.certify && status == RegionStatus::Uncertain {
                 if let Some(y) = self.exact_leaf_proof(star, d) {
                     refuted.push((di, y));

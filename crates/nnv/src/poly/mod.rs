@@ -19,6 +19,7 @@
 //!    interval/relaxation bounds on the region, then Z3 (`qfnra-nlsat`) with a timeout, in
 //!    parallel. Certain / refuted / uncertain; nothing is dropped silently.
 
+pub mod certificate;
 pub mod decide;
 pub mod exact_lp;
 pub mod exact_simplex;
@@ -78,6 +79,8 @@ pub struct PolyOptions {
     /// Bisection depth of the per-region relaxation refinement before Z3 (0: one LP on the
     /// region's own box).
     pub refine_depth: usize,
+    /// Build a proof certificate ([`certificate`]; `PolyOutcome::proof`).
+    pub certificate: bool,
 }
 
 impl Default for PolyOptions {
@@ -95,6 +98,7 @@ impl Default for PolyOptions {
             dnf_limit: 4096,
             no_smt: false,
             refine_depth: 3,
+            certificate: false,
         }
     }
 }
@@ -159,6 +163,18 @@ impl Prepared {
         } else {
             &self.relaxed_neg[l.atom]
         }
+    }
+
+    /// The literal's value where the tile's interval ranges decide it (`None` for a mixed
+    /// literal, which the ranges of the inputs cannot decide): the one definition of a
+    /// decision by ranges that the tiling, the enumeration and the certificate share.
+    pub fn decided(&self, l: Lit, tile: &Tile) -> Option<bool> {
+        if self.spec.is_mixed(l.atom) {
+            return None;
+        }
+        self.relaxed[l.atom]
+            .decide(&tile.ranges())
+            .map(|v| v == l.positive)
     }
 
     /// Linear rows implied by the literal on the tile.
@@ -238,6 +254,34 @@ fn proportional(e: &LinearExpr, form: &relax::Form, _n: usize) -> Option<crate::
 
 /// Adaptive tiling of the root tile.
 pub fn tiles(prep: &Prepared, root: Tile, max_gap: f64, max_depth: usize) -> Vec<Tile> {
+    tiles_traced(prep, root, max_gap, max_depth).0
+}
+
+/// How the tiling reached its tiles (what a certificate's cover tree follows).
+#[derive(Clone, Debug)]
+pub enum TileTree {
+    /// A tile of the list (its index).
+    Tile(usize),
+    /// The ranges of this tile decide the unsafe set false.
+    Decided(Tile),
+    /// The half is empty after tightening by its form ranges.
+    Empty,
+    /// `low`: the form (or input) `<= mid`; `high`: `>= mid`.
+    Bisect {
+        on: tile::SplitOn,
+        mid: crate::Rational,
+        low: Box<TileTree>,
+        high: Box<TileTree>,
+    },
+}
+
+/// [`tiles`] with the tree of its bisections.
+pub fn tiles_traced(
+    prep: &Prepared,
+    root: Tile,
+    max_gap: f64,
+    max_depth: usize,
+) -> (Vec<Tile>, TileTree) {
     let tol = crate::Rational::from_float(max_gap).unwrap_or_default();
     // Nonlinear magnitude of each atom over the root tile (the gap's scale).
     let scale: Vec<crate::Rational> = prep
@@ -250,25 +294,31 @@ pub fn tiles(prep: &Prepared, root: Tile, max_gap: f64, max_depth: usize) -> Vec
         })
         .collect();
     let mut out = Vec::new();
-    let mut stack = vec![root];
-    while let Some(t) = stack.pop() {
-        let decided = |l: Lit| -> Option<bool> {
-            if prep.spec.is_mixed(l.atom) {
-                return None;
-            }
-            prep.relaxed[l.atom]
-                .decide(&t.ranges())
-                .map(|v| v == l.positive)
-        };
-        let f = prep.spec.unsafe_set.simplify(&decided);
-        if f == Nnf::False {
-            continue;
-        }
-        let mut lits = Vec::new();
-        f.literals(&mut lits);
-        let mut worst: Option<(tile::SplitOn, crate::Rational)> = None;
-        for l in lits.iter().filter(|l| l.positive) {
-            let a = &prep.relaxed[l.atom];
+    let tree = tile_rec(prep, root, &tol, max_depth, &scale, &mut out);
+    (out, tree)
+}
+
+/// One tile of [`tiles_traced`]: the high half is done before the low one (the order of the
+/// list).
+fn tile_rec(
+    prep: &Prepared,
+    t: Tile,
+    tol: &crate::Rational,
+    max_depth: usize,
+    scale: &[crate::Rational],
+    out: &mut Vec<Tile>,
+) -> TileTree {
+    let f = prep.spec.unsafe_set.simplify(&|l| prep.decided(l, &t));
+    if f == Nnf::False {
+        return TileTree::Decided(t);
+    }
+    let mut lits = Vec::new();
+    f.literals(&mut lits);
+    let mut worst: Option<(tile::SplitOn, crate::Rational)> = None;
+    // Positive literals first, then negative ones (ties go to the first).
+    for positive in [true, false] {
+        for l in lits.iter().filter(|l| l.positive == positive) {
+            let a = prep.relaxed_lit(*l);
             if a.is_linear() {
                 continue;
             }
@@ -277,30 +327,33 @@ pub fn tiles(prep: &Prepared, root: Tile, max_gap: f64, max_depth: usize) -> Vec
                     worst = Some((on, g));
                 }
             }
-        }
-        for l in lits.iter().filter(|l| !l.positive) {
-            let a = &prep.relaxed_neg[l.atom];
-            if a.is_linear() {
-                continue;
-            }
-            if let Some((on, g)) = tile::worst_term(a, &t, prep.tangents, &scale[l.atom]) {
-                if worst.as_ref().is_none_or(|w| g > w.1) {
-                    worst = Some((on, g));
-                }
-            }
-        }
-        match worst {
-            Some((on, g)) if g > tol && t.depth < max_depth => {
-                for half in tile::bisect(&t, on, &prep.forms) {
-                    if let Some(h) = tile::tighten(half, &prep.forms, &[]) {
-                        stack.push(h);
-                    }
-                }
-            }
-            _ => out.push(t),
         }
     }
-    out
+    match worst {
+        Some((on, g)) if g > *tol && t.depth < max_depth => {
+            let [a, b] = tile::bisect(&t, on, &prep.forms);
+            let mid = match on {
+                tile::SplitOn::Form(k) => a.s[k].hi.clone(),
+                tile::SplitOn::Var(v) => a.x[v].hi.clone(),
+            };
+            let mut rec = |h: Tile| match tile::tighten(h, &prep.forms, &[]) {
+                Some(h) => tile_rec(prep, h, tol, max_depth, scale, out),
+                None => TileTree::Empty,
+            };
+            let high = rec(b);
+            let low = rec(a);
+            TileTree::Bisect {
+                on,
+                mid,
+                low: Box::new(low),
+                high: Box::new(high),
+            }
+        }
+        _ => {
+            out.push(t);
+            TileTree::Tile(out.len() - 1)
+        }
+    }
 }
 
 /// Where the time went (seconds; the decision parts are summed over threads).
@@ -344,6 +397,11 @@ pub struct PolyOutcome {
     /// The engine's prunes were all certified exactly (`Settings::certify`); without it a
     /// `safe` rests on float LP answers and is reported as uncertified.
     pub certified: bool,
+    /// With `PolyOptions::certificate`: the certificate's body (the engine's groups and the
+    /// cover tree), or why there is none. Every counterexample lies in one of its open
+    /// regions (none for `safe` when the engine refuted everything).
+    #[serde(skip)]
+    pub proof: Option<Result<crate::cert::Body, String>>,
 }
 
 impl Serialize for skeleton::SkeletonStats {
@@ -469,6 +527,7 @@ pub fn verify_poly(
         skeleton: Default::default(),
         time_breakdown: TimeBreakdown::default(),
         certified: opts.settings.certify,
+        proof: None,
     };
     let Some(root) = root else {
         outcome.verdict = "vacuous".into();
@@ -482,14 +541,26 @@ pub fn verify_poly(
         return Ok(outcome);
     };
     let t = Instant::now();
-    let tiles = tiles(&prep, root, opts.max_gap, opts.max_depth);
+    let (tiles, tile_tree) = tiles_traced(&prep, root.clone(), opts.max_gap, opts.max_depth);
     tb.tiling = t.elapsed().as_secs_f64();
     set_phase("skeleton");
     let t = Instant::now();
     let mut cubes = Vec::new();
+    let mut traces = Vec::new();
     let mut sk = skeleton::SkeletonStats::default();
     for (k, tile) in tiles.iter().enumerate() {
-        cubes.extend(skeleton::cubes(&prep, k, tile, lp, opts.dnf_limit, &mut sk));
+        let first = cubes.len();
+        let (c, trace) = skeleton::cubes_traced(
+            &prep,
+            k,
+            tile,
+            lp,
+            opts.dnf_limit,
+            &mut sk,
+            opts.certificate,
+        );
+        cubes.extend(c);
+        traces.extend(trace.map(|tr| (tr, first)));
     }
     tb.skeleton = t.elapsed().as_secs_f64();
     outcome.tiles = tiles.len();
@@ -517,7 +588,7 @@ pub fn verify_poly(
             sample_first: 0,
             ..opts.settings.clone()
         },
-        certificate: false,
+        certificate: opts.certificate,
     };
     let engine_out = if origin.is_empty() {
         None
@@ -532,6 +603,29 @@ pub fn verify_poly(
         )?)
     };
     tb.engine = t.elapsed().as_secs_f64();
+    if opts.certificate {
+        let body = match &engine_out {
+            None => Ok(crate::cert::Body {
+                groups: Vec::new(),
+                cover: None,
+            }),
+            Some(o) => o
+                .proof
+                .clone()
+                .ok_or_else(|| "the region enumeration did not finish".to_string()),
+        };
+        outcome.proof = Some(body.and_then(|mut body| {
+            let group_of_cube = cube_groups(net, &lin, &origin, cubes.len(), &engine_opts)?;
+            let writer = certificate::Writer {
+                prep: &prep,
+                cubes: &cubes,
+                traces: &traces,
+                group_of_cube: &group_of_cube,
+            };
+            body.cover = Some(writer.cover(&root, &tile_tree)?);
+            Ok(body)
+        }));
+    }
     let mut engine_timed_out = false;
     if let Some(o) = &engine_out {
         outcome.engine_branches = o.branches;
@@ -633,6 +727,29 @@ pub fn verify_poly(
     outcome.time_breakdown = tb;
     let _ = n_out;
     Ok(outcome)
+}
+
+/// Per cube: the index of the engine's input group (the certificate's group) that holds its
+/// disjuncts.
+fn cube_groups(
+    net: &nn::Network,
+    lin: &crate::Spec,
+    origin: &[(usize, usize)],
+    n_cubes: usize,
+    engine_opts: &Options,
+) -> Result<Vec<usize>, String> {
+    let groups = crate::query::groups(net, lin, engine_opts.settings.dnf_limit)
+        .map_err(|e| e.to_string())?;
+    let mut of = vec![usize::MAX; n_cubes];
+    for (g, group) in groups.iter().enumerate() {
+        for d in &group.disjuncts {
+            of[origin[d.index].0] = g;
+        }
+    }
+    match of.iter().position(|g| *g == usize::MAX) {
+        Some(c) => Err(format!("cube {c} has no input group")),
+        None => Ok(of),
+    }
 }
 
 /// Leaves: one per (cube, pattern), with the output conjunctions found feasible.

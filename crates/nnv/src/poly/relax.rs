@@ -228,40 +228,95 @@ fn lin_form(form: &Form, scale: &Rational) -> LinearExpr {
     e
 }
 
+/// Why a term's affine bound holds: the argument a certificate records (docs/certificate.md,
+/// "Polynomial specifications"). `term - bound` (a lower bound) or `bound - term` (an upper
+/// one) is the non-negative polynomial named here.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Why {
+    /// `s^2 - (2 t s - t^2) = (s - t)^2`.
+    Tangent { form: usize, t: Rational },
+    /// `(a + b) s - a b - s^2 = (s - a)(b - s)`, non-negative for `s` in `[a, b]`.
+    Secant {
+        form: usize,
+        lo: Rational,
+        hi: Rational,
+    },
+    /// McCormick: the product of the two box-bound factors `x_i - x_i^*`, `x_j - x_j^*` (each
+    /// `*` the named end of the box, `true` the upper), up to sign.
+    Corner {
+        i: usize,
+        j: usize,
+        i_hi: bool,
+        j_hi: bool,
+        lo_i: Rational,
+        hi_i: Rational,
+        lo_j: Rational,
+        hi_j: Rational,
+    },
+    /// The interval range of a monomial of degree >= 3 (no polynomial argument recorded).
+    Interval,
+}
+
 /// Affine functions (over `Var`s) bounding a term from below (`lower == true`) or above.
 fn bounds(term: &Term, forms: &Forms, r: &Ranges, lower: bool, tangents: usize) -> Vec<LinearExpr> {
+    bounds_why(term, forms, r, lower, tangents, None)
+        .into_iter()
+        .map(|(e, _)| e)
+        .collect()
+}
+
+/// [`bounds`] with each bound's [`Why`]; `extra_tangent`: one more tangent point (lower bounds
+/// of squares only).
+fn bounds_why(
+    term: &Term,
+    forms: &Forms,
+    r: &Ranges,
+    lower: bool,
+    tangents: usize,
+    extra_tangent: Option<&Rational>,
+) -> Vec<(LinearExpr, Why)> {
     let two = Rational::from_integer(2.into());
     match term {
         Term::Square { form, .. } => {
             let s = &r.s[*form];
             let f = &forms.forms[*form];
             if lower {
-                // Tangents at equally spaced points of [a, b].
                 let n = tangents.max(1);
-                (0..n)
+                let mut ts: Vec<Rational> = (0..n)
                     .map(|k| {
-                        let t = if n == 1 {
+                        if n == 1 {
                             (&s.lo + &s.hi) / &two
                         } else {
                             &s.lo + s.width() * Rational::new(k.into(), (n - 1).into())
-                        };
-                        // 2 t s - t^2
+                        }
+                    })
+                    .collect();
+                if let Some(t) = extra_tangent {
+                    if !ts.contains(t) {
+                        ts.push(t.clone());
+                    }
+                }
+                ts.into_iter()
+                    .map(|t| {
                         let mut e = lin_form(f, &(&two * &t));
                         e.constant = -(&t * &t);
-                        e
+                        (e, Why::Tangent { form: *form, t })
                     })
                     .collect()
             } else {
                 let mut e = lin_form(f, &(&s.lo + &s.hi));
                 e.constant = -(&s.lo * &s.hi);
-                vec![e]
+                let why = Why::Secant {
+                    form: *form,
+                    lo: s.lo.clone(),
+                    hi: s.hi.clone(),
+                };
+                vec![(e, why)]
             }
         }
         Term::Product { i, j, .. } => {
             let (x, y) = (&r.x[*i], &r.x[*j]);
-            // McCormick: with x in [a,b], y in [c,d]:
-            // lower: a y + c x - a c, b y + d x - b d; upper: b y + c x - b c, a y + d x - a d.
-            let mk = |cx: &Rational, cy: &Rational| {
+            let mk = |cx: &Rational, cy: &Rational, i_hi: bool, j_hi: bool| {
                 let mut e = LinearExpr::default();
                 if !cx.is_zero() {
                     e.terms.insert(Var::Input(*i), cx.clone());
@@ -270,21 +325,30 @@ fn bounds(term: &Term, forms: &Forms, r: &Ranges, lower: bool, tangents: usize) 
                     e.terms.insert(Var::Input(*j), cy.clone());
                 }
                 e.constant = -(cx * cy);
-                e
+                let why = Why::Corner {
+                    i: *i,
+                    j: *j,
+                    i_hi,
+                    j_hi,
+                    lo_i: x.lo.clone(),
+                    hi_i: x.hi.clone(),
+                    lo_j: y.lo.clone(),
+                    hi_j: y.hi.clone(),
+                };
+                (e, why)
             };
+            // Lower: x_i x_j - e = (x_i - x_lo)(x_j - y_lo) or (x_i - x_hi)(x_j - y_hi).
+            // Upper: e - x_i x_j = (x_i - x_hi)(y_lo - x_j) or (x_i - x_lo)(y_hi - x_j).
             if lower {
-                vec![mk(&y.lo, &x.lo), mk(&y.hi, &x.hi)]
+                vec![mk(&y.lo, &x.lo, false, false), mk(&y.hi, &x.hi, true, true)]
             } else {
-                vec![mk(&y.lo, &x.hi), mk(&y.hi, &x.lo)]
+                vec![mk(&y.lo, &x.hi, true, false), mk(&y.hi, &x.lo, false, true)]
             }
         }
         Term::Monomial { mono, .. } => {
             let range = mono_range(mono, r.x);
-            vec![LinearExpr::constant(if lower {
-                range.lo
-            } else {
-                range.hi
-            })]
+            let c = if lower { range.lo } else { range.hi };
+            vec![(LinearExpr::constant(c), Why::Interval)]
         }
     }
 }
@@ -386,42 +450,76 @@ impl Decomposed {
         tangents: usize,
         max_rows: usize,
     ) -> Vec<LinearAtom> {
+        self.relax_why(forms, r, strict, tangents, max_rows, false)
+            .into_iter()
+            .map(|(a, _)| a)
+            .collect()
+    }
+
+    /// [`Decomposed::relax`] with each row's argument: per term, its coefficient and the
+    /// [`Why`] of the bound chosen for it. `refute`: also a tangent at the point of each
+    /// square's interval minimum (`0` clamped into its range), so that the rows are at least as
+    /// strong as the interval range [`Decomposed::range`] (used to refute a literal that the
+    /// range decides).
+    pub fn relax_why(
+        &self,
+        forms: &Forms,
+        r: &Ranges,
+        strict: bool,
+        tangents: usize,
+        max_rows: usize,
+        refute: bool,
+    ) -> Vec<(LinearAtom, Vec<(Rational, Why)>)> {
         let mut k = tangents.max(1);
         let choices = loop {
-            let choices: Vec<Vec<LinearExpr>> = self
+            let choices: Vec<Vec<(LinearExpr, Why)>> = self
                 .terms
                 .iter()
                 .map(|t| {
                     let coef = term_coef(t);
+                    let extra = match t {
+                        Term::Square { form, .. } if refute => {
+                            let s = &r.s[*form];
+                            Some(Rational::zero().max(s.lo.clone()).min(s.hi.clone()))
+                        }
+                        _ => None,
+                    };
                     // Lower bound of coef * t: coef > 0 -> coef * lower(t); else coef * upper(t).
-                    bounds(t, forms, r, coef.is_positive(), k)
+                    bounds_why(t, forms, r, coef.is_positive(), k, extra.as_ref())
                         .into_iter()
-                        .map(|e| e.scale(coef))
+                        .map(|(e, w)| (e.scale(coef), w))
                         .collect()
                 })
                 .collect();
             let count: usize = choices.iter().map(|c| c.len()).product();
-            if count <= max_rows || k == 1 {
+            if count <= max_rows || k == 1 || refute {
                 break choices;
             }
             k -= 1;
         };
-        let mut rows: Vec<LinearExpr> = vec![self.linear.clone()];
+        let mut rows: Vec<(LinearExpr, Vec<usize>)> = vec![(self.linear.clone(), Vec::new())];
         for c in &choices {
             let mut next = Vec::new();
-            for base in &rows {
-                for e in c {
-                    next.push(base.clone().plus(e));
+            for (base, picks) in &rows {
+                for (n, (e, _)) in c.iter().enumerate() {
+                    let mut p = picks.clone();
+                    p.push(n);
+                    next.push((base.clone().plus(e), p));
                 }
             }
             rows = next;
         }
         let rel = if strict { Rel::Lt } else { Rel::Le };
-        let mut out: Vec<LinearAtom> = Vec::new();
-        for expr in rows {
+        let mut out: Vec<(LinearAtom, Vec<(Rational, Why)>)> = Vec::new();
+        for (expr, picks) in rows {
             let a = LinearAtom { expr, rel };
-            if !out.contains(&a) {
-                out.push(a);
+            if !out.iter().any(|(b, _)| *b == a) {
+                let why = picks
+                    .iter()
+                    .enumerate()
+                    .map(|(t, &n)| (term_coef(&self.terms[t]).clone(), choices[t][n].1.clone()))
+                    .collect();
+                out.push((a, why));
             }
         }
         out

@@ -52,15 +52,55 @@ pub fn cubes(
     dnf_limit: usize,
     stats: &mut SkeletonStats,
 ) -> Vec<Cube> {
-    let decided = |l: Lit| -> Option<bool> {
-        if prep.spec.is_mixed(l.atom) {
-            return None;
-        }
-        prep.relaxed[l.atom]
-            .decide(&tile.ranges())
-            .map(|v| v == l.positive)
-    };
-    let f = prep.spec.unsafe_set.simplify(&decided);
+    cubes_traced(prep, tile_index, tile, lp, dnf_limit, stats, false).0
+}
+
+/// What the enumeration did on a tile, recorded for a certificate's cover tree.
+#[derive(Clone, Debug)]
+pub enum Trace {
+    /// `run` on `tile`: each unit-propagation round's new literals and the tile tightened by
+    /// them (`None`: empty, which ends the branch), then `end`.
+    Run {
+        tile: Tile,
+        rounds: Vec<(Vec<Lit>, Option<Tile>)>,
+        end: RunEnd,
+    },
+    /// A branch literal whose tightening of `tile` (the parent's) was empty; `lits` with it.
+    Empty { tile: Tile, lits: Vec<Lit> },
+}
+
+/// How a [`Trace::Run`] ended.
+#[derive(Clone, Debug)]
+pub enum RunEnd {
+    /// The formula became false on the last tile.
+    False,
+    /// The last propagation round emptied the tile.
+    Tightened,
+    /// The LP over the literals' relaxations on the last tile is infeasible.
+    Infeasible,
+    /// On `atom`: the positive literal's branch, then the negative one's.
+    Branch {
+        atom: usize,
+        pos: Box<Trace>,
+        neg: Box<Trace>,
+    },
+    /// The cube of this index (in the tile's list).
+    Cube(usize),
+    /// The residual formula's DNF is empty (every conjunction contradictory).
+    NoConjunction,
+}
+
+/// [`cubes`], with the [`Trace`] when `record`.
+pub fn cubes_traced(
+    prep: &Prepared,
+    tile_index: usize,
+    tile: &Tile,
+    lp: &dyn LpSolver,
+    dnf_limit: usize,
+    stats: &mut SkeletonStats,
+    record: bool,
+) -> (Vec<Cube>, Option<Trace>) {
+    let f = prep.spec.unsafe_set.simplify(&|l| prep.decided(l, tile));
     let mut out = Vec::new();
     let mut search = Search {
         prep,
@@ -70,8 +110,8 @@ pub fn cubes(
         stats,
         out: &mut out,
     };
-    search.run(f, tile.clone(), Vec::new());
-    out
+    let trace = search.run(f, tile.clone(), Vec::new());
+    (out, record.then_some(trace))
 }
 
 struct Search<'a> {
@@ -84,12 +124,19 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
-    fn run(&mut self, mut f: Nnf, mut tile: Tile, mut lits: Vec<Lit>) {
+    fn run(&mut self, mut f: Nnf, mut tile: Tile, mut lits: Vec<Lit>) -> Trace {
         self.stats.nodes += 1;
+        let entry = tile.clone();
+        let mut rounds = Vec::new();
+        let done = |rounds, end| Trace::Run {
+            tile: entry.clone(),
+            rounds,
+            end,
+        };
         // Unit propagation of forced input literals.
         loop {
             if f == Nnf::False {
-                return;
+                return done(rounds, RunEnd::False);
             }
             let units: Vec<Lit> = f
                 .units()
@@ -99,21 +146,25 @@ impl Search<'_> {
             if units.is_empty() {
                 break;
             }
+            let mut new = Vec::new();
             for u in &units {
                 if !lits.contains(u) {
                     lits.push(*u);
+                    new.push(*u);
                 }
             }
             let Some(t) = self.tighten(&tile, &lits) else {
                 self.stats.pruned += 1;
-                return;
+                rounds.push((new, None));
+                return done(rounds, RunEnd::Tightened);
             };
+            rounds.push((new, Some(t.clone())));
             tile = t;
             f = self.simplify(&f, &lits, &tile);
         }
         if !self.feasible(&tile, &lits) {
             self.stats.pruned += 1;
-            return;
+            return done(rounds, RunEnd::Infeasible);
         }
         let mut open = Vec::new();
         f.literals(&mut open);
@@ -124,6 +175,7 @@ impl Search<'_> {
             .copied();
         match next {
             Some(l) => {
+                let mut children = Vec::new();
                 for positive in [true, false] {
                     let lit = Lit {
                         atom: l.atom,
@@ -133,13 +185,35 @@ impl Search<'_> {
                     lits2.push(lit);
                     let Some(t) = self.tighten(&tile, &lits2) else {
                         self.stats.pruned += 1;
+                        children.push(Trace::Empty {
+                            tile: tile.clone(),
+                            lits: lits2,
+                        });
                         continue;
                     };
                     let g = self.simplify(&f, &lits2, &t);
-                    self.run(g, t, lits2);
+                    children.push(self.run(g, t, lits2));
                 }
+                let neg = children.pop().expect("two");
+                let pos = children.pop().expect("two");
+                done(
+                    rounds,
+                    RunEnd::Branch {
+                        atom: l.atom,
+                        pos: Box::new(pos),
+                        neg: Box::new(neg),
+                    },
+                )
             }
-            None => self.emit(f, tile, lits),
+            None => {
+                let before = self.out.len();
+                self.emit(f, tile, lits);
+                let end = match self.out.len() > before {
+                    true => RunEnd::Cube(before),
+                    false => RunEnd::NoConjunction,
+                };
+                done(rounds, end)
+            }
         }
     }
 
@@ -148,12 +222,7 @@ impl Search<'_> {
             if let Some(a) = lits.iter().find(|a| a.atom == l.atom) {
                 return Some(a.positive == l.positive);
             }
-            if self.prep.spec.is_mixed(l.atom) {
-                return None;
-            }
-            self.prep.relaxed[l.atom]
-                .decide(&tile.ranges())
-                .map(|v| v == l.positive)
+            self.prep.decided(l, tile)
         })
     }
 

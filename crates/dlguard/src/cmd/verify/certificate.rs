@@ -63,6 +63,17 @@ pub fn write(
         }
         return Ok(None);
     };
+    write_body(body, net, files, path).map(Some)
+}
+
+/// Writes a certificate body (of a VNN-LIB or a polynomial property). `files`: the network's
+/// bytes and the property's (for NCubeV: its three files joined by NUL bytes).
+pub fn write_body(
+    body: &nnv::cert::Body,
+    net: &nn::Network,
+    files: (&[u8], &[u8]),
+    path: &Path,
+) -> Result<Written, Failure> {
     let t = Instant::now();
     let layers: Vec<(usize, bool)> = net.layers.iter().map(|l| (l.outputs, l.relu)).collect();
     let bytes =
@@ -78,7 +89,7 @@ pub fn write(
         let (a, b) = g.root.size();
         (n + a, l + b)
     });
-    Ok(Some(Written {
+    Ok(Written {
         path: path.display().to_string(),
         bytes: bytes.len(),
         groups: body.groups.len(),
@@ -86,5 +97,5 @@ pub fn write(
         leaves,
         open_regions: body.groups.iter().map(|g| g.root.open_regions()).sum(),
         write_s: t.elapsed().as_secs_f64(),
-    }))
+    })
 }
