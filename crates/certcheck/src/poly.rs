@@ -264,14 +264,18 @@ fn affine_poly(a: &Atom) -> Poly {
     p
 }
 
+/// Largest exponent in a case atom (its expansion costs the exponent's count of products).
+pub const MAX_EXPONENT: u32 = 64;
+
 fn poly_of(j: &JPoly, vars: usize) -> Result<PolyAtom, String> {
     let mut p = Poly::default();
     for (m, c) in &j.terms {
-        let ok =
-            m.windows(2).all(|w| w[0].0 < w[1].0) && m.iter().all(|(v, e)| *v < vars && *e > 0);
+        let ok = m.windows(2).all(|w| w[0].0 < w[1].0)
+            && m.iter()
+                .all(|(v, e)| *v < vars && (1..=MAX_EXPONENT).contains(e));
         let c = parse_rational(c)?;
         if !ok || c.is_zero() {
-            return Err("a monomial's variables are not increasing, out of range, or its coefficient is zero".into());
+            return Err(format!("a monomial's variables are not increasing or out of range, an exponent is outside 1..={MAX_EXPONENT}, or its coefficient is zero"));
         }
         let mono = m.iter().fold(Poly::constant(c), |acc, (v, e)| {
             (0..*e).fold(acc, |acc, _| acc.mul(&Poly::var(*v)))
@@ -578,6 +582,25 @@ mod tests {
         assert_eq!(d.len(), 1);
         assert_eq!(d[0].len(), 2);
         assert!(dnf(&Nnf::Atom(atom([0, 0, 1], false)), 1).is_err());
+    }
+
+    #[test]
+    fn case_atoms_are_read_with_bounded_exponents() {
+        let j = |e: u32| JPoly {
+            terms: vec![(vec![(0, e)], "1".into()), (vec![], "-1".into())],
+            strict: false,
+        };
+        assert_eq!(poly_of(&j(2), 1).unwrap(), atom([-1, 0, 1], false));
+        assert!(poly_of(&j(0), 1).is_err());
+        assert!(poly_of(&j(MAX_EXPONENT + 1), 1).is_err());
+        assert!(poly_of(&j(u32::MAX), 1).is_err());
+        // A variable out of range, and a zero coefficient.
+        assert!(poly_of(&j(1), 0).is_err());
+        let zero = JPoly {
+            terms: vec![(vec![(0, 1)], "0".into())],
+            strict: false,
+        };
+        assert!(poly_of(&zero, 1).is_err());
     }
 
     #[test]
