@@ -74,8 +74,10 @@ pub struct Settings {
     pub certify: bool,
     /// When recording a certificate (or looking for a first counterexample): refute a leaf the
     /// float LP leaves feasible (typically nearly tied outputs) by an exact rational simplex
-    /// over its exact rows. Costly where many leaves are thin: on the improved ABZ network's
-    /// all-regions run it refutes 210 more leaves but takes the engine from about 9 s to 40 s.
+    /// over its exact rows, seeded with the rows the float LP found decisive. On the improved
+    /// ABZ network's all-regions certificate run it refutes 210 leaves in the engine (which the
+    /// exact decisions would otherwise refute, uncertified): 21.8 s instead of 18.8 s (42 s
+    /// before the seeding).
     pub exact_leaves: bool,
     /// Relative margin for floating-point decisions: a neuron is fixed or a set pruned only when
     /// the float computation clears this margin.

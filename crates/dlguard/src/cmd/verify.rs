@@ -57,8 +57,9 @@ pub struct Args {
     pub lp: LpBackend,
     /// Search setting overrides, e.g. `overapprox=false,sample_first=0` (see nnv::Settings).
     /// Polynomial properties start from `exact_leaves=false`: their exact decisions refute thin
-    /// leaves anyway, and in the engine it costs more (improved ABZ network, all regions: 20 s
-    /// instead of 42 s; with it, a certificate leaves 4,919 open regions instead of 5,339).
+    /// leaves anyway, and in the engine it costs more (improved ABZ network, all regions, with
+    /// a certificate: 18.8 s instead of 21.8 s; with it, the certificate leaves 4,919 open
+    /// regions instead of 5,339).
     #[arg(long, value_name = "NAME=VALUE,...")]
     pub setting: Option<String>,
     /// A polynomial property in NCubeV's formula format (`pre -> post`; needs --fixed and

@@ -82,7 +82,11 @@ impl Search<'_> {
                 ))
             })
             .collect::<Option<_>>()?;
-        let y = exact_simplex::farkas(&x, &rows)?;
+        // The float LP's decisive rows (tight at its point, or its Farkas vector's support)
+        // seed the exact simplex's constraint generation: a thin leaf has hundreds of phase
+        // rows of which a few decide, and unseeded rounds add them 16 at a time.
+        let (_, hint) = crate::poly::exact_lp::check_infeasible_with_hint(self.lp, &x, &rows, n);
+        let y = exact_simplex::farkas_seeded(&x, &rows, &hint)?;
         Some(
             y.iter()
                 .zip(&index)

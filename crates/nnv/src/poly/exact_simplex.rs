@@ -88,12 +88,29 @@ pub fn feasible_seeded(x: &[RInterval], rows: &[LinearAtom], seed: &[usize]) -> 
 /// `y^T b < 0` (or `<= 0` with weight on a strict row) over the box's `u >= 0` rows means
 /// `min over the box of Σ y_i r_i(x)` is positive (or zero with a strict row weighted).
 pub fn farkas(x: &[RInterval], rows: &[LinearAtom]) -> Option<Vec<Rational>> {
+    farkas_seeded(x, rows, &[])
+}
+
+/// [`farkas`], with the constraint generation started from the rows `seed` (indices into
+/// `rows`, e.g. the rows a float LP found decisive): the same answer, in fewer rounds when the
+/// seed is good.
+pub fn farkas_seeded(
+    x: &[RInterval],
+    rows: &[LinearAtom],
+    seed: &[usize],
+) -> Option<Vec<Rational>> {
     if x.iter().any(|r| r.lo > r.hi) {
         return None;
     }
     let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
     let (sys, origin) = shifted_rows(x, rows, &free)?;
-    match solve_lazily(&sys, free.len(), &[])? {
+    let start: Vec<usize> = origin
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.is_some_and(|o| seed.contains(&o)))
+        .map(|(i, _)| i)
+        .collect();
+    match solve_lazily(&sys, free.len(), &start)? {
         Found::Farkas(y) if farkas_checks(&sys, &y) => {
             let mut out = vec![Rational::zero(); rows.len()];
             for (yi, o) in y.into_iter().zip(origin) {
