@@ -43,6 +43,17 @@ impl Atom {
         }
     }
 
+    /// The negation: `!(e <= 0)` is `-e < 0`, `!(e < 0)` is `-e <= 0`.
+    pub fn negated(&self) -> Atom {
+        let neg = |v: &[(usize, BigRational)]| v.iter().map(|(i, c)| (*i, -c)).collect();
+        Atom {
+            x: neg(&self.x),
+            y: neg(&self.y),
+            k: -&self.k,
+            strict: !self.strict,
+        }
+    }
+
     /// An atom without variables that is false (`k > 0`, or `k = 0` and strict).
     pub fn is_false_constant(&self) -> bool {
         self.x.is_empty()

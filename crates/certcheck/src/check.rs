@@ -707,7 +707,7 @@ fn describe(step: &Step, k: usize) -> String {
 }
 
 /// `Σ c X_i + k` of an atom (its `y` part left out).
-fn x_form(a: &Atom, n: usize) -> QForm {
+pub(crate) fn x_form(a: &Atom, n: usize) -> QForm {
     let mut c = vec![BigRational::zero(); n];
     for (i, v) in &a.x {
         c[*i] = v.clone();

@@ -6,12 +6,14 @@
 //! is that every point of `U` in the node's branch lies in `B`, satisfies every fact and every
 //! assumed literal, and satisfies the simplified formula.
 
+use crate::affine::{shown, Acc, InBox};
 use crate::atom::{Atom, Key};
 use crate::cert::GroupAtoms;
 use crate::cert::{CEnd, CNode, CStep, Cover, FactorKind, JPoly, Sparse};
-use crate::check::sparse;
+use crate::check::{sparse, x_form};
 use crate::ncubev::{Nnf, Poly, PolyAtom, PolySpec};
 use crate::number::parse_rational;
+use crate::number::Num;
 use num_rational::BigRational as Q;
 use num_traits::{Signed, Zero};
 use std::collections::HashMap;
@@ -245,14 +247,9 @@ fn dnf(f: &Nnf, n: usize) -> Result<Vec<Vec<Atom>>, String> {
     })
 }
 
-/// `a` is the negation of `b`: `-b` a positive multiple of `a`, strictness opposite.
+/// `a` is the negation of `b`: a positive multiple of it, strictness included.
 fn complementary(a: &Atom, b: &Atom) -> bool {
-    let neg = Atom {
-        x: b.x.iter().map(|(i, c)| (*i, -c)).collect(),
-        y: b.y.iter().map(|(i, c)| (*i, -c)).collect(),
-        k: -&b.k,
-        strict: !b.strict,
-    };
+    let neg = b.negated();
     a.strict == neg.strict && a.key() == neg.key()
 }
 
@@ -311,7 +308,10 @@ impl Walker<'_> {
                     // -row(x) >= -row(x) + Σ y_i f_i(x) >= min >= 0.
                     let (min, _) = combine(&st, &d.y, Some(&row)).map_err(fail)?;
                     if min.is_negative() {
-                        return Err(fail(format!("bound check fails: minimum {min} < 0")));
+                        return Err(fail(format!(
+                            "bound check fails: minimum {} < 0",
+                            shown(&min)
+                        )));
                     }
                     row
                 }
@@ -380,7 +380,7 @@ impl Walker<'_> {
                 if min.is_positive() || (min.is_zero() && strict) {
                     Ok(())
                 } else {
-                    Err(fail(format!("Farkas check fails: minimum {min}")))
+                    Err(fail(format!("Farkas check fails: minimum {}", shown(&min))))
                 }
             }
             // False, or (over linear atoms) every DNF conjunction holds an atom and its negation.
@@ -468,35 +468,20 @@ fn factor(st: &State, (kind, j): (FactorKind, usize)) -> Result<Poly, String> {
     })
 }
 
-/// `min over B of (Σ y_i f_i(x) - row(x))` (without `row` if `None`), and whether a strict fact
-/// has weight.
+/// `min over B of (Σ y_i f_i(x) - row(x))` (without `row` if `None`; item 6's minimum, possibly
+/// unreduced), and whether a strict fact has weight.
 fn combine(st: &State, y: &Sparse, row: Option<&Atom>) -> Result<(Q, bool), String> {
     let n = st.lo.len();
-    let mut coef = vec![Q::zero(); n];
-    let mut k = Q::zero();
+    let mut acc = Acc::new(n);
     let mut strict = false;
-    let mut add = |a: &Atom, w: &Q| {
-        for (i, c) in &a.x {
-            coef[*i] += w * c;
-        }
-        k += w * &a.k;
-    };
     for (i, w) in sparse(y, st.facts.len())? {
-        let w = w.to_rational();
-        add(&st.facts[i], &w);
+        acc.add_q(&w, &x_form(&st.facts[i], n));
         strict |= st.facts[i].strict;
     }
     if let Some(r) = row {
-        add(r, &-Q::from_integer(1.into()));
+        acc.add_q(&Num::Q(-Q::from_integer(1.into())), &x_form(r, n));
     }
-    for (i, c) in coef.iter().enumerate() {
-        k += c * if c.is_positive() {
-            &st.lo[i]
-        } else {
-            &st.hi[i]
-        };
-    }
-    Ok((k, strict))
+    Ok((acc.min(&InBox::new(&st.lo, &st.hi)), strict))
 }
 
 /// Appends a fact; one bounding a single input also tightens the box (its closure).

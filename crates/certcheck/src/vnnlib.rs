@@ -206,23 +206,13 @@ fn formula(vars: &Vars, f: &Sexp, pos: bool) -> Result<Vec<Vec<Atom>>, String> {
                 vec![atoms]
             } else {
                 // not (a and b) = (not a) or (not b); not (e <= 0) = -e < 0.
-                atoms.into_iter().map(|a| vec![negate(a)]).collect()
+                atoms.iter().map(|a| vec![a.negated()]).collect()
             })
         }
         _ => err(
             f.pos(),
             format!("unsupported formula `{head}` with {} arguments", args.len()),
         ),
-    }
-}
-
-fn negate(a: Atom) -> Atom {
-    let neg = |v: Vec<(usize, BigRational)>| v.into_iter().map(|(i, c)| (i, -c)).collect();
-    Atom {
-        x: neg(a.x),
-        y: neg(a.y),
-        k: -a.k,
-        strict: !a.strict,
     }
 }
 

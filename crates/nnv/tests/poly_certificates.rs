@@ -5,30 +5,13 @@
 //! regions), on the artifact's improved network, and against mutants that must be rejected.
 
 use logic::ncubev::{Source, Spec};
-use nn::{Layer, Network};
+use nn::Network;
 use nnv::poly::{verify_poly, PolyOptions, PolyOutcome, PolyProgress, PolyRegion, PolySpec};
 use serde_json::Value;
 use std::sync::Mutex;
 
 mod random;
-use random::Rng;
-
-fn net(dims: &[usize], r: &mut Rng) -> Network {
-    let layers = dims
-        .windows(2)
-        .enumerate()
-        .map(|(k, w)| {
-            let ws = (0..w[0] * w[1])
-                .map(|_| ((r.next() * 24.0).floor() - 12.0) / 8.0)
-                .collect();
-            let bs = (0..w[1])
-                .map(|_| ((r.next() * 24.0).floor() - 12.0) / 16.0)
-                .collect();
-            Layer::from_f64(w[0], w[1], ws, bs, k + 2 < dims.len()).unwrap()
-        })
-        .collect();
-    Network::new(layers).unwrap()
-}
+use random::{random_net, Rng};
 
 /// A property's three NCubeV files.
 struct Property {
@@ -117,7 +100,7 @@ fn certificates_of_small_quadratic_properties_are_valid() {
     let mut r = Rng(0x9e37_79b9_7f4a_7c15);
     let mut checked = 0;
     for k in 0..12 {
-        let n = net(&[2, 6, 5, 2], &mut r);
+        let n = random_net(&mut r, 2, &[6, 5], 2);
         let p = disk_property(if k % 2 == 0 { "0.5" } else { "0.9" });
         let onnx = nn::onnx::to_bytes(&n, nn::onnx::ExportPrecision::Auto);
         let (out, _, cert) = certify(&n, &p, PolyOptions::default());
@@ -273,7 +256,7 @@ fn every_mutant_of_a_cover_that_cannot_be_a_proof_is_rejected() {
     let mut r = Rng(0x5851_f42d_4c95_7f2d);
     let mut counts: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
     for k in 0..4 {
-        let n = net(&[2, 6, 5, 2], &mut r);
+        let n = random_net(&mut r, 2, &[6, 5], 2);
         let p = disk_property(if k % 2 == 0 { "0.5" } else { "0.9" });
         let onnx = nn::onnx::to_bytes(&n, nn::onnx::ExportPrecision::Auto);
         let (_, _, cert) = certify(&n, &p, PolyOptions::default());
@@ -311,7 +294,7 @@ fn a_certificate_does_not_transfer_to_a_larger_unsafe_set() {
     let mut r = Rng(0x2545_f491_4f6c_dd1d);
     let mut tried = 0;
     for _ in 0..6 {
-        let n = net(&[2, 6, 5, 2], &mut r);
+        let n = random_net(&mut r, 2, &[6, 5], 2);
         let small = disk_property("0.5");
         let large = disk_property("0.9");
         let onnx = nn::onnx::to_bytes(&n, nn::onnx::ExportPrecision::Auto);

@@ -14,7 +14,7 @@ use super::exact_simplex;
 use super::formula::{Lit, Nnf, Polynomial};
 use super::relax::{RInterval, Why};
 use super::skeleton::{Cube, RunEnd, Trace};
-use super::tile::{SplitOn, Tile};
+use super::tile::{propagate, to_box, Bounds, SplitOn, Tile};
 use super::{Prepared, TileTree};
 use crate::cert::{Atom, CEnd, CNode, CStep, Cover, JPoly, Sparse};
 use crate::spec::{LinearAtom, LinearExpr, Rel, Var};
@@ -78,10 +78,7 @@ impl Prefix {
     fn finish(self, mut node: CNode) -> CNode {
         for item in self.items.into_iter().rev() {
             match item {
-                Item::Steps(mut s) => {
-                    s.append(&mut node.steps);
-                    node.steps = s;
-                }
+                Item::Steps(s) => node = with_steps(s, node),
                 Item::Case {
                     atom,
                     go_on_pos,
@@ -101,6 +98,13 @@ impl Prefix {
         }
         node
     }
+}
+
+/// `node` with `steps` before its own.
+fn with_steps(mut steps: Vec<CStep>, mut node: CNode) -> CNode {
+    steps.append(&mut node.steps);
+    node.steps = steps;
+    node
 }
 
 fn leaf(end: CEnd) -> CNode {
@@ -128,44 +132,25 @@ impl Writer<'_> {
     /// The cover of the unsafe set from the root tile and the tiling's tree.
     pub fn cover(&self, root: &Tile, tree: &TileTree) -> R<Cover> {
         let n = self.n();
-        // The root box: the unsafe set's top-level single-input bounds.
-        let mut lo: Vec<Option<Rational>> = vec![None; n];
-        let mut hi: Vec<Option<Rational>> = vec![None; n];
+        // The root box: the unsafe set's top-level single-input bounds (the checker takes each
+        // bound from one such atom, so no propagation between atoms).
         let units = self.prep.spec.unsafe_set.units();
-        for l in &units {
-            let a = self.prep.spec.literal(*l);
-            let Some(e) = a.poly.as_linear(n) else {
-                continue;
-            };
-            if let [(Var::Input(i), c)] = e.terms.iter().collect::<Vec<_>>().as_slice() {
-                let b = -e.constant.clone() / *c;
-                let (side, tighter) = match c.is_positive() {
-                    true => (&mut hi[*i], b.clone()),
-                    false => (&mut lo[*i], b.clone()),
-                };
-                let keep = match side {
-                    None => true,
-                    Some(old) => {
-                        (c.is_positive() && tighter < *old) || (!c.is_positive() && tighter > *old)
-                    }
-                };
-                if keep {
-                    *side = Some(tighter);
-                }
-            }
+        let single: Vec<LinearAtom> = units
+            .iter()
+            .filter(|l| !self.prep.spec.is_mixed(l.atom) && self.prep.relaxed[l.atom].is_linear())
+            .map(|l| self.linear_row(*l))
+            .filter(|a| a.expr.terms.len() == 1)
+            .collect();
+        let mut bounds: Bounds = vec![(None, None); n];
+        if !propagate(&mut bounds, &single.iter().collect::<Vec<_>>(), 1) {
+            return Err("internal: the top-level bounds are contradictory".into());
         }
-        let mut bx = Vec::new();
-        for i in 0..n {
-            match (&lo[i], &hi[i]) {
-                (Some(l), Some(h)) => bx.push(RInterval::new(l.clone(), h.clone())),
-                _ => {
-                    return Err(format!(
-                        "input `{}` has no top-level bound of its own in the unsafe set",
-                        self.prep.spec.input_names[i]
-                    ))
-                }
-            }
-        }
+        let bx = to_box(&bounds).map_err(|(i, _)| {
+            format!(
+                "input `{}` has no top-level bound of its own in the unsafe set",
+                self.prep.spec.input_names[i]
+            )
+        })?;
         let mut st = St {
             bx: bx.clone(),
             facts: Vec::new(),
@@ -196,15 +181,10 @@ impl Writer<'_> {
 
     fn tile_tree(&self, mut st: St, tree: &TileTree) -> R<CNode> {
         match tree {
+            // The run starts with the tile's decisions (`trace`).
             TileTree::Tile(k) => {
                 let (trace, first) = &self.traces[*k];
-                let mut pre = Prefix::default();
-                let Trace::Run { tile, .. } = trace else {
-                    return Err("internal: a tile's trace does not start with a run".into());
-                };
-                self.decide_all(&mut st, &mut pre, tile)?;
-                let node = self.trace(st, trace, *first)?;
-                Ok(pre.finish(node))
+                self.trace(st, trace, *first)
             }
             TileTree::Decided(t) => {
                 let mut pre = Prefix::default();
@@ -215,15 +195,11 @@ impl Writer<'_> {
                 self.close(&st, "a tile half emptied by its form ranges")?,
             )),
             TileTree::Bisect { on, mid, low, high } => {
-                let form: Vec<(usize, Rational)> = match on {
-                    SplitOn::Var(v) => vec![(*v, Rational::from_integer(1.into()))],
-                    SplitOn::Form(k) => self.prep.forms.forms[*k].clone(),
-                };
                 // low: form - mid <= 0; high: its negation, mid - form < 0.
-                let mut e = LinearExpr::default();
-                for (v, c) in &form {
-                    e.terms.insert(Var::Input(*v), c.clone());
-                }
+                let mut e = match on {
+                    SplitOn::Var(v) => LinearExpr::var(Var::Input(*v)),
+                    SplitOn::Form(k) => self.form_expr(*k),
+                };
                 e.constant = -mid.clone();
                 let low_atom = LinearAtom {
                     expr: e.clone(),
@@ -240,10 +216,7 @@ impl Writer<'_> {
                     let mut steps = Vec::new();
                     let k = s2.known.len() - 1;
                     self.relax_rows(&mut s2, &mut steps, k, vec![(atom, Vec::new())])?;
-                    let mut node = self.tile_tree(s2, sub)?;
-                    steps.append(&mut node.steps);
-                    node.steps = steps;
-                    sides.push(node);
+                    sides.push(with_steps(steps, self.tile_tree(s2, sub)?));
                 }
                 let high_node = sides.pop().expect("two");
                 let low_node = sides.pop().expect("two");
@@ -293,18 +266,12 @@ impl Writer<'_> {
                     let mut s2 = st.clone();
                     let mut steps = Vec::new();
                     self.know(&mut s2, &mut steps, l)?;
-                    let mut node = self.trace(s2, sub, first)?;
-                    steps.append(&mut node.steps);
-                    node.steps = steps;
-                    sides.push(node);
+                    sides.push(with_steps(steps, self.trace(s2, sub, first)?));
                 }
                 let neg = sides.pop().expect("two");
                 let pos = sides.pop().expect("two");
                 leaf(CEnd::Case {
-                    atom: jpoly(
-                        &self.prep.spec.atoms[*atom].poly,
-                        self.prep.spec.atoms[*atom].strict,
-                    ),
+                    atom: self.atom_json(*atom),
                     pos: Box::new(pos),
                     neg: Box::new(neg),
                 })
@@ -350,9 +317,8 @@ impl Writer<'_> {
             }
             (_, None) => return Err("internal: an assumed literal is not forced".into()),
         };
-        let a = &self.prep.spec.atoms[l.atom];
         pre.items.push(Item::Case {
-            atom: jpoly(&a.poly, a.strict),
+            atom: self.atom_json(l.atom),
             go_on_pos: l.positive,
             closed,
         });
@@ -372,6 +338,12 @@ impl Writer<'_> {
             self.relax_rows(st, steps, k, vec![(self.linear_row(l), Vec::new())])?;
         }
         Ok(())
+    }
+
+    /// The specification's atom as a case writes it.
+    fn atom_json(&self, atom: usize) -> JPoly {
+        let a = &self.prep.spec.atoms[atom];
+        jpoly(&a.poly, a.strict)
     }
 
     fn linear_row(&self, l: Lit) -> LinearAtom {
@@ -423,9 +395,8 @@ impl Writer<'_> {
                     }
                 }
             };
-            let a = &self.prep.spec.atoms[atom];
             pre.items.push(Item::Case {
-                atom: jpoly(&a.poly, a.strict),
+                atom: self.atom_json(atom),
                 go_on_pos: value,
                 closed,
             });
@@ -476,17 +447,12 @@ impl Writer<'_> {
 
     /// Tightens the box to `tile`'s by derived bounds.
     fn sync_box(&self, st: &mut St, steps: &mut Vec<CStep>, tile: &Tile) -> R<()> {
-        for i in 0..self.n() {
-            let x = LinearExpr::var(Var::Input(i));
-            if tile.x[i].lo > st.bx[i].lo {
-                let mut e = x.clone().negated();
-                e.constant = tile.x[i].lo.clone();
-                self.derive(st, steps, le(e))?;
+        for (i, r) in tile.x.iter().enumerate() {
+            if r.lo > st.bx[i].lo {
+                self.derive(st, steps, bound_row(i, false, &r.lo, &r.hi))?;
             }
-            if tile.x[i].hi < st.bx[i].hi {
-                let mut e = x;
-                e.constant = -tile.x[i].hi.clone();
-                self.derive(st, steps, le(e))?;
+            if r.hi < st.bx[i].hi {
+                self.derive(st, steps, bound_row(i, true, &r.lo, &r.hi))?;
             }
         }
         Ok(())

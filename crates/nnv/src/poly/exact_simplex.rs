@@ -54,21 +54,13 @@ pub fn feasible_seeded(x: &[RInterval], rows: &[LinearAtom], seed: &[usize]) -> 
     if x.iter().any(|r| r.lo > r.hi) {
         return Exact::Empty;
     }
-    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
-    let Some((sys, origin)) = shifted_rows(x, rows, &free) else {
+    let Some((s, found)) = solve_seeded(x, rows, seed) else {
         return Exact::Unknown;
     };
-    let start: Vec<usize> = origin
-        .iter()
-        .enumerate()
-        .filter(|(_, o)| o.is_some_and(|o| seed.contains(&o)))
-        .map(|(i, _)| i)
-        .collect();
-    let res = solve_lazily(&sys, free.len(), &start);
-    match res {
+    match found {
         Some(Found::Point(u)) => {
             let mut p: Vec<Rational> = x.iter().map(|r| r.lo.clone()).collect();
-            for (k, &i) in free.iter().enumerate() {
+            for (k, &i) in s.free.iter().enumerate() {
                 p[i] += &u[k];
             }
             if point_satisfies(x, rows, &p) {
@@ -77,7 +69,7 @@ pub fn feasible_seeded(x: &[RInterval], rows: &[LinearAtom], seed: &[usize]) -> 
                 Exact::Unknown
             }
         }
-        Some(Found::Farkas(y)) if farkas_checks(&sys, &y) => Exact::Empty,
+        Some(Found::Farkas(y)) if farkas_checks(&s.sys, &y) => Exact::Empty,
         _ => Exact::Unknown,
     }
 }
@@ -102,18 +94,10 @@ pub fn farkas_seeded(
     if x.iter().any(|r| r.lo > r.hi) {
         return None;
     }
-    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
-    let (sys, origin) = shifted_rows(x, rows, &free)?;
-    let start: Vec<usize> = origin
-        .iter()
-        .enumerate()
-        .filter(|(_, o)| o.is_some_and(|o| seed.contains(&o)))
-        .map(|(i, _)| i)
-        .collect();
-    match solve_lazily(&sys, free.len(), &start)? {
-        Found::Farkas(y) if farkas_checks(&sys, &y) => {
+    match solve_seeded(x, rows, seed)? {
+        (s, Some(Found::Farkas(y))) if farkas_checks(&s.sys, &y) => {
             let mut out = vec![Rational::zero(); rows.len()];
-            for (yi, o) in y.into_iter().zip(origin) {
+            for (yi, o) in y.into_iter().zip(s.origin) {
                 if let Some(o) = o {
                     out[o] = yi;
                 }
@@ -122,6 +106,33 @@ pub fn farkas_seeded(
         }
         _ => None,
     }
+}
+
+/// The system [`solve_lazily`] works on: the shifted rows, each one's index in the caller's
+/// rows (`None` for the box rows), and the free inputs (the columns).
+struct System {
+    sys: Rows,
+    origin: Vec<Option<usize>>,
+    free: Vec<usize>,
+}
+
+/// The rows shifted to the free inputs and solved by constraint generation from `seed`
+/// (indices into `rows`); `None` when a row mentions outputs. The box must not be empty.
+fn solve_seeded(
+    x: &[RInterval],
+    rows: &[LinearAtom],
+    seed: &[usize],
+) -> Option<(System, Option<Found>)> {
+    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i].lo != x[i].hi).collect();
+    let (sys, origin) = shifted_rows(x, rows, &free)?;
+    let start: Vec<usize> = origin
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.is_some_and(|o| seed.contains(&o)))
+        .map(|(i, _)| i)
+        .collect();
+    let found = solve_lazily(&sys, free.len(), &start);
+    Some((System { sys, origin, free }, found))
 }
 
 /// Does `p` lie in the box and satisfy every row exactly?
