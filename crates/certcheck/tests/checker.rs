@@ -685,3 +685,75 @@ fn probe_bisection_certificates() {
         }
     }
 }
+
+#[test]
+fn the_command_line_reads_ncubev_properties_and_refuses_bad_ones() {
+    let dir = std::env::temp_dir().join(format!("certcheck-ncubev-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let onnx = tiny_net();
+    let formula = "(-1 <= a & a <= 1) -> o >= 1000";
+    let mapping = "\"a\" => (Input,1),\n\"o\" => (Output,1)\n";
+    let file = |name: &str, text: &[u8]| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let n = file("n.onnx", &onnx);
+    let f = file("f", formula.as_bytes());
+    let x = file("fixed", b"");
+    let m = file("mapping", mapping.as_bytes());
+    // A VNN-LIB body hashed for the NCubeV files: read, then invalid (no cover tree).
+    let spec = format!("{formula}\0\0{mapping}");
+    let c = file("c.cert", &certificate(&onnx, &spec, TINY_BODY));
+    let cli = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dlguard-certcheck"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, out, _) = cli(&[&n, &f, &c, "--fixed", &x, "--mapping", &m]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("no cover tree"), "{out}");
+    // The same files read as VNN-LIB: an error about the property file, exit 2.
+    let (code, _, err) = cli(&[&n, &f, &c]);
+    assert_eq!(code, Some(2), "{err}");
+    // Flags without their partner or value, and a bad thread count: usage, exit 2.
+    for args in [
+        vec![n.as_str(), &f, &c, "--fixed", &x],
+        vec![n.as_str(), &f, &c, "--mapping"],
+        vec![n.as_str(), &f, &c, "--threads", "many"],
+    ] {
+        let (code, _, err) = cli(&args);
+        assert_eq!(code, Some(2), "{args:?}");
+        assert!(err.contains("usage"), "{err}");
+    }
+    // Hostile property files: each an error naming the file, exit 2, never a panic.
+    let hostile: [(&str, String, &str); 4] = [
+        ("non-ASCII", "(-1 <= ä & ä <= 1) -> o >= 1".into(), mapping),
+        (
+            "deep",
+            format!("{}a{} <= 1 -> o >= 1", "(".repeat(5000), ")".repeat(5000)),
+            mapping,
+        ),
+        ("garbage", "-> & | (((".into(), mapping),
+        // Two inputs mapped for a one-input network.
+        (
+            "dimensions",
+            formula.into(),
+            "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"o\" => (Output,1)\n",
+        ),
+    ];
+    for (name, text, map) in hostile {
+        let f2 = file(&format!("f-{name}"), text.as_bytes());
+        let m2 = file(&format!("m-{name}"), map.as_bytes());
+        let (code, out, err) = cli(&[&n, &f2, &c, "--fixed", &x, "--mapping", &m2]);
+        assert_eq!(code, Some(2), "{name}: {out} {err}");
+        assert!(err.contains(&format!("f-{name}")), "{name}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
