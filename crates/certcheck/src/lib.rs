@@ -348,3 +348,51 @@ fn check_here(
         seconds: t0.elapsed().as_secs_f64(),
     })
 }
+
+/// A gzip-compressed certificate (magic bytes `1f 8b`) decompressed, at most 4 GiB of it;
+/// anything else as it is.
+pub fn gunzip(path: &str, bytes: Vec<u8>) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    const LIMIT: u64 = 4 << 30;
+    if !bytes.starts_with(&[0x1f, 0x8b]) {
+        return Ok(bytes);
+    }
+    let mut out = Vec::new();
+    flate2::read::GzDecoder::new(bytes.as_slice())
+        .take(LIMIT + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("{path}: not a valid gzip file: {e}"))?;
+    if out.len() as u64 > LIMIT {
+        return Err(format!("{path}: decompresses to more than 4 GiB"));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod gzip_tests {
+    use super::gunzip;
+    use std::io::Write;
+
+    fn gz(bytes: &[u8]) -> Vec<u8> {
+        let mut z = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        z.write_all(bytes).unwrap();
+        z.finish().unwrap()
+    }
+
+    #[test]
+    fn plain_files_pass_and_gzip_files_are_decompressed() {
+        let text = b"{\"format\":\"dlguard-certificate\"}\n{}".to_vec();
+        assert_eq!(gunzip("c", text.clone()).unwrap(), text);
+        assert_eq!(gunzip("c.gz", gz(&text)).unwrap(), text);
+    }
+
+    #[test]
+    fn broken_gzip_is_an_error_naming_the_file() {
+        let mut z = gz(&[7u8; 4096]);
+        z.truncate(z.len() / 2);
+        let e = gunzip("cert.gz", z).unwrap_err();
+        assert!(e.starts_with("cert.gz: not a valid gzip file"), "{e}");
+        let e = gunzip("x.gz", vec![0x1f, 0x8b, 0, 1, 2]).unwrap_err();
+        assert!(e.contains("x.gz"), "{e}");
+    }
+}

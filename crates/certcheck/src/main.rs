@@ -74,7 +74,11 @@ fn main() -> ExitCode {
         ExitCode::from(2)
     };
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
-    let (onnx, vnnlib, c) = match (read(net), read(prop), read(cert)) {
+    let (onnx, vnnlib, c) = match (
+        read(net),
+        read(prop),
+        read(cert).and_then(|c| certcheck::gunzip(cert, c)),
+    ) {
         (Ok(a), Ok(b), Ok(c)) => (a, b, c),
         (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return error(e),
     };

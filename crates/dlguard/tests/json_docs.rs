@@ -189,6 +189,28 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
         "--json",
     ];
     c.json("`train --json`", &run(&args, &[0]));
+    // One round of the loop from the committed improved network: `unsafe`, with regions.
+    let cfg = include_str!("../../../configs/train/verified.toml").replace(
+        "method = \"margin\"",
+        "method = \"margin\"\ninit = \"nets/improved.onnx\"",
+    );
+    std::fs::write(dir.join("loop.toml"), cfg).unwrap();
+    let args = [
+        "train",
+        "--config",
+        &p("loop.toml"),
+        "--verify-loop",
+        "--rounds",
+        "1",
+        "--out",
+        &p("v.onnx"),
+        "--json",
+    ];
+    c.json("`train --verify-loop --json`", &run(&args, &[1]));
+    c.lines(
+        "`verify --regions` lines (polynomial properties)",
+        &dir.join("v.regions.jsonl"),
+    );
 
     if let Some(shared) = common::shared("vnncomp/test") {
         let t = |f: &str| shared.join("vnncomp/test").join(f).display().to_string();

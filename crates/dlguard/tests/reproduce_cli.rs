@@ -10,12 +10,13 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 /// The tables the report must have (the HTML also has the commands table).
-const TABLES: [&str; 6] = [
+const TABLES: [&str; 7] = [
     "proofs",
     "verification",
     "replay",
     "table1",
     "euler-table1",
+    "verified",
     "retrain",
 ];
 
@@ -105,6 +106,11 @@ fn quick_reproduction_runs_from_the_repository_alone() {
             > 100
     );
     assert_eq!(step("retrain")["json"]["bit_identical_to_committed"], true);
+    // The controller proved safe: its property is the model's export, its verdict certified.
+    assert_eq!(step("verified-property")["json"]["same_as_committed"], true);
+    let verified = &step("verify-verified")["json"];
+    assert_eq!(verified["verdict"], "safe");
+    assert_eq!(verified["certificate"]["open_regions"], 0);
     // Tables beside the paper's numbers, and the figures on disk.
     let tables = v["tables"].as_array().unwrap();
     let ids: Vec<&str> = tables.iter().map(|t| t["id"].as_str().unwrap()).collect();

@@ -395,6 +395,24 @@ impl Figure {
     }
 }
 
+/// [`save_stacked`] named by a path: `path`'s stem (or `default_stem` when it has none) in
+/// `path`'s directory (the working directory when it has none), as `.png` and `.svg`.
+pub fn save_stacked_at(
+    figs: &[Figure],
+    path: &Path,
+    default_stem: &str,
+) -> Result<(PathBuf, PathBuf), FigureError> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| default_stem.into());
+    save_stacked(figs, dir, &stem)
+}
+
 /// Checks the figures, then draws them one above the other (900 wide; 560 high for one figure,
 /// 420 per panel for several) into `DIR/NAME.png` and `DIR/NAME.svg`.
 pub fn save_stacked(

@@ -25,6 +25,9 @@ pub const VERIFY_TIMEOUT_S: u32 = 360;
 /// The seed of every sampled step (replay scenes, Table 1's initial states, the Euler-crash
 /// search), passed explicitly so that each command in the report states it (training takes
 /// its seed from its configuration file).
+/// The NN property `nets/verified.onnx` is proved against (the model's export, committed).
+pub const VERIFIED_PROPERTY: &str = "models/highway/nn-interface/all-cars-property.txt";
+
 pub const SEED: u64 = 0;
 
 /// What to run.
@@ -448,6 +451,65 @@ pub fn run(opts: &Options, progress: &dyn Fn(&str)) -> Result<Run, ReproduceErro
             o(&euler_dir),
             s("--seed"),
             format!("{SEED}"),
+            s("--json"),
+        ],
+        &[0],
+        None,
+    )?);
+
+    // The controller proved safe (issue 21): the committed property is the one the model
+    // exports, and the committed network is safe against it, with a certificate.
+    let improved_spec = opts.out.join("monitor-spec-improved.kyx");
+    if improved_spec.is_file() {
+        progress("checking the verified network's property against the model's export");
+        let exported = opts.out.join("verified-property.txt");
+        let mut st = step(
+            opts,
+            "verified-property",
+            "The exported NN property, as a formula (compared with the committed one)",
+            &[
+                s("parse"),
+                o(&improved_spec),
+                s("--problem"),
+                s("ABZ/NN controller step monitor"),
+            ],
+            &[0],
+            Some(&exported),
+        )?;
+        let same = match (
+            std::fs::read(&exported),
+            std::fs::read(opts.root.join(VERIFIED_PROPERTY)),
+        ) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        };
+        st.json = Some(serde_json::json!({ "same_as_committed": same }));
+        st.ok &= same;
+        steps.push(st);
+    }
+    progress("verifying the verified network (all regions, certificate)");
+    steps.push(step(
+        opts,
+        "verify-verified",
+        "Verify nets/verified.onnx against the paper's full NN property, with a certificate",
+        &[
+            s("verify"),
+            s("--net"),
+            s("nets/verified.onnx"),
+            s("--spec"),
+            s(VERIFIED_PROPERTY),
+            s("--fixed"),
+            s("models/highway/nn-interface/fixed-bmin"),
+            s("--mapping"),
+            s("models/highway/nn-interface/mapping"),
+            s("--all-regions"),
+            s("--setting"),
+            s("exact_leaves=true"),
+            s("--certificate"),
+            o(&opts.out.join("verified.cert.gz")),
+            s("--timeout"),
+            format!("{VERIFY_TIMEOUT_S}"),
+            s("--quiet"),
             s("--json"),
         ],
         &[0],

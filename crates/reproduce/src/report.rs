@@ -236,6 +236,64 @@ pub fn tables(run: &Run) -> Vec<Table> {
             commands,
         });
     }
+    // The controller proved safe.
+    if let Some(st) = find(run, "verify-verified") {
+        let mut rows = Vec::new();
+        let mut commands = Vec::new();
+        let status_of = |name: &str| {
+            find(run, "prove")
+                .and_then(|p| p.json.as_ref())
+                .and_then(|j| j["entries"].as_array())
+                .and_then(|es| es.iter().find(|e| e["name"].as_str() == Some(name)))
+                .and_then(|e| e["status"].as_str())
+                .unwrap_or("not run")
+                .to_string()
+        };
+        for name in ["ABZ/Safety Back - NN", "ABZ/Refinement modelNN"] {
+            rows.push(vec![
+                format!("dL theorem {name} (continuous model)"),
+                status_of(name),
+            ]);
+        }
+        if let Some(p) = find(run, "verified-property") {
+            commands.push(p.command.clone());
+            let same = p
+                .json
+                .as_ref()
+                .and_then(|j| j["same_as_committed"].as_bool())
+                .unwrap_or(false);
+            rows.push(vec![
+                format!(
+                    "NN property exported from the model (invariant -> controller monitor) = {}",
+                    crate::VERIFIED_PROPERTY
+                ),
+                format!("{same}"),
+            ]);
+        }
+        commands.push(st.command.clone());
+        let j = st.json.clone().unwrap_or(Value::Null);
+        let open = j["certificate"]["open_regions"].as_u64();
+        rows.push(vec![
+            "nets/verified.onnx against that property, every input (2 to 5 cars, Bmin = 5)".into(),
+            format!(
+                "{} ({} certain regions; certificate: {})",
+                j["verdict"].as_str().unwrap_or("failed"),
+                j["regions"]["certain"].as_u64().unwrap_or(0),
+                match open {
+                    Some(0) => "no open region, check with dlguard-certcheck".to_string(),
+                    Some(n) => format!("{n} open regions"),
+                    None => "none written".to_string(),
+                }
+            ),
+        ]);
+        out.push(Table {
+            id: "verified".into(),
+            caption: "A controller proved safe (docs/guarantee.md): Safety Back - NN says the NN-controlled loop never lets the ego reach the car ahead (xf + L <= xl for all time, continuous dynamics) provided every action the network picks passes the controller monitor; the NN property says exactly that for every observation inside the invariant, and the verifier proves it of nets/verified.onnx. Assumed: observation = state, braking within [Bmin, Bmax], decisions at least every T = 1 s, the car ahead within the model's accelerations. Not covered: the simulator's Euler integration, cars behind, lane changes".into(),
+            header: ["claim", "result"].map(String::from).to_vec(),
+            rows,
+            commands,
+        });
+    }
     // Retraining.
     if let Some(st) = find(run, "retrain") {
         let j = st.json.clone().unwrap_or(Value::Null);

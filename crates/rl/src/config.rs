@@ -17,6 +17,10 @@ pub struct TrainConfig {
     pub dqn: DqnConfig,
     pub env: TrainEnvConfig,
     pub eval: PeriodicEvalConfig,
+    /// Verification-guided training (`dlguard train --verify-loop`): absent in a plain
+    /// training configuration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verify_loop: Option<crate::loop_config::VerifyLoopConfig>,
 }
 
 /// The MLP on the flattened 5x5 observation: 25 -> hidden... -> 3, ReLU between layers.
@@ -347,6 +351,10 @@ impl TrainConfig {
                 "b_min",
                 "must be in (0, 5] (Bmin <= Bmax = 5)",
             ));
+        }
+        if let Some(l) = &self.verify_loop {
+            l.validate()
+                .map_err(|(key, message)| invalid(Some("verify_loop"), key, message))?;
         }
         Ok(())
     }

@@ -14,6 +14,7 @@
 
 pub mod config;
 pub mod log;
+pub mod loop_config;
 pub mod plot;
 pub mod qnet;
 pub mod replay;
@@ -22,7 +23,8 @@ pub mod td;
 pub mod train;
 
 pub use config::TrainConfig;
-pub use train::{train, Checkpoint, LogRow, TrainOptions, TrainOutcome};
+pub use loop_config::{RepairMethod, VerifyLoopConfig};
+pub use train::{train, visited_states, Checkpoint, LogRow, TrainOptions, TrainOutcome};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {

@@ -45,14 +45,6 @@ pub fn learning_curve(path: &Path, runs: &[(&str, &[LogRow])]) -> Result<(), Tra
         path: path.display().to_string(),
         message: e.to_string(),
     };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "learning-curve".into());
-    figures::save_stacked(&learning_curve_figures(runs), dir, &stem).map_err(err)?;
+    figures::save_stacked_at(&learning_curve_figures(runs), path, "learning-curve").map_err(err)?;
     Ok(())
 }

@@ -44,6 +44,31 @@ impl QNet {
         Ok(QNet { layers, sizes })
     }
 
+    /// A Q-network holding `net`'s weights (rounded to f32, exact for networks this crate
+    /// exported), for fine-tuning a trained network: an MLP with ReLU on every layer but the
+    /// last (any input and output sizes; the highway networks have 25 and 3).
+    pub fn from_network(net: &nn::Network) -> Result<QNet, crate::TrainError> {
+        let bad = |m: String| crate::TrainError::Network(m);
+        let last = net.layers.len() - 1;
+        let mut sizes = vec![net.input_dim()];
+        let mut layers = Vec::with_capacity(net.layers.len());
+        for (k, l) in net.layers.iter().enumerate() {
+            if l.relu != (k < last) {
+                return Err(bad(format!(
+                    "layer {k}: expected ReLU on every layer but the last"
+                )));
+            }
+            sizes.push(l.outputs);
+            let w: Vec<f32> = l.w.iter().map(|v| *v as f32).collect();
+            let b: Vec<f32> = l.b.iter().map(|v| *v as f32).collect();
+            layers.push(Dense {
+                w: Var::from_vec(w, (l.outputs, l.inputs), &Device::Cpu)?,
+                b: Var::from_vec(b, l.outputs, &Device::Cpu)?,
+            });
+        }
+        Ok(QNet { layers, sizes })
+    }
+
     /// A network with the same weights (for the target network).
     pub fn duplicate(&self) -> candle_core::Result<QNet> {
         let layers = self
@@ -96,8 +121,8 @@ impl QNet {
     /// Q-values of a batch given as a flat row-major `f32` slice (no gradient tracking needed
     /// by the caller; the result is detached).
     pub fn q_values(&self, obs: &[f32]) -> candle_core::Result<Vec<f32>> {
-        let n = obs.len() / N_INPUTS;
-        let x = Tensor::from_slice(obs, (n, N_INPUTS), &Device::Cpu)?;
+        let n = obs.len() / self.sizes[0];
+        let x = Tensor::from_slice(obs, (n, self.sizes[0]), &Device::Cpu)?;
         self.forward(&x)?.detach().flatten_all()?.to_vec1::<f32>()
     }
 

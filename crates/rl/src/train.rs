@@ -409,3 +409,36 @@ fn train_on(
         shield_interventions: total_interventions,
     })
 }
+
+/// The observations of `episodes` greedy episodes of `net` in the training environment
+/// (started as training starts them: a fraction inside the dL invariant), seeded by `seed`:
+/// the states a fine-tuned network should keep behaving on (verification-guided training's
+/// distillation set).
+pub fn visited_states(
+    cfg: &TrainConfig,
+    net: &nn::Network,
+    episodes: usize,
+    seed: u64,
+) -> Result<Vec<[f32; N_INPUTS]>, TrainError> {
+    let mut rng = Pcg64::from_seed(seed);
+    let mut eps = Episodes {
+        env: HighwayEnv::new(cfg.env.env_config())?,
+        sampler: DirectSampler::new(rng.next_u64(), DlConstants::paper(cfg.env.invariant_b_min)),
+        invariant_fraction: cfg.env.invariant_fraction,
+    };
+    let mut out = Vec::new();
+    for _ in 0..episodes {
+        let mut obs = eps.start(&mut rng)?;
+        loop {
+            out.push(obs);
+            let x: Vec<f64> = obs.iter().map(|v| f64::from(*v)).collect();
+            let q = net.forward_f64(&x);
+            let r = eps.env.step(argmax_brake_first(&[q[0], q[1], q[2]]))?;
+            obs = r.obs;
+            if r.terminated || r.truncated {
+                break;
+            }
+        }
+    }
+    Ok(out)
+}

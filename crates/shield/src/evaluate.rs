@@ -88,6 +88,10 @@ pub struct EvalReport {
     pub actions: [u64; 3],
     /// Steps where the monitor or shield changed the network's action.
     pub interventions: u64,
+    /// Those of them at a state definitely inside the monitor's invariant (interval
+    /// arithmetic on the observation): where a network verified against the NN property has
+    /// no reason to be overruled. The others are outside, where the property says nothing.
+    pub interventions_inside_invariant: u64,
     /// Reset seeds tried to find the initial states inside the invariant.
     pub sampled_scenes: u64,
     /// Wall time of the episodes (plus the initial-state sampling for [`evaluate`]).
@@ -141,6 +145,7 @@ struct Episode {
     crashed: bool,
     actions: [u64; 3],
     interventions: u64,
+    interventions_inside: u64,
 }
 
 /// Runs the evaluation. Episodes run in parallel; each depends only on its seed, so the report
@@ -245,12 +250,20 @@ pub fn evaluate_from(
                     crashed: false,
                     actions: [0; 3],
                     interventions: 0,
+                    interventions_inside: 0,
                 };
                 for _ in 0..steps {
                     let q = policy.q_values(&obs);
                     let d = cfg.controller.decide(&q, &obs, monitor);
                     ep.actions[d.action] += 1;
                     ep.interventions += u64::from(d.intervened);
+                    if d.intervened
+                        && monitor
+                            .observe(&obs)
+                            .is_some_and(|s| monitor.inside_invariant(&s))
+                    {
+                        ep.interventions_inside += 1;
+                    }
                     let r = env.step(d.action)?;
                     ep.reward += r.reward;
                     obs = r.obs;
@@ -268,6 +281,7 @@ pub fn evaluate_from(
     let mut rewards = Vec::with_capacity(results.len());
     let mut actions = [0u64; 3];
     let mut interventions = 0;
+    let mut interventions_inside_invariant = 0;
     let mut crashes = 0;
     for r in results {
         let ep = r?;
@@ -276,6 +290,7 @@ pub fn evaluate_from(
             *total += n;
         }
         interventions += ep.interventions;
+        interventions_inside_invariant += ep.interventions_inside;
         crashes += usize::from(ep.crashed);
     }
     let n = rewards.len() as f64;
@@ -290,6 +305,7 @@ pub fn evaluate_from(
         crashes,
         actions,
         interventions,
+        interventions_inside_invariant,
         sampled_scenes: init.scenes,
         time_s: started.elapsed().as_secs_f64(),
     })

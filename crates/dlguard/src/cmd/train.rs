@@ -5,9 +5,11 @@ use rl::TrainConfig;
 use shield::{ActionMonitor, MonitorConstants};
 use std::path::{Path, PathBuf};
 
+mod verify_loop;
+
 #[derive(clap::Args)]
 #[command(
-    after_help = "Examples:\n  dlguard train --config configs/train/improved.toml --out nets/improved.onnx\n  dlguard train --config configs/train/improved.toml --out /tmp/s.onnx --shielded --json\n\nBeside OUT it writes OUT-stem.csv (log: one row per periodic evaluation), OUT-stem.png\n(learning curve: eval reward on top; eval crash rate thick, training crash rate thin) and\nOUT-stem.toml (the configuration actually used, seed and steps included)."
+    after_help = "Examples:\n  dlguard train --config configs/train/improved.toml --out nets/improved.onnx\n  dlguard train --config configs/train/verified.toml --verify-loop --out nets/verified.onnx\n  dlguard train --config configs/train/improved.toml --out /tmp/s.onnx --shielded --json\n\nBeside OUT it writes OUT-stem.csv (log: one row per periodic evaluation), OUT-stem.png\n(learning curve: eval reward on top; eval crash rate thick, training crash rate thin) and\nOUT-stem.toml (the configuration actually used, seed and steps included)."
 )]
 pub struct Args {
     /// The training configuration (TOML; see configs/train/).
@@ -31,6 +33,14 @@ pub struct Args {
     /// The model whose "ABZ/NN controller step" entry gives the monitor (default: bundled).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Verification-guided training: alternate training, all-regions verification against the
+    /// configuration's `[verify_loop]` property and learning from the regions, until the
+    /// verdict is `safe` (exit 0, with OUT.cert) or the rounds run out (exit 1, OUT.regions.jsonl).
+    #[arg(long, conflicts_with_all = ["shielded", "compare"])]
+    pub verify_loop: bool,
+    /// With --verify-loop: overrides the configuration's `max_rounds`.
+    #[arg(long, requires = "verify_loop")]
+    pub rounds: Option<usize>,
     /// Print a JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
@@ -113,6 +123,9 @@ pub fn run(args: Args) -> CmdResult {
     let monitor =
         ActionMonitor::from_entry(entry, MonitorConstants::paper(cfg.eval.b_min), (-0.5, 40.5))
             .map_err(|e| Failure::input(format!("error: {e}")))?;
+    if args.verify_loop {
+        return verify_loop::run(&args, &cfg, &monitor);
+    }
     let opts = rl::TrainOptions {
         shielded: args.shielded,
         progress: !args.json,

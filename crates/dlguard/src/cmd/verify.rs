@@ -121,7 +121,7 @@ pub struct Args {
     pub certificate: Option<PathBuf>,
 }
 
-mod certificate;
+pub(crate) mod certificate;
 
 /// The network file's bytes (read once: a certificate hashes the bytes that were verified).
 fn read_network(args: &Args) -> Result<Vec<u8>, Failure> {
@@ -292,7 +292,7 @@ pub fn run(args: Args) -> CmdResult {
 /// The regions JSONL file (when asked for), shared by the worker threads: each region is one
 /// line; the first write error is kept and reported by [`RegionWriter::finish`] (exit 2), so
 /// no region is lost silently.
-struct RegionWriter {
+pub(crate) struct RegionWriter {
     out: Option<Mutex<std::io::BufWriter<std::fs::File>>>,
     error: Mutex<Option<String>>,
     /// Lines and bytes written (reported at the end: the file can get large).
@@ -302,7 +302,7 @@ struct RegionWriter {
 }
 
 impl RegionWriter {
-    fn create(path: Option<&Path>) -> Result<RegionWriter, Failure> {
+    pub(crate) fn create(path: Option<&Path>) -> Result<RegionWriter, Failure> {
         let out = match path {
             Some(p) => Some(Mutex::new(std::io::BufWriter::new(
                 std::fs::File::create(p).map_err(|e| {
@@ -320,7 +320,7 @@ impl RegionWriter {
         })
     }
 
-    fn write<T: serde::Serialize>(&self, region: &T) {
+    pub(crate) fn write<T: serde::Serialize>(&self, region: &T) {
         if let Some(w) = &self.out {
             let line = serde_json::to_string(region).expect("regions serialise");
             let mut w = w.lock().expect("lock");
@@ -336,7 +336,7 @@ impl RegionWriter {
     }
 
     /// Flushes the file and, unless `quiet`, says how much was written.
-    fn finish(self, quiet: bool) -> Result<(), Failure> {
+    pub(crate) fn finish(self, quiet: bool) -> Result<(), Failure> {
         if let (Some(p), false) = (&self.path, quiet) {
             eprintln!(
                 "regions: {} lines, {:.1} MB written to {}",
@@ -511,7 +511,7 @@ fn print_outcome(
 }
 
 /// `verify --spec` / `--spec-kyx`: polynomial properties, every counterexample region.
-mod verify_poly {
+pub(crate) mod verify_poly {
     use super::{network_output, read_file, Args, CmdResult, Failure};
     use logic::ncubev::{Source, Spec};
     use nnv::poly::{PolyOptions, PolyProgress, PolyRegion, PolySpec};
@@ -550,23 +550,28 @@ mod verify_poly {
         ))
     }
 
-    pub fn run(args: &Args, settings: nnv::Settings, timeout: Option<Duration>) -> CmdResult {
-        let mapping_path = required(&args.mapping, "--mapping")?;
-        let (formula_name, formula_text) = property(args)?;
-        let fixed_text = match &args.fixed {
+    /// The polynomial specification of NCubeV-style files (the formula given as text, so that
+    /// an archive entry's printed problem reads the same way) and the bytes a certificate
+    /// hashes (formula, fixed, mapping, NUL-separated). Warnings go to stderr unless `quiet`.
+    pub fn load(
+        formula_name: &str,
+        formula_text: &str,
+        fixed: Option<&Path>,
+        mapping_path: &Path,
+        quiet: bool,
+    ) -> Result<(PolySpec, Vec<u8>), Failure> {
+        let fixed_text = match fixed {
             Some(p) => read_file(p)?,
             None => String::new(),
         };
-        let fixed_name = args
-            .fixed
-            .as_ref()
+        let fixed_name = fixed
             .map(|p| p.display().to_string())
             .unwrap_or_else(|| "(no --fixed)".into());
         let mapping_text = read_file(mapping_path)?;
         let spec = Spec::load(
             Source {
-                name: &formula_name,
-                text: &formula_text,
+                name: formula_name,
+                text: formula_text,
             },
             Source {
                 name: &fixed_name,
@@ -578,12 +583,31 @@ mod verify_poly {
             },
         )?;
         for w in &spec.warnings {
-            if !args.quiet {
+            if !quiet {
                 eprintln!("{w}");
             }
         }
         let poly = PolySpec::from_ncubev(&spec)
             .map_err(|e| Failure::input(format!("error: {formula_name}: {e}")))?;
+        let bytes = [
+            formula_text.as_bytes(),
+            fixed_text.as_bytes(),
+            mapping_text.as_bytes(),
+        ]
+        .join(&0u8);
+        Ok((poly, bytes))
+    }
+
+    pub fn run(args: &Args, settings: nnv::Settings, timeout: Option<Duration>) -> CmdResult {
+        let mapping_path = required(&args.mapping, "--mapping")?;
+        let (formula_name, formula_text) = property(args)?;
+        let (poly, spec_bytes) = load(
+            &formula_name,
+            &formula_text,
+            args.fixed.as_deref(),
+            mapping_path,
+            args.quiet,
+        )?;
         let onnx = super::read_network(args)?;
         let net = super::network_from(args, &onnx)?;
         if args.certificate.is_some() {
@@ -633,20 +657,12 @@ mod verify_poly {
         .map_err(|e| Failure::input(format!("error: {e}")))?;
         writer.finish(args.quiet || args.json)?;
         let written = match (&args.certificate, &outcome.proof) {
-            (Some(path), Some(Ok(body))) => {
-                let spec_bytes = [
-                    formula_text.as_bytes(),
-                    fixed_text.as_bytes(),
-                    mapping_text.as_bytes(),
-                ]
-                .join(&0u8);
-                Some(super::certificate::write_body(
-                    body,
-                    &net,
-                    (&onnx, &spec_bytes),
-                    path,
-                )?)
-            }
+            (Some(path), Some(Ok(body))) => Some(super::certificate::write_body(
+                body,
+                &net,
+                (&onnx, &spec_bytes),
+                path,
+            )?),
             (Some(_), Some(Err(e))) => {
                 if !args.quiet {
                     eprintln!("note: no certificate written: {e}");

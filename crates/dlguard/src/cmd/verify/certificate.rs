@@ -83,7 +83,17 @@ pub fn write_body(
                 message: format!("error: --certificate: {e}"),
             }
         })?;
-    std::fs::write(path, &bytes)
+    // A path ending in `.gz` gets the gzip-compressed file (certificates of all-regions runs
+    // are large and compress about 4x); the checker reads either.
+    let written = if path.extension().is_some_and(|e| e == "gz") {
+        use std::io::Write;
+        let mut z = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        z.write_all(&bytes).and_then(|_| z.finish())
+    } else {
+        Ok(bytes.clone())
+    };
+    written
+        .and_then(|b| std::fs::write(path, b))
         .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
     let (nodes, leaves) = body.groups.iter().fold((0, 0), |(n, l), g| {
         let (a, b) = g.root.size();

@@ -39,6 +39,10 @@ pub struct PolyRegion {
     pub witness_output: Option<Vec<f64>>,
     /// The named physical variables (`fixed` definitions) at the witness.
     pub witness_physical: Option<BTreeMap<String, f64>>,
+    /// The engine's point of the leaf (network coordinates, rounded to `f64`): a point of the
+    /// relaxed unsafe set's piece, not a counterexample unless the region is certain. For
+    /// verification-guided training: where the relaxation still meets the network's graph.
+    pub engine_point: Vec<f64>,
     /// Seconds spent deciding: points, relaxations, Z3.
     pub decide_s: [f64; 3],
 }
@@ -80,6 +84,7 @@ impl Decider<'_> {
             witness_input_exact: we,
             witness_output: wo,
             witness_physical: wp,
+            engine_point: r.witness_input.clone(),
             decide_s: [d.time_points, d.time_relax, d.time_smt],
         }
     }
