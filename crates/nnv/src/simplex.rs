@@ -228,6 +228,12 @@ fn solve(lp: &Lp) -> (LpOutcome, Option<Vec<f64>>) {
                 continue;
             }
             let v = p.lhs(i, &x) - p.rhs(i);
+            // `scale >= 1 + |rhs|`, so a constraint within that bound is satisfied whatever
+            // its scale: the (second) pass over the row is spent only on candidates. The
+            // outcome is the one of the full test.
+            if v <= FEAS_TOL * (1.0 + p.rhs(i).abs()) {
+                continue;
+            }
             let s = p.scale(i, &x);
             if v > FEAS_TOL * s {
                 let rel = v / s;

@@ -156,10 +156,14 @@ impl LinearAtom {
         let mut a_y = vec![0.0; n_out];
         let mut err = 0.0f64;
         for (v, c) in &self.expr.terms {
-            let f = c.to_f64().unwrap_or(f64::NAN);
-            if Rational::from_float(f).as_ref() != Some(c) {
-                err = err.max(f.abs() * f64::EPSILON);
-            }
+            let f = match exact_f64(c) {
+                Some(f) => f,
+                None => {
+                    let f = c.to_f64().unwrap_or(f64::NAN);
+                    err = err.max(f.abs() * f64::EPSILON);
+                    f
+                }
+            };
             match v {
                 Var::Input(i) => a_x[*i] = f,
                 Var::Output(j) => a_y[*j] = f,
@@ -177,12 +181,52 @@ impl LinearAtom {
 
 /// Smallest `f64` that is `>= r`.
 pub fn round_up(r: &Rational) -> f64 {
+    if let Some(f) = exact_f64(r) {
+        return f;
+    }
     let f = r.to_f64().unwrap_or(f64::NAN);
     let mut f = if f.is_nan() { f64::INFINITY } else { f };
     while Rational::from_float(f).is_some_and(|fr| &fr < r) {
         f = f.next_up();
     }
     f
+}
+
+/// `r` as an `f64` when it is exactly one (a dyadic `m 2^e` with `|m| < 2^53` and `m 2^e`
+/// a normal double or zero), read off the numerator's and denominator's bits without
+/// building a second rational; `None` otherwise (then `r` may still be a subnormal double:
+/// the callers' slow paths handle those).
+pub fn exact_f64(r: &Rational) -> Option<f64> {
+    let (p, q) = (r.numer(), r.denom());
+    if p.is_zero() {
+        return Some(0.0);
+    }
+    // Reduced, so `q > 0`; a power of two exactly when its lowest set bit is its only one.
+    let tz_q = q.trailing_zeros()?;
+    if q.bits() != tz_q + 1 {
+        return None;
+    }
+    let tz_p = p.trailing_zeros()?;
+    let odd_bits = p.bits() - tz_p;
+    if odd_bits > 53 {
+        return None;
+    }
+    let e = tz_p as i64 - tz_q as i64;
+    // `odd · 2^e` with `odd < 2^53` is a normal double when its top bit's exponent
+    // `e + odd_bits - 1` is in `[-1022, 1023]` (then `e >= -1074`); the products below are
+    // exact (each factor and each result a normal double).
+    let top = e + odd_bits as i64 - 1;
+    if !(-1022..=1023).contains(&top) {
+        return None;
+    }
+    let odd = (p.magnitude() >> tz_p as usize).to_u64()? as f64;
+    let pow = |k: i64| f64::from_bits(((k + 1023) as u64) << 52);
+    let f = if e >= -1022 {
+        odd * pow(e)
+    } else {
+        odd * pow(e + 64) * pow(-64)
+    };
+    Some(if p.is_negative() { -f } else { f })
 }
 
 /// Largest `f64` that is `<= r`.
@@ -324,5 +368,97 @@ impl Spec {
                 d
             })
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn check_exact_f64(r: &Rational) -> Result<(), TestCaseError> {
+        match exact_f64(r) {
+            // Some(f) only when f is exactly r.
+            Some(f) => prop_assert_eq!(Rational::from_float(f), Some(r.clone())),
+            // None only for values that are not normal doubles (or zero).
+            None => {
+                let f = r.to_f64().unwrap_or(f64::NAN);
+                let exact = Rational::from_float(f).as_ref() == Some(r);
+                prop_assert!(
+                    !exact || (f != 0.0 && !f.is_normal()),
+                    "{r} is the double {f}"
+                );
+            }
+        }
+        prop_assert_eq!(round_up(r), round_up_slow(r));
+        Ok(())
+    }
+
+    /// The rounding loop alone (the fast path's reference).
+    fn round_up_slow(r: &Rational) -> f64 {
+        let f = r.to_f64().unwrap_or(f64::NAN);
+        let mut f = if f.is_nan() { f64::INFINITY } else { f };
+        while Rational::from_float(f).is_some_and(|fr| &fr < r) {
+            f = f.next_up();
+        }
+        f
+    }
+
+    proptest! {
+        #[test]
+        fn exact_f64_of_doubles(bits in any::<u64>()) {
+            let f = f64::from_bits(bits);
+            if let Some(r) = Rational::from_float(f) {
+                check_exact_f64(&r)?;
+                if f.is_normal() || f == 0.0 {
+                    prop_assert_eq!(exact_f64(&r).map(f64::to_bits), Some((f + 0.0).to_bits()));
+                }
+            }
+        }
+
+        #[test]
+        fn exact_f64_of_rationals(p in any::<i64>(), q in 1i64..i64::MAX, k in -1100i32..1100) {
+            let pow = num_traits::pow::pow(Rational::from_integer(2.into()), k.unsigned_abs() as usize);
+            let base = Rational::new(p.into(), q.into());
+            let r = if k < 0 { base / pow } else { base * pow };
+            check_exact_f64(&r)?;
+            check_exact_f64(&-r)?;
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn exact_f64_of_dyadics(p in any::<i64>(), k in -1130i32..1100) {
+            let pow = num_traits::pow::pow(Rational::from_integer(2.into()), k.unsigned_abs() as usize);
+            let base = Rational::from_integer(p.into());
+            let r = if k < 0 { base / pow } else { base * pow };
+            check_exact_f64(&r)?;
+        }
+    }
+
+    #[test]
+    fn exact_f64_edges() {
+        for f in [
+            1.0,
+            -1.0,
+            0.5,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            3.0 * 2f64.powi(-1000),
+            (1u64 << 53) as f64 - 1.0,
+        ] {
+            let r = Rational::from_float(f).unwrap();
+            assert_eq!(exact_f64(&r), Some(f), "{f}");
+        }
+        // Not doubles: 1/3, 2^53 + 1, and a subnormal (left to the slow path).
+        let third = Rational::new(1.into(), 3.into());
+        assert_eq!(exact_f64(&third), None);
+        assert_eq!(
+            exact_f64(&Rational::from_integer(((1i64 << 53) + 1).into())),
+            None
+        );
+        let sub = Rational::from_float(f64::MIN_POSITIVE / 4.0).unwrap();
+        assert_eq!(exact_f64(&sub), None);
+        assert_eq!(round_up(&sub), f64::MIN_POSITIVE / 4.0);
     }
 }

@@ -15,6 +15,8 @@
 use super::relax::RInterval;
 use crate::spec::{LinearAtom, Rel, Var};
 use crate::Rational;
+use num_bigint::BigInt;
+use num_integer::Integer;
 use num_traits::{One, Signed, Zero};
 
 /// What [`feasible`] found.
@@ -171,9 +173,14 @@ fn shifted_rows(
         strict: Vec::new(),
     };
     let mut origin = Vec::new();
+    let fb = super::relax::float_bounds(x);
     for (ri, r) in rows.iter().enumerate() {
         // Rows that hold on the whole box are left out (most of a leaf's phase rows): they
         // cannot make the system empty, and the tableau's size is what the time goes into.
+        // The rigorous float test settles most of them; the exact range the rest.
+        if super::relax::negative_on_box(&r.expr, &fb) {
+            continue;
+        }
         if let Some(range) = super::relax::linear_range(&r.expr, x) {
             let holds = match r.rel {
                 Rel::Le => !range.hi.is_positive(),
@@ -291,48 +298,106 @@ enum Found {
     Farkas(Vec<Rational>),
 }
 
-/// Dense tableau: rows `T u' = rhs` with basis, and the cost row's reduced costs.
+/// Dense integer-preserving tableau (Edmonds): every entry is `num / den` with one shared
+/// denominator `den > 0`, the absolute value of the current basis' determinant over the
+/// integer start tableau. A pivot is `t_ij <- (p t_ij - t_ic t_rj) / den` (an exact integer
+/// division, by Sylvester's identity), then `den <- p`; no gcd is ever taken, which is where a
+/// rational tableau spends most of its time. The cost row is kept the same way.
 struct Tableau {
-    t: Vec<Vec<Rational>>,
-    rhs: Vec<Rational>,
+    t: Vec<Vec<BigInt>>,
+    rhs: Vec<BigInt>,
+    den: BigInt,
     basis: Vec<usize>,
 }
 
+/// A cost row over the tableau's denominator: value `num_j / den`.
+type CostRow = Vec<BigInt>;
+
 impl Tableau {
-    fn pivot(&mut self, r: usize, c: usize) {
-        let p = self.t[r][c].clone();
-        for v in self.t[r].iter_mut() {
-            *v /= &p;
+    /// `(p v - f w) / den`, exact.
+    fn combine(p: &BigInt, v: &BigInt, f: &BigInt, w: &BigInt, den: &BigInt) -> BigInt {
+        let mut x = p * v;
+        if !f.is_zero() && !w.is_zero() {
+            x -= f * w;
         }
-        self.rhs[r] /= &p;
+        if den.is_one() {
+            x
+        } else {
+            debug_assert!((&x % den).is_zero(), "Edmonds division not exact");
+            x / den
+        }
+    }
+
+    /// Pivot on `(r, c)`, updating the cost rows `costs` alike.
+    fn pivot(&mut self, r: usize, c: usize, costs: &mut [&mut CostRow]) {
+        let p = self.t[r][c].clone();
         let (row, rr) = (self.t[r].clone(), self.rhs[r].clone());
+        let den = std::mem::take(&mut self.den);
         for i in 0..self.t.len() {
-            if i == r || self.t[i][c].is_zero() {
+            if i == r {
                 continue;
             }
             let f = self.t[i][c].clone();
             for (v, w) in self.t[i].iter_mut().zip(&row) {
-                if !w.is_zero() {
-                    *v -= &f * w;
+                if !v.is_zero() || !(f.is_zero() || w.is_zero()) {
+                    *v = Self::combine(&p, v, &f, w, &den);
                 }
             }
-            self.rhs[i] -= &f * &rr;
+            self.rhs[i] = Self::combine(&p, &self.rhs[i], &f, &rr, &den);
         }
+        for d in costs.iter_mut() {
+            let f = d[c].clone();
+            for (v, w) in d.iter_mut().zip(&row) {
+                if !v.is_zero() || !(f.is_zero() || w.is_zero()) {
+                    *v = Self::combine(&p, v, &f, w, &den);
+                }
+            }
+        }
+        self.den = p;
         self.basis[r] = c;
+        if self.den.is_negative() {
+            // Same values with a positive denominator (only where a pivot element is negative:
+            // driving an artificial out after phase 1).
+            self.den = -std::mem::take(&mut self.den);
+            for v in self.t.iter_mut().flatten().chain(self.rhs.iter_mut()) {
+                *v = -std::mem::take(v);
+            }
+            for d in costs.iter_mut() {
+                for v in d.iter_mut() {
+                    *v = -std::mem::take(v);
+                }
+            }
+        }
     }
 
-    /// Reduced costs `c_j - c_B B^{-1} A_j` and the objective value `c_B x_B`.
-    fn reduced(&self, cost: &[Rational]) -> (Vec<Rational>, Rational) {
-        let mut d = cost.to_vec();
-        let mut val = Rational::zero();
+    /// Reduced costs `c_j - c_B B^{-1} A_j` and the objective value `c_B x_B`, both over `den`
+    /// (`cost` is integer: 0 and ±1 here).
+    fn reduced(&self, cost: &[i8]) -> (CostRow, BigInt) {
+        let mut d: CostRow = cost.iter().map(|&c| BigInt::from(c) * &self.den).collect();
+        let mut val = BigInt::zero();
         for (i, &b) in self.basis.iter().enumerate() {
-            if cost[b].is_zero() {
-                continue;
+            match cost[b] {
+                0 => continue,
+                1 => {
+                    for (dj, tij) in d.iter_mut().zip(&self.t[i]) {
+                        *dj -= tij;
+                    }
+                    val += &self.rhs[i];
+                }
+                -1 => {
+                    for (dj, tij) in d.iter_mut().zip(&self.t[i]) {
+                        *dj += tij;
+                    }
+                    val -= &self.rhs[i];
+                }
+                k => {
+                    let k = BigInt::from(k);
+                    for (dj, tij) in d.iter_mut().zip(&self.t[i]) {
+                        *dj -= &k * tij;
+                    }
+                    val += &k * &self.rhs[i];
+                }
             }
-            for (dj, tij) in d.iter_mut().zip(&self.t[i]) {
-                *dj -= &cost[b] * tij;
-            }
-            val += &cost[b] * &self.rhs[i];
         }
         (d, val)
     }
@@ -340,8 +405,9 @@ impl Tableau {
     /// Minimises `cost` over the columns `allowed`: Dantzig's rule (most negative reduced
     /// cost: few pivots), switching to Bland's rule (which cannot cycle) after a run of
     /// degenerate pivots. `None` at the pivot limit or when unbounded (cannot happen here:
-    /// every variable is bounded).
-    fn minimise(&mut self, cost: &[Rational], allowed: &dyn Fn(usize) -> bool) -> Option<()> {
+    /// every variable is bounded). Values share `den > 0`, so comparing reduced costs is
+    /// comparing numerators, and the ratio test compares `rhs_i / t_ic` by cross products.
+    fn minimise(&mut self, cost: &[i8], allowed: &dyn Fn(usize) -> bool) -> Option<()> {
         let (mut d, _) = self.reduced(cost);
         let mut degenerate = 0usize;
         for _ in 0..MAX_PIVOTS {
@@ -359,43 +425,41 @@ impl Tableau {
             let Some(c) = entering else {
                 return Some(());
             };
-            let mut best: Option<(usize, Rational)> = None;
+            let mut best: Option<usize> = None;
             for i in 0..self.t.len() {
                 if !self.t[i][c].is_positive() {
                     continue;
                 }
-                let ratio = &self.rhs[i] / &self.t[i][c];
-                let better = match &best {
+                let better = match best {
                     None => true,
-                    Some((bi, br)) => {
-                        ratio < *br || (ratio == *br && self.basis[i] < self.basis[*bi])
+                    Some(bi) => {
+                        // rhs_i / t_ic against rhs_bi / t_bic, both denominators positive.
+                        let lhs = &self.rhs[i] * &self.t[bi][c];
+                        let rhs = &self.rhs[bi] * &self.t[i][c];
+                        lhs < rhs || (lhs == rhs && self.basis[i] < self.basis[bi])
                     }
                 };
                 if better {
-                    best = Some((i, ratio));
+                    best = Some(i);
                 }
             }
-            let (r, ratio) = best?;
-            if ratio.is_zero() {
+            let r = best?;
+            if self.rhs[r].is_zero() {
                 degenerate += 1;
             } else {
                 degenerate = 0;
             }
-            self.pivot(r, c);
-            // Keep the reduced costs current (cheaper than recomputing them from the basis).
-            let f = d[c].clone();
-            for (dj, w) in d.iter_mut().zip(&self.t[r]) {
-                if !w.is_zero() {
-                    *dj -= &f * w;
-                }
-            }
+            self.pivot(r, c, &mut [&mut d]);
         }
         None
     }
 }
 
 /// Columns: `n` inputs `u`, then `t`, then one slack per row (the last row is `t <= 1`), then
-/// one artificial per row whose right-hand side is negative.
+/// one artificial per row whose right-hand side is negative. Row `i` is scaled by the least
+/// common multiple `L_i` of its denominators, so the start tableau is integer with the slack
+/// (now `L_i s_i`) and artificial columns the identity; a slack's reduced cost is then
+/// `1 / L_i` times the unscaled one, and the multipliers are scaled back by `L_i`.
 fn solve(sys: &Rows, n: usize) -> Option<Found> {
     let m = sys.a.len() + 1;
     let t_col = n;
@@ -409,71 +473,87 @@ fn solve(sys: &Rows, n: usize) -> Option<Found> {
         return None;
     }
     let mut tab = Tableau {
-        t: vec![vec![Rational::zero(); cols]; m],
-        rhs: vec![Rational::zero(); m],
+        t: vec![vec![BigInt::zero(); cols]; m],
+        rhs: vec![BigInt::zero(); m],
+        den: BigInt::one(),
         basis: vec![0; m],
     };
+    let mut scale: Vec<BigInt> = Vec::with_capacity(m);
     for i in 0..m {
         let (a, b, strict): (&[Rational], Rational, bool) = if i < sys.a.len() {
             (&sys.a[i], sys.b[i].clone(), sys.strict[i])
         } else {
             (&[], Rational::one(), false)
         };
+        let l = a
+            .iter()
+            .chain(std::iter::once(&b))
+            .fold(BigInt::one(), |l, v| l.lcm(v.denom()));
         let row = &mut tab.t[i];
-        row[..a.len()].clone_from_slice(a);
-        if strict || i == m - 1 {
-            row[t_col] = Rational::one();
+        for (cell, v) in row.iter_mut().zip(a) {
+            *cell = v.numer() * (&l / v.denom());
         }
-        row[slack + i] = Rational::one();
-        tab.rhs[i] = b;
+        if strict || i == m - 1 {
+            row[t_col] = l.clone();
+        }
+        row[slack + i] = BigInt::one();
+        tab.rhs[i] = b.numer() * (&l / b.denom());
         tab.basis[i] = slack + i;
+        scale.push(l);
     }
     for (k, &i) in negative.iter().enumerate() {
         for v in tab.t[i].iter_mut() {
-            *v = -v.clone();
+            *v = -std::mem::take(v);
         }
-        tab.rhs[i] = -tab.rhs[i].clone();
-        tab.t[i][art + k] = Rational::one();
+        tab.rhs[i] = -std::mem::take(&mut tab.rhs[i]);
+        tab.t[i][art + k] = BigInt::one();
         tab.basis[i] = art + k;
     }
+    let farkas = |tab: &Tableau, d: &CostRow| -> Vec<Rational> {
+        farkas_from(d, slack, sys.a.len())
+            .iter()
+            .zip(&scale)
+            .map(|(dj, l)| Rational::new(dj * l, tab.den.clone()))
+            .collect()
+    };
     // Phase 1: minimise the artificials' sum.
-    let mut cost = vec![Rational::zero(); cols];
+    let mut cost = vec![0i8; cols];
     for c in cost.iter_mut().skip(art) {
-        *c = Rational::one();
+        *c = 1;
     }
     tab.minimise(&cost, &|_| true)?;
     let (d, w) = tab.reduced(&cost);
     if w.is_positive() {
-        return Some(Found::Farkas(farkas_from(&d, slack, sys.a.len())));
+        return Some(Found::Farkas(farkas(&tab, &d)));
     }
     // Drive artificials (at level 0) out of the basis; a row with no other nonzero entry is
     // redundant and stays with its artificial pinned at 0 (artificials never enter again).
     for i in 0..m {
         if tab.basis[i] >= art {
             if let Some(c) = (0..art).find(|&j| !tab.t[i][j].is_zero()) {
-                tab.pivot(i, c);
+                tab.pivot(i, c, &mut []);
             }
         }
     }
     // Phase 2: maximise `t`.
-    let mut cost = vec![Rational::zero(); cols];
-    cost[t_col] = -Rational::one();
+    let mut cost = vec![0i8; cols];
+    cost[t_col] = -1;
     tab.minimise(&cost, &|j| j < art)?;
     let (d, val) = tab.reduced(&cost);
     if val.is_negative() {
         let mut u = vec![Rational::zero(); n];
         for (i, &b) in tab.basis.iter().enumerate() {
             if b < n {
-                u[b] = tab.rhs[i].clone();
+                u[b] = Rational::new(tab.rhs[i].clone(), tab.den.clone());
             }
         }
         Some(Found::Point(u))
     } else {
-        Some(Found::Farkas(farkas_from(&d, slack, sys.a.len())))
+        Some(Found::Farkas(farkas(&tab, &d)))
     }
 }
 
 /// The row multipliers read off the slack columns' reduced costs (checked by the caller).
-fn farkas_from(d: &[Rational], slack: usize, rows: usize) -> Vec<Rational> {
+fn farkas_from<T: Clone>(d: &[T], slack: usize, rows: usize) -> Vec<T> {
     d[slack..slack + rows].to_vec()
 }

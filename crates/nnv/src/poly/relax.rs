@@ -19,7 +19,7 @@
 use super::formula::{Mono, PolyAtom, Polynomial};
 use crate::spec::{LinearAtom, LinearExpr, Rel, Var};
 use crate::Rational;
-use num_traits::{One, Signed, Zero};
+use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::collections::BTreeMap;
 
 /// A linear form over inputs (no constant), leading coefficient 1, no zero coefficients.
@@ -380,6 +380,55 @@ pub fn linear_range(e: &LinearExpr, x: &[RInterval]) -> Option<RInterval> {
         }
     }
     Some(acc)
+}
+
+/// The box's bounds as `f64`s, each within half an ulp (`to_f64` rounds to nearest; a bound
+/// beyond the doubles is infinite), for [`negative_on_box`].
+pub fn float_bounds(x: &[RInterval]) -> Vec<(f64, f64)> {
+    x.iter()
+        .map(|r| {
+            (
+                r.lo.to_f64().unwrap_or(f64::NAN),
+                r.hi.to_f64().unwrap_or(f64::NAN),
+            )
+        })
+        .collect()
+}
+
+/// A rigorous float test that `e < 0` on the whole box (`fb` from [`float_bounds`]): `true`
+/// only when it is; `false` means "not shown" (the caller decides exactly).
+///
+/// Where floats enter, and why it is safe: every coefficient and bound is converted to the
+/// nearest `f64` (relative error at most `2^-53`, plus `2^-1074` absolute below the normal
+/// range), the supremum `k + Σ max(c lo, c hi)` is summed in `f64`, and the total error of all
+/// of that is bounded by `2 (n + 8) eps A + tiny`, where `A` is the sum of the magnitudes
+/// summed and `tiny` covers underflow; the claim is made only when the sum plus that bound is
+/// negative. A non-finite value anywhere gives `false`.
+pub fn negative_on_box(e: &LinearExpr, fb: &[(f64, f64)]) -> bool {
+    let k = e.constant.to_f64().unwrap_or(f64::NAN);
+    let mut sup = k;
+    let mut mag = k.abs();
+    let mut tiny = 1.0f64;
+    for (v, c) in &e.terms {
+        let Var::Input(i) = v else { return false };
+        let Some(&(lo, hi)) = fb.get(*i) else {
+            return false;
+        };
+        let c = c.to_f64().unwrap_or(f64::NAN);
+        if !(c.is_finite() && lo.is_finite() && hi.is_finite()) {
+            return false;
+        }
+        let t = (c * lo).max(c * hi);
+        sup += t;
+        mag += (c * lo).abs().max((c * hi).abs());
+        tiny += (c.abs() + 1.0) * (lo.abs() + hi.abs() + 1.0);
+    }
+    if !sup.is_finite() || !mag.is_finite() || !tiny.is_finite() {
+        return false;
+    }
+    let n = e.terms.len() as f64;
+    let err = 2.0 * (n + 8.0) * f64::EPSILON * mag + 1e-290 * tiny;
+    sup + err < 0.0
 }
 
 /// Range of the form `k` over a box.

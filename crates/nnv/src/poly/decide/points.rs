@@ -146,35 +146,43 @@ impl Decider<'_> {
             }
         }
         let rows = self.region_rows(cube, &er);
+        // The float searches' rows with the flat inputs substituted, once per leaf (its
+        // pieces share the region's rows).
+        let flat_rows = without_flat(&rows, &cube.region.x);
         let mut scan = PieceScan::default();
         for &k in &leaf.disjuncts {
-            if let Some(found) = self.scan_piece(cube, &er, &rows, k, &mut scan) {
+            if let Some(found) = self.scan_piece(cube, &er, &rows, &flat_rows, k, &mut scan) {
                 return Points::Found(found);
             }
         }
         Points::Scanned { er, rows, scan }
     }
 
-    /// The points of piece `k` (the region's rows `rows` with output conjunction `k`'s linear
-    /// rows): a point that passes the exact check, else `None` with what was learnt in `scan`.
+    /// The points of piece `k` (the region's rows `rows`, `flat_rows` with the flat inputs
+    /// substituted, with output conjunction `k`'s linear rows): a point that passes the exact
+    /// check, else `None` with what was learnt in `scan`.
     fn scan_piece(
         &self,
         cube: &Cube,
         er: &ExactRegion,
         rows: &[LinearAtom],
+        flat_rows: &[LinearAtom],
         k: usize,
         scan: &mut PieceScan,
     ) -> Option<Found> {
         let n = self.prep.spec.n_inputs();
+        let mixed = self.mixed_rows_x(&cube.mixed_rows[k], er);
         let mut all = rows.to_vec();
-        all.extend(self.mixed_rows_x(&cube.mixed_rows[k], er));
+        all.extend(mixed.iter().cloned());
+        let mut all_flat = flat_rows.to_vec();
+        all_flat.extend(without_flat(&mixed, &cube.region.x));
         // Rows that are constant on the box (e.g. `y_1 < y_2` where the leaf's exact output
         // map makes the two outputs identical) are decided exactly.
         if constant_violation(&all, &cube.region.x) {
             scan.empty += 1;
             return None;
         }
-        let centre = self.interior_radius(&cube.region.x, &all);
+        let centre = self.centre_of_flat(&cube.region.x, &all_flat);
         // A thin piece is often exactly empty: the engine's float LPs kept it because its
         // rows (differences of nearly tied outputs) were below their tolerance. With the
         // rows rescaled exactly, a float Farkas ray that checks exactly proves it.
@@ -209,28 +217,25 @@ impl Decider<'_> {
         }
         // Move from the centre towards the vertex that minimises the linearisation of the
         // cube's nonlinear literals there (deeper into their exact sets).
-        for x in self.descent_points(cube, &centre, &all) {
+        for x in self.descent_points(cube, &centre, &all_flat) {
             if let Some(y) = self.check_point(cube, er, &x) {
                 return Some(("descent", x, y));
             }
         }
-        self.local_search(cube, er, &all, k, &centre)
+        self.local_search(cube, er, &all_flat, k, &centre)
             .map(|(x, y)| ("local search", x, y))
     }
 
     /// A point as far inside the rows as an LP finds (Chebyshev-style centre), as rationals.
     pub(super) fn interior(&self, x: &[RInterval], rows: &[LinearAtom]) -> Option<Vec<Rational>> {
-        self.interior_radius(x, rows).map(|(c, _)| c)
+        self.centre_of_flat(x, &without_flat(rows, x))
+            .map(|(c, _)| c)
     }
 
-    /// [`Decider::interior`] with the float radius of the centre's ball.
-    fn interior_radius(
-        &self,
-        x: &[RInterval],
-        rows: &[LinearAtom],
-    ) -> Option<(Vec<Rational>, f64)> {
+    /// [`Decider::interior`] of rows whose flat inputs are substituted ([`without_flat`]),
+    /// with the float radius of the centre's ball.
+    fn centre_of_flat(&self, x: &[RInterval], rows: &[LinearAtom]) -> Option<(Vec<Rational>, f64)> {
         let n = x.len();
-        let rows = &without_flat(rows, x)[..];
         let mut lo: Vec<f64> = x.iter().map(|r| round_up(&r.lo)).collect();
         let mut hi: Vec<f64> = x.iter().map(|r| round_down(&r.hi)).collect();
         for j in 0..n {
@@ -272,7 +277,8 @@ impl Decider<'_> {
     }
 
     /// Points between `centre` and the LP vertex minimising the sum of the normalised gradients
-    /// of the cube's nonlinear literals (each literal is `p <= 0` / `p < 0`).
+    /// of the cube's nonlinear literals (each literal is `p <= 0` / `p < 0`), inside `rows`
+    /// (flat inputs substituted).
     fn descent_points(
         &self,
         cube: &Cube,
@@ -280,7 +286,6 @@ impl Decider<'_> {
         rows: &[LinearAtom],
     ) -> Vec<Vec<Rational>> {
         let n = centre.len();
-        let rows = &without_flat(rows, &cube.region.x)[..];
         let c: Vec<f64> = centre.iter().map(to_f).collect();
         let mut obj = vec![0.0; n];
         let mut any = false;
@@ -344,7 +349,7 @@ impl Decider<'_> {
     }
 
     /// Trust-region SLP ([`search::slp`]) from `start` towards the deepest point of the
-    /// leaf's rows `rows` and the exact nonlinear literals of the cube and of output
+    /// leaf's rows `rows` (flat inputs substituted) and the exact nonlinear literals of the cube and of output
     /// conjunction `k` (outputs substituted by the leaf's exact affine map). Every iterate is a
     /// candidate for the exact check.
     fn local_search(
@@ -356,7 +361,6 @@ impl Decider<'_> {
         start: &[Rational],
     ) -> Option<(Vec<Rational>, Vec<Rational>)> {
         let n = self.prep.spec.n_inputs();
-        let rows = &without_flat(rows, &cube.region.x)[..];
         let mut nl = Vec::new();
         for l in cube.lits.iter().chain(&cube.mixed[k]) {
             let a = self.prep.spec.literal(*l);
@@ -436,6 +440,8 @@ fn without_flat(rows: &[LinearAtom], x: &[RInterval]) -> Vec<LinearAtom> {
             let mut e = LinearExpr::constant(a.expr.constant.clone());
             for (v, c) in &a.expr.terms {
                 match v {
+                    // A flat input at 0 (most of them: absent cars' features) adds nothing.
+                    Var::Input(i) if x[*i].lo == x[*i].hi && x[*i].lo.is_zero() => {}
                     Var::Input(i) if x[*i].lo == x[*i].hi => e.constant += c * &x[*i].lo,
                     _ => {
                         e.terms.insert(*v, c.clone());
