@@ -52,6 +52,9 @@ pub enum EnvError {
     NotReset,
     #[error("observation seed value {index} (row {}, column {}): {message}", index / 5, index % 5)]
     BadObservationSeed { index: usize, message: String },
+    /// An observation seed of the wrong length (it is the flattened 5x5 observation).
+    #[error("expected 25 values, got {0}")]
+    ObservationSeedLength(usize),
     #[error("spec physics needs every initial speed in [0, {v_max}], car {car} has {v}")]
     SpeedOutsideSpec { car: usize, v: f64, v_max: f64 },
 }
@@ -181,6 +184,17 @@ impl HighwayEnv {
     /// `env.reset(seed=seed)`: the scene of `HighwayEnv._create_vehicles`, draw for draw.
     pub fn reset(&mut self, seed: u64) -> Observation {
         self.rng = Pcg64::from_seed(seed);
+        self.spawn_scene()
+    }
+
+    /// `env.reset()` without a seed: the scene is drawn from where the random stream of the
+    /// previous episode left off, as gymnasium's `np_random` continues (before any seeded
+    /// reset, the stream of seed 0).
+    pub fn reset_continue(&mut self) -> Observation {
+        self.spawn_scene()
+    }
+
+    fn spawn_scene(&mut self) -> Observation {
         self.cars.clear();
         // `np.exp(-5/40 * lanes)`; numpy computes it with libm except in its AVX-512 builds.
         let lanes = self.cfg.lanes_count as f64;

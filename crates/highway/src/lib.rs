@@ -8,6 +8,7 @@
 //!   across steps ([`physics`]), the Kinematics observation and the reward ([`env`]).
 //! * [`Physics::Spec`]: speeds clamped exactly to [0, V], braking force drawn per control
 //!   cycle from [B_min, B_max], closed-form or Euler integration ([`spec`]).
+//! * [`dict`]: highway-env's configuration dict read onto an [`EnvConfig`] (unknown keys refused).
 //! * [`invariant`]: the dL invariant (Hback), checked in exact rationals, and two samplers of
 //!   initial states inside it; [`batch`]: parallel, thread-count-independent rollouts.
 //!
@@ -21,6 +22,7 @@
 
 pub mod batch;
 pub mod config;
+pub mod dict;
 pub mod env;
 pub mod invariant;
 pub mod physics;

@@ -10,96 +10,18 @@
 mod common;
 
 use common::{cell_f64, crate_dir, read_csv, DiffTracker};
-use highway::config::{
-    ActionConfig, EnvConfig, OtherVehicles, RewardConfig, DEFAULT_TARGET_SPEEDS,
-};
+use highway::config::{ActionConfig, EnvConfig, OtherVehicles};
 use highway::trace::{csv_header, csv_line, run_trace};
 use highway::HighwayEnv;
 use serde_json::Value;
 use std::collections::BTreeSet;
 
-fn num(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
-}
-
-/// The manifest's highway-env config dict as an [`EnvConfig`].
+/// The manifest's highway-env config dict as an [`EnvConfig`], read by the one reader of such
+/// dicts (`highway::dict`, which the Python package uses too) onto the case's preset.
 fn config_from(case: &Value) -> EnvConfig {
     let env_id = case["env_id"].as_str().unwrap();
-    let mut cfg = EnvConfig::preset(env_id).unwrap_or_else(|| panic!("unknown env {env_id}"));
-    let k = &case["config"];
-    if let Some(v) = k.get("lanes_count") {
-        cfg.lanes_count = v.as_u64().unwrap() as usize;
-    }
-    if let Some(v) = k.get("vehicles_count") {
-        cfg.vehicles_count = v.as_u64().unwrap() as usize;
-    }
-    if let Some(v) = k.get("vehicles_density") {
-        cfg.vehicles_density = num(v);
-    }
-    if let Some(v) = k.get("ego_spacing") {
-        cfg.ego_spacing = num(v);
-    }
-    if let Some(v) = k.get("duration") {
-        cfg.duration = num(v);
-    }
-    if let Some(v) = k.get("simulation_frequency") {
-        cfg.simulation_frequency = v.as_u64().unwrap() as u32;
-    }
-    if let Some(v) = k.get("policy_frequency") {
-        cfg.policy_frequency = v.as_u64().unwrap() as u32;
-    }
-    let a = &k["action"];
-    cfg.action = match a["type"].as_str().unwrap() {
-        "DiscreteAction" => {
-            assert_eq!(
-                a["lateral"],
-                Value::Bool(false),
-                "only longitudinal DiscreteAction is ported"
-            );
-            let r = a["acceleration_range"].as_array().unwrap();
-            ActionConfig::Discrete {
-                acceleration_range: (num(&r[0]), num(&r[1])),
-            }
-        }
-        // The artifact's weak-ego-brake action (the generator's subclass of DiscreteAction).
-        "AsymmetricDiscreteAction" => {
-            let r = a["acceleration_range"].as_array().unwrap();
-            ActionConfig::Asymmetric {
-                brake: num(&r[0]),
-                accelerate: num(&r[1]),
-            }
-        }
-        "DiscreteMetaAction" => ActionConfig::Meta {
-            target_speeds: a
-                .get("target_speeds")
-                .map(|t| t.as_array().unwrap().iter().map(num).collect())
-                .unwrap_or_else(|| DEFAULT_TARGET_SPEEDS.to_vec()),
-            lateral: a.get("lateral").and_then(Value::as_bool).unwrap_or(true),
-        },
-        other => panic!("action type {other} not ported"),
-    };
-    match k.get("other_vehicles_type").and_then(Value::as_str) {
-        None => {}
-        Some("__main__.BrakingVehicle") => cfg.traffic.others = OtherVehicles::Braking,
-        Some(other) => panic!("other_vehicles_type {other} not ported"),
-    }
-    // Class attributes the generator sets per case (`Vehicle.MIN_SPEED`,
-    // `BrakingVehicle.MIN_SPEED`; defaults -40 and 0).
-    if let Some(v) = k.get("_vehicle_min_speed") {
-        cfg.min_speed = num(v);
-    }
-    if let Some(v) = k.get("_braking_min_speed") {
-        cfg.traffic.braking_min_speed = num(v);
-    }
-    let range = k["reward_speed_range"].as_array().unwrap();
-    cfg.reward = RewardConfig {
-        collision_reward: num(&k["collision_reward"]),
-        right_lane_reward: num(&k["right_lane_reward"]),
-        high_speed_reward: num(&k["high_speed_reward"]),
-        reward_speed_range: (num(&range[0]), num(&range[1])),
-        normalize_reward: k["normalize_reward"].as_bool().unwrap(),
-    };
-    cfg
+    let base = EnvConfig::preset(env_id).unwrap_or_else(|| panic!("unknown env {env_id}"));
+    highway::dict::apply(&base, &case["config"]).unwrap_or_else(|e| panic!("{env_id}: {e}"))
 }
 
 fn steps(case: &Value, key: &str) -> Vec<usize> {

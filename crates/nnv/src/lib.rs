@@ -20,6 +20,7 @@ mod next_bounds;
 pub mod poly;
 pub mod query;
 pub mod region;
+pub mod report;
 pub mod settings;
 pub mod simplex;
 pub mod spec;

@@ -8,8 +8,10 @@
 //! * [`Controller`] — the NN alone, the VeriPhy-style monitor (fallback: brake), and the JSC
 //!   shield (best-ranked allowed action inside the invariant; the NN outside it).
 //! * [`evaluate`] — the paper's Table 1 experiment on the highway simulator.
+//! * [`model`] — the bundled dL model and its NN controller entry, the monitors' source.
 
 pub mod evaluate;
+pub mod model;
 pub mod monitor;
 pub mod policy;
 

@@ -72,7 +72,7 @@ pub fn seconds(flag: &str, v: f64) -> Result<std::time::Duration, Failure> {
 
 /// The bundled highway model, so that commands have a default model on a fresh clone and from
 /// any working directory.
-pub const BUNDLED_MODEL: &str = include_str!("../../../../models/highway/abz25.kyx");
+pub const BUNDLED_MODEL: &str = shield::model::BUNDLED_MODEL;
 
 /// Parses `path`, or the bundled model when `path` is `None`.
 pub fn load_model(path: Option<&std::path::Path>) -> Result<logic::Archive, Failure> {
@@ -82,7 +82,7 @@ pub fn load_model(path: Option<&std::path::Path>) -> Result<logic::Archive, Fail
             Ok(logic::parse_archive(&p.display().to_string(), &src)?)
         }
         None => Ok(logic::parse_archive(
-            "models/highway/abz25.kyx",
+            shield::model::BUNDLED_MODEL_NAME,
             BUNDLED_MODEL,
         )?),
     }
@@ -90,9 +90,5 @@ pub fn load_model(path: Option<&std::path::Path>) -> Result<logic::Archive, Fail
 
 /// The model entry that defines the NN controller (`NNctrl`), the source of every monitor.
 pub fn nn_controller_entry(archive: &logic::Archive) -> Result<&logic::Entry, Failure> {
-    archive
-        .entries
-        .iter()
-        .find(|e| e.name == "ABZ/NN controller step")
-        .ok_or_else(|| Failure::input("error: the model has no entry \"ABZ/NN controller step\""))
+    shield::model::nn_controller_entry(archive).map_err(|e| Failure::input(format!("error: {e}")))
 }

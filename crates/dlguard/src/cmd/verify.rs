@@ -7,7 +7,7 @@
 //! (`sat`/`unsafe`), 3 undecided, 2 bad input.
 
 use super::{read_file, seconds, CmdResult, Failure};
-use nnv::{Mode, Options, Outcome, Progress, Region, Settings, Verdict};
+use nnv::{Mode, Options, Outcome, Progress, Region, Verdict};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering::Relaxed;
@@ -139,14 +139,10 @@ fn read_network(args: &Args) -> Result<Vec<u8>, Failure> {
 fn network_from(args: &Args, bytes: &[u8]) -> Result<nn::Network, Failure> {
     let net = nn::onnx::from_bytes(bytes)
         .map_err(|e| Failure::input(format!("error: {}: {e}", args.net.display())))?;
-    if net.argmax_stripped && !args.scores {
-        return Err(Failure::input(format!(
-            "error: {}: the graph ends in ArgMax, so its output is an action index, not the {} \
-             scores the property's outputs would refer to; pass --scores to verify the property \
-             against the scores that the ArgMax ranks",
-            args.net.display(),
-            net.output_dim()
-        )));
+    if let Some(why) =
+        nnv::report::argmax_refusal(&net, &args.net.display().to_string(), args.scores)
+    {
+        return Err(Failure::input(format!("error: {why}")));
     }
     if net.argmax_stripped && !args.quiet && !args.json {
         eprintln!(
@@ -160,11 +156,7 @@ fn network_from(args: &Args, bytes: &[u8]) -> Result<nn::Network, Failure> {
 
 /// What the property's outputs refer to (for the JSON report).
 fn network_output(net: &nn::Network) -> &'static str {
-    if net.argmax_stripped {
-        "scores"
-    } else {
-        "outputs"
-    }
+    nnv::report::network_output(net)
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -208,10 +200,7 @@ fn format_f64(v: f64) -> String {
 
 pub fn run(args: Args) -> CmdResult {
     let poly = args.spec.is_some() || args.spec_kyx.is_some();
-    let mut settings = Settings {
-        exact_leaves: !poly,
-        ..Settings::default()
-    };
+    let mut settings = nnv::report::default_settings(poly);
     if let Some(s) = &args.setting {
         settings
             .apply_overrides(s)
@@ -358,15 +347,9 @@ impl RegionWriter {
     }
 }
 
-/// The exit status of a verdict, as for every verdict command: 0 when the property holds
-/// (`unsat`/`safe`, certified), 1 when a counterexample was found (`sat`/`unsafe`; always exactly
-/// checked), 3 when undecided, vacuous, or a "holds" without certificates (`certify=false`).
+/// The exit status of a verdict (`nnv::report::verdict_exit_code`).
 fn verdict_exit_code(verdict: &str, certified: bool) -> i32 {
-    match verdict {
-        "unsat" | "safe" if certified => 0,
-        "sat" | "unsafe" => 1,
-        _ => 3,
-    }
+    nnv::report::verdict_exit_code(verdict, certified)
 }
 
 /// Shows `message()` until `done`: a spinner on a terminal, else (logs, CI) a plain line every
@@ -446,32 +429,9 @@ fn print_outcome(
     network_output: &str,
     written: Option<&certificate::Written>,
 ) {
-    let cex = o.counterexample.as_ref().map(|c| {
-        (
-            c.input
-                .iter()
-                .map(nnv::region::to_f64)
-                .collect::<Vec<f64>>(),
-            c.output
-                .iter()
-                .map(nnv::region::to_f64)
-                .collect::<Vec<f64>>(),
-        )
-    });
+    let cex = nnv::report::counterexample_f64(o);
     if json {
-        let mut obj = serde_json::json!({
-            "verdict": o.verdict.as_str(),
-            "time_s": o.time_s,
-            "branches": o.branches,
-            "lps": o.lps,
-            "regions": {"certain": o.regions_certain, "uncertain": o.regions_uncertain},
-            "counterexample": cex.as_ref().map(|(x, y)| serde_json::json!({"input": x, "output": y})),
-            "network_output": network_output,
-            "certified": o.certified,
-        });
-        if let Verdict::Unknown(reason) | Verdict::Vacuous(reason) = &o.verdict {
-            obj["reason"] = serde_json::Value::String(reason.clone());
-        }
+        let mut obj = nnv::report::outcome_json(o, network_output);
         if let Some(w) = written {
             obj["certificate"] = serde_json::to_value(w).expect("serialises");
         }
@@ -672,31 +632,7 @@ pub(crate) mod verify_poly {
             _ => None,
         };
         if args.json {
-            let mut obj = serde_json::json!({
-                "verdict": outcome.verdict,
-                "time_s": outcome.time_s,
-                "regions": {
-                    "certain": outcome.certain,
-                    "uncertain": outcome.uncertain,
-                    "refuted": outcome.refuted,
-                    "patterns": outcome.patterns,
-                    "leaves": outcome.leaf_regions,
-                    "pieces": outcome.engine_pieces,
-                },
-                "time_breakdown": outcome.time_breakdown,
-                "tiles": outcome.tiles,
-                "cubes": outcome.cubes,
-                "engine_disjuncts": outcome.engine_disjuncts,
-                "engine_branches": outcome.engine_branches,
-                "engine_lps": outcome.engine_lps,
-                "smt_calls": outcome.smt_calls,
-                "skeleton": outcome.skeleton,
-                "network_output": network_output(&net),
-                "certified": outcome.certified,
-            });
-            if let Some(r) = &outcome.reason {
-                obj["reason"] = serde_json::Value::String(r.clone());
-            }
+            let mut obj = nnv::report::poly_outcome_json(&outcome, network_output(&net));
             if let Some(w) = &written {
                 obj["certificate"] = serde_json::to_value(w).expect("serialises");
             }

@@ -304,8 +304,8 @@ fn render_trace(a: &TraceArgs) -> Result<String, Failure> {
             let vals: Vec<f64> = parse_list("obs-seed", s)?;
             let obs: [f64; 25] = vals.try_into().map_err(|v: Vec<f64>| {
                 Failure::input(format!(
-                    "error: --obs-seed: expected 25 values, got {}",
-                    v.len()
+                    "error: --obs-seed: {}",
+                    highway::EnvError::ObservationSeedLength(v.len())
                 ))
             })?;
             let first = env
