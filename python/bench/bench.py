@@ -153,6 +153,13 @@ def main() -> None:
         out[key] = vector_loop(venv, args.vector_calls)
         out[f"vector{args.num_envs}_threads"] = venv.threads
         print(f"HighwayVectorEnv({args.num_envs}, copy={copy}), {venv.threads} threads: {out[key]:,.0f} steps/s", flush=True)
+    if args.dlguard_bin:
+        # The Rust simulator's own rate under the same load (4 IDM cars, 15 Hz): the ceiling.
+        p = subprocess.run([args.dlguard_bin, "sim", "bench", "--json", "--rounds", "3"],
+                           capture_output=True, text=True)
+        if p.returncode == 0:
+            out["rust_sim_bench"] = json.loads(p.stdout)
+            print(f"dlguard sim bench (Rust, same run): {out['rust_sim_bench']}", flush=True)
     if args.highway_env_python:
         here = str(Path(__file__).parent)
         r = highway_env(args.highway_env_python, HE_SINGLE % {"here": here, "config": HE_CONFIG, "steps": args.he_steps})

@@ -167,9 +167,10 @@ impl VectorEnv {
                 )));
             }
         }
-        let chunk = n.div_ceil(self.threads);
-        // One work item per thread: the environments and their rows of every buffer.
-        let mut work = Vec::with_capacity(self.threads);
+        // Work items of a few environments each, several per thread, so that a thread the
+        // operating system holds back has its share stolen instead of delaying the whole step.
+        let chunk = n.div_ceil(4 * self.threads).max(4);
+        let mut work = Vec::with_capacity(n.div_ceil(chunk));
         let (mut slots, mut acts) = (&mut self.slots[..], actions);
         let (mut obs, mut rew) = (out.obs, out.reward);
         let (mut term, mut trunc) = (out.terminated, out.truncated);
