@@ -29,6 +29,13 @@ __all__ = ["HighwayVectorEnv"]
 
 
 def _actions(actions, num_envs: int, n: int) -> np.ndarray:
+    if (
+        type(actions) is np.ndarray
+        and actions.dtype == np.int64
+        and actions.shape == (num_envs,)
+        and actions.flags.c_contiguous
+    ):
+        return actions  # the common case, checked in Rust (range) without a copy
     a = np.asarray(actions)
     if a.dtype.kind not in "iu":
         raise TypeError(
@@ -64,8 +71,9 @@ class HighwayVectorEnv(VectorEnv):
         config: a highway-env config dict, as for :class:`dlguard.HighwayEnv`.
         preset: the base configuration, as for :class:`dlguard.HighwayEnv`.
         threads: worker threads (0: one per core, at most ``num_envs``).
-        copy: return copies of the buffers (default) instead of the buffers themselves, which
-            the next ``step`` overwrites.
+        copy: return copies of the buffers (default) instead of the buffers themselves (the
+            observations, rewards, flags and ``infos`` arrays), which the next ``step``
+            overwrites.
 
     ``reset(seed=s)`` seeds environment ``i`` with ``s + i`` (or ``seed=[s0, s1, ...]``).
     ``infos`` holds ``speed`` and ``crashed`` arrays (with gymnasium's ``_speed``/``_crashed``
@@ -128,11 +136,11 @@ class HighwayVectorEnv(VectorEnv):
         self._core.step(a)
         c = self.copy
         infos = {
-            "speed": self._speed.copy(),
+            "speed": self._speed.copy() if c else self._speed,
             "_speed": self._mask,
-            "crashed": self._crashed.copy(),
+            "crashed": self._crashed.copy() if c else self._crashed,
             "_crashed": self._mask,
-            "_autoreset": self._reset.copy(),
+            "_autoreset": self._reset.copy() if c else self._reset,
         }
         return (
             self._obs.copy() if c else self._obs,
