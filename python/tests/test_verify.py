@@ -1,6 +1,7 @@
 """dlguard.verify and dlguard.prove answer exactly what the command line answers."""
 
 import json
+import os
 import subprocess
 
 import numpy as np
@@ -104,3 +105,23 @@ def test_prove_the_bundled_model_entry():
             (e["name"], e["status"]) for e in cli["entries"]
         ]
         assert [sorted(e) for e in out["entries"]] == [sorted(e) for e in cli["entries"]]
+
+
+@pytest.mark.skipif(
+    os.environ.get("DLGUARD_SLOW_TESTS") != "1",
+    reason="SKIP: slow (about 2 min under load); DLGUARD_SLOW_TESTS=1 runs it (.ci/run does)",
+)
+def test_verify_polynomial_property_equals_the_cli():
+    """The paper's full NN property on the committed proved-safe network (about 25 s each on
+    an idle machine): the same verdict, certification and counts as `dlguard verify --json`."""
+    p = REPO / "models" / "highway" / "nn-interface"
+    net = REPO / "nets" / "verified.onnx"
+    args = dict(spec=p / "all-cars-property.txt", fixed=p / "fixed-bmin", mapping=p / "mapping")
+    ours = dlguard.verify(net, all_regions=True, **args)
+    assert ours["verdict"] == "safe" and ours["certified"] is True and ours["exit_code"] == 0
+    assert ours["region_list"] == [], "refuted leaves are not returned"
+    cli, code = _cli_json(["verify", "--net", str(net), "--spec", str(args["spec"]), "--fixed", str(args["fixed"]),
+                           "--mapping", str(args["mapping"]), "--all-regions", "--quiet"])
+    assert code == 0
+    drop = ("time_s", "time_breakdown", "exit_code", "region_list")
+    assert {k: v for k, v in cli.items() if k not in drop} == {k: v for k, v in ours.items() if k not in drop}

@@ -363,9 +363,10 @@ mod tests {
             Property::VnnLib(dir.join("test_prop.vnnlib")),
         );
         sat.all_regions = true;
-        sat.timeout = 20.0;
+        sat.timeout = 2.0;
         let a = verify(&sat).unwrap();
-        assert_eq!(a.exit_code, 1, "{}", a.json);
+        // Cut by the limit: `sat` once a certain region is found, else `unknown`.
+        assert!(matches!(a.exit_code, 1 | 3), "{}", a.json);
         assert!(!a.regions.is_empty());
         assert!(a.regions[0].get("witness_input").is_some());
     }

@@ -380,11 +380,9 @@ mod tests {
             let catch_up: Vec<bool> = (0..n).map(|i| b.reset[i]).collect();
             if catch_up.iter().any(|&c| c) {
                 next.step(&[2, 2, 2], a.buffers()).unwrap();
-                for i in 0..n {
-                    if catch_up[i] {
-                        assert!(a.reset[i]);
-                        assert_eq!(&a.obs[25 * i..25 * i + 25], &b.obs[25 * i..25 * i + 25]);
-                    }
+                for (i, _) in catch_up.iter().enumerate().filter(|(_, &c)| c) {
+                    assert!(a.reset[i]);
+                    assert_eq!(&a.obs[25 * i..25 * i + 25], &b.obs[25 * i..25 * i + 25]);
                 }
                 break;
             }
