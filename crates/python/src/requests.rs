@@ -7,8 +7,8 @@
 //! refuse the same input with the command line's message (without its `error: ` prefix).
 
 use crate::GlueError;
-use logic::ncubev::{Source, Spec};
 use nnv::poly::{PolyOptions, PolyProgress, PolyRegion};
+use nnv::report::PropertyError;
 use nnv::{Mode, Options, Progress, Region};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -168,44 +168,27 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
         } => {
             let formula_name = spec.display().to_string();
             let formula_text = read(spec)?;
-            let fixed_text = match fixed {
-                Some(p) => read(p)?,
-                None => String::new(),
-            };
-            let fixed_name = fixed
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_else(|| "(no --fixed)".into());
+            let fixed_text = fixed.as_deref().map(read).transpose()?;
+            let fixed_name = fixed.as_ref().map(|p| p.display().to_string());
             let mapping_text = read(mapping)?;
-            let ncubev = Spec::load(
-                Source {
-                    name: &formula_name,
-                    text: &formula_text,
-                },
-                Source {
-                    name: &fixed_name,
-                    text: &fixed_text,
-                },
-                Source {
-                    name: &mapping.display().to_string(),
-                    text: &mapping_text,
-                },
-            )?;
-            let poly = nnv::poly::PolySpec::from_ncubev(&ncubev)
-                .map_err(|e| GlueError::value(format!("{formula_name}: {e}")))?;
+            let property = nnv::report::ncubev_property(
+                (&formula_name, &formula_text),
+                fixed_name.as_deref().zip(fixed_text.as_deref()),
+                (&mapping.display().to_string(), &mapping_text),
+            )
+            .map_err(|e| match e {
+                PropertyError::Parse(d) => GlueError::from(d),
+                PropertyError::Unsupported(why) => GlueError::value(why),
+            })?;
+            let poly = property.spec;
             let net = network(req)?;
             let smt_timeout = seconds("--smt-timeout", req.smt_timeout)?;
-            if !(req.max_gap.is_finite() && req.max_gap > 0.0) {
-                return Err(GlueError::value(format!(
-                    "--max-gap {}: need a fraction > 0",
-                    req.max_gap
-                )));
-            }
+            let max_gap = nnv::report::check_max_gap(req.max_gap).map_err(GlueError::value)?;
             let opts = PolyOptions {
                 threads: req.threads,
                 timeout,
                 smt_timeout,
-                max_gap: req.max_gap,
+                max_gap,
                 settings,
                 no_smt: req.no_smt,
                 certificate: false,

@@ -473,8 +473,8 @@ fn print_outcome(
 /// `verify --spec` / `--spec-kyx`: polynomial properties, every counterexample region.
 pub(crate) mod verify_poly {
     use super::{network_output, read_file, Args, CmdResult, Failure};
-    use logic::ncubev::{Source, Spec};
     use nnv::poly::{PolyOptions, PolyProgress, PolyRegion, PolySpec};
+    use nnv::report::PropertyError;
     use std::path::Path;
     use std::sync::atomic::Ordering::Relaxed;
     use std::time::Duration;
@@ -520,42 +520,24 @@ pub(crate) mod verify_poly {
         mapping_path: &Path,
         quiet: bool,
     ) -> Result<(PolySpec, Vec<u8>), Failure> {
-        let fixed_text = match fixed {
-            Some(p) => read_file(p)?,
-            None => String::new(),
-        };
-        let fixed_name = fixed
-            .map(|p| p.display().to_string())
-            .unwrap_or_else(|| "(no --fixed)".into());
+        let fixed_text = fixed.map(read_file).transpose()?;
+        let fixed_name = fixed.map(|p| p.display().to_string());
         let mapping_text = read_file(mapping_path)?;
-        let spec = Spec::load(
-            Source {
-                name: formula_name,
-                text: formula_text,
-            },
-            Source {
-                name: &fixed_name,
-                text: &fixed_text,
-            },
-            Source {
-                name: &mapping_path.display().to_string(),
-                text: &mapping_text,
-            },
-        )?;
-        for w in &spec.warnings {
+        let property = nnv::report::ncubev_property(
+            (formula_name, formula_text),
+            fixed_name.as_deref().zip(fixed_text.as_deref()),
+            (&mapping_path.display().to_string(), &mapping_text),
+        )
+        .map_err(|e| match e {
+            PropertyError::Parse(d) => Failure::from(d),
+            PropertyError::Unsupported(why) => Failure::input(format!("error: {why}")),
+        })?;
+        for w in &property.warnings {
             if !quiet {
                 eprintln!("{w}");
             }
         }
-        let poly = PolySpec::from_ncubev(&spec)
-            .map_err(|e| Failure::input(format!("error: {formula_name}: {e}")))?;
-        let bytes = [
-            formula_text.as_bytes(),
-            fixed_text.as_bytes(),
-            mapping_text.as_bytes(),
-        ]
-        .join(&0u8);
-        Ok((poly, bytes))
+        Ok((property.spec, property.bytes))
     }
 
     pub fn run(args: &Args, settings: nnv::Settings, timeout: Option<Duration>) -> CmdResult {
@@ -579,17 +561,13 @@ pub(crate) mod verify_poly {
             }
         }
         let smt_timeout = super::super::seconds("--smt-timeout", args.smt_timeout)?;
-        if !(args.max_gap.is_finite() && args.max_gap > 0.0) {
-            return Err(Failure::input(format!(
-                "error: --max-gap {}: need a fraction > 0",
-                args.max_gap
-            )));
-        }
+        let max_gap = nnv::report::check_max_gap(args.max_gap)
+            .map_err(|why| Failure::input(format!("error: {why}")))?;
         let opts = PolyOptions {
             threads: args.threads,
             timeout,
             smt_timeout,
-            max_gap: args.max_gap,
+            max_gap,
             settings,
             no_smt: args.no_smt,
             certificate: args.certificate.is_some(),
