@@ -16,6 +16,7 @@ pub mod certify;
 pub mod engine;
 pub mod exact;
 pub mod lp;
+pub mod lp_project;
 mod next_bounds;
 pub mod poly;
 pub mod query;

@@ -27,6 +27,15 @@ pub struct Settings {
     /// When the box test on the over-approximation is inconclusive, solve one LP over the star
     /// with the relaxed output constraints.
     pub overapprox_lp: bool,
+    /// Skip that LP when one of the star's known points (its pool of LP solutions and
+    /// witnesses, and its box-contraction points) satisfies every relaxed output row: the LP is
+    /// feasible then and could not exclude the disjunct. Only ever skips an exclusion attempt,
+    /// so it cannot make a verdict less conservative.
+    pub overapprox_point_skip: bool,
+    /// Project the inputs whose (relaxed) box is a point out of the search's LPs before solving
+    /// them (`crate::lp_project`): a smaller LP that is a relaxation of the original, so its
+    /// infeasibility, its lower bounds and its multipliers are valid for the original.
+    pub lp_project_narrow: bool,
     /// Take the neurons of a layer in the order of a split score from the over-approximation
     /// (sensitivity of the closest output bound times the relaxation gap) instead of by index.
     pub split_by_score: bool,
@@ -97,6 +106,8 @@ impl Default for Settings {
             overapprox_every_split: true,
             backsub_bounds: true,
             overapprox_lp: true,
+            overapprox_point_skip: true,
+            lp_project_narrow: true,
             contract_box: true,
             contract_max_inputs: 12,
             input_split_depth: 12,
@@ -139,6 +150,8 @@ impl Settings {
                 "overapprox" => self.overapprox = b()?,
                 "overapprox_every_split" => self.overapprox_every_split = b()?,
                 "overapprox_lp" => self.overapprox_lp = b()?,
+                "overapprox_point_skip" => self.overapprox_point_skip = b()?,
+                "lp_project_narrow" => self.lp_project_narrow = b()?,
                 "backsub_bounds" => self.backsub_bounds = b()?,
                 "contract_box" => self.contract_box = b()?,
                 "split_by_score" => self.split_by_score = b()?,

@@ -72,12 +72,17 @@ impl Search<'_> {
         self.progress.lps_by_kind[kind as usize].fetch_add(1, Relaxed);
         self.progress.lp_rows.fetch_add(rows.len() as u64, Relaxed);
         let t = Instant::now();
-        let r = self.lp.minimise_with_duals(&Lp {
+        let lp = Lp {
             lo,
             hi,
             rows,
             objective,
-        });
+        };
+        let r = if self.settings.lp_project_narrow {
+            crate::lp_project::minimise_projected(self.lp, &lp)
+        } else {
+            self.lp.minimise_with_duals(&lp)
+        };
         self.progress
             .lp_nanos
             .fetch_add(t.elapsed().as_nanos() as u64, Relaxed);

@@ -263,7 +263,7 @@ impl Search<'_> {
     }
 
     /// Keeps a point of the star (at most `point_pool`, the oldest dropped first).
-    fn add_point(&self, star: &mut Star, x: Vec<f64>) {
+    pub(super) fn add_point(&self, star: &mut Star, x: Vec<f64>) {
         if star.points.len() >= self.settings.point_pool.max(1) {
             star.points.remove(0);
         }

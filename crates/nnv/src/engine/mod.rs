@@ -103,6 +103,9 @@ pub struct Progress {
     pub groups_started: AtomicU64,
     /// Neurons decided by earlier LPs' multipliers instead of an LP (see `Settings::dual_pool`).
     pub dual_fixes: AtomicU64,
+    /// Over-approximation LPs not solved because a known point of the star met every row
+    /// (see `Settings::overapprox_point_skip`).
+    pub lps_skipped: AtomicU64,
 }
 
 /// What an LP of the search is for (for the statistics in [`Progress::lps_by_kind`]).

@@ -111,9 +111,14 @@ impl Search<'_> {
         let score = self.settings.split_by_score && layer.relu;
         let mut scores = vec![0.0; if score { layer.outputs } else { 0 }];
         let live = std::mem::take(&mut star.live);
+        let mut found = Vec::new();
         for &di in &live {
             let d = &self.group.disjuncts[di];
-            let closest = match self.disjunct_kept(star, &bounds, &mut rigorous, d, score) {
+            let kept = self.disjunct_kept(star, &bounds, &mut rigorous, d, score, &mut found);
+            for x in found.drain(..) {
+                self.add_point(star, x);
+            }
+            let closest = match kept {
                 Ok(closest) => closest,
                 Err((bounds, by)) => {
                     let next_relax = match bounds {
@@ -155,6 +160,7 @@ impl Search<'_> {
         rigorous: &mut Rigorous,
         d: &GroupDisjunct,
         score: bool,
+        found: &mut Vec<Vec<f64>>,
     ) -> Result<Vec<f64>, (cert::BoundsMethod, cert::ExcludedBy)> {
         let n = self.n_in();
         let tol = self.settings.tolerance;
@@ -184,20 +190,54 @@ impl Search<'_> {
                 b: r.rhs - f[n] + margin,
             });
         }
-        if self.settings.overapprox_lp && !lp_rows.is_empty() {
+        if self.settings.overapprox_lp
+            && !lp_rows.is_empty()
+            && !self.known_point_meets(star, &lp_rows)
+        {
             let (rlo, rhi) = self.relaxed_box(lo, hi);
             let mut rows = self.relaxed(&star.rows);
             rows.extend(lp_rows);
             let (out, y) = self.solve_duals(LpKind::Overapprox, &rlo, &rhi, &rows, &vec![0.0; n]);
-            if out == LpOutcome::Infeasible {
-                if let Some((method, y)) =
-                    self.overapprox_lp_proved(star, rigorous, d, &rlo, &rhi, &y)
-                {
-                    return Err((method, cert::ExcludedBy::Y(cert::sparse(&y))));
+            match out {
+                LpOutcome::Infeasible => {
+                    if let Some((method, y)) =
+                        self.overapprox_lp_proved(star, rigorous, d, &rlo, &rhi, &y)
+                    {
+                        return Err((method, cert::ExcludedBy::Y(cert::sparse(&y))));
+                    }
                 }
+                // A point of the star meeting this disjunct's rows: it lets later
+                // over-approximations of the star and its children skip their LP.
+                LpOutcome::Optimal { x, .. } if self.settings.overapprox_point_skip => {
+                    found.push(x)
+                }
+                _ => {}
             }
         }
         Ok(closest.1)
+    }
+
+    /// Whether a point the star already holds satisfies every one of `rows` (the disjunct's
+    /// relaxed output rows): then the over-approximation LP is feasible and cannot exclude the
+    /// disjunct, so it is not solved. The points lie in the star's (relaxed) polytope by
+    /// construction; if one does not quite, the only effect is a skipped exclusion attempt,
+    /// i.e. more work later, never a lost region.
+    fn known_point_meets(&self, star: &Star, rows: &[Row]) -> bool {
+        if !self.settings.overapprox_point_skip {
+            return false;
+        }
+        let meets = |p: &Vec<f64>| rows.iter().all(|r| super::star::dot(&r.a, p) <= r.b);
+        let hit = star
+            .points
+            .iter()
+            .chain(star.box_points.iter().flatten())
+            .any(meets);
+        if hit {
+            self.progress
+                .lps_skipped
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        hit
     }
 
     /// The rigorous linear lower bounds of every row of a disjunct on the star (building the
