@@ -95,6 +95,78 @@ fn random_networks_agree_with_milp() {
     );
 }
 
+/// Pinned inputs (a box that is a point, as in the paper's specifications) are what the LP
+/// projection (`lp_project_narrow`) removes and what lets known points skip LPs
+/// (`overapprox_point_skip`): with both on, off, and certification on or off, the verdict is
+/// the MILP's.
+#[test]
+fn pinned_inputs_agree_with_milp_with_and_without_projection() {
+    let mut rng = Rng(0x0bad_cafe_1234_5679);
+    let (mut sat, mut unsat) = (0, 0);
+    for case in 0..100 {
+        let n_in = 2 + case % 4;
+        let hidden: Vec<usize> = (0..1 + case % 2)
+            .map(|_| 2 + (rng.next() * 5.0) as usize)
+            .collect();
+        let n_out = 1 + (rng.next() * 3.0) as usize;
+        let net = random_net(&mut rng, n_in, &hidden, n_out);
+        // At least one input free and one pinned.
+        let pin = |i: usize| i % 2 == 1;
+        let (spec, boxes, disjuncts) = random_spec_pinned(&mut rng, &net, &pin);
+        let t = disjuncts
+            .iter()
+            .map(|d| milp_min_violation(&net, &boxes, d))
+            .fold(f64::INFINITY, f64::min);
+        let mut verdicts = Vec::new();
+        for (project, skip, certify) in [
+            (true, true, true),
+            (false, false, true),
+            (true, true, false),
+            (true, false, true),
+        ] {
+            let opts = nnv::Options {
+                threads: 1,
+                settings: nnv::Settings {
+                    lp_project_narrow: project,
+                    overapprox_point_skip: skip,
+                    certify,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let (o, _) = run_lp(&net, &spec, &opts, &nnv::simplex::DenseSimplex);
+            if let Some(c) = &o.counterexample {
+                assert!(
+                    check_counterexample(&net, &spec, &c.input),
+                    "case {case}: counterexample fails"
+                );
+            }
+            verdicts.push(((project, skip, certify), o.verdict));
+        }
+        if t.abs() < 1e-6 {
+            continue;
+        }
+        let expected = if t < 0.0 {
+            sat += 1;
+            Verdict::Sat
+        } else {
+            unsat += 1;
+            Verdict::Unsat
+        };
+        for (switches, v) in verdicts {
+            assert_eq!(
+                v, expected,
+                "case {case}: (project, skip, certify) = {switches:?}, MILP min violation {t}"
+            );
+        }
+    }
+    eprintln!("pinned inputs: {sat} sat, {unsat} unsat");
+    assert!(
+        sat >= 10 && unsat >= 10,
+        "too one-sided: {sat} sat / {unsat} unsat"
+    );
+}
+
 #[test]
 fn all_regions_are_real_and_cover_sampled_counterexamples() {
     all_regions_check(0);

@@ -10,7 +10,8 @@
 use crate::single::Single;
 use crate::GlueError;
 use highway::EnvConfig;
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// The output rows of one step, one entry (or 25 for `obs`) per environment.
 pub struct Buffers<'a> {
@@ -38,7 +39,9 @@ struct Slot {
 
 pub struct VectorEnv {
     slots: Vec<Slot>,
-    pool: rayon::ThreadPool,
+    /// The worker threads besides the calling one (`None` for one thread: the caller steps
+    /// every environment).
+    pool: Option<rayon::ThreadPool>,
     threads: usize,
     n_actions: usize,
     is_reset: bool,
@@ -58,10 +61,15 @@ impl VectorEnv {
             threads
         }
         .min(num_envs);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| GlueError::runtime(format!("cannot start worker threads: {e}")))?;
+        let pool = if threads > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads - 1)
+                .build()
+                .map_err(|e| GlueError::runtime(format!("cannot start worker threads: {e}")))?;
+            Some(pool)
+        } else {
+            None
+        };
         let slots = (0..num_envs)
             .map(|_| {
                 Ok(Slot {
@@ -167,8 +175,10 @@ impl VectorEnv {
                 )));
             }
         }
-        // Work items of a few environments each, several per thread, so that a thread the
-        // operating system holds back has its share stolen instead of delaying the whole step.
+        // Work items of a few environments each, several per thread, taken in turn by whichever
+        // thread is free (the calling thread included), so that a thread the operating system
+        // holds back, or a worker still waking up, has its share taken by the others instead
+        // of delaying the whole step.
         let chunk = n.div_ceil(4 * self.threads).max(4);
         let mut work = Vec::with_capacity(n.div_ceil(chunk));
         let (mut slots, mut acts) = (&mut self.slots[..], actions);
@@ -176,7 +186,6 @@ impl VectorEnv {
         let (mut term, mut trunc) = (out.terminated, out.truncated);
         let (mut speed, mut crashed, mut reset) = (out.speed, out.crashed, out.reset);
         let mut fin = out.final_obs;
-        let same_step = self.same_step;
         while !slots.is_empty() {
             let k = chunk.min(slots.len());
             let (s0, s1) = slots.split_at_mut(k);
@@ -189,49 +198,108 @@ impl VectorEnv {
             let (c0, c1) = crashed.split_at_mut(k);
             let (z0, z1) = reset.split_at_mut(k);
             let (f0, f1) = fin.split_at_mut(25 * k);
-            work.push((s0, a0, o0, r0, t0, u0, v0, c0, z0, f0));
+            work.push(Mutex::new(Some(Chunk {
+                slots: s0,
+                actions: a0,
+                out: Buffers {
+                    obs: o0,
+                    reward: r0,
+                    terminated: t0,
+                    truncated: u0,
+                    speed: v0,
+                    crashed: c0,
+                    reset: z0,
+                    final_obs: f0,
+                },
+            })));
             (slots, acts, obs, rew, fin) = (s1, a1, o1, r1, f1);
             (term, trunc, speed, crashed, reset) = (t1, u1, v1, c1, z1);
         }
-        let results: Vec<Result<(), GlueError>> = self.pool.install(|| {
-            work.into_par_iter()
-                .map(|(s, a, o, r, t, u, v, c, z, f)| {
-                    for i in 0..s.len() {
-                        let slot = &mut s[i];
-                        let row = &mut o[25 * i..25 * i + 25];
-                        if slot.needs_reset {
-                            row.copy_from_slice(&slot.env.reset(None, None)?);
-                            r[i] = 0.0;
-                            t[i] = false;
-                            u[i] = false;
-                            let ego = slot.env.env().cars()[0];
-                            v[i] = ego.v;
-                            c[i] = ego.crashed;
-                            z[i] = true;
-                            slot.needs_reset = false;
-                        } else {
-                            let res = slot.env.step(a[i] as usize)?;
-                            row.copy_from_slice(&res.obs);
-                            r[i] = res.reward;
-                            t[i] = res.terminated;
-                            u[i] = res.truncated;
-                            v[i] = res.info.speed;
-                            c[i] = res.info.crashed;
-                            z[i] = false;
-                            slot.needs_reset = res.terminated || res.truncated;
-                            if same_step && slot.needs_reset {
-                                f[25 * i..25 * i + 25].copy_from_slice(&res.obs);
-                                row.copy_from_slice(&slot.env.reset(None, None)?);
-                                z[i] = true;
-                                slot.needs_reset = false;
-                            }
-                        }
-                    }
-                    Ok(())
-                })
-                .collect()
-        });
-        results.into_iter().collect()
+        let same_step = self.same_step;
+        let next = AtomicUsize::new(0);
+        let first_error: Mutex<Option<(usize, GlueError)>> = Mutex::new(None);
+        // Takes chunks until none is left; the first error (by chunk index) is kept, so the
+        // error reported does not depend on the timing.
+        let take_chunks = || loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(cell) = work.get(i) else { break };
+            let Some(c) = cell.lock().expect("a chunk lock").take() else {
+                continue;
+            };
+            if let Err(e) = c.step(same_step) {
+                let mut first = first_error.lock().expect("the error lock");
+                if first.as_ref().is_none_or(|(j, _)| i < *j) {
+                    *first = Some((i, e));
+                }
+            }
+        };
+        match &self.pool {
+            Some(pool) => pool.in_place_scope(|scope| {
+                for _ in 0..pool.current_num_threads() {
+                    scope.spawn(|_| take_chunks());
+                }
+                take_chunks();
+            }),
+            None => take_chunks(),
+        }
+        match first_error.into_inner().expect("the error lock") {
+            Some((_, e)) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A few consecutive environments and their rows of the output buffers.
+struct Chunk<'a> {
+    slots: &'a mut [Slot],
+    actions: &'a [i64],
+    out: Buffers<'a>,
+}
+
+impl Chunk<'_> {
+    /// Steps (or, after an episode's end, resets) each environment of the chunk.
+    fn step(self, same_step: bool) -> Result<(), GlueError> {
+        let Buffers {
+            obs: o,
+            reward: r,
+            terminated: t,
+            truncated: u,
+            speed: v,
+            crashed: c,
+            reset: z,
+            final_obs: f,
+        } = self.out;
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let row = &mut o[25 * i..25 * i + 25];
+            if slot.needs_reset {
+                row.copy_from_slice(&slot.env.reset(None, None)?);
+                r[i] = 0.0;
+                t[i] = false;
+                u[i] = false;
+                let ego = slot.env.env().cars()[0];
+                v[i] = ego.v;
+                c[i] = ego.crashed;
+                z[i] = true;
+                slot.needs_reset = false;
+            } else {
+                let res = slot.env.step(self.actions[i] as usize)?;
+                row.copy_from_slice(&res.obs);
+                r[i] = res.reward;
+                t[i] = res.terminated;
+                u[i] = res.truncated;
+                v[i] = res.info.speed;
+                c[i] = res.info.crashed;
+                z[i] = false;
+                slot.needs_reset = res.terminated || res.truncated;
+                if same_step && slot.needs_reset {
+                    f[25 * i..25 * i + 25].copy_from_slice(&res.obs);
+                    row.copy_from_slice(&slot.env.reset(None, None)?);
+                    z[i] = true;
+                    slot.needs_reset = false;
+                }
+            }
+        }
+        Ok(())
     }
 }
 

@@ -54,13 +54,27 @@ pub fn le(expr: LinearExpr) -> Formula {
 pub type Atoms = Vec<(Vec<f64>, f64)>;
 
 pub fn random_spec(rng: &mut Rng, net: &Network) -> (Spec, Vec<(f64, f64)>, Vec<Atoms>) {
+    random_spec_pinned(rng, net, &|_| false)
+}
+
+/// [`random_spec`] with the inputs `pinned(i)` fixed to a point (`lo == hi`), as the paper's
+/// specifications fix absent cars and constants.
+pub fn random_spec_pinned(
+    rng: &mut Rng,
+    net: &Network,
+    pinned: &dyn Fn(usize) -> bool,
+) -> (Spec, Vec<(f64, f64)>, Vec<Atoms>) {
     let n_in = net.input_dim();
     let n_out = net.output_dim();
     let boxes: Vec<(f64, f64)> = (0..n_in)
-        .map(|_| {
+        .map(|i| {
             let c = rng.coarse(-1.0, 1.0);
             let r = rng.coarse(0.1, 1.0);
-            (c - r, c + r)
+            if pinned(i) {
+                (c, c)
+            } else {
+                (c - r, c + r)
+            }
         })
         .collect();
     // Pick thresholds around sampled output values so both verdicts occur.
