@@ -8,6 +8,8 @@ use common::{read_json_lines, repo_file, scratch, spec_export, write, Cmd, NN_MO
 
 const VERIFIED_CONFIG: &str = include_str!("../../../configs/train/verified.toml");
 const PROPERTY: &str = "models/highway/nn-interface/all-cars-property.txt";
+/// The 2-car property (the paper's set-up for its first network), Bmin = 3 with `fixed`.
+const TWO_CARS_PROPERTY: &str = "models/highway/nn-interface/two-cars-property.txt";
 const FIXED: &str = "models/highway/nn-interface/fixed-bmin";
 const MAPPING: &str = "models/highway/nn-interface/mapping";
 
@@ -148,40 +150,46 @@ fn bad_loop_configurations_are_refused_with_exit_2() {
     .assert_stderr("--rounds");
 }
 
-#[test]
-fn committed_property_is_the_models_export() {
-    let dir = scratch("verify_loop_property");
-    let r = spec_export(
-        "models/highway/abz25.kyx",
-        "models/highway/nn-interface/all-cars-bounds.txt",
-    )
-    .run();
+/// A committed property file equals the model's export with the given input bounds.
+fn assert_property_is_the_models_export(property: &str, bounds: &str) {
+    let dir = scratch(&format!("verify_loop_property_{}", property.replace('/', "_")));
+    let r = spec_export("models/highway/abz25.kyx", bounds).run();
     r.assert_code(0);
     let kyx = write(&dir, "monitor.kyx", &r.stdout);
     let p = Cmd::new(&["parse", &kyx, "--problem", NN_MONITOR_ENTRY]).run();
     p.assert_code(0);
     assert_eq!(
         p.stdout,
-        std::fs::read_to_string(repo_file(PROPERTY)).unwrap(),
-        "the committed property differs from the model's export"
+        std::fs::read_to_string(repo_file(property)).unwrap(),
+        "the committed property {property} differs from the model's export"
     );
 }
 
-/// The committed network's verdict, re-verified (about a minute), and the committed
-/// certificate re-checked by the independent checker (about a minute).
 #[test]
-#[ignore = "slow: verifies nets/verified.onnx over all regions and checks its certificate"]
-fn committed_verified_network_is_safe_and_its_certificate_checks() {
-    let dir = scratch("verify_loop_committed");
+fn committed_properties_are_the_models_exports() {
+    assert_property_is_the_models_export(
+        PROPERTY,
+        "models/highway/nn-interface/all-cars-bounds.txt",
+    );
+    assert_property_is_the_models_export(
+        TWO_CARS_PROPERTY,
+        "models/highway/nn-interface/two-cars-bounds.txt",
+    );
+}
+
+/// A committed network's verdict against a property, re-verified with a fresh certificate, and
+/// both that certificate and the committed one checked by the independent checker.
+fn assert_committed_network_is_safe(net: &str, committed_cert: &str, property: &str, fixed: &str) {
+    let dir = scratch(&format!("verify_loop_committed_{}", net.replace('/', "_")));
     let cert = dir.join("again.cert.gz").display().to_string();
     let r = Cmd::new(&[
         "verify",
         "--net",
-        "nets/verified.onnx",
+        net,
         "--spec",
-        PROPERTY,
+        property,
         "--fixed",
-        FIXED,
+        fixed,
         "--mapping",
         MAPPING,
         "--all-regions",
@@ -195,12 +203,12 @@ fn committed_verified_network_is_safe_and_its_certificate_checks() {
     .run();
     r.assert_code(0);
     let j: serde_json::Value = serde_json::from_str(&r.stdout).expect("json");
-    assert_eq!(j["verdict"], "safe");
-    assert_eq!(j["certificate"]["open_regions"], 0);
+    assert_eq!(j["verdict"], "safe", "{net}");
+    assert_eq!(j["certificate"]["open_regions"], 0, "{net}");
     let text = |p: &str| std::fs::read_to_string(repo_file(p)).unwrap();
-    let (formula, fixed, mapping) = (text(PROPERTY), text(FIXED), text(MAPPING));
-    let onnx = std::fs::read(repo_file("nets/verified.onnx")).unwrap();
-    for c in [repo_file("nets/verified.cert.gz"), cert] {
+    let (formula, fixed, mapping) = (text(property), text(fixed), text(MAPPING));
+    let onnx = std::fs::read(repo_file(net)).unwrap();
+    for c in [repo_file(committed_cert), cert] {
         let bytes = certcheck::gunzip(&c, std::fs::read(&c).unwrap()).unwrap();
         let s = certcheck::check_property(
             &onnx,
@@ -215,4 +223,27 @@ fn committed_verified_network_is_safe_and_its_certificate_checks() {
         .unwrap_or_else(|e| panic!("{c}: {e:?}"));
         assert!(s.regions.is_empty(), "{c}: open regions");
     }
+}
+
+/// The improved regime's verified network (about a minute to verify, a minute to check).
+#[test]
+#[ignore = "slow: verifies nets/verified.onnx over all regions and checks its certificate"]
+fn committed_verified_network_is_safe_and_its_certificate_checks() {
+    assert_committed_network_is_safe(
+        "nets/verified.onnx",
+        "nets/verified.cert.gz",
+        PROPERTY,
+        FIXED,
+    );
+}
+
+/// The first regime's verified 25-64-64-3 network, 2-car property, Bmin = 3 (under a second).
+#[test]
+fn committed_first_regime_verified_network_is_safe_and_its_certificate_checks() {
+    assert_committed_network_is_safe(
+        "nets/verified-first.onnx",
+        "nets/verified-first.cert.gz",
+        TWO_CARS_PROPERTY,
+        "models/highway/nn-interface/fixed",
+    );
 }
