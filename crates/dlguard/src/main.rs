@@ -30,6 +30,8 @@ enum Command {
     Sim(cmd::sim::SimCommand),
     /// Verify a ReLU network against a VNN-LIB or NCubeV specification.
     Verify(cmd::verify::Args),
+    /// Merge the parts of a sharded `verify --shard K/N` run into what one process writes.
+    Merge(cmd::merge::Args),
     /// Prove archive entries (loop invariants, ODE solutions, refinement; Z3, optionally cross-checked by cvc5).
     Prove(cmd::prove::Args),
     /// Synthesise a ModelPlex monitor from a model (and check it against a given formula).
@@ -68,6 +70,7 @@ fn run(cli: Cli) -> i32 {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Sim(a) => cmd::sim::run(a),
         Command::Verify(a) => cmd::verify::run(a),
+        Command::Merge(a) => cmd::merge::run(a),
         Command::Prove(a) => cmd::prove::run(a),
         Command::Monitor(a) => cmd::monitor::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),

@@ -332,6 +332,29 @@ pub fn write(
     onnx: &[u8],
     spec: &[u8],
 ) -> Result<Vec<u8>, String> {
+    write_part(body, net_inputs, layers, (onnx, spec), None)
+}
+
+/// A sharded run's part of a certificate (`crate::shard`): which shard, of how many input
+/// groups, and the run's fingerprint. Written into the header as `"shard"`, a field the checker
+/// does not know, so that the part (which holds the proof trees of its own groups only) is never
+/// accepted as a proof of the whole property; `dlguard merge` splices the parts into the whole
+/// run's certificate.
+#[derive(Clone, Debug)]
+pub struct PartHeader {
+    pub shard: crate::shard::Shard,
+    pub items: usize,
+    pub fingerprint: String,
+}
+
+/// [`write`], with the header of a shard's part when `part` is given.
+pub fn write_part(
+    body: &Body,
+    net_inputs: usize,
+    layers: &[(usize, bool)],
+    (onnx, spec): (&[u8], &[u8]),
+    part: Option<&PartHeader>,
+) -> Result<Vec<u8>, String> {
     if let Some(i) = body.groups.iter().position(|g| !g.root.complete()) {
         return Err(format!(
             "the proof tree of input group {i} is incomplete (the search stopped early)"
@@ -352,6 +375,15 @@ pub fn write(
         "spec": {"fnv64": format!("{:016x}", fnv64(spec))},
         "body": {"bytes": text.len(), "fnv64": format!("{:016x}", fnv64(&text))},
     });
+    let mut header = header;
+    if let Some(p) = part {
+        header["shard"] = serde_json::json!({
+            "index": p.shard.index,
+            "count": p.shard.count,
+            "items": p.items,
+            "fingerprint": p.fingerprint,
+        });
+    }
     let mut out = serde_json::to_vec(&header).map_err(|e| e.to_string())?;
     out.push(b'\n');
     out.extend(text);

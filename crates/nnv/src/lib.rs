@@ -8,7 +8,8 @@
 //! * [`exact`]: exact phase rows and affine map of a leaf region from its activation pattern.
 //! * [`lp`]: the LP trait and the `good_lp`/`microlp` backend.
 //! * [`simplex`]: the dense dual simplex used by default (the library backend cross-checks it).
-//! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts.
+//! * [`verify`]: the entry point tying them together, with rayon parallelism and timeouts;
+//!   [`verify_part`] searches one [`shard::Shard`] of its input groups (the unit of sharding).
 
 pub mod attack;
 pub mod cert;
@@ -22,6 +23,7 @@ pub mod query;
 pub mod region;
 pub mod report;
 pub mod settings;
+pub mod shard;
 pub mod simplex;
 pub mod spec;
 pub mod vnnlib;
@@ -142,6 +144,32 @@ pub fn verify(
     progress: &Progress,
     on_region: &(dyn Fn(Region) + Sync),
 ) -> Result<Outcome, VerifyError> {
+    verify_part(
+        net,
+        spec,
+        options,
+        shard::Shard::WHOLE,
+        lp,
+        progress,
+        on_region,
+    )
+}
+
+/// [`verify`] restricted to one shard: only the input groups that `part` covers
+/// ([`shard::Shard::covers`], by the group's index in [`query::groups`]' order, which the
+/// specification alone fixes) are searched, each exactly as the whole run searches it (groups
+/// are searched one after another and share nothing but the deadline and, in
+/// first-counterexample mode, the stop flag), so the regions and proof trees of a group do not
+/// depend on the sharding. The certificate body then holds the covered groups only, in order.
+pub fn verify_part(
+    net: &nn::Network,
+    spec: &Spec,
+    options: &Options,
+    part: shard::Shard,
+    lp: &dyn lp::LpSolver,
+    progress: &Progress,
+    on_region: &(dyn Fn(Region) + Sync),
+) -> Result<Outcome, VerifyError> {
     let start = Instant::now();
     let groups = query::groups(net, spec, options.settings.dnf_limit)?;
     if groups.is_empty() {
@@ -184,7 +212,10 @@ pub fn verify(
     };
     let mut proof = Vec::new();
     pool.install(|| {
-        for g in &groups {
+        for (index, g) in groups.iter().enumerate() {
+            if !part.covers(index) {
+                continue;
+            }
             if stop.load(Relaxed) {
                 break;
             }

@@ -4,6 +4,7 @@ pub mod check;
 pub mod euler_crash;
 pub mod eval;
 pub mod evaluate;
+pub mod merge;
 pub mod monitor;
 pub mod parse;
 pub mod prove;

@@ -119,6 +119,13 @@ pub struct Args {
     /// leaves the engine did not refute (none for a `safe` the engine proved alone).
     #[arg(long, value_name = "CERT", conflicts_with = "spec_kyx")]
     pub certificate: Option<PathBuf>,
+    /// Verify only part K of N (0-based, `0/4` .. `3/4`) of the run's work items (the engine's
+    /// input groups: the skeleton's cubes, fixed by the network, the property and the settings,
+    /// never by timing), for `dlguard merge` to combine (polynomial properties; docs/cluster.md).
+    /// The JSON summary (`--json`) then has a `shard` object that the merge reads, naming the
+    /// regions file and the certificate; a certificate of a part is not a proof of the whole.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 pub(crate) mod certificate;
@@ -209,6 +216,11 @@ pub fn run(args: Args) -> CmdResult {
     let timeout = Some(seconds("--timeout", args.timeout)?);
     if poly {
         return verify_poly::run(&args, settings, timeout);
+    }
+    if args.shard.is_some() {
+        return Err(Failure::input(
+            "error: --shard: sharding is implemented for polynomial properties (--spec, --spec-kyx); a VNN-LIB run is one part",
+        ));
     }
     let onnx = read_network(&args)?;
     let net = network_from(&args, &onnx)?;
@@ -322,6 +334,11 @@ impl RegionWriter {
                     .get_or_insert(e.to_string());
             }
         }
+    }
+
+    /// Lines written so far.
+    pub(crate) fn lines(&self) -> u64 {
+        self.written.load(Relaxed)
     }
 
     /// Flushes the file and, unless `quiet`, says how much was written.
@@ -563,7 +580,14 @@ pub(crate) mod verify_poly {
         let smt_timeout = super::super::seconds("--smt-timeout", args.smt_timeout)?;
         let max_gap = nnv::report::check_max_gap(args.max_gap)
             .map_err(|why| Failure::input(format!("error: {why}")))?;
+        let shard = args
+            .shard
+            .as_deref()
+            .map(nnv::shard::Shard::parse)
+            .transpose()
+            .map_err(|e| Failure::input(format!("error: --shard: {e}")))?;
         let opts = PolyOptions {
+            shard,
             threads: args.threads,
             timeout,
             smt_timeout,
@@ -593,13 +617,32 @@ pub(crate) mod verify_poly {
             r
         })
         .map_err(|e| Failure::input(format!("error: {e}")))?;
+        let region_lines = writer.lines();
         writer.finish(args.quiet || args.json)?;
+        let fingerprint = shard.map(|_| {
+            nnv::shard::poly_fingerprint(
+                &onnx,
+                &spec_bytes,
+                &opts,
+                &[&format!("{:?}", args.lp), &args.scores.to_string()],
+            )
+        });
+        let part = outcome
+            .shard
+            .as_ref()
+            .zip(fingerprint.as_ref())
+            .map(|(p, fp)| nnv::cert::PartHeader {
+                shard: p.shard,
+                items: p.items,
+                fingerprint: fp.clone(),
+            });
         let written = match (&args.certificate, &outcome.proof) {
-            (Some(path), Some(Ok(body))) => Some(super::certificate::write_body(
+            (Some(path), Some(Ok(body))) => Some(super::certificate::write_body_part(
                 body,
                 &net,
                 (&onnx, &spec_bytes),
                 path,
+                part.as_ref(),
             )?),
             (Some(_), Some(Err(e))) => {
                 if !args.quiet {
@@ -614,8 +657,31 @@ pub(crate) mod verify_poly {
             if let Some(w) = &written {
                 obj["certificate"] = serde_json::to_value(w).expect("serialises");
             }
+            if let (Some(p), Some(fp)) = (&outcome.shard, &fingerprint) {
+                let files = nnv::shard::PartFiles {
+                    regions: args
+                        .regions
+                        .as_ref()
+                        .map(|r| (r.display().to_string(), region_lines)),
+                    certificate: written.as_ref().map(|w| w.path.clone()),
+                };
+                obj["shard"] = nnv::shard::part_json(p, fp, &files);
+            }
             println!("{obj}");
         } else {
+            if let Some(p) = &outcome.shard {
+                println!(
+                    "shard {}: {} of {} work items{}",
+                    p.shard,
+                    p.covered,
+                    p.items,
+                    if p.complete {
+                        ""
+                    } else {
+                        " (incomplete: the limit cut the run)"
+                    }
+                );
+            }
             if outcome.verdict == "safe" && !outcome.certified {
                 println!("safe (uncertified)");
             } else {

@@ -81,6 +81,9 @@ pub struct PolyOptions {
     pub refine_depth: usize,
     /// Build a proof certificate ([`certificate`]; `PolyOutcome::proof`).
     pub certificate: bool,
+    /// Search and decide only this part of the engine's input groups ([`crate::shard`]); the
+    /// outcome then carries [`PolyOutcome::shard`] for the merge. `None`: an unsharded run.
+    pub shard: Option<crate::shard::Shard>,
 }
 
 impl Default for PolyOptions {
@@ -99,6 +102,7 @@ impl Default for PolyOptions {
             no_smt: false,
             refine_depth: 3,
             certificate: false,
+            shard: None,
         }
     }
 }
@@ -402,6 +406,9 @@ pub struct PolyOutcome {
     /// regions (none for `safe` when the engine refuted everything).
     #[serde(skip)]
     pub proof: Option<Result<crate::cert::Body, String>>,
+    /// With `PolyOptions::shard`: what the merge needs to know about the part.
+    #[serde(skip)]
+    pub shard: Option<crate::shard::PartInfo>,
 }
 
 impl Serialize for skeleton::SkeletonStats {
@@ -528,6 +535,7 @@ pub fn verify_poly(
         time_breakdown: TimeBreakdown::default(),
         certified: opts.settings.certify,
         proof: None,
+        shard: None,
     };
     let Some(root) = root else {
         outcome.verdict = "vacuous".into();
@@ -538,6 +546,13 @@ pub fn verify_poly(
         });
         outcome.time_s = start.elapsed().as_secs_f64();
         outcome.time_breakdown = tb;
+        outcome.shard = opts.shard.map(|shard| crate::shard::PartInfo {
+            shard,
+            items: 0,
+            covered: 0,
+            complete: true,
+            certain_patterns: Vec::new(),
+        });
         return Ok(outcome);
     };
     let t = Instant::now();
@@ -590,13 +605,21 @@ pub fn verify_poly(
         },
         certificate: opts.certificate,
     };
+    let part = opts.shard.unwrap_or(crate::shard::Shard::WHOLE);
+    let items = match (opts.shard, origin.is_empty()) {
+        (Some(_), false) => crate::query::groups(net, &lin, engine_opts.settings.dnf_limit)
+            .map_err(crate::VerifyError::from)?
+            .len(),
+        _ => 0,
+    };
     let engine_out = if origin.is_empty() {
         None
     } else {
-        Some(crate::verify(
+        Some(crate::verify_part(
             net,
             &lin,
             &engine_opts,
+            part,
             lp,
             &progress.engine,
             &|r: Region| leaves.lock().expect("lock").add(&origin, r),
@@ -702,7 +725,8 @@ pub fn verify_poly(
     outcome.certain = counts[0].load(Relaxed);
     outcome.uncertain = counts[1].load(Relaxed);
     outcome.refuted = counts[2].load(Relaxed);
-    outcome.patterns = certain_patterns.into_inner().expect("lock").len();
+    let certain_patterns = certain_patterns.into_inner().expect("lock");
+    outcome.patterns = certain_patterns.len();
     outcome.smt_calls = smt_calls.load(Relaxed);
     let timed_out = engine_timed_out || decisions_timed_out.load(Relaxed);
     outcome.verdict = if outcome.certain > 0 {
@@ -725,6 +749,20 @@ pub fn verify_poly(
     }
     outcome.time_s = start.elapsed().as_secs_f64();
     outcome.time_breakdown = tb;
+    outcome.shard = opts.shard.map(|shard| {
+        let mut hashes: Vec<String> = certain_patterns
+            .iter()
+            .map(|p| crate::shard::merge::pattern_hash(p))
+            .collect();
+        hashes.sort();
+        crate::shard::PartInfo {
+            shard,
+            items,
+            covered: shard.covered(items),
+            complete: !timed_out,
+            certain_patterns: hashes,
+        }
+    });
     let _ = n_out;
     Ok(outcome)
 }

@@ -74,27 +74,28 @@ pub fn write_body(
     files: (&[u8], &[u8]),
     path: &Path,
 ) -> Result<Written, Failure> {
+    write_body_part(body, net, files, path, None)
+}
+
+/// [`write_body`] for a shard's part (`verify --shard`): the header says which part it is, so
+/// that the checker refuses it alone and `dlguard merge` can splice the parts.
+pub fn write_body_part(
+    body: &nnv::cert::Body,
+    net: &nn::Network,
+    files: (&[u8], &[u8]),
+    path: &Path,
+    part: Option<&nnv::cert::PartHeader>,
+) -> Result<Written, Failure> {
     let t = Instant::now();
     let layers: Vec<(usize, bool)> = net.layers.iter().map(|l| (l.outputs, l.relu)).collect();
     let bytes =
-        nnv::cert::write(body, net.input_dim(), &layers, files.0, files.1).map_err(|e| {
+        nnv::cert::write_part(body, net.input_dim(), &layers, files, part).map_err(|e| {
             Failure {
                 code: 3,
                 message: format!("error: --certificate: {e}"),
             }
         })?;
-    // A path ending in `.gz` gets the gzip-compressed file (certificates of all-regions runs
-    // are large and compress about 4x); the checker reads either.
-    let written = if path.extension().is_some_and(|e| e == "gz") {
-        use std::io::Write;
-        let mut z = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
-        z.write_all(&bytes).and_then(|_| z.finish())
-    } else {
-        Ok(bytes.clone())
-    };
-    written
-        .and_then(|b| std::fs::write(path, b))
-        .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
+    save(&bytes, path)?;
     let (nodes, leaves) = body.groups.iter().fold((0, 0), |(n, l), g| {
         let (a, b) = g.root.size();
         (n + a, l + b)
@@ -108,4 +109,40 @@ pub fn write_body(
         open_regions: body.groups.iter().map(|g| g.root.open_regions()).sum(),
         write_s: t.elapsed().as_secs_f64(),
     })
+}
+
+/// Writes certificate bytes to `path`: a path ending in `.gz` gets the gzip-compressed file
+/// (certificates of all-regions runs are large and compress about 4x); the checker reads either.
+pub fn save(bytes: &[u8], path: &Path) -> Result<(), Failure> {
+    let written = if path.extension().is_some_and(|e| e == "gz") {
+        use std::io::Write;
+        let mut z = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        z.write_all(bytes).and_then(|_| z.finish())
+    } else {
+        Ok(bytes.to_vec())
+    };
+    written
+        .and_then(|b| std::fs::write(path, b))
+        .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))
+}
+
+/// Reads a certificate file, decompressing a gzip one (as the checker does: by its magic bytes).
+pub fn load(path: &Path) -> Result<Vec<u8>, Failure> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| Failure::input(format!("error: cannot read {}: {e}", path.display())))?;
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        use std::io::Read;
+        let mut out = Vec::new();
+        flate2::read::GzDecoder::new(&bytes[..])
+            .take(4 << 30)
+            .read_to_end(&mut out)
+            .map_err(|e| {
+                Failure::input(format!(
+                    "error: {}: not a valid gzip file: {e}",
+                    path.display()
+                ))
+            })?;
+        return Ok(out);
+    }
+    Ok(bytes)
 }
