@@ -4,8 +4,8 @@
 mod common;
 
 use common::{
-    abz25, read_json_lines, scratch, spec_args, spec_export, write, Cmd, Run, ABZ25,
-    NN_MONITOR_ENTRY,
+    abz25, read_json_lines, scratch, spec_args, spec_export, tiny_net, write, Cmd, Run, ABZ25,
+    FIXED, FORMULA, MAPPING, NN_MONITOR_ENTRY,
 };
 use std::path::Path;
 
@@ -15,32 +15,6 @@ fn verify_spec(net: &str, spec: &str, mapping: &str, extra: &[&str]) -> Run {
         .args(extra)
         .run()
 }
-
-/// y0 = relu(a) - relu(b) + 1/4 * relu(a + b), y1 = 10 (exported as float32 ONNX).
-fn tiny_net(dir: &Path, brake_always: bool) -> String {
-    let l1 =
-        nn::Layer::from_f64(2, 3, vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0], vec![0.0; 3], true).unwrap();
-    let (w2, b2) = if brake_always {
-        (vec![0.0, 0.0, 0.0, 1.0, -1.0, 0.25], vec![10.0, 0.0])
-    } else {
-        (vec![1.0, -1.0, 0.25, 0.0, 0.0, 0.0], vec![0.0, 10.0])
-    };
-    let l2 = nn::Layer::from_f64(3, 2, w2, b2, false).unwrap();
-    let net = nn::Network::new(vec![l1, l2]).unwrap();
-    let p = dir.join(if brake_always {
-        "brake.onnx"
-    } else {
-        "tiny.onnx"
-    });
-    nn::onnx::save(&net, &p, nn::onnx::ExportPrecision::F32).unwrap();
-    p.display().to_string()
-}
-
-const FORMULA: &str =
-    "-1 <= a & a <= 1 & -1 <= b & b <= 1 -> a^2 + b^2 >= 1/4 | y0 <= a/2 | y1 < y0";
-const MAPPING: &str =
-    "\"a\" => (Input,1),\n\"b\" => (Input,2),\n\"y0\" => (Output,1),\n\"y1\" => (Output,2)\n";
-const FIXED: &str = "\"speed\" => \"80*a\"\n";
 
 fn rat(s: &str) -> (i128, i128) {
     match s.split_once('/') {

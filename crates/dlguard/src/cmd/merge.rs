@@ -80,6 +80,15 @@ fn all_or_none(
         return Ok(None);
     }
     if let Some(i) = named.iter().position(Option::is_none) {
+        if key == "certificate" && !parts[i].complete {
+            // A part cut by its limit has no certificate (its proof trees are open), so neither
+            // has the whole; the merged verdict is not `safe` either.
+            eprintln!(
+                "note: no merged certificate: shard {} ({}) was cut by its limit",
+                parts[i].shard, parts[i].name
+            );
+            return Ok(None);
+        }
         return Err(Failure::input(format!(
             "error: merge: {}: shard {} wrote no {key} file, but other parts did",
             parts[i].name, parts[i].shard

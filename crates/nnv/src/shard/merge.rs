@@ -505,3 +505,175 @@ pub fn merge_certificates(parts: &[CertPart]) -> Result<Vec<u8>, MergeError> {
     out.extend(body.into_bytes());
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A part's summary as `verify --shard` prints it (the fields the merge reads).
+    fn summary(
+        k: usize,
+        n: usize,
+        verdict: &str,
+        certain: u64,
+        uncertain: u64,
+        complete: bool,
+    ) -> Value {
+        let items = 10;
+        json!({
+            "verdict": verdict,
+            "time_s": 1.0,
+            "regions": {"certain": certain, "uncertain": uncertain, "refuted": 1, "patterns": certain.min(1), "leaves": certain + uncertain + 1, "pieces": 3},
+            "time_breakdown": {"engine": 0.5},
+            "tiles": 4, "cubes": items, "engine_disjuncts": 12, "skeleton": {"nodes": 5, "lps": 2, "pruned": 1},
+            "network_output": "outputs", "certified": true,
+            "engine_branches": 7, "engine_lps": 9, "smt_calls": 0,
+            "shard": {
+                "index": k, "count": n, "items": items, "covered": Shard::new(k, n).unwrap().covered(items),
+                "complete": complete, "fingerprint": "00000000000000aa",
+                "certain_patterns": if certain > 0 { vec![format!("p{k}"), "shared".into()] } else { vec![] },
+                "regions": null, "certificate": null,
+            },
+        })
+    }
+
+    fn parts(s: Vec<Value>) -> Result<Vec<Part>, MergeError> {
+        let ps = s
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| Part::read(&format!("part{i}.json"), v))
+            .collect::<Result<Vec<_>, _>>()?;
+        complete_set(ps)
+    }
+
+    fn safe_parts(n: usize) -> Vec<Value> {
+        (0..n).map(|k| summary(k, n, "safe", 0, 0, true)).collect()
+    }
+
+    #[test]
+    fn a_missing_part_is_refused_and_named() {
+        let mut s = safe_parts(4);
+        s.remove(2);
+        let e = parts(s).unwrap_err().0;
+        assert!(e.contains("shard 2/4 missing"), "{e}");
+        let e = parts(vec![summary(3, 4, "safe", 0, 0, true)])
+            .unwrap_err()
+            .0;
+        assert!(e.contains("shards 0/4, 1/4, 2/4 missing"), "{e}");
+    }
+
+    #[test]
+    fn a_duplicated_part_is_refused_and_named() {
+        let mut s = safe_parts(3);
+        s.push(summary(1, 3, "safe", 0, 0, true));
+        let e = parts(s).unwrap_err().0;
+        assert!(e.contains("shard 1/3 is given twice"), "{e}");
+    }
+
+    #[test]
+    fn parts_of_different_runs_are_refused() {
+        let mut s = safe_parts(2);
+        s[1]["shard"]["fingerprint"] = json!("00000000000000bb");
+        assert!(parts(s).unwrap_err().0.contains("fingerprint"));
+        let mut s = safe_parts(2);
+        s[1] = summary(1, 3, "safe", 0, 0, true);
+        assert!(parts(s).unwrap_err().0.contains("one of 3 parts"));
+        let mut s = safe_parts(2);
+        s[1]["shard"]["items"] = json!(11);
+        s[1]["shard"]["covered"] = json!(5);
+        assert!(parts(s).unwrap_err().0.contains("work items"));
+        // Not a shard's summary at all, and a part that claims to have covered too little.
+        let e = Part::read("plain.json", json!({"verdict": "safe"}))
+            .unwrap_err()
+            .0;
+        assert!(e.contains("plain.json") && e.contains("--shard"), "{e}");
+        let mut v = summary(0, 2, "safe", 0, 0, true);
+        v["shard"]["covered"] = json!(1);
+        assert!(Part::read("short.json", v)
+            .unwrap_err()
+            .0
+            .contains("covered 1 of 10"));
+        // A part that did not compute the same tiling.
+        let mut s = safe_parts(2);
+        s[1]["tiles"] = json!(5);
+        let p = parts(s).unwrap();
+        assert!(merge_summaries(&p).unwrap_err().0.contains("`tiles`"));
+    }
+
+    #[test]
+    fn all_complete_safe_parts_merge_to_safe() {
+        for n in 1..=5 {
+            let m = merge_summaries(&parts(safe_parts(n)).unwrap()).unwrap();
+            assert_eq!(m["verdict"], "safe", "{m}");
+            assert_eq!(m["regions"]["leaves"], json!(n), "{m}");
+            assert_eq!(m["engine_branches"], json!(7 * n));
+            assert_eq!(m["shards"]["complete"], true);
+        }
+    }
+
+    #[test]
+    fn an_incomplete_part_never_merges_to_safe() {
+        for bad in 0..3 {
+            let mut s = safe_parts(3);
+            // A part cut by its limit reports `unknown`; even one that claims `safe` with
+            // `complete: false` does not make the whole safe.
+            for verdict in ["unknown", "safe"] {
+                s[bad] = summary(bad, 3, verdict, 0, 0, false);
+                let m = merge_summaries(&parts(s.clone()).unwrap()).unwrap();
+                assert_eq!(m["verdict"], "unknown", "{m}");
+                let reason = m["reason"].as_str().unwrap();
+                assert!(
+                    reason.contains(&format!("{bad}/3 (part{bad}.json)")),
+                    "{reason}"
+                );
+            }
+        }
+        // Certain regions found before the limit: `unsafe`, with the timeout said.
+        let mut s = safe_parts(2);
+        s[0] = summary(0, 2, "unsafe", 2, 0, false);
+        let m = merge_summaries(&parts(s).unwrap()).unwrap();
+        assert_eq!(m["verdict"], "unsafe");
+        assert!(m["reason"].as_str().unwrap().starts_with("timeout"));
+    }
+
+    #[test]
+    fn verdicts_and_patterns_combine_as_one_run_decides_them() {
+        let s = vec![
+            summary(0, 3, "unsafe", 2, 0, true),
+            summary(1, 3, "safe", 0, 0, true),
+            summary(2, 3, "unsafe", 1, 0, true),
+        ];
+        let m = merge_summaries(&parts(s).unwrap()).unwrap();
+        assert_eq!(m["verdict"], "unsafe");
+        assert_eq!(m["regions"]["certain"], 3);
+        // p0, p2 and the pattern both parts found.
+        assert_eq!(m["regions"]["patterns"], 3);
+        let s = vec![
+            summary(0, 2, "unknown", 0, 2, true),
+            summary(1, 2, "safe", 0, 0, true),
+        ];
+        let m = merge_summaries(&parts(s).unwrap()).unwrap();
+        assert_eq!(m["verdict"], "unknown");
+        assert_eq!(m["reason"], "2 undecided region(s)");
+        // A `safe` merge needs every part to say `safe`.
+        let mut s = safe_parts(2);
+        s[1]["verdict"] = json!("unknown");
+        assert!(merge_summaries(&parts(s).unwrap()).is_err());
+    }
+
+    #[test]
+    fn regions_are_ordered_by_cube_then_pattern() {
+        let l =
+            |c: u64, p: i8, w: &str| format!("{{\"cube\":{c},\"pattern\":[[{p}]],\"w\":\"{w}\"}}");
+        let lines = vec![l(2, 0, "a"), l(0, 1, "b"), l(0, 0, "c"), l(10, 0, "d")];
+        let sorted = canonical_regions(lines.clone(), "r.jsonl").unwrap();
+        assert_eq!(
+            sorted,
+            vec![l(0, 0, "c"), l(0, 1, "b"), l(2, 0, "a"), l(10, 0, "d")]
+        );
+        let e = canonical_regions(vec!["{\"cube\":1}".into()], "r.jsonl")
+            .unwrap_err()
+            .0;
+        assert!(e.starts_with("r.jsonl:1: not a region record"), "{e}");
+    }
+}
