@@ -116,6 +116,30 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
         "`verify --regions` lines (polynomial properties)",
         &dir.join("poly.jsonl"),
     );
+    // The parts of a sharded run on a small network, and their merge.
+    let tiny = common::tiny_net(&dir, false);
+    let files = [
+        common::write(&dir, "formula", common::FORMULA),
+        common::write(&dir, "fixed", common::FIXED),
+        common::write(&dir, "mapping", common::MAPPING),
+    ];
+    let mut parts = Vec::new();
+    for k in 0..2 {
+        let shard = format!("{k}/2");
+        let (r, cert) = (p(&format!("part{k}.jsonl")), p(&format!("part{k}.cert")));
+        let mut args = vec!["verify", "--net", &tiny, "--all-regions", "--quiet", "--json"];
+        args.extend(common::spec_args(&files[0], &files[1], &files[2]));
+        args.extend(["--shard", &shard, "--regions", &r, "--certificate", &cert]);
+        let out = run(&args, &[1, 0]);
+        c.json("`verify --json` (polynomial properties)", &out);
+        let part = p(&format!("part{k}.json"));
+        std::fs::write(&part, out).unwrap();
+        parts.push(part);
+    }
+    let merged = p("merged");
+    let mut args = vec!["merge", "--json", &merged];
+    args.extend(parts.iter().map(String::as_str));
+    c.json("`merge --json`", &run(&args, &[1]));
     let args = [
         "replay",
         "--net",
