@@ -127,7 +127,14 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
     for k in 0..2 {
         let shard = format!("{k}/2");
         let (r, cert) = (p(&format!("part{k}.jsonl")), p(&format!("part{k}.cert")));
-        let mut args = vec!["verify", "--net", &tiny, "--all-regions", "--quiet", "--json"];
+        let mut args = vec![
+            "verify",
+            "--net",
+            &tiny,
+            "--all-regions",
+            "--quiet",
+            "--json",
+        ];
         args.extend(common::spec_args(&files[0], &files[1], &files[2]));
         args.extend(["--shard", &shard, "--regions", &r, "--certificate", &cert]);
         let out = run(&args, &[1, 0]);

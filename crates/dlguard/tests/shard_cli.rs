@@ -248,3 +248,61 @@ fn bad_shard_arguments_exit_2() {
     .assert_stderr("--shard");
     Cmd::new(&["merge", &c.path("out")]).run().assert_code(2);
 }
+
+/// `tools/shards-local.sh`: the batch scheduler examples' commands as background processes.
+#[test]
+fn the_local_shards_script_runs_the_parts_and_merges() {
+    let c = Case::new("shard_script", false);
+    let single = c.verify("single", &[]).verdict_json();
+    let [f, x, m] = &c.files;
+    let script = common::repo_file("tools/shards-local.sh");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new("bash")
+            .arg(&script)
+            .args(args)
+            .env("DLGUARD", env!("CARGO_BIN_EXE_dlguard"))
+            .output()
+            .expect("bash runs");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let out = c.path("script");
+    let (code, err) = run(&[
+        "--jobs",
+        "2",
+        "--certificate",
+        "4",
+        &out,
+        "--net",
+        &c.net,
+        "--spec",
+        f,
+        "--fixed",
+        x,
+        "--mapping",
+        m,
+        "--all-regions",
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    let merged: Value = serde_json::from_str(
+        &std::fs::read_to_string(c.dir.join("script/merged/summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(counts(&merged), counts(&single));
+    assert_eq!(
+        canonical(&c.dir.join("script/merged/regions.jsonl")),
+        canonical(&c.dir.join("single.jsonl"))
+    );
+    c.certcheck(&c.path("script/merged/certificate.cert"))
+        .unwrap();
+    // A part that fails with bad input stops the script with its status, before any merge.
+    let (code, err) = run(&["2", &c.path("bad"), "--net", &c.net, "--spec", f]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("part 0/2") && err.contains("--mapping"),
+        "{err}"
+    );
+    assert!(!c.dir.join("bad/merged").exists());
+}
