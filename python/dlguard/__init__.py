@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
@@ -37,6 +37,7 @@ __all__ = [
     "ShieldWrapper",
     "MonitorWrapper",
     "verify",
+    "merge",
     "prove",
     "QNetwork",
     "PRESETS",
@@ -275,6 +276,7 @@ def verify(
     smt_timeout: float = 10.0,
     max_gap: float = 0.02,
     no_smt: bool = False,
+    shard: Optional[str] = None,
 ) -> dict:
     """Verifies the ONNX network ``net`` against a VNN-LIB property (``vnnlib=``) or an NCubeV
     polynomial property (``spec=``, ``fixed=``, ``mapping=``), exactly as ``dlguard verify``.
@@ -283,7 +285,9 @@ def verify(
     ``exit_code`` (the command's exit status: 0 holds, 1 counterexample, 3 undecided) and
     ``region_list``: the regions (what ``--regions`` writes), their numeric fields (``A``, ``b``,
     ``M``, ``c``, witnesses) as numpy arrays. The GIL is released while the verifier runs;
-    ``timeout`` bounds it.
+    ``timeout`` bounds it. ``shard="K/N"`` (polynomial properties) verifies part ``K`` of ``N``
+    as ``dlguard verify --shard K/N`` (the JSON then has its ``shard`` object); :func:`merge`
+    combines the parts, and :func:`dlguard.ray.verify` runs them on a Ray cluster.
     """
     p = lambda x: None if x is None else os.fspath(x)  # noqa: E731
     text, regions, code = _dlguard.verify(
@@ -300,7 +304,12 @@ def verify(
         float(smt_timeout),
         float(max_gap),
         bool(no_smt),
+        shard,
     )
+    return _answer(text, regions, code)
+
+
+def _answer(text: str, regions: str, code: int) -> dict:
     out = json.loads(text)
     out["exit_code"] = code
     region_list = json.loads(regions)
@@ -310,6 +319,18 @@ def verify(
                 r[k] = np.asarray(r[k], dtype=np.float64)
     out["region_list"] = region_list
     return out
+
+
+def merge(parts: Sequence[Tuple[str, str]]) -> dict:
+    """Merges the parts of a sharded run as ``dlguard merge`` does: ``parts`` are the raw
+    answers ``(json_text, regions_json_text)`` of ``_dlguard.verify(..., shard="K/N")``, in any
+    order. Returns the whole run's object (``exit_code``, ``region_list`` in canonical order:
+    by cube, then activation pattern). A part missing or given twice, or parts of different
+    runs, raise ``ValueError`` naming the part; a part cut by its limit makes the verdict
+    ``unknown``, never ``safe``.
+    """
+    text, regions, code = _dlguard.merge([(str(j), str(r)) for j, r in parts])
+    return _answer(text, regions, code)
 
 
 def prove(

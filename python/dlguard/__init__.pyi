@@ -62,7 +62,9 @@ def verify(
     smt_timeout: float = ...,
     max_gap: float = ...,
     no_smt: bool = ...,
+    shard: Optional[str] = ...,
 ) -> dict: ...
+def merge(parts: Sequence[Tuple[str, str]]) -> dict: ...
 def prove(path: _Path = ..., entry: Union[str, Sequence[str], None] = ..., timeout: float = ...) -> dict: ...
 
 class QNetwork:

@@ -22,7 +22,9 @@ def verify(
     smt_timeout: float = ...,
     max_gap: float = ...,
     no_smt: bool = ...,
+    shard: Optional[str] = ...,
 ) -> Tuple[str, str, int]: ...
+def merge(parts: Sequence[Tuple[str, str]]) -> Tuple[str, str, int]: ...
 def prove(path: Optional[str] = ..., entries: Sequence[str] = ..., timeout: float = ...) -> Tuple[str, int]: ...
 
 class Env:

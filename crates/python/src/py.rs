@@ -537,7 +537,7 @@ fn opt_path(p: Option<String>) -> Option<std::path::PathBuf> {
 
 /// `verify(...)` -> `(json_text, regions_json_text, exit_code)`.
 #[pyfunction]
-#[pyo3(signature = (net, vnnlib = None, spec = None, fixed = None, mapping = None, all_regions = false, timeout = 3600.0, threads = 0, scores = false, setting = None, smt_timeout = 10.0, max_gap = 0.02, no_smt = false))]
+#[pyo3(signature = (net, vnnlib = None, spec = None, fixed = None, mapping = None, all_regions = false, timeout = 3600.0, threads = 0, scores = false, setting = None, smt_timeout = 10.0, max_gap = 0.02, no_smt = false, shard = None))]
 #[allow(clippy::too_many_arguments)]
 fn verify(
     py: Python<'_>,
@@ -554,6 +554,7 @@ fn verify(
     smt_timeout: f64,
     max_gap: f64,
     no_smt: bool,
+    shard: Option<String>,
 ) -> PyResult<(String, String, i32)> {
     let property = match (vnnlib, spec) {
         (Some(_), Some(_)) => {
@@ -582,10 +583,25 @@ fn verify(
         smt_timeout,
         max_gap,
         no_smt,
+        shard,
         ..VerifyRequest::new(net.into(), property)
     };
     let a = py
         .detach(|| catch(|| requests::verify(&req)))
+        .map_err(raise)?;
+    Ok((
+        a.json.to_string(),
+        Value::Array(a.regions).to_string(),
+        a.exit_code,
+    ))
+}
+
+/// `merge(parts)`: `parts` a list of `(json_text, regions_json_text)` of `verify(...,
+/// shard="K/N")` answers -> `(json_text, regions_json_text, exit_code)` of the whole run.
+#[pyfunction]
+fn merge(py: Python<'_>, parts: Vec<(String, String)>) -> PyResult<(String, String, i32)> {
+    let a = py
+        .detach(|| catch(|| requests::merge_texts(&parts)))
         .map_err(raise)?;
     Ok((
         a.json.to_string(),
@@ -625,6 +641,7 @@ fn _dlguard(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Guard>()?;
     m.add_class::<Network>()?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(prove, m)?)?;
     m.add_function(wrap_pyfunction!(presets_list, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

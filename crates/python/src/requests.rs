@@ -46,6 +46,9 @@ pub struct VerifyRequest {
     pub max_gap: f64,
     /// `--no-smt`.
     pub no_smt: bool,
+    /// `--shard K/N` (polynomial properties): the answer's JSON then has the part's `shard`
+    /// object, for [`merge`].
+    pub shard: Option<String>,
 }
 
 impl VerifyRequest {
@@ -62,6 +65,7 @@ impl VerifyRequest {
             smt_timeout: 10.0,
             max_gap: 0.02,
             no_smt: false,
+            shard: None,
         }
     }
 }
@@ -95,6 +99,11 @@ fn read(path: &Path) -> Result<String, GlueError> {
 }
 
 fn network(req: &VerifyRequest) -> Result<nn::Network, GlueError> {
+    network_and_bytes(req).map(|(net, _)| net)
+}
+
+/// The network and the file's bytes (a shard's fingerprint hashes them).
+fn network_and_bytes(req: &VerifyRequest) -> Result<(nn::Network, Vec<u8>), GlueError> {
     let bytes = std::fs::read(&req.net).map_err(|source| {
         let e = nn::onnx::OnnxError::Io {
             path: req.net.display().to_string(),
@@ -108,7 +117,7 @@ fn network(req: &VerifyRequest) -> Result<nn::Network, GlueError> {
     {
         return Err(GlueError::value(why));
     }
-    Ok(net)
+    Ok((net, bytes))
 }
 
 /// Runs the request (in the calling thread and the verifier's workers).
@@ -121,7 +130,16 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
             .map_err(|e| GlueError::value(format!("--setting: {e}")))?;
     }
     let timeout = Some(seconds("--timeout", req.timeout)?);
+    let shard = req
+        .shard
+        .as_deref()
+        .map(nnv::shard::Shard::parse)
+        .transpose()
+        .map_err(|e| GlueError::value(format!("--shard: {e}")))?;
     match &req.property {
+        Property::VnnLib(_) if shard.is_some() => Err(GlueError::value(
+            "--shard: sharding is implemented for polynomial properties (--spec, --spec-kyx); a VNN-LIB run is one part",
+        )),
         Property::VnnLib(path) => {
             let net = network(req)?;
             let text = read(path)?;
@@ -181,7 +199,7 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
                 PropertyError::Unsupported(why) => GlueError::value(why),
             })?;
             let poly = property.spec;
-            let net = network(req)?;
+            let (net, onnx) = network_and_bytes(req)?;
             let smt_timeout = seconds("--smt-timeout", req.smt_timeout)?;
             let max_gap = nnv::report::check_max_gap(req.max_gap).map_err(GlueError::value)?;
             let opts = PolyOptions {
@@ -192,6 +210,7 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
                 settings,
                 no_smt: req.no_smt,
                 certificate: false,
+                shard,
                 ..PolyOptions::default()
             };
             let regions: Mutex<Vec<Value>> = Mutex::new(Vec::new());
@@ -211,7 +230,14 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
                 &on_region,
             )
             .map_err(|e| GlueError::value(e.to_string()))?;
-            let json = nnv::report::poly_outcome_json(&outcome, nnv::report::network_output(&net));
+            let mut json =
+                nnv::report::poly_outcome_json(&outcome, nnv::report::network_output(&net));
+            if let Some(p) = &outcome.shard {
+                // The command line's fingerprint (its default `--lp dense`), so that parts of
+                // either merge together.
+                let fp = nnv::shard::poly_fingerprint(&onnx, &property.bytes, &opts, "Dense", req.scores);
+                json["shard"] = nnv::shard::part_json(p, &fp, &nnv::shard::PartFiles::default());
+            }
             Ok(Answer {
                 exit_code: nnv::report::verdict_exit_code(&outcome.verdict, outcome.certified),
                 json,
@@ -219,6 +245,63 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
             })
         }
     }
+}
+
+/// `dlguard merge` for parts answered in memory: each part's JSON (with its `shard` object) and
+/// its regions; the merged JSON and the regions in canonical order. The regions of a part must
+/// be as many as its certain and uncertain regions (what `--regions` writes).
+pub fn merge(parts: &[(Value, Vec<Value>)]) -> Result<Answer, GlueError> {
+    use nnv::shard::merge as m;
+    let err = |e: m::MergeError| GlueError::value(format!("merge: {e}"));
+    let mut read = Vec::new();
+    let mut lines = Vec::new();
+    for (i, (json, regions)) in parts.iter().enumerate() {
+        let name = format!("part {i}");
+        let part = m::Part::read(&name, json.clone()).map_err(err)?;
+        let r = &json["regions"];
+        let want = r["certain"].as_u64().unwrap_or(0) + r["uncertain"].as_u64().unwrap_or(0);
+        if want != regions.len() as u64 {
+            return Err(GlueError::value(format!(
+                "merge: {name} (shard {}): {} regions, but its summary counts {want}",
+                part.shard,
+                regions.len()
+            )));
+        }
+        read.push(part);
+        lines.extend(regions.iter().map(Value::to_string));
+    }
+    let set = m::complete_set(read).map_err(err)?;
+    let json = m::merge_summaries(&set).map_err(err)?;
+    let lines = m::canonical_regions(lines, "regions").map_err(err)?;
+    let regions = lines
+        .iter()
+        .map(|l| serde_json::from_str(l).expect("lines of JSON values"))
+        .collect();
+    let verdict = json["verdict"].as_str().unwrap_or("unknown").to_string();
+    let certified = json["certified"].as_bool().unwrap_or(false);
+    Ok(Answer {
+        exit_code: nnv::report::verdict_exit_code(&verdict, certified),
+        json,
+        regions,
+    })
+}
+
+/// [`merge`] of the parts as texts: each part's JSON and its regions as one JSON list.
+pub fn merge_texts(parts: &[(String, String)]) -> Result<Answer, GlueError> {
+    let mut read = Vec::new();
+    for (i, (json, regions)) in parts.iter().enumerate() {
+        let parse = |t: &str, what: &str| {
+            serde_json::from_str::<Value>(t)
+                .map_err(|e| GlueError::value(format!("merge: part {i}: {what} is not JSON: {e}")))
+        };
+        let Value::Array(regions) = parse(regions, "the regions")? else {
+            return Err(GlueError::value(format!(
+                "merge: part {i}: the regions are not a list"
+            )));
+        };
+        read.push((parse(json, "the summary")?, regions));
+    }
+    merge(&read)
 }
 
 /// `dlguard prove FILE [--entry NAME]... [--timeout S] --json`: the model (a `.kyx` file, or

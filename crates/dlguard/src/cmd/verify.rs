@@ -624,7 +624,8 @@ pub(crate) mod verify_poly {
                 &onnx,
                 &spec_bytes,
                 &opts,
-                &[&format!("{:?}", args.lp), &args.scores.to_string()],
+                &format!("{:?}", args.lp),
+                args.scores,
             )
         });
         let part = outcome

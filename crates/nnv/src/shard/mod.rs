@@ -123,14 +123,18 @@ pub fn fingerprint(parts: &[&[u8]]) -> String {
 }
 
 /// The fingerprint of a polynomial run: the network's bytes, the property's (its three files),
-/// every option that changes what is computed (not the threads, the limit or the shard), and
-/// the caller's `extra` (e.g. the LP backend).
+/// every option that changes what is computed (not the threads, the limit or the shard), the LP
+/// backend's name (`Dense`, `Microlp`, `GoodLp`) and whether the scores before an ArgMax are
+/// verified. The command line and the Python package compute it alike, so their parts merge.
 pub fn poly_fingerprint(
     onnx: &[u8],
     spec: &[u8],
     opts: &crate::poly::PolyOptions,
-    extra: &[&str],
+    lp: &str,
+    scores: bool,
 ) -> String {
+    let scores = scores.to_string();
+    let extra = [lp, scores.as_str()];
     let o = opts;
     let settings = format!(
         "{:?}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}",
