@@ -144,3 +144,55 @@ fn bad_flags_are_refused() {
         replay(&regions, extra).assert_code(2);
     }
 }
+
+/// `replay --shard K/N` parts merged by `dlguard merge`: the single run's summary (times aside)
+/// and its `--out` lines byte for byte; a missing part and a bad shard exit 2.
+#[test]
+fn sharded_replays_merge_into_the_single_run() {
+    let dir = scratch("replay_shard");
+    let regions = write(&dir, "r.jsonl", &fixture());
+    let path = |f: &str| dir.join(f).display().to_string();
+    let common = ["--json", "--samples-per-region", "2"];
+    let single = replay(
+        &regions,
+        &[&common[..], &["--out", &path("single.jsonl")]].concat(),
+    )
+    .assert_code(0)
+    .json();
+    for n in [2usize, 3, 5] {
+        let mut parts = Vec::new();
+        for k in 0..n {
+            let (shard, out) = (format!("{k}/{n}"), path(&format!("n{n}-{k}.jsonl")));
+            let run = replay(
+                &regions,
+                &[&common[..], &["--out", &out, "--shard", &shard]].concat(),
+            );
+            run.assert_code(0);
+            parts.push(write(&dir, &format!("n{n}-{k}.json"), &run.stdout));
+        }
+        let merged = Cmd::new(&["merge", "--json", &path(&format!("m{n}"))])
+            .args(&parts)
+            .run()
+            .assert_code(0)
+            .json();
+        for (k, v) in single.as_object().unwrap() {
+            if k != "time_s" {
+                assert_eq!(&merged[k], v, "{n} parts: `{k}`");
+            }
+        }
+        assert_eq!(
+            std::fs::read(path(&format!("m{n}/replays.jsonl"))).unwrap(),
+            std::fs::read(path("single.jsonl")).unwrap(),
+            "{n} parts"
+        );
+        Cmd::new(&["merge", &path("missing")])
+            .args(&parts[1..])
+            .run()
+            .assert_code(2)
+            .assert_stderr(&format!("shard 0/{n} missing"));
+    }
+    replay(&regions, &["--shard", "2/2"])
+        .assert_code(2)
+        .assert_stderr("--shard");
+    replay(&regions, &["--shard", "0/2", "--figures", &path("figs")]).assert_code(2);
+}

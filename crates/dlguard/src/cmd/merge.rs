@@ -122,6 +122,14 @@ pub fn run(args: Args) -> CmdResult {
     let parts =
         merge::complete_set(parts.into_iter().map(|(_, p)| p).collect()).map_err(merge_failure)?;
     let paths: Vec<PathBuf> = parts.iter().map(|p| by_name[&p.name].clone()).collect();
+    let replays = parts.iter().filter(|p| is_replay(p)).count();
+    if replays == parts.len() {
+        return merge_replays(&parts, &paths, &args);
+    } else if replays > 0 {
+        return Err(Failure::input(
+            "error: merge: the parts mix `verify` and `replay` summaries",
+        ));
+    }
     let mut summary = merge::merge_summaries(&parts).map_err(merge_failure)?;
     let regions = all_or_none(&parts, &paths, "regions")?;
     let certs = all_or_none(&parts, &paths, "certificate")?;
@@ -257,4 +265,151 @@ fn merge_regions(parts: &[Part], files: &[PathBuf], out: &Path) -> Result<u64, F
     }
     w.flush().map_err(werr)?;
     Ok(index.len() as u64)
+}
+
+fn is_replay(p: &Part) -> bool {
+    p.summary["shard"]["kind"] == "replay"
+}
+
+/// Counters of `replay --json` that the parts' sum is the whole run's.
+const REPLAY_SUMMED: [&str; 13] = [
+    "regions",
+    "replayed",
+    "crashes",
+    "brake_crashes",
+    "euler_crashes",
+    "nn_crash_persists_1000hz",
+    "inside_euler_invariant",
+    "brake_crashes_inside_euler_invariant",
+    "samples_drawn",
+    "samples_rejected",
+    "samples_crashed",
+    "skipped",
+    "time_s",
+];
+/// Settings every part reports alike.
+const REPLAY_SAME: [&str; 5] = [
+    "env",
+    "controller",
+    "sim_freq",
+    "euler_margin",
+    "spec_physics",
+];
+
+/// `replay --shard` parts: the summaries summed (`skipped` by reason), the `--out` lines put
+/// back in file order (by `region`, the regions file's line) into `OUT/replays.jsonl`.
+fn merge_replays(parts: &[Part], paths: &[PathBuf], args: &Args) -> CmdResult {
+    let first = &parts[0].summary;
+    let mut summary = serde_json::json!({});
+    for key in REPLAY_SAME {
+        if let Some(p) = parts.iter().find(|p| p.summary.get(key) != first.get(key)) {
+            return Err(Failure::input(format!(
+                "error: merge: {}: `{key}` differs from {}'s",
+                p.name, parts[0].name
+            )));
+        }
+        summary[key] = first[key].clone();
+    }
+    for key in REPLAY_SUMMED {
+        summary[key] = match key {
+            "time_s" => serde_json::json!(parts
+                .iter()
+                .filter_map(|p| p.summary[key].as_f64())
+                .sum::<f64>()),
+            "skipped" => {
+                let mut by: std::collections::BTreeMap<String, u64> = Default::default();
+                for p in parts {
+                    for (k, v) in p.summary[key].as_object().into_iter().flatten() {
+                        *by.entry(k.clone()).or_default() += v.as_u64().unwrap_or(0);
+                    }
+                }
+                serde_json::json!(by)
+            }
+            _ => {
+                let mut total = 0u64;
+                for p in parts {
+                    total += p.summary[key].as_u64().ok_or_else(|| {
+                        Failure::input(format!("error: merge: {}: `{key}` is not a count", p.name))
+                    })?;
+                }
+                serde_json::json!(total)
+            }
+        };
+    }
+    summary["figures"] = serde_json::json!([]);
+    summary["shards"] = serde_json::json!({
+        "count": parts[0].shard.count,
+        "items": parts[0].items,
+        "fingerprint": parts[0].fingerprint,
+        "time_s": parts.iter().map(|p| p.summary["time_s"].clone()).collect::<Vec<_>>(),
+    });
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| Failure::input(format!("error: cannot create {}: {e}", args.out.display())))?;
+    let named: Vec<Option<PathBuf>> = parts
+        .iter()
+        .zip(paths)
+        .map(|(p, s)| {
+            p.summary["shard"]["out"]["path"]
+                .as_str()
+                .map(|n| resolve(n, s))
+        })
+        .collect();
+    if named.iter().any(Option::is_some) {
+        let mut rows: Vec<(u64, String)> = Vec::new();
+        for (p, f) in parts.iter().zip(&named) {
+            let Some(f) = f else {
+                return Err(Failure::input(format!(
+                    "error: merge: {}: shard {} wrote no --out file, but other parts did",
+                    p.name, p.shard
+                )));
+            };
+            let text = read_file(f)?;
+            let want = p.summary["shard"]["out"]["lines"].as_u64();
+            if want != Some(text.lines().count() as u64) {
+                return Err(Failure::input(format!(
+                    "error: merge: {}: {} lines, but shard {} wrote {want:?}: the file is not that part's",
+                    f.display(),
+                    text.lines().count(),
+                    p.shard
+                )));
+            }
+            for (i, l) in text.lines().enumerate() {
+                let v: serde_json::Value = serde_json::from_str(l).map_err(|e| {
+                    Failure::input(format!("error: merge: {}:{}: {e}", f.display(), i + 1))
+                })?;
+                let region = v["region"].as_u64().ok_or_else(|| {
+                    Failure::input(format!(
+                        "error: merge: {}:{}: no `region`",
+                        f.display(),
+                        i + 1
+                    ))
+                })?;
+                rows.push((region, l.to_string()));
+            }
+        }
+        rows.sort();
+        let out = args.out.join("replays.jsonl");
+        let text: String = rows.iter().map(|(_, l)| format!("{l}\n")).collect();
+        std::fs::write(&out, text)
+            .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", out.display())))?;
+        summary["out"] =
+            serde_json::json!({"path": out.display().to_string(), "lines": rows.len()});
+    }
+    let path = args.out.join("summary.json");
+    std::fs::write(&path, format!("{summary}\n"))
+        .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{} regions: {} replayed, {} crashes, {} always-brake crashes; {} parts merged into {}",
+            summary["regions"],
+            summary["replayed"],
+            summary["crashes"],
+            summary["brake_crashes"],
+            parts.len(),
+            args.out.display()
+        );
+    }
+    Ok(0)
 }

@@ -85,6 +85,13 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Replay only part K of N (0-based) of the regions file: the lines whose index (0-based)
+    /// is K modulo N (every line is still checked). A region's seed and samples depend on its
+    /// witness, not on its place in the run, so the parts' results are the whole run's;
+    /// `dlguard merge OUT PARTS...` sums the summaries and puts the `--out` lines back in file
+    /// order. Not with --figures.
+    #[arg(long, value_name = "K/N", conflicts_with = "figures")]
+    pub shard: Option<String>,
 }
 
 /// The Euler-crash figure's search when no witness gives one: sampled points of the first regions.
@@ -113,6 +120,12 @@ pub fn run(args: Args) -> CmdResult {
             args.samples_per_region
         )));
     }
+    let shard = args
+        .shard
+        .as_deref()
+        .map(nnv::shard::Shard::parse)
+        .transpose()
+        .map_err(|e| Failure::input(format!("error: --shard: {e}")))?;
     let started = std::time::Instant::now();
     let archive = load_model(args.model.as_deref())?;
     let entry = super::nn_controller_entry(&archive)?;
@@ -162,12 +175,19 @@ pub fn run(args: Args) -> CmdResult {
         .enumerate()
         .map(|(i, t)| check_line(&net, i + 1, t))
         .collect();
+    let fingerprint = shard.map(|_| fingerprint(&args, &texts)).transpose()?;
+    let items = texts.len();
     drop(texts);
+    let part = shard.unwrap_or(nnv::shard::Shard::WHOLE);
     let mut summary = Summary::default();
     let mut todo = Vec::new();
-    for c in checked {
+    for (i, c) in checked.into_iter().enumerate() {
+        let c = c.map_err(|e| Failure::input(format!("error: {regions_path}: {e}")))?;
+        if !part.covers(i) {
+            continue;
+        }
         summary.regions += 1;
-        match c.map_err(|e| Failure::input(format!("error: {regions_path}: {e}")))? {
+        match c {
             Line::Replay(r) => todo.push(*r),
             Line::Skip(status) => summary.skip(status),
         }
@@ -189,6 +209,7 @@ pub fn run(args: Args) -> CmdResult {
         .collect();
     bar.finish_and_clear();
     let mut out = out;
+    let mut out_lines = 0u64;
     let mut reports = Vec::with_capacity(todo.len());
     for (r, res) in todo.iter().zip(results) {
         let rep = res
@@ -201,6 +222,7 @@ pub fn run(args: Args) -> CmdResult {
         if let Some(w) = out.as_mut() {
             let line = serde_json::to_string(&rep).expect("json");
             writeln!(w, "{line}").map_err(|e| Failure::input(format!("error: writing: {e}")))?;
+            out_lines += 1;
         }
         reports.push((r, rep));
     }
@@ -221,6 +243,19 @@ pub fn run(args: Args) -> CmdResult {
         v["euler_margin"] = serde_json::json!(args.euler_margin);
         v["spec_physics"] = serde_json::json!(args.spec_physics);
         v["figures"] = serde_json::json!(drawn);
+        if let (Some(shard), Some(fp)) = (shard, &fingerprint) {
+            v["shard"] = serde_json::json!({
+                "kind": "replay",
+                "index": shard.index,
+                "count": shard.count,
+                "items": items,
+                "covered": shard.covered(items),
+                "complete": true,
+                "certain_patterns": [],
+                "fingerprint": fp,
+                "out": args.out.as_ref().map(|p| serde_json::json!({"path": p.display().to_string(), "lines": out_lines})),
+            });
+        }
         println!("{}", serde_json::to_string_pretty(&v).expect("json"));
     } else {
         let pct = |k: usize| {
@@ -263,6 +298,36 @@ pub fn run(args: Args) -> CmdResult {
         println!("time {:.2} s", summary.time_s);
     }
     Ok(0)
+}
+
+/// A replay part's fingerprint: the network's and the regions file's bytes, the model, and
+/// every option that changes a result.
+fn fingerprint(args: &Args, lines: &[String]) -> Result<String, Failure> {
+    let net = std::fs::read(&args.net)
+        .map_err(|e| Failure::input(format!("error: cannot read {}: {e}", args.net.display())))?;
+    let model = match &args.model {
+        Some(p) => super::read_file(p)?,
+        None => super::BUNDLED_MODEL.to_string(),
+    };
+    let options = format!(
+        "{:?}|{:?}|{}|{}|{}|{}|{}|{}",
+        args.env,
+        args.controller,
+        args.sim_freq,
+        args.samples_per_region,
+        args.euler_margin,
+        args.spec_physics,
+        args.bmin.to_bits(),
+        args.seed
+    );
+    let regions = lines.join("\n");
+    Ok(nnv::shard::fingerprint(&[
+        b"dlguard-replay-1",
+        &net,
+        regions.as_bytes(),
+        model.as_bytes(),
+        options.as_bytes(),
+    ]))
 }
 
 /// The replay's figures; returns the files written.

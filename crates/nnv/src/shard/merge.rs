@@ -87,9 +87,6 @@ impl Part {
                     "{name}: `certain_patterns` is not a list of strings"
                 ))
             })?;
-        field(&summary, "verdict", name)?
-            .as_str()
-            .ok_or_else(|| MergeError(format!("{name}: `verdict` is not a string")))?;
         Ok(Part {
             name: name.to_string(),
             summary,
@@ -197,6 +194,11 @@ fn sum_f64(parts: &[Part], get: &dyn Fn(&Value) -> Option<&Value>) -> f64 {
 /// counted over all parts, the times summed (CPU-like: the parts ran in parallel), and a
 /// `shards` object with each part's time and completion.
 pub fn merge_summaries(parts: &[Part]) -> Result<Value, MergeError> {
+    for p in parts {
+        if !p.summary["verdict"].is_string() {
+            return fail(format!("{}: the summary has no `verdict` string", p.name));
+        }
+    }
     let first = &parts[0].summary;
     for key in SAME {
         for p in parts {
