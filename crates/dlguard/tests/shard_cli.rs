@@ -160,7 +160,7 @@ fn incomplete_or_inconsistent_sets_are_refused() {
     let ok = c.merge("ok", &parts).verdict_json();
     assert_eq!(ok["verdict"], "safe", "{ok}");
     // A missing part, a duplicated one.
-    c.merge("m", &parts[..2].to_vec())
+    c.merge("m", &parts[..2])
         .assert_code(2)
         .assert_stderr("shard 2/3 missing");
     c.merge(

@@ -130,12 +130,7 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
             .map_err(|e| GlueError::value(format!("--setting: {e}")))?;
     }
     let timeout = Some(seconds("--timeout", req.timeout)?);
-    let shard = req
-        .shard
-        .as_deref()
-        .map(nnv::shard::Shard::parse)
-        .transpose()
-        .map_err(|e| GlueError::value(format!("--shard: {e}")))?;
+    let shard = nnv::shard::Shard::parse_flag(req.shard.as_deref()).map_err(GlueError::value)?;
     match &req.property {
         Property::VnnLib(_) if shard.is_some() => Err(GlueError::value(
             "--shard: sharding is implemented for polynomial properties (--spec, --spec-kyx); a VNN-LIB run is one part",

@@ -120,12 +120,8 @@ pub fn run(args: Args) -> CmdResult {
             args.samples_per_region
         )));
     }
-    let shard = args
-        .shard
-        .as_deref()
-        .map(nnv::shard::Shard::parse)
-        .transpose()
-        .map_err(|e| Failure::input(format!("error: --shard: {e}")))?;
+    let shard = nnv::shard::Shard::parse_flag(args.shard.as_deref())
+        .map_err(|e| Failure::input(format!("error: {e}")))?;
     let started = std::time::Instant::now();
     let archive = load_model(args.model.as_deref())?;
     let entry = super::nn_controller_entry(&archive)?;

@@ -580,12 +580,8 @@ pub(crate) mod verify_poly {
         let smt_timeout = super::super::seconds("--smt-timeout", args.smt_timeout)?;
         let max_gap = nnv::report::check_max_gap(args.max_gap)
             .map_err(|why| Failure::input(format!("error: {why}")))?;
-        let shard = args
-            .shard
-            .as_deref()
-            .map(nnv::shard::Shard::parse)
-            .transpose()
-            .map_err(|e| Failure::input(format!("error: --shard: {e}")))?;
+        let shard = nnv::shard::Shard::parse_flag(args.shard.as_deref())
+            .map_err(|e| Failure::input(format!("error: {e}")))?;
         let opts = PolyOptions {
             shard,
             threads: args.threads,

@@ -141,11 +141,7 @@ pub fn complete_set(mut parts: Vec<Part>) -> Result<Vec<Part>, MergeError> {
             ));
         }
     }
-    let have: BTreeSet<usize> = parts.iter().map(|p| p.shard.index).collect();
-    let missing: Vec<String> = (0..count)
-        .filter(|k| !have.contains(k))
-        .map(|k| format!("{k}/{count}"))
-        .collect();
+    let missing = Shard::missing(count, parts.iter().map(|p| p.shard.index));
     if !missing.is_empty() {
         return fail(format!(
             "shard{} {} missing ({} of {count} parts given)",
@@ -468,11 +464,7 @@ pub fn merge_certificates(parts: &[CertPart]) -> Result<Vec<u8>, MergeError> {
             ));
         }
     }
-    let have: BTreeSet<usize> = split.iter().map(|p| p.1.index).collect();
-    let missing: Vec<String> = (0..count)
-        .filter(|k| !have.contains(k))
-        .map(|k| format!("{k}/{count}"))
-        .collect();
+    let missing = Shard::missing(count, split.iter().map(|p| p.1.index));
     if !missing.is_empty() {
         return fail(format!(
             "certificate of shard(s) {} missing",

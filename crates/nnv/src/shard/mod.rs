@@ -72,6 +72,23 @@ impl Shard {
         Shard::new(num(k, "the part index")?, num(n, "the number of parts")?)
     }
 
+    /// An optional `--shard K/N` flag read ([`Shard::parse`]); the message starts with the
+    /// flag's name (the command line and the Python package give it so).
+    pub fn parse_flag(text: Option<&str>) -> Result<Option<Shard>, String> {
+        text.map(Shard::parse)
+            .transpose()
+            .map_err(|e| format!("--shard: {e}"))
+    }
+
+    /// The parts of `0..count` that `have` lacks, as `K/N` (for the merge's message).
+    pub fn missing(count: usize, have: impl IntoIterator<Item = usize>) -> Vec<String> {
+        let have: std::collections::BTreeSet<usize> = have.into_iter().collect();
+        (0..count)
+            .filter(|k| !have.contains(k))
+            .map(|k| format!("{k}/{count}"))
+            .collect()
+    }
+
     /// Whether the work item with this index belongs to the shard.
     pub fn covers(&self, item: usize) -> bool {
         item % self.count == self.index
