@@ -17,6 +17,7 @@ pub mod certify;
 pub mod engine;
 pub mod exact;
 pub mod lp;
+pub mod merge;
 mod next_bounds;
 pub mod poly;
 pub mod query;

@@ -230,8 +230,8 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
             if let Some(p) = &outcome.shard {
                 // The command line's fingerprint (its default `--lp dense`), so that parts of
                 // either merge together.
-                let fp = nnv::shard::poly_fingerprint(&onnx, &property.bytes, &opts, "Dense", req.scores);
-                json["shard"] = nnv::shard::part_json(p, &fp, &nnv::shard::PartFiles::default());
+                let fp = nnv::merge::poly_fingerprint(&onnx, &property.bytes, &opts, "Dense", req.scores);
+                json["shard"] = nnv::merge::part_json(p, &fp, &nnv::merge::PartFiles::default());
             }
             Ok(Answer {
                 exit_code: nnv::report::verdict_exit_code(&outcome.verdict, outcome.certified),
@@ -246,7 +246,7 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
 /// its regions; the merged JSON and the regions in canonical order. The regions of a part must
 /// be as many as its certain and uncertain regions (what `--regions` writes).
 pub fn merge(parts: &[(Value, Vec<Value>)]) -> Result<Answer, GlueError> {
-    use nnv::shard::merge as m;
+    use nnv::merge as m;
     let err = |e: m::MergeError| GlueError::value(format!("merge: {e}"));
     let mut read = Vec::new();
     let mut lines = Vec::new();

@@ -1,5 +1,5 @@
 //! `dlguard merge OUT PARTS...`: the parts of a sharded `verify --shard K/N` run combined into
-//! what one process writes (`nnv::shard::merge` does the checking and combining; this module
+//! what one process writes (`nnv::merge` does the checking and combining; this module
 //! reads and writes the files).
 //!
 //! `PARTS` are the parts' JSON summaries (`verify ... --shard K/N --json > part-K.json`); each
@@ -10,7 +10,7 @@
 //! be merged (a part missing or given twice, parts of different runs, a damaged file).
 
 use super::{read_file, CmdResult, Failure};
-use nnv::shard::merge::{self, MergeError, Part};
+use nnv::merge::{self, MergeError, Part};
 use std::io::{BufRead, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 

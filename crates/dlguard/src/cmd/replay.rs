@@ -317,7 +317,7 @@ fn fingerprint(args: &Args, lines: &[String]) -> Result<String, Failure> {
         args.seed
     );
     let regions = lines.join("\n");
-    Ok(nnv::shard::fingerprint(&[
+    Ok(nnv::merge::fingerprint(&[
         b"dlguard-replay-1",
         &net,
         regions.as_bytes(),

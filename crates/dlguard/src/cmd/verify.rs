@@ -616,7 +616,7 @@ pub(crate) mod verify_poly {
         let region_lines = writer.lines();
         writer.finish(args.quiet || args.json)?;
         let fingerprint = shard.map(|_| {
-            nnv::shard::poly_fingerprint(
+            nnv::merge::poly_fingerprint(
                 &onnx,
                 &spec_bytes,
                 &opts,
@@ -655,14 +655,14 @@ pub(crate) mod verify_poly {
                 obj["certificate"] = serde_json::to_value(w).expect("serialises");
             }
             if let (Some(p), Some(fp)) = (&outcome.shard, &fingerprint) {
-                let files = nnv::shard::PartFiles {
+                let files = nnv::merge::PartFiles {
                     regions: args
                         .regions
                         .as_ref()
                         .map(|r| (r.display().to_string(), region_lines)),
                     certificate: written.as_ref().map(|w| w.path.clone()),
                 };
-                obj["shard"] = nnv::shard::part_json(p, fp, &files);
+                obj["shard"] = nnv::merge::part_json(p, fp, &files);
             }
             println!("{obj}");
         } else {

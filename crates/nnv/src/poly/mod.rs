@@ -750,10 +750,7 @@ pub fn verify_poly(
     outcome.time_s = start.elapsed().as_secs_f64();
     outcome.time_breakdown = tb;
     outcome.shard = opts.shard.map(|shard| {
-        let mut hashes: Vec<String> = certain_patterns
-            .iter()
-            .map(|p| crate::shard::merge::pattern_hash(p))
-            .collect();
+        let mut hashes: Vec<String> = certain_patterns.iter().map(|p| pattern_hash(p)).collect();
         hashes.sort();
         crate::shard::PartInfo {
             shard,
@@ -822,6 +819,13 @@ impl LeafCollector {
             }
         }
     }
+}
+
+/// A certain pattern's hash for a part's summary (16 hex digits of `fnv64` of its JSON): the
+/// merge counts the distinct patterns of all parts.
+fn pattern_hash(p: &[Vec<i8>]) -> String {
+    let text = serde_json::to_vec(p).expect("patterns serialise");
+    format!("{:016x}", crate::cert::fnv64(&text))
 }
 
 fn parse_exact(v: &[String]) -> Vec<crate::Rational> {

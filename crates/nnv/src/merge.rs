@@ -7,11 +7,78 @@
 //! finish (a timeout) makes the merged verdict `unknown` (or `unsafe` when a certain region was
 //! found), never `safe`, exactly as a single run cut by its limit.
 //!
-//! Not for: anything about how the parts were computed (that is [`super`] and the engine).
+//! Not for: anything about how the parts were computed (that is [`crate::shard`] and the engine).
 
-use super::Shard;
+use crate::shard::{PartInfo, Shard};
 use serde_json::{json, Value};
 use std::collections::{BTreeMap, BTreeSet};
+
+/// The fingerprint of a run's inputs (network bytes, property bytes, every setting that changes
+/// what is computed), as 16 hex digits: parts merge only when theirs agree. Each part is
+/// length-prefixed so that no two different lists hash the same bytes. FNV-1a (as the
+/// certificates' file hashes): it catches parts of different runs, it is not a security hash.
+pub fn fingerprint(parts: &[&[u8]]) -> String {
+    let mut bytes = Vec::new();
+    for p in parts {
+        bytes.extend((p.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(p);
+    }
+    format!("{:016x}", crate::cert::fnv64(&bytes))
+}
+
+/// The fingerprint of a polynomial run: the network's bytes, the property's (its three files),
+/// every option that changes what is computed (not the threads, the limit or the shard), the LP
+/// backend's name (`Dense`, `Microlp`, `GoodLp`) and whether the scores before an ArgMax are
+/// verified. The command line and the Python package compute it alike, so their parts merge.
+pub fn poly_fingerprint(
+    onnx: &[u8],
+    spec: &[u8],
+    opts: &crate::poly::PolyOptions,
+    lp: &str,
+    scores: bool,
+) -> String {
+    let scores = scores.to_string();
+    let extra = [lp, scores.as_str()];
+    let o = opts;
+    let settings = format!(
+        "{:?}|{}|{}|{}|{}|{}|{}|{}|{}|{}|{}",
+        o.settings,
+        o.smt_timeout.as_nanos(),
+        o.max_gap.to_bits(),
+        o.max_depth,
+        o.tangents,
+        o.max_rows,
+        o.dnf_limit,
+        o.no_smt,
+        o.refine_depth,
+        o.certificate,
+        o.decide_reserve.to_bits(),
+    );
+    let mut parts: Vec<&[u8]> = vec![b"dlguard-poly-1", onnx, spec, settings.as_bytes()];
+    parts.extend(extra.iter().map(|e| e.as_bytes()));
+    fingerprint(&parts)
+}
+
+/// The files a part wrote (as named on its command line): the regions file with its line
+/// count (the merge checks it), and the certificate.
+#[derive(Clone, Debug, Default)]
+pub struct PartFiles {
+    pub regions: Option<(String, u64)>,
+    pub certificate: Option<String>,
+}
+
+/// The `shard` object of a part's JSON summary (docs/json.md), which [`Part::read`]
+/// reads back.
+pub fn part_json(p: &PartInfo, fingerprint: &str, files: &PartFiles) -> serde_json::Value {
+    let mut v = serde_json::to_value(p).expect("serialises");
+    v["fingerprint"] = serde_json::json!(fingerprint);
+    v["regions"] = match &files.regions {
+        Some((path, lines)) => serde_json::json!({"path": path, "lines": lines}),
+        None => serde_json::Value::Null,
+    };
+    v["certificate"] = serde_json::json!(files.certificate);
+    v
+}
 
 /// Why a set of parts cannot be merged (the message names the part or file).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -20,13 +87,6 @@ pub struct MergeError(pub String);
 
 fn fail<T>(msg: String) -> Result<T, MergeError> {
     Err(MergeError(msg))
-}
-
-/// The hash of an activation pattern as the parts list it (16 hex digits of `fnv64` of its
-/// JSON): the merge counts distinct certain patterns across parts.
-pub fn pattern_hash(p: &[Vec<i8>]) -> String {
-    let text = serde_json::to_vec(p).expect("patterns serialise");
-    format!("{:016x}", crate::cert::fnv64(&text))
 }
 
 /// A part's summary, checked: its shard and what the merge needs from it.
@@ -503,6 +563,13 @@ pub fn merge_certificates(parts: &[CertPart]) -> Result<Vec<u8>, MergeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fingerprints_separate_the_parts() {
+        assert_ne!(fingerprint(&[b"ab", b"c"]), fingerprint(&[b"a", b"bc"]));
+        assert_eq!(fingerprint(&[b"x"]), fingerprint(&[b"x"]));
+        assert_eq!(fingerprint(&[b"x"]).len(), 16);
+    }
 
     /// A part's summary as `verify --shard` prints it (the fields the merge reads).
     fn summary(
