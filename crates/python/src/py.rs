@@ -600,14 +600,8 @@ fn verify(
 /// shard="K/N")` answers -> `(json_text, regions_json_text, exit_code)` of the whole run.
 #[pyfunction]
 fn merge(py: Python<'_>, parts: Vec<(String, String)>) -> PyResult<(String, String, i32)> {
-    let a = py
-        .detach(|| catch(|| requests::merge_texts(&parts)))
-        .map_err(raise)?;
-    Ok((
-        a.json.to_string(),
-        Value::Array(a.regions).to_string(),
-        a.exit_code,
-    ))
+    py.detach(|| catch(|| requests::merge_texts(&parts)))
+        .map_err(raise)
 }
 
 /// `prove(path, entries, timeout)` -> `(json_text, exit_code)`.

@@ -242,10 +242,19 @@ pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
     }
 }
 
+/// The merge of parts answered in memory: the merged JSON, the regions (JSON texts) in
+/// canonical order, and the exit status.
+pub struct Merged {
+    pub json: Value,
+    pub regions: Vec<String>,
+    pub exit_code: i32,
+}
+
 /// `dlguard merge` for parts answered in memory: each part's JSON (with its `shard` object) and
-/// its regions; the merged JSON and the regions in canonical order. The regions of a part must
+/// its regions as JSON texts, which are only read for their sort key and kept as they are (a
+/// number read and written again by serde_json may move by an ulp). The regions of a part must
 /// be as many as its certain and uncertain regions (what `--regions` writes).
-pub fn merge(parts: &[(Value, Vec<Value>)]) -> Result<Answer, GlueError> {
+pub fn merge(parts: &[(Value, Vec<String>)]) -> Result<Merged, GlueError> {
     use nnv::merge as m;
     let err = |e: m::MergeError| GlueError::value(format!("merge: {e}"));
     let mut read = Vec::new();
@@ -263,40 +272,39 @@ pub fn merge(parts: &[(Value, Vec<Value>)]) -> Result<Answer, GlueError> {
             )));
         }
         read.push(part);
-        lines.extend(regions.iter().map(Value::to_string));
+        lines.extend(regions.iter().cloned());
     }
     let set = m::complete_set(read).map_err(err)?;
     let json = m::merge_summaries(&set).map_err(err)?;
-    let lines = m::canonical_regions(lines, "regions").map_err(err)?;
-    let regions = lines
-        .iter()
-        .map(|l| serde_json::from_str(l).expect("lines of JSON values"))
-        .collect();
+    let regions = m::canonical_regions(lines, "regions").map_err(err)?;
     let verdict = json["verdict"].as_str().unwrap_or("unknown").to_string();
     let certified = json["certified"].as_bool().unwrap_or(false);
-    Ok(Answer {
+    Ok(Merged {
         exit_code: nnv::report::verdict_exit_code(&verdict, certified),
         json,
         regions,
     })
 }
 
-/// [`merge`] of the parts as texts: each part's JSON and its regions as one JSON list.
-pub fn merge_texts(parts: &[(String, String)]) -> Result<Answer, GlueError> {
+/// [`merge`] of the parts as texts: each part's JSON and its regions as one JSON list; the
+/// answer's regions as one JSON list again.
+pub fn merge_texts(parts: &[(String, String)]) -> Result<(String, String, i32), GlueError> {
     let mut read = Vec::new();
     for (i, (json, regions)) in parts.iter().enumerate() {
-        let parse = |t: &str, what: &str| {
-            serde_json::from_str::<Value>(t)
-                .map_err(|e| GlueError::value(format!("merge: part {i}: {what} is not JSON: {e}")))
+        let bad = |what: &str, e: serde_json::Error| {
+            GlueError::value(format!("merge: part {i}: {what} is not JSON: {e}"))
         };
-        let Value::Array(regions) = parse(regions, "the regions")? else {
-            return Err(GlueError::value(format!(
-                "merge: part {i}: the regions are not a list"
-            )));
-        };
-        read.push((parse(json, "the summary")?, regions));
+        let list: Vec<&serde_json::value::RawValue> =
+            serde_json::from_str(regions).map_err(|e| bad("the regions list", e))?;
+        let json: Value = serde_json::from_str(json).map_err(|e| bad("the summary", e))?;
+        read.push((json, list.iter().map(|r| r.get().to_string()).collect()));
     }
-    merge(&read)
+    let m = merge(&read)?;
+    Ok((
+        m.json.to_string(),
+        format!("[{}]", m.regions.join(",")),
+        m.exit_code,
+    ))
 }
 
 /// `dlguard prove FILE [--entry NAME]... [--timeout S] --json`: the model (a `.kyx` file, or
