@@ -152,7 +152,10 @@ fn bad_loop_configurations_are_refused_with_exit_2() {
 
 /// A committed property file equals the model's export with the given input bounds.
 fn assert_property_is_the_models_export(property: &str, bounds: &str) {
-    let dir = scratch(&format!("verify_loop_property_{}", property.replace('/', "_")));
+    let dir = scratch(&format!(
+        "verify_loop_property_{}",
+        property.replace('/', "_")
+    ));
     let r = spec_export("models/highway/abz25.kyx", bounds).run();
     r.assert_code(0);
     let kyx = write(&dir, "monitor.kyx", &r.stdout);
