@@ -220,6 +220,21 @@ fn the_verifier_simulator_and_training_outputs_are_documented() {
         "--json",
     ];
     c.json("`train --json`", &run(&args, &[0]));
+    let args = [
+        "train",
+        "--config",
+        "configs/train/improved.toml",
+        "--steps",
+        "200",
+        "--seeds",
+        "0,1",
+        "--shard",
+        "1/2",
+        "--out",
+        &p("sweep.onnx"),
+        "--json",
+    ];
+    c.json("`train --seeds --json`", &run(&args, &[0]));
     // One round of the loop from the committed improved network: `unsafe`, with regions.
     let cfg = include_str!("../../../configs/train/verified.toml").replace(
         "method = \"margin\"",

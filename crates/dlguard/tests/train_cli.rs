@@ -162,3 +162,98 @@ fn short_run_writes_everything() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `train --seeds LIST --shard K/N`: the parts of a seed sweep, merged, are the whole sweep run
+/// in one process (the same runs, in list order, bit-identical networks), and a set of parts
+/// that is incomplete or of another sweep is refused with exit 2 naming the problem.
+#[test]
+fn seed_sweep_parts_merge_into_the_whole_sweep() {
+    let dir = scratch("sweep");
+    let text = IMPROVED
+        .replace("episodes = 200", "episodes = 10")
+        .replace("every = 1000", "every = 200");
+    let cfg = write(&dir, "small.toml", &text);
+    let seeds = "3,1,4";
+    let sweep = |name: &str, extra: &[&str]| {
+        train(
+            &cfg,
+            &dir.join(name).join("n.onnx"),
+            &[&["--steps", "200", "--seeds", seeds, "--json"], extra].concat(),
+        )
+    };
+    let whole = sweep("whole", &[]).assert_code(0).json();
+    assert!(
+        whole.get("shard").is_none(),
+        "an unsharded sweep has no shard: {whole}"
+    );
+    let runs = whole["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    for (r, s) in runs.iter().zip([3, 1, 4]) {
+        assert_eq!(r["seed"], s);
+        assert!(dir.join(format!("whole/n-seed{s}.onnx")).is_file());
+    }
+    let mut parts = Vec::new();
+    for k in 0..2 {
+        let j = sweep(&format!("part{k}"), &["--shard", &format!("{k}/2")]);
+        j.assert_code(0);
+        parts.push(write(&dir, &format!("part{k}.json"), &j.stdout));
+    }
+    let merged_dir = dir.join("merged").display().to_string();
+    let merged = Cmd::new(&["merge", "--json", &merged_dir])
+        .args(parts.iter().rev())
+        .run()
+        .assert_code(0)
+        .json();
+    assert_eq!(merged["seeds"], whole["seeds"]);
+    assert_eq!(merged["best"], whole["best"]);
+    let mruns = merged["runs"].as_array().unwrap();
+    assert_eq!(mruns.len(), 3);
+    for (m, w) in mruns.iter().zip(runs) {
+        for k in [
+            "seed",
+            "sweep_index",
+            "best_step",
+            "best_eval_reward",
+            "train_episodes",
+        ] {
+            assert_eq!(m[k], w[k], "{k}");
+        }
+        let s = w["seed"].as_u64().unwrap();
+        let part = if w["sweep_index"] == 1 {
+            "part1"
+        } else {
+            "part0"
+        };
+        assert_eq!(
+            std::fs::read(dir.join(format!("whole/n-seed{s}.onnx"))).unwrap(),
+            std::fs::read(dir.join(format!("{part}/n-seed{s}.onnx"))).unwrap(),
+            "seed {s}: the part's network differs from the whole sweep's"
+        );
+    }
+    // A part missing, a part twice, a part of another seed list.
+    let merge = |ps: &[&String]| Cmd::new(&["merge", &merged_dir]).args(ps).run();
+    merge(&[&parts[0]]).assert_code(2).assert_stderr("1/2");
+    merge(&[&parts[0], &parts[0]]).assert_code(2);
+    let other = train(
+        &cfg,
+        &dir.join("other").join("n.onnx"),
+        &[
+            "--steps", "200", "--seeds", "3,1,5", "--json", "--shard", "1/2",
+        ],
+    );
+    other.assert_code(0);
+    let other = write(&dir, "other.json", &other.stdout);
+    merge(&[&parts[0], &other]).assert_code(2);
+    // Bad lists and shards are refused before any training.
+    for bad in [
+        vec!["--seeds", "2..2"],
+        vec!["--seeds", "1,1"],
+        vec!["--seeds", "0..3", "--shard", "3/3"],
+        vec!["--shard", "0/2"],
+    ] {
+        let r = train(&cfg, &dir.join("bad.onnx"), &bad);
+        r.assert_code(2);
+        assert!(!dir.join("bad-seed0.onnx").exists());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,6 +1,7 @@
 //! `dlguard merge OUT PARTS...`: the parts of a sharded `verify --shard K/N` run combined into
 //! what one process writes (`nnv::merge` does the checking and combining; this module
-//! reads and writes the files).
+//! reads and writes the files); likewise the parts of `replay --shard` and of a
+//! `train --seeds ... --shard` sweep.
 //!
 //! `PARTS` are the parts' JSON summaries (`verify ... --shard K/N --json > part-K.json`); each
 //! names its regions file and certificate, which are merged too: `OUT/summary.json`,
@@ -22,7 +23,8 @@ pub struct Args {
     /// The output folder (created): summary.json, regions.jsonl, certificate.cert[.gz].
     #[arg(value_name = "OUT")]
     pub out: PathBuf,
-    /// The parts' JSON summaries (`dlguard verify ... --shard K/N --json`), in any order.
+    /// The parts' JSON summaries (`dlguard verify|replay|train ... --shard K/N --json`), in any
+    /// order.
     #[arg(value_name = "PARTS", required = true)]
     pub parts: Vec<PathBuf>,
     /// Print the merged summary as JSON (else the verdict and the region counts).
@@ -122,13 +124,21 @@ pub fn run(args: Args) -> CmdResult {
     let parts =
         merge::complete_set(parts.into_iter().map(|(_, p)| p).collect()).map_err(merge_failure)?;
     let paths: Vec<PathBuf> = parts.iter().map(|p| by_name[&p.name].clone()).collect();
-    let replays = parts.iter().filter(|p| is_replay(p)).count();
-    if replays == parts.len() {
-        return merge_replays(&parts, &paths, &args);
-    } else if replays > 0 {
-        return Err(Failure::input(
-            "error: merge: the parts mix `verify` and `replay` summaries",
-        ));
+    let kinds: std::collections::BTreeSet<&str> = parts.iter().map(kind).collect();
+    if kinds.len() > 1 {
+        return Err(Failure::input(format!(
+            "error: merge: the parts mix {} summaries",
+            kinds
+                .iter()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        )));
+    }
+    match kind(&parts[0]) {
+        "replay" => return merge_replays(&parts, &paths, &args),
+        "train" => return merge_trains(&parts, &args),
+        _ => {}
     }
     let mut summary = merge::merge_summaries(&parts).map_err(merge_failure)?;
     let regions = all_or_none(&parts, &paths, "regions")?;
@@ -267,8 +277,82 @@ fn merge_regions(parts: &[Part], files: &[PathBuf], out: &Path) -> Result<u64, F
     Ok(index.len() as u64)
 }
 
-fn is_replay(p: &Part) -> bool {
-    p.summary["shard"]["kind"] == "replay"
+/// What a part is of: `verify` (whose parts carry no `kind`), `replay` or `train`.
+fn kind(p: &Part) -> &str {
+    p.summary["shard"]["kind"].as_str().unwrap_or("verify")
+}
+
+/// `train --seeds ... --shard` parts: the runs put back in the sweep's seed order, and the best
+/// run chosen over all of them, into `OUT/summary.json`.
+fn merge_trains(parts: &[Part], args: &Args) -> CmdResult {
+    let seeds = &parts[0].summary["seeds"];
+    if let Some(p) = parts.iter().find(|p| &p.summary["seeds"] != seeds) {
+        return Err(Failure::input(format!(
+            "error: merge: {}: its seed list differs from {}'s",
+            p.name, parts[0].name
+        )));
+    }
+    let mut runs: Vec<(u64, serde_json::Value)> = Vec::new();
+    for p in parts {
+        let list = p.summary["runs"].as_array().ok_or_else(|| {
+            Failure::input(format!("error: merge: {}: `runs` is not a list", p.name))
+        })?;
+        if list.len() != p.shard.covered(p.items) {
+            return Err(Failure::input(format!(
+                "error: merge: {}: {} runs, but shard {} has {} seeds",
+                p.name,
+                list.len(),
+                p.shard,
+                p.shard.covered(p.items)
+            )));
+        }
+        for r in list {
+            let i = r["sweep_index"]
+                .as_u64()
+                .filter(|&i| p.shard.covers(i as usize))
+                .ok_or_else(|| {
+                    Failure::input(format!(
+                        "error: merge: {}: a run's `sweep_index` is missing or not shard {}'s",
+                        p.name, p.shard
+                    ))
+                })?;
+            runs.push((i, r.clone()));
+        }
+    }
+    runs.sort_by_key(|(i, _)| *i);
+    let runs: Vec<serde_json::Value> = runs.into_iter().map(|(_, r)| r).collect();
+    let summary = serde_json::json!({
+        "seeds": seeds,
+        "best": super::train::best_run(&runs),
+        "runs": runs,
+        "shards": {
+            "count": parts[0].shard.count,
+            "items": parts[0].items,
+            "fingerprint": parts[0].fingerprint,
+        },
+    });
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| Failure::input(format!("error: cannot create {}: {e}", args.out.display())))?;
+    let text = format!(
+        "{} training runs of {} parts merged into {}",
+        summary["runs"].as_array().map_or(0, Vec::len),
+        parts.len(),
+        args.out.display()
+    );
+    write_summary(&summary, args, &text)
+}
+
+/// Writes `OUT/summary.json` and prints the summary (`--json`) or `text`.
+fn write_summary(summary: &serde_json::Value, args: &Args, text: &str) -> CmdResult {
+    let path = args.out.join("summary.json");
+    std::fs::write(&path, format!("{summary}\n"))
+        .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!("{text}");
+    }
+    Ok(0)
 }
 
 /// Counters of `replay --json` that the parts' sum is the whole run's.
@@ -395,21 +479,14 @@ fn merge_replays(parts: &[Part], paths: &[PathBuf], args: &Args) -> CmdResult {
         summary["out"] =
             serde_json::json!({"path": out.display().to_string(), "lines": rows.len()});
     }
-    let path = args.out.join("summary.json");
-    std::fs::write(&path, format!("{summary}\n"))
-        .map_err(|e| Failure::input(format!("error: cannot write {}: {e}", path.display())))?;
-    if args.json {
-        println!("{summary}");
-    } else {
-        println!(
-            "{} regions: {} replayed, {} crashes, {} always-brake crashes; {} parts merged into {}",
-            summary["regions"],
-            summary["replayed"],
-            summary["crashes"],
-            summary["brake_crashes"],
-            parts.len(),
-            args.out.display()
-        );
-    }
-    Ok(0)
+    let text = format!(
+        "{} regions: {} replayed, {} crashes, {} always-brake crashes; {} parts merged into {}",
+        summary["regions"],
+        summary["replayed"],
+        summary["crashes"],
+        summary["brake_crashes"],
+        parts.len(),
+        args.out.display()
+    );
+    write_summary(&summary, args, &text)
 }

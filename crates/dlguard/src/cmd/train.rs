@@ -5,6 +5,8 @@ use rl::TrainConfig;
 use shield::{ActionMonitor, MonitorConstants};
 use std::path::{Path, PathBuf};
 
+mod sweep;
+pub use sweep::best_run;
 mod verify_loop;
 
 #[derive(clap::Args)]
@@ -41,6 +43,14 @@ pub struct Args {
     /// With --verify-loop: overrides the configuration's `max_rounds`.
     #[arg(long, requires = "verify_loop")]
     pub rounds: Option<usize>,
+    /// A seed sweep: one training run per seed (`A..B`, half-open, or `A,B,C`), each writing
+    /// OUT-stem-seedS.onnx and its log, plot and configuration beside it; overrides --seed.
+    #[arg(long, value_name = "SEEDS", conflicts_with_all = ["verify_loop", "seed", "compare"])]
+    pub seeds: Option<String>,
+    /// With --seeds: run only the K-th of N parts of the sweep (seed number i when
+    /// i mod N = K, 0-based); `dlguard merge` combines the parts' `--json` summaries.
+    #[arg(long, value_name = "K/N", requires = "seeds")]
+    pub shard: Option<String>,
     /// Print a JSON summary instead of text.
     #[arg(long)]
     pub json: bool,
@@ -126,41 +136,57 @@ pub fn run(args: Args) -> CmdResult {
     if args.verify_loop {
         return verify_loop::run(&args, &cfg, &monitor);
     }
+    if let Some(list) = &args.seeds {
+        return sweep::run(&args, &cfg, &monitor, list, compare.as_deref());
+    }
+    let summary = train_one(&args, &cfg, &monitor, &args.out, compare.as_deref())?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary).expect("json"));
+    }
+    Ok(0)
+}
+
+/// One training run with `cfg` (its seed included), the network written to `out` and the log,
+/// plot and used configuration beside it; returns the `--json` summary (and prints the text
+/// report unless `--json`).
+fn train_one(
+    args: &Args,
+    cfg: &TrainConfig,
+    monitor: &ActionMonitor,
+    out: &Path,
+    compare: Option<&[rl::LogRow]>,
+) -> Result<serde_json::Value, Failure> {
     let opts = rl::TrainOptions {
         shielded: args.shielded,
         progress: !args.json,
     };
-    let outcome = rl::train(&cfg, &monitor, &opts).map_err(failure)?;
+    let outcome = rl::train(cfg, monitor, &opts).map_err(failure)?;
 
     let write_err = |p: &Path, e: std::io::Error| Failure {
         code: 1,
         message: format!("error: cannot write {}: {e}", p.display()),
     };
-    nn::onnx::save(
-        &outcome.best.network,
-        &args.out,
-        nn::onnx::ExportPrecision::F32,
-    )
-    .map_err(|e| write_err(&args.out, e))?;
-    let csv = beside(&args.out, "csv");
+    nn::onnx::save(&outcome.best.network, out, nn::onnx::ExportPrecision::F32)
+        .map_err(|e| write_err(out, e))?;
+    let csv = beside(out, "csv");
     rl::log::write_csv(&csv, &outcome.log).map_err(failure)?;
-    let png = beside(&args.out, "png");
+    let png = beside(out, "png");
     let stem = |p: &Path| {
         p.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| p.display().to_string())
     };
-    let this = stem(&args.out);
+    let this = stem(out);
     let other = args.compare.as_deref().map(stem).unwrap_or_default();
     let mut runs: Vec<(&str, &[rl::LogRow])> = vec![(&this, &outcome.log)];
-    if let Some(c) = &compare {
+    if let Some(c) = compare {
         runs.push((&other, c));
     }
     rl::plot::learning_curve(&png, &runs).map_err(failure)?;
-    let used = beside(&args.out, "toml");
+    let used = beside(out, "toml");
     let header = format!(
         "# The configuration of {} (from {}{}).\n",
-        args.out.display(),
+        out.display(),
         args.config.display(),
         if args.shielded { ", --shielded" } else { "" }
     );
@@ -173,30 +199,28 @@ pub fn run(args: Args) -> CmdResult {
     } else {
         outcome.train_crashes as f64 / outcome.train_episodes as f64
     };
-    if args.json {
-        let j = serde_json::json!({
-            "steps": outcome.steps,
-            "time_s": outcome.time_s,
-            "steps_per_s": steps_per_s,
-            "best_step": b.step,
-            "best_eval_reward": b.eval.reward_mean,
-            "best_eval_crash_rate": b.eval.crash_rate,
-            "last_eval_reward": outcome.last.eval.reward_mean,
-            "last_eval_crash_rate": outcome.last.eval.crash_rate,
-            "train_episodes": outcome.train_episodes,
-            "train_crash_rate": train_crash_rate,
-            "shield_interventions": outcome.shield_interventions,
-            "shielded": args.shielded,
-            "eval_controller": if args.shielded { "shield" } else { "nn" },
-            "seed": cfg.seed,
-            "hidden": cfg.network.hidden,
-            "out": args.out,
-            "log": csv,
-            "plot": png,
-            "config_used": used,
-        });
-        println!("{}", serde_json::to_string_pretty(&j).expect("json"));
-    } else {
+    let j = serde_json::json!({
+        "steps": outcome.steps,
+        "time_s": outcome.time_s,
+        "steps_per_s": steps_per_s,
+        "best_step": b.step,
+        "best_eval_reward": b.eval.reward_mean,
+        "best_eval_crash_rate": b.eval.crash_rate,
+        "last_eval_reward": outcome.last.eval.reward_mean,
+        "last_eval_crash_rate": outcome.last.eval.crash_rate,
+        "train_episodes": outcome.train_episodes,
+        "train_crash_rate": train_crash_rate,
+        "shield_interventions": outcome.shield_interventions,
+        "shielded": args.shielded,
+        "eval_controller": if args.shielded { "shield" } else { "nn" },
+        "seed": cfg.seed,
+        "hidden": cfg.network.hidden,
+        "out": out,
+        "log": csv,
+        "plot": png,
+        "config_used": used,
+    });
+    if !args.json {
         println!(
             "trained {} steps in {:.1}s ({:.0} steps/s), seed {}{}",
             outcome.steps,
@@ -221,11 +245,11 @@ pub fn run(args: Args) -> CmdResult {
         );
         println!(
             "wrote {}, {}, {}, {}",
-            args.out.display(),
+            out.display(),
             csv.display(),
             png.display(),
             used.display()
         );
     }
-    Ok(0)
+    Ok(j)
 }
