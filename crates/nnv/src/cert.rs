@@ -323,6 +323,11 @@ pub fn fnv64(bytes: &[u8]) -> u64 {
     h
 }
 
+/// [`fnv64`] as the format writes it: 16 lower-case hex digits.
+pub fn fnv64_hex(bytes: &[u8]) -> String {
+    format!("{:016x}", fnv64(bytes))
+}
+
 /// The certificate file: the header line, then the body. `layers`: per affine layer, its
 /// outputs and whether a ReLU follows.
 pub fn write(
@@ -370,10 +375,10 @@ pub fn write_part(
         "network": {
             "inputs": net_inputs,
             "layers": layers,
-            "fnv64": format!("{:016x}", fnv64(onnx)),
+            "fnv64": fnv64_hex(onnx),
         },
-        "spec": {"fnv64": format!("{:016x}", fnv64(spec))},
-        "body": {"bytes": text.len(), "fnv64": format!("{:016x}", fnv64(&text))},
+        "spec": {"fnv64": fnv64_hex(spec)},
+        "body": {"bytes": text.len(), "fnv64": fnv64_hex(&text)},
     });
     let mut header = header;
     if let Some(p) = part {

@@ -103,6 +103,9 @@ pub struct Outcome {
     pub certificate_failures: u64,
     pub regions_certain: u64,
     pub regions_uncertain: u64,
+    /// The run's input groups ([`query::groups`]), all parts together: a sharded run's work
+    /// items.
+    pub groups: usize,
     pub time_s: f64,
     /// Every pruning step was certified exactly (`Settings::certify`). Without it an `unsat`
     /// rests on float LP answers and is reported as uncertified.
@@ -186,6 +189,7 @@ pub fn verify_part(
             certificate_failures: 0,
             regions_certain: 0,
             regions_uncertain: 0,
+            groups: 0,
             time_s: start.elapsed().as_secs_f64(),
             certified: true,
             proof: options.certificate.then(|| cert::Body {
@@ -272,6 +276,7 @@ pub fn verify_part(
         certificate_failures: progress.certificate_failures.load(Relaxed),
         regions_certain: progress.regions_certain.load(Relaxed),
         regions_uncertain: uncertain,
+        groups: groups.len(),
         time_s: start.elapsed().as_secs_f64(),
         certified: options.settings.certify,
         proof,

@@ -38,7 +38,7 @@ pub struct Projected {
     objective: Vec<f64>,
     /// `min_{x_N} c_N·x_N`, added to the projected minimum.
     constant: f64,
-    /// The original variable count and the narrow variables' centres (for the lifted point).
+    /// Every variable's box centre (the lifted point's narrow coordinates).
     centre: Vec<f64>,
 }
 

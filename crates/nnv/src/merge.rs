@@ -23,7 +23,7 @@ pub fn fingerprint(parts: &[&[u8]]) -> String {
         bytes.extend((p.len() as u64).to_le_bytes());
         bytes.extend_from_slice(p);
     }
-    format!("{:016x}", crate::cert::fnv64(&bytes))
+    crate::cert::fnv64_hex(&bytes)
 }
 
 /// The fingerprint of a polynomial run: the network's bytes, the property's (its three files),
@@ -433,7 +433,7 @@ fn split_cert<'a>(c: &CertPart<'a>) -> Result<(Value, RawBody<'a>), MergeError> 
     }
     let body_bytes = &c.bytes[nl + 1..];
     if header["body"]["bytes"].as_u64() != Some(body_bytes.len() as u64)
-        || header["body"]["fnv64"] != format!("{:016x}", crate::cert::fnv64(body_bytes))
+        || header["body"]["fnv64"] != crate::cert::fnv64_hex(body_bytes)
     {
         return fail(format!(
             "{}: the body does not match its header (damaged or truncated)",
@@ -552,7 +552,7 @@ pub fn merge_certificates(parts: &[CertPart]) -> Result<Vec<u8>, MergeError> {
     );
     header.insert(
         "body".into(),
-        json!({"bytes": body.len(), "fnv64": format!("{:016x}", crate::cert::fnv64(body.as_bytes()))}),
+        json!({"bytes": body.len(), "fnv64": crate::cert::fnv64_hex(body.as_bytes())}),
     );
     let mut out = serde_json::to_vec(&header).expect("serialises");
     out.push(b'\n');

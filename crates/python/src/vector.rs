@@ -31,6 +31,42 @@ pub struct Buffers<'a> {
     pub final_obs: &'a mut [f32],
 }
 
+impl<'a> Buffers<'a> {
+    /// The rows of the first `k` environments and those of the rest.
+    fn split_at(self, k: usize) -> (Buffers<'a>, Buffers<'a>) {
+        let (obs, obs1) = self.obs.split_at_mut(25 * k);
+        let (reward, reward1) = self.reward.split_at_mut(k);
+        let (terminated, terminated1) = self.terminated.split_at_mut(k);
+        let (truncated, truncated1) = self.truncated.split_at_mut(k);
+        let (speed, speed1) = self.speed.split_at_mut(k);
+        let (crashed, crashed1) = self.crashed.split_at_mut(k);
+        let (reset, reset1) = self.reset.split_at_mut(k);
+        let (final_obs, final_obs1) = self.final_obs.split_at_mut(25 * k);
+        (
+            Buffers {
+                obs,
+                reward,
+                terminated,
+                truncated,
+                speed,
+                crashed,
+                reset,
+                final_obs,
+            },
+            Buffers {
+                obs: obs1,
+                reward: reward1,
+                terminated: terminated1,
+                truncated: truncated1,
+                speed: speed1,
+                crashed: crashed1,
+                reset: reset1,
+                final_obs: final_obs1,
+            },
+        )
+    }
+}
+
 struct Slot {
     env: Single,
     /// The previous step ended the episode: the next step resets.
@@ -181,39 +217,18 @@ impl VectorEnv {
         // of delaying the whole step.
         let chunk = n.div_ceil(4 * self.threads).max(4);
         let mut work = Vec::with_capacity(n.div_ceil(chunk));
-        let (mut slots, mut acts) = (&mut self.slots[..], actions);
-        let (mut obs, mut rew) = (out.obs, out.reward);
-        let (mut term, mut trunc) = (out.terminated, out.truncated);
-        let (mut speed, mut crashed, mut reset) = (out.speed, out.crashed, out.reset);
-        let mut fin = out.final_obs;
+        let (mut slots, mut acts, mut rest) = (&mut self.slots[..], actions, out);
         while !slots.is_empty() {
             let k = chunk.min(slots.len());
             let (s0, s1) = slots.split_at_mut(k);
             let (a0, a1) = acts.split_at(k);
-            let (o0, o1) = obs.split_at_mut(25 * k);
-            let (r0, r1) = rew.split_at_mut(k);
-            let (t0, t1) = term.split_at_mut(k);
-            let (u0, u1) = trunc.split_at_mut(k);
-            let (v0, v1) = speed.split_at_mut(k);
-            let (c0, c1) = crashed.split_at_mut(k);
-            let (z0, z1) = reset.split_at_mut(k);
-            let (f0, f1) = fin.split_at_mut(25 * k);
+            let (b0, b1) = rest.split_at(k);
             work.push(Mutex::new(Some(Chunk {
                 slots: s0,
                 actions: a0,
-                out: Buffers {
-                    obs: o0,
-                    reward: r0,
-                    terminated: t0,
-                    truncated: u0,
-                    speed: v0,
-                    crashed: c0,
-                    reset: z0,
-                    final_obs: f0,
-                },
+                out: b0,
             })));
-            (slots, acts, obs, rew, fin) = (s1, a1, o1, r1, f1);
-            (term, trunc, speed, crashed, reset) = (t1, u1, v1, c1, z1);
+            (slots, acts, rest) = (s1, a1, b1);
         }
         let same_step = self.same_step;
         let next = AtomicUsize::new(0);

@@ -137,7 +137,7 @@ pub fn run(args: Args) -> CmdResult {
         return verify_loop::run(&args, &cfg, &monitor);
     }
     if let Some(list) = &args.seeds {
-        return sweep::run(&args, &cfg, &monitor, list, compare.as_deref());
+        return sweep::run(&args, &cfg, &monitor, list);
     }
     let summary = train_one(&args, &cfg, &monitor, &args.out, compare.as_deref())?;
     if args.json {

@@ -111,11 +111,11 @@ impl Search<'_> {
         let score = self.settings.split_by_score && layer.relu;
         let mut scores = vec![0.0; if score { layer.outputs } else { 0 }];
         let live = std::mem::take(&mut star.live);
-        let mut found = Vec::new();
         for &di in &live {
             let d = &self.group.disjuncts[di];
+            let mut found = None;
             let kept = self.disjunct_kept(star, &bounds, &mut rigorous, d, score, &mut found);
-            for x in found.drain(..) {
+            if let Some(x) = found {
                 self.add_point(star, x);
             }
             let closest = match kept {
@@ -152,7 +152,7 @@ impl Search<'_> {
     /// `bounds`): `Err` with the proof when the lower bound of one of its rows, or the LP over
     /// its back-substituted rows, excludes it (re-checked rigorously); otherwise the
     /// sensitivities to the star layer's neurons of the row closest to excluding it (with
-    /// `score`; else empty).
+    /// `score`; else empty). A feasible LP's solution goes to `found`, for the star's points.
     fn disjunct_kept(
         &self,
         star: &Star,
@@ -160,7 +160,7 @@ impl Search<'_> {
         rigorous: &mut Rigorous,
         d: &GroupDisjunct,
         score: bool,
-        found: &mut Vec<Vec<f64>>,
+        found: &mut Option<Vec<f64>>,
     ) -> Result<Vec<f64>, (cert::BoundsMethod, cert::ExcludedBy)> {
         let n = self.n_in();
         let tol = self.settings.tolerance;
@@ -209,7 +209,7 @@ impl Search<'_> {
                 // A point of the star meeting this disjunct's rows: it lets later
                 // over-approximations of the star and its children skip their LP.
                 LpOutcome::Optimal { x, .. } if self.settings.overapprox_point_skip => {
-                    found.push(x)
+                    *found = Some(x)
                 }
                 _ => {}
             }

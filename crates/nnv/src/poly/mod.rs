@@ -606,12 +606,6 @@ pub fn verify_poly(
         certificate: opts.certificate,
     };
     let part = opts.shard.unwrap_or(crate::shard::Shard::WHOLE);
-    let items = match (opts.shard, origin.is_empty()) {
-        (Some(_), false) => crate::query::groups(net, &lin, engine_opts.settings.dnf_limit)
-            .map_err(crate::VerifyError::from)?
-            .len(),
-        _ => 0,
-    };
     let engine_out = if origin.is_empty() {
         None
     } else {
@@ -650,6 +644,8 @@ pub fn verify_poly(
         }));
     }
     let mut engine_timed_out = false;
+    // The work items of a sharded run: the engine's input groups (none without an engine run).
+    let items = engine_out.as_ref().map_or(0, |o| o.groups);
     if let Some(o) = &engine_out {
         outcome.engine_branches = o.branches;
         outcome.engine_lps = o.lps;
@@ -825,7 +821,7 @@ impl LeafCollector {
 /// merge counts the distinct patterns of all parts.
 fn pattern_hash(p: &[Vec<i8>]) -> String {
     let text = serde_json::to_vec(p).expect("patterns serialise");
-    format!("{:016x}", crate::cert::fnv64(&text))
+    crate::cert::fnv64_hex(&text)
 }
 
 fn parse_exact(v: &[String]) -> Vec<crate::Rational> {

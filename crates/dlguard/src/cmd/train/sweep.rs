@@ -3,7 +3,7 @@
 //! definition of a part), so the parts are fixed by the list, not by timing; `dlguard merge`
 //! puts the parts' runs back in list order.
 
-use super::{check_writable, train_one, Args};
+use super::{train_one, Args};
 use crate::cmd::{CmdResult, Failure};
 use nnv::shard::Shard;
 use rl::TrainConfig;
@@ -44,7 +44,8 @@ pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
     Ok(seeds)
 }
 
-/// Where seed `seed`'s network goes: `OUT-stem-seedS.onnx` beside `out`.
+/// Where seed `seed`'s network goes: `OUT-stem-seedS.onnx` beside `out` (whose folder
+/// `train` has checked is writable).
 fn seed_out(out: &std::path::Path, seed: u64) -> PathBuf {
     let stem = out
         .file_stem()
@@ -72,13 +73,7 @@ fn fingerprint(args: &Args, cfg: &TrainConfig, seeds: &[u64]) -> Result<String, 
     ]))
 }
 
-pub fn run(
-    args: &Args,
-    cfg: &TrainConfig,
-    monitor: &ActionMonitor,
-    list: &str,
-    compare: Option<&[rl::LogRow]>,
-) -> CmdResult {
+pub fn run(args: &Args, cfg: &TrainConfig, monitor: &ActionMonitor, list: &str) -> CmdResult {
     let seeds = parse_seeds(list).map_err(|e| Failure::input(format!("error: {e}")))?;
     let shard = Shard::parse_flag(args.shard.as_deref())
         .map_err(|e| Failure::input(format!("error: --shard: {e}")))?;
@@ -90,14 +85,11 @@ pub fn run(
         .enumerate()
         .filter(|(i, _)| part.covers(*i))
         .collect();
-    for &(_, seed) in &mine {
-        check_writable(&seed_out(&args.out, seed))?;
-    }
     let mut runs = Vec::with_capacity(mine.len());
     for &(i, seed) in &mine {
         let mut c = cfg.clone();
         c.seed = seed;
-        let mut j = train_one(args, &c, monitor, &seed_out(&args.out, seed), compare)?;
+        let mut j = train_one(args, &c, monitor, &seed_out(&args.out, seed), None)?;
         j["sweep_index"] = serde_json::json!(i);
         runs.push(j);
     }
