@@ -1,9 +1,10 @@
 //! Environment steps per second of [`VectorEnv::step`] (the loop `HighwayVectorEnv.step` runs
-//! in Rust), without Python, against the same environments stepped one by one on one thread:
+//! in Rust), without Python: on one thread, and on `threads` threads with the default spinning
+//! helpers and with a rayon pool (the reference):
 //! `cargo run --release -p dlguard-python --example vector_step -- [num_envs] [calls] [threads]`.
 
 use _dlguard::presets::preset;
-use _dlguard::vector::{Buffers, VectorEnv};
+use _dlguard::vector::{Buffers, VectorEnv, Workers};
 use std::time::Instant;
 
 fn main() {
@@ -24,8 +25,13 @@ fn main() {
     let actions: Vec<Vec<i64>> = (0..calls)
         .map(|k| (0..n).map(|i| ((k * 7 + i * 3) % 3) as i64).collect())
         .collect();
-    for t in [1, threads] {
-        let mut v = VectorEnv::new(&cfg, n, t).expect("valid");
+    let runs = [
+        (1, Workers::Spin),
+        (threads, Workers::Spin),
+        (threads, Workers::Rayon),
+    ];
+    for (t, workers) in runs {
+        let mut v = VectorEnv::with_workers(&cfg, n, t, workers).expect("valid");
         let (mut obs, mut fin) = (vec![0f32; 25 * n], vec![0f32; 25 * n]);
         let (mut r, mut s) = (vec![0f64; n], vec![0f64; n]);
         let (mut te, mut tr, mut c, mut z) = (
@@ -54,6 +60,13 @@ fn main() {
             }
             best = best.max((calls * n) as f64 / t0.elapsed().as_secs_f64());
         }
-        println!("VectorEnv({n}) threads {t}: {best:.0} steps/s");
+        let kind = if t == 1 {
+            ""
+        } else if workers == Workers::Spin {
+            " (spinning helpers)"
+        } else {
+            " (rayon)"
+        };
+        println!("VectorEnv({n}) threads {t}{kind}: {best:.0} steps/s");
     }
 }

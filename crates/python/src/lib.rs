@@ -18,6 +18,7 @@ pub mod guard;
 pub mod presets;
 pub mod requests;
 pub mod single;
+pub mod spin_pool;
 pub mod vector;
 
 #[cfg(feature = "python")]

@@ -8,6 +8,7 @@
 //! `i` with `seed + i`; an autoreset continues the environment's stream (`Single::reset(None)`).
 
 use crate::single::Single;
+use crate::spin_pool::SpinPool;
 use crate::GlueError;
 use highway::EnvConfig;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -73,11 +74,25 @@ struct Slot {
     needs_reset: bool,
 }
 
+/// Which threads help the calling one step the environments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Workers {
+    /// [`SpinPool`]: helpers that spin between calls (the default; see its module for why).
+    Spin,
+    /// A rayon pool: the reference the spinning helpers are checked against.
+    Rayon,
+}
+
+enum Pool {
+    Spin(SpinPool),
+    Rayon(rayon::ThreadPool),
+}
+
 pub struct VectorEnv {
     slots: Vec<Slot>,
     /// The worker threads besides the calling one (`None` for one thread: the caller steps
     /// every environment).
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<Pool>,
     threads: usize,
     n_actions: usize,
     is_reset: bool,
@@ -88,6 +103,16 @@ pub struct VectorEnv {
 impl VectorEnv {
     /// `num_envs` copies of `cfg`, stepped on `threads` threads (0: one per core).
     pub fn new(cfg: &EnvConfig, num_envs: usize, threads: usize) -> Result<Self, GlueError> {
+        Self::with_workers(cfg, num_envs, threads, Workers::Spin)
+    }
+
+    /// [`VectorEnv::new`] with a choice of helper threads.
+    pub fn with_workers(
+        cfg: &EnvConfig,
+        num_envs: usize,
+        threads: usize,
+        workers: Workers,
+    ) -> Result<Self, GlueError> {
         if num_envs == 0 {
             return Err(GlueError::value("num_envs must be at least 1"));
         }
@@ -97,14 +122,20 @@ impl VectorEnv {
             threads
         }
         .min(num_envs);
-        let pool = if threads > 1 {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads - 1)
-                .build()
-                .map_err(|e| GlueError::runtime(format!("cannot start worker threads: {e}")))?;
-            Some(pool)
-        } else {
-            None
+        let cannot = |e: &dyn std::fmt::Display| {
+            GlueError::runtime(format!("cannot start worker threads: {e}"))
+        };
+        let pool = match workers {
+            _ if threads <= 1 => None,
+            Workers::Spin => Some(Pool::Spin(
+                SpinPool::new(threads - 1).map_err(|e| cannot(&e))?,
+            )),
+            Workers::Rayon => Some(Pool::Rayon(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads - 1)
+                    .build()
+                    .map_err(|e| cannot(&e))?,
+            )),
         };
         let slots = (0..num_envs)
             .map(|_| {
@@ -249,7 +280,8 @@ impl VectorEnv {
             }
         };
         match &self.pool {
-            Some(pool) => pool.in_place_scope(|scope| {
+            Some(Pool::Spin(pool)) => pool.run(&take_chunks),
+            Some(Pool::Rayon(pool)) => pool.in_place_scope(|scope| {
                 for _ in 0..pool.current_num_threads() {
                     scope.spawn(|_| take_chunks());
                 }
@@ -367,7 +399,7 @@ mod tests {
     }
 
     /// The vector env equals N single environments stepped one by one, autoreset included,
-    /// for 1, 2 and 3 threads.
+    /// for 1, 2 and 3 threads, with spinning helpers and with rayon's.
     #[test]
     fn vector_equals_single_envs_for_every_thread_count() {
         let n = 5;
@@ -400,8 +432,9 @@ mod tests {
             want.iter().flatten().any(|r| r.4),
             "the run must include autoresets"
         );
-        for threads in [1, 2, 3] {
-            let mut v = VectorEnv::new(&short(), n, threads).unwrap();
+        let runs = [1, 2, 3].map(|t| [(t, Workers::Spin), (t, Workers::Rayon)]);
+        for (threads, workers) in runs.into_iter().flatten() {
+            let mut v = VectorEnv::with_workers(&short(), n, threads, workers).unwrap();
             let mut out = Out::new(n);
             let seeds: Vec<u64> = (10..10 + n as u64).collect();
             v.reset(Some(&seeds), &mut out.obs).unwrap();
@@ -410,7 +443,8 @@ mod tests {
                 let acts: Vec<i64> = (0..n).map(|i| action(t, i)).collect();
                 v.step(&acts, out.buffers()).unwrap();
                 for (i, w) in row.iter().enumerate() {
-                    assert_eq!(&out.obs[25 * i..25 * i + 25], &w.0[..], "t {t} env {i}");
+                    let at = format!("{workers:?}, {threads} threads, t {t} env {i}");
+                    assert_eq!(&out.obs[25 * i..25 * i + 25], &w.0[..], "{at}");
                     assert_eq!(out.reward[i].to_bits(), w.1.to_bits());
                     assert_eq!((out.term[i], out.trunc[i], out.reset[i]), (w.2, w.3, w.4));
                 }
