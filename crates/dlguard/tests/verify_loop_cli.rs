@@ -181,7 +181,8 @@ fn committed_properties_are_the_models_exports() {
 }
 
 /// A committed network's verdict against a property, re-verified with a fresh certificate, and
-/// both that certificate and the committed one checked by the independent checker.
+/// both that certificate and the committed one checked by the independent checker. No
+/// `--setting`: `--certificate` alone must give a safe verdict a certificate without open regions.
 fn assert_committed_network_is_safe(net: &str, committed_cert: &str, property: &str, fixed: &str) {
     let dir = scratch(&format!("verify_loop_committed_{}", net.replace('/', "_")));
     let cert = dir.join("again.cert.gz").display().to_string();
@@ -196,8 +197,6 @@ fn assert_committed_network_is_safe(net: &str, committed_cert: &str, property: &
         "--mapping",
         MAPPING,
         "--all-regions",
-        "--setting",
-        "exact_leaves=true",
         "--certificate",
         &cert,
         "--quiet",

@@ -56,10 +56,11 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = LpBackend::Dense)]
     pub lp: LpBackend,
     /// Search setting overrides, e.g. `overapprox=false,sample_first=0` (see nnv::Settings).
-    /// Polynomial properties start from `exact_leaves=false`: their exact decisions refute thin
-    /// leaves anyway, and in the engine it costs more (improved ABZ network, all regions, with
-    /// a certificate: 18.8 s instead of 21.8 s; with it, the certificate leaves 4,919 open
-    /// regions instead of 5,339).
+    /// Polynomial properties start from `exact_leaves=false` unless `--certificate` is given:
+    /// their exact decisions refute thin leaves anyway, and in the engine it costs more
+    /// (improved ABZ network, all regions, with a certificate: 21.8 s instead of 18.8 s), but
+    /// only a refutation in the engine goes into the certificate (there it leaves 4,919 open
+    /// regions instead of 5,339, and none on a safe network).
     #[arg(long, value_name = "NAME=VALUE,...")]
     pub setting: Option<String>,
     /// A polynomial property in NCubeV's formula format (`pre -> post`; needs --fixed and
@@ -208,6 +209,12 @@ fn format_f64(v: f64) -> String {
 pub fn run(args: Args) -> CmdResult {
     let poly = args.spec.is_some() || args.spec_kyx.is_some();
     let mut settings = nnv::report::default_settings(poly);
+    if args.certificate.is_some() {
+        // A certificate is asked for as a proof: thin leaves are refuted exactly in the engine,
+        // where the refutation is recorded, so that a safe verdict's certificate has no open
+        // region (as the verification loop records its certificates). `--setting` still wins.
+        settings.exact_leaves = true;
+    }
     if let Some(s) = &args.setting {
         settings
             .apply_overrides(s)
