@@ -70,7 +70,9 @@ class HighwayVectorEnv(VectorEnv):
         num_envs: the number of environments.
         config: a highway-env config dict, as for :class:`dlguard.HighwayEnv`.
         preset: the base configuration, as for :class:`dlguard.HighwayEnv`.
-        threads: worker threads (0: one per core, at most ``num_envs``).
+        threads: worker threads (0: one per core, at most ``num_envs``). The calling thread is
+            one of them; the others keep spinning for 200 µs after each ``step`` (so that the
+            next call finds them awake) and then sleep until it comes.
         copy: return copies of the buffers (default) instead of the buffers themselves (the
             observations, rewards, flags and ``infos`` arrays), which the next ``step``
             overwrites.
