@@ -11,10 +11,12 @@ use logic::ncubev::{Source, Spec, Warning};
 use serde_json::{json, Value};
 
 /// The search settings a run starts from, before `--setting` overrides: polynomial properties
-/// start from `exact_leaves=false` (their exact decisions refute thin leaves anyway).
-pub fn default_settings(poly: bool) -> crate::Settings {
+/// start from `exact_leaves=false` (their exact decisions refute thin leaves anyway), unless a
+/// `certificate` is recorded. A certificate is a proof, and only a refutation in the engine goes
+/// into it, so a safe verdict's certificate then has no open region.
+pub fn default_settings(poly: bool, certificate: bool) -> crate::Settings {
     crate::Settings {
-        exact_leaves: !poly,
+        exact_leaves: !poly || certificate,
         ..crate::Settings::default()
     }
 }

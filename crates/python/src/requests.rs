@@ -123,7 +123,8 @@ fn network_and_bytes(req: &VerifyRequest) -> Result<(nn::Network, Vec<u8>), Glue
 /// Runs the request (in the calling thread and the verifier's workers).
 pub fn verify(req: &VerifyRequest) -> Result<Answer, GlueError> {
     let poly = matches!(req.property, Property::Ncubev { .. });
-    let mut settings = nnv::report::default_settings(poly);
+    // The package records no certificates.
+    let mut settings = nnv::report::default_settings(poly, false);
     if let Some(s) = &req.setting {
         settings
             .apply_overrides(s)

@@ -106,10 +106,7 @@ pub fn verify_round(
     let opts = PolyOptions {
         threads,
         timeout: Some(timeout),
-        settings: nnv::Settings {
-            exact_leaves: certificate,
-            ..nnv::Settings::default()
-        },
+        settings: nnv::report::default_settings(true, certificate),
         certificate,
         ..PolyOptions::default()
     };

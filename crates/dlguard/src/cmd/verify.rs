@@ -208,13 +208,7 @@ fn format_f64(v: f64) -> String {
 
 pub fn run(args: Args) -> CmdResult {
     let poly = args.spec.is_some() || args.spec_kyx.is_some();
-    let mut settings = nnv::report::default_settings(poly);
-    if args.certificate.is_some() {
-        // A certificate is asked for as a proof: thin leaves are refuted exactly in the engine,
-        // where the refutation is recorded, so that a safe verdict's certificate has no open
-        // region (as the verification loop records its certificates). `--setting` still wins.
-        settings.exact_leaves = true;
-    }
+    let mut settings = nnv::report::default_settings(poly, args.certificate.is_some());
     if let Some(s) = &args.setting {
         settings
             .apply_overrides(s)
