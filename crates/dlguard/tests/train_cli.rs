@@ -254,6 +254,14 @@ fn seed_sweep_parts_merge_into_the_whole_sweep() {
         let r = train(&cfg, &dir.join("bad.onnx"), &bad);
         r.assert_code(2);
         assert!(!dir.join("bad-seed0.onnx").exists());
+        if bad.contains(&"3/3") {
+            // The flag is named once, as verify and replay name it.
+            assert!(
+                r.stderr.starts_with("error: --shard: shard 3/3"),
+                "{}",
+                r.stderr
+            );
+        }
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -76,7 +76,7 @@ fn fingerprint(args: &Args, cfg: &TrainConfig, seeds: &[u64]) -> Result<String, 
 pub fn run(args: &Args, cfg: &TrainConfig, monitor: &ActionMonitor, list: &str) -> CmdResult {
     let seeds = parse_seeds(list).map_err(|e| Failure::input(format!("error: {e}")))?;
     let shard = Shard::parse_flag(args.shard.as_deref())
-        .map_err(|e| Failure::input(format!("error: --shard: {e}")))?;
+        .map_err(|e| Failure::input(format!("error: {e}")))?;
     let part = shard.unwrap_or(Shard::WHOLE);
     let fingerprint = fingerprint(args, cfg, &seeds)?;
     let mine: Vec<(usize, u64)> = seeds
