@@ -79,11 +79,6 @@ impl SpinPool {
         Ok(pool)
     }
 
-    /// The number of helper threads.
-    pub fn helpers(&self) -> usize {
-        self.handles.len()
-    }
-
     /// Runs `f` on the calling thread and on every helper that wakes up before the calling
     /// thread's `f` returns; returns once all of them have. `f` must therefore be a loop that
     /// takes shared work until none is left (each run may find nothing to do).
